@@ -1,0 +1,1 @@
+"""The GL layer: the one EGL context factory, the shader loader, resource wrappers."""

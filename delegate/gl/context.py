@@ -1,0 +1,37 @@
+"""The one place an OpenGL context is created: headless EGL through moderngl.
+
+Never create a context before a fork (service render servers create theirs inside
+the child). The caller owns the returned context and releases it.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import moderngl
+
+from ..errors import GLContextError
+
+log = logging.getLogger(__name__)
+
+REQUIRED_GL_VERSION = 430  # compute shaders and SSBOs
+
+INSTALL_HINT = ("install an EGL driver: on Debian/Ubuntu `apt-get install libegl1 "
+                "libegl-mesa0 libgl1-mesa-dri` (Mesa llvmpipe, no GPU needed) or an NVIDIA "
+                "driver with libEGL_nvidia")
+
+
+def create_context() -> moderngl.Context:
+    """A standalone OpenGL ≥ 4.3 core context on EGL, or GLContextError saying what to install."""
+    try:
+        ctx = moderngl.create_context(standalone=True, backend="egl", require=REQUIRED_GL_VERSION)
+    except Exception as e:  # moderngl raises plain Exception for EGL failures
+        raise GLContextError(f"cannot create an OpenGL {REQUIRED_GL_VERSION // 100}."
+                             f"{REQUIRED_GL_VERSION % 100 // 10} context through EGL ({e}); "
+                             f"{INSTALL_HINT}") from e
+    log.debug("GL context: %s / %s", ctx.info.get("GL_RENDERER"), ctx.info.get("GL_VERSION"))
+    return ctx
+
+
+def describe(ctx: moderngl.Context) -> str:
+    return f"{ctx.info.get('GL_RENDERER')} (GL {ctx.version_code})"

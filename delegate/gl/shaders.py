@@ -1,0 +1,135 @@
+"""GLSL loader: resolves ``#include "file"``, injects ``#define``s after ``#version``,
+emits ``#line`` directives, and maps driver errors back to ``file:line``.
+
+Shaders live in the top-level ``glsl/`` folder (shipped as package data). Mesa and
+NVIDIA both accept ``#line LINE SOURCE`` with an integer source id; the loader keeps
+the table of ids → file names to translate compile logs.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+import importlib.util
+from pathlib import Path
+
+import moderngl
+
+from ..errors import ShaderCompileError
+
+_INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
+_VERSION = re.compile(r"^\s*#\s*version\b")
+# Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error ..."
+_LOG_LOCATION = re.compile(r"(\d+)[:(](\d+)[)(]")
+
+
+def glsl_root() -> Path:
+    """The folder holding the shader files (works from a checkout and an install)."""
+    beside = Path(__file__).resolve().parents[2] / "glsl"  # checkout / editable install
+    if beside.is_dir():
+        return beside
+    spec = importlib.util.find_spec("glsl")  # regular install: namespace package data
+    if spec is None or not spec.submodule_search_locations:
+        raise FileNotFoundError("hdJade's glsl/ shader folder is not installed")
+    return Path(list(spec.submodule_search_locations)[0])
+
+
+@dataclass
+class ShaderSource:
+    """Preprocessed source plus the file table its ``#line`` ids refer to."""
+
+    text: str
+    files: list[str] = field(default_factory=list)
+
+    def locate(self, log: str) -> tuple[str, int | None]:
+        m = _LOG_LOCATION.search(log)
+        if not m:
+            return (self.files[0] if self.files else "?"), None
+        file_id, line = int(m.group(1)), int(m.group(2))
+        name = self.files[file_id] if file_id < len(self.files) else f"<source {file_id}>"
+        return name, line
+
+
+def preprocess(name: str, defines: dict[str, object] | None = None,
+               root: Path | None = None) -> ShaderSource:
+    root = root or glsl_root()
+    out = ShaderSource(text="")
+    lines: list[str] = []
+    _expand(root, name, lines, out.files, stack=())
+    if not lines or not _VERSION.match(lines[0]):
+        raise ShaderCompileError(name, 1, "first line must be #version")
+    define_lines = [f"#define {k} {_glsl_value(v)}" for k, v in (defines or {}).items()]
+    out.text = "\n".join([lines[0], *define_lines, "#line 2 0", *lines[1:]]) + "\n"
+    return out
+
+
+def _glsl_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tuple):
+    path = (root / name).resolve()
+    if name in stack:
+        raise ShaderCompileError(name, None, "recursive #include: " + " → ".join((*stack, name)))
+    if not path.is_file():
+        where = stack[-1] if stack else name
+        raise ShaderCompileError(where, None, f"#include file not found: {name}")
+    if name not in files:
+        files.append(name)
+    file_id = files.index(name)
+    for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+        m = _INCLUDE.match(line)
+        if m:
+            # include paths are relative to the glsl/ root: #include "include/sh.glsl"
+            _expand(root, m.group(1), lines, files, stack + (name,))
+            lines.append(f"#line {lineno + 1} {file_id}")
+        elif _VERSION.match(line) and stack:
+            continue  # only the top file's #version counts
+        else:
+            lines.append(line)
+
+
+class ProgramCache:
+    """Compiled programs keyed by (stage files, defines). Owned by the RenderParam; freed
+    by ``release()``."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ctx = ctx
+        self._programs: dict[tuple, object] = {}
+
+    def program(self, vertex: str, fragment: str | None = None,
+                defines: dict[str, object] | None = None) -> moderngl.Program:
+        key = ("graphics", vertex, fragment, tuple(sorted((defines or {}).items())))
+        if key not in self._programs:
+            vs = preprocess(vertex, defines)
+            fs = preprocess(fragment, defines) if fragment else None
+            self._programs[key] = _compile(lambda: self.ctx.program(
+                vertex_shader=vs.text, fragment_shader=fs.text if fs else None), vs, fs)
+        return self._programs[key]
+
+    def compute(self, name: str, defines: dict[str, object] | None = None) -> moderngl.ComputeShader:
+        key = ("compute", name, tuple(sorted((defines or {}).items())))
+        if key not in self._programs:
+            src = preprocess(name, defines)
+            self._programs[key] = _compile(lambda: self.ctx.compute_shader(src.text), src, None)
+        return self._programs[key]
+
+    def release(self):
+        for p in self._programs.values():
+            p.release()
+        self._programs.clear()
+
+
+def _compile(build, first: ShaderSource, second: ShaderSource | None):
+    try:
+        return build()
+    except moderngl.Error as e:
+        log = str(e)
+        # moderngl's message names the failing stage; choose the matching source table
+        src = second if (second and "fragment_shader" in log) else first
+        path, line = src.locate(log.split("\n", 1)[-1])
+        raise ShaderCompileError(path, line, log) from e

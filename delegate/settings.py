@@ -1,0 +1,134 @@
+"""Render settings: one frozen dataclass with documented defaults and ``validate()``.
+
+Order of precedence (resolved in the CLI's ``main()``, never at import time):
+defaults → ``--renderSettingsPrimPath`` prim → ``HDJADE_SET`` environment → ``--set key=value``.
+Keys on the command line are camelCase (``cubeFaceSize``), as in USD render settings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+from dataclasses import dataclass, fields
+
+from .errors import SettingsError
+
+ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr")
+REFRACTION_MODES = ("off", "enter", "paper")
+CUBE_CAPTURE_MODES = ("centre_outermost",)
+EXR_TYPES = ("half", "float")
+EXR_COMPRESSIONS = ("zip", "piz", "none", "zips", "rle", "dwaa")
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    # --- image -----------------------------------------------------------------
+    width: int = 960                 # pixels
+    height: int | None = None        # pixels; None = from the camera's aperture aspect
+    pixel_samples: int = 2           # supersampling per axis (2 → 4 samples per pixel)
+    camera_light: bool = True        # headlight when the stage has no lights (usdrecord)
+    purposes: tuple[str, ...] = ("default", "render")
+    complexity: str = "low"          # low | medium | high | veryhigh (subdivision level)
+    # --- shadows ---------------------------------------------------------------
+    shadow_map_size: int = 1024      # texels per side of each shadow-map face
+    shadow_bias_texels: float = 1.5  # depth bias in shadow texels (slope added in shader)
+    shadow_pcf: int = 1              # PCF kernel radius in texels (0 = hard)
+    # --- translucency (Banterle & Chalmers 2006) ---------------------------------
+    translucency: bool = True        # False = direct light only
+    cube_face_size: int = 64         # N: texels per side of each accumulation cube face
+    sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
+    attenuation: str = "sigma_tr"    # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr
+    refraction: str = "enter"        # off | enter (η=1/ior) | paper (η=ior, TIR handled)
+    proxy_triangles: int = 20000     # cube pass draws a decimated proxy above this (0 = never)
+    translucency_scale: float = 1.0  # global artistic multiplier (1 = the model as measured)
+    # --- validation and output -------------------------------------------------
+    strict: bool = False             # bad prims raise instead of being skipped with a warning
+    exr_type: str = "half"           # half | float
+    exr_compression: str = "zip"
+
+    def validate(self) -> "RenderSettings":
+        def need(cond: bool, key: str, msg: str):
+            if not cond:
+                raise SettingsError(f"render setting {camel_case(key)}: {msg}")
+
+        need(16 <= self.width <= 16384, "width", f"{self.width} not in [16, 16384]")
+        need(self.height is None or 16 <= self.height <= 16384, "height",
+             f"{self.height} not in [16, 16384]")
+        need(1 <= self.pixel_samples <= 8, "pixel_samples", "must be 1..8")
+        need(32 <= self.shadow_map_size <= 8192, "shadow_map_size", "must be 32..8192")
+        need(2 <= self.cube_face_size <= 512, "cube_face_size", "must be 2..512")
+        need(self.sh_order in (1, 2), "sh_order", "must be 1 or 2")
+        need(self.attenuation in ATTENUATION_MODES, "attenuation",
+             f"{self.attenuation!r} not one of {', '.join(ATTENUATION_MODES)}")
+        need(self.refraction in REFRACTION_MODES, "refraction",
+             f"{self.refraction!r} not one of {', '.join(REFRACTION_MODES)}")
+        need(self.exr_type in EXR_TYPES, "exr_type", f"not one of {', '.join(EXR_TYPES)}")
+        need(self.exr_compression in EXR_COMPRESSIONS, "exr_compression",
+             f"not one of {', '.join(EXR_COMPRESSIONS)}")
+        need(self.complexity in ("low", "medium", "high", "veryhigh"), "complexity",
+             "must be low, medium, high or veryhigh")
+        need(self.proxy_triangles >= 0, "proxy_triangles", "must be >= 0")
+        need(self.shadow_pcf >= 0, "shadow_pcf", "must be >= 0")
+        return self
+
+    def replace(self, **changes) -> "RenderSettings":
+        return dataclasses.replace(self, **changes).validate()
+
+    def with_overrides(self, pairs: dict[str, str]) -> "RenderSettings":
+        """Apply ``{camelCaseKey: text}`` overrides (from ``--set``) with type coercion."""
+        by_key = {camel_case(f.name): f for f in fields(self)}
+        by_key.update({f.name: f for f in fields(self)})
+        changes = {}
+        for key, text in pairs.items():
+            f = by_key.get(key)
+            if f is None:
+                known = ", ".join(sorted(camel_case(f.name) for f in fields(self)))
+                raise SettingsError(f"unknown render setting {key!r} (known: {known})")
+            changes[f.name] = _coerce(f, text)
+        return self.replace(**changes)
+
+    def as_dict(self) -> dict:
+        return {camel_case(k): v for k, v in dataclasses.asdict(self).items()}
+
+
+def camel_case(name: str) -> str:
+    head, *rest = name.split("_")
+    return head + "".join(p.title() for p in rest)
+
+
+def _coerce(f: dataclasses.Field, text: str):
+    default = f.default
+    try:
+        if isinstance(default, bool):
+            if text.lower() in ("1", "true", "on", "yes"):
+                return True
+            if text.lower() in ("0", "false", "off", "no"):
+                return False
+            raise ValueError(text)
+        if isinstance(default, int) or f.name == "height":
+            return None if text.lower() in ("none", "auto") else int(text)
+        if isinstance(default, float):
+            return float(text)
+        if isinstance(default, tuple):
+            return tuple(p for p in re.split(r"[,\s]+", text) if p)
+        return text
+    except ValueError as e:
+        raise SettingsError(f"render setting {camel_case(f.name)}: bad value {text!r}") from e
+
+
+def parse_set_args(items: list[str]) -> dict[str, str]:
+    """``["cubeFaceSize=32", ...]`` → ``{"cubeFaceSize": "32"}``; errors name the item."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SettingsError(f"--set {item!r}: expected key=value")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def env_overrides(environ=None) -> dict[str, str]:
+    """``HDJADE_SET="cubeFaceSize=32;attenuation=paper"`` → overrides."""
+    text = (environ if environ is not None else os.environ).get("HDJADE_SET", "")
+    return parse_set_args([p for p in text.split(";") if p.strip()])

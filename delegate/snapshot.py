@@ -1,0 +1,241 @@
+"""Frozen scene data: what the USD readers produce and the GPU prims consume.
+
+No pxr and no GL objects live here (pbrt's scene entities). Every entity carries the
+``prim_path`` it came from. Matrices are 4x4 float64 numpy arrays in the *column-vector*
+convention (``p_world = world_from_object @ p_object``), i.e. the transpose of USD's
+row-vector ``Gf.Matrix4d``. Colours are linear RGB. Lengths are scene units unless a
+name says otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+
+def _frozen(a, dtype) -> np.ndarray:
+    arr = np.ascontiguousarray(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class MeshData:
+    """A triangulated, drawable mesh in object space.
+
+    ``points`` (V,3), ``normals`` (V,3) and ``colors`` (V,3) are per *drawn vertex*
+    (face-varying data is already split); ``indices`` (T,3) index them with
+    counter-clockwise front faces (leftHanded meshes are already flipped).
+    ``face_ids`` (T,) gives the authored USD face each triangle came from.
+    """
+
+    prim_path: str
+    points: np.ndarray
+    normals: np.ndarray
+    indices: np.ndarray
+    colors: np.ndarray
+    opacity: np.ndarray
+    face_ids: np.ndarray
+    world_from_object: np.ndarray
+    material_path: str | None = None
+    double_sided: bool = False
+    visible: bool = True
+    purpose: str = "default"
+    uvs: np.ndarray | None = None
+    instance_transforms: np.ndarray | None = None  # (I,4,4) world_from_instance, None = one
+
+    def __post_init__(self):
+        for name, dtype in (("points", np.float32), ("normals", np.float32),
+                            ("indices", np.uint32), ("colors", np.float32),
+                            ("opacity", np.float32), ("face_ids", np.int32),
+                            ("world_from_object", np.float64)):
+            object.__setattr__(self, name, _frozen(getattr(self, name), dtype))
+        if self.uvs is not None:
+            object.__setattr__(self, "uvs", _frozen(self.uvs, np.float32))
+        if self.instance_transforms is not None:
+            object.__setattr__(self, "instance_transforms",
+                               _frozen(self.instance_transforms, np.float64))
+
+    @property
+    def triangle_count(self) -> int:
+        return int(self.indices.shape[0]) * self.instance_count
+
+    @property
+    def instance_count(self) -> int:
+        return 1 if self.instance_transforms is None else int(self.instance_transforms.shape[0])
+
+    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned world bounds (lo, hi) of all instances."""
+        pts = np.c_[self.points.astype(np.float64), np.ones(len(self.points))]
+        mats = [self.world_from_object] if self.instance_transforms is None else \
+            [self.world_from_object @ m for m in self.instance_transforms]
+        lo = np.full(3, np.inf)
+        hi = np.full(3, -np.inf)
+        for m in mats:
+            w = (pts @ m.T)[:, :3]
+            lo = np.minimum(lo, w.min(axis=0))
+            hi = np.maximum(hi, w.max(axis=0))
+        return lo, hi
+
+
+class Projection(str, Enum):
+    PERSPECTIVE = "perspective"
+    ORTHOGRAPHIC = "orthographic"
+
+
+@dataclass(frozen=True, eq=False)
+class CameraData:
+    """A USD camera. Apertures and focal length are in scene units (USD's tenths of a
+    scene unit already divided by 10); the camera looks down its local -Z."""
+
+    prim_path: str
+    world_from_camera: np.ndarray
+    projection: Projection
+    focal_length: float
+    horizontal_aperture: float
+    vertical_aperture: float
+    horizontal_aperture_offset: float = 0.0
+    vertical_aperture_offset: float = 0.0
+    near: float = 1.0
+    far: float = 1.0e6
+
+    def __post_init__(self):
+        object.__setattr__(self, "world_from_camera", _frozen(self.world_from_camera, np.float64))
+
+    @property
+    def aspect(self) -> float:
+        return self.horizontal_aperture / self.vertical_aperture
+
+
+class LightType(str, Enum):
+    DISTANT = "distant"
+    SPHERE = "sphere"      # radius 0 / treatAsPoint: a point light
+    RECT = "rect"
+    DISK = "disk"
+    DOME = "dome"
+    CAMERA = "camera"      # the default headlight (a distant light along the view)
+
+
+@dataclass(frozen=True, eq=False)
+class LightData:
+    """A UsdLux light reduced to what the rasterizer evaluates.
+
+    ``radiance`` = intensity·2^exposure·color (already divided by the area when
+    ``normalize`` is on). The derived quantities the shaders use:
+
+    * distant: ``irradiance`` (RGB, W/m² on a surface facing the light), direction
+      ``to_light`` = the light's +Z axis in world space.
+    * sphere / rect / disk: ``intensity`` (RGB radiant intensity, W/sr) of the point
+      approximation at ``position``; rect and disk emit along -Z with a cosine lobe.
+    * dome: uniform ``radiance``.
+    Spot shaping (ShapingAPI): ``cone_angle`` (degrees, half-angle) and ``cone_softness``.
+    """
+
+    prim_path: str
+    light_type: LightType
+    world_from_light: np.ndarray
+    color: tuple[float, float, float]
+    radiance: tuple[float, float, float]
+    irradiance: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    intensity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius: float = 0.0
+    width: float = 0.0
+    height: float = 0.0
+    angle: float = 0.53
+    cone_angle: float = 180.0
+    cone_softness: float = 0.0
+    shadow: bool = True
+    diffuse: float = 1.0
+    specular: float = 1.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "world_from_light", _frozen(self.world_from_light, np.float64))
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.asarray(self.world_from_light[:3, 3])
+
+    @property
+    def to_light(self) -> np.ndarray:
+        """Unit world direction towards a distant light (its +Z axis)."""
+        z = np.asarray(self.world_from_light[:3, 2], dtype=np.float64)
+        return z / np.linalg.norm(z)
+
+    @property
+    def is_spot(self) -> bool:
+        return self.cone_angle < 90.0
+
+
+@dataclass(frozen=True)
+class PreviewSurfaceData:
+    """UsdPreviewSurface inputs the forward pass evaluates (linear RGB)."""
+
+    diffuse_color: tuple[float, float, float] = (0.18, 0.18, 0.18)
+    emissive_color: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    specular_color: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    use_specular_workflow: bool = False
+    metallic: float = 0.0
+    roughness: float = 0.5
+    opacity: float = 1.0
+    ior: float = 1.5
+    diffuse_from_display_color: bool = False
+
+
+@dataclass(frozen=True)
+class TranslucentData:
+    """JadeTranslucent inputs. ``sigma_s``/``sigma_a`` are per millimetre as authored;
+    ``mm_per_unit`` (from the stage's metersPerUnit) converts them to scene units."""
+
+    sigma_s: tuple[float, float, float] = (2.19, 2.62, 3.00)
+    sigma_a: tuple[float, float, float] = (0.0021, 0.0041, 0.0071)
+    ior: float = 1.3
+    diffuse_color: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    mm_per_unit: float = 10.0
+
+    @property
+    def sigma_s_scene(self) -> np.ndarray:
+        return np.asarray(self.sigma_s, dtype=np.float64) * self.mm_per_unit
+
+    @property
+    def sigma_a_scene(self) -> np.ndarray:
+        return np.asarray(self.sigma_a, dtype=np.float64) * self.mm_per_unit
+
+
+@dataclass(frozen=True)
+class MaterialData:
+    """A bound material: a preview surface, optionally with the jade translucent node."""
+
+    prim_path: str
+    surface: PreviewSurfaceData = field(default_factory=PreviewSurfaceData)
+    translucent: TranslucentData | None = None
+
+    @property
+    def is_translucent(self) -> bool:
+        return self.translucent is not None
+
+
+@dataclass(frozen=True, eq=False)
+class SceneSnapshot:
+    """Everything needed to draw one frame, at one time code."""
+
+    stage_path: str
+    time_code: float
+    meters_per_unit: float
+    up_axis: str
+    meshes: tuple[MeshData, ...]
+    lights: tuple[LightData, ...]
+    materials: dict[str, MaterialData]
+    cameras: dict[str, CameraData]
+    warnings: tuple[str, ...] = ()
+
+    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        visible = [m for m in self.meshes if m.visible]
+        if not visible:
+            return np.zeros(3), np.zeros(3)
+        bounds = [m.world_bounds() for m in visible]
+        return (np.min([b[0] for b in bounds], axis=0), np.max([b[1] for b in bounds], axis=0))
+
+    def material_of(self, mesh: MeshData) -> MaterialData | None:
+        return self.materials.get(mesh.material_path) if mesh.material_path else None
