@@ -28,7 +28,7 @@ class RenderSettings:
     height: int | None = None        # pixels; None = from the camera's aperture aspect
     pixel_samples: int = 2           # supersampling per axis (2 → 4 samples per pixel)
     camera_light: bool = True        # headlight when the stage has no lights (usdrecord)
-    purposes: tuple[str, ...] = ("default", "render")
+    purposes: tuple[str, ...] = ("default", "proxy")  # usdrecord: default + --purposes
     complexity: str = "low"          # low | medium | high | veryhigh (subdivision level)
     # --- shadows ---------------------------------------------------------------
     shadow_map_size: int = 1024      # texels per side of each shadow-map face

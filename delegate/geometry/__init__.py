@@ -1,0 +1,1 @@
+"""Pure numpy geometry helpers (triangulation, normals); no pxr, no GL."""

@@ -35,3 +35,19 @@ def create_context() -> moderngl.Context:
 
 def describe(ctx: moderngl.Context) -> str:
     return f"{ctx.info.get('GL_RENDERER')} (GL {ctx.version_code})"
+
+
+def park_framebuffer(ctx: moderngl.Context):
+    """Bind a 1×1 framebuffer owned by the context before framebuffers are released.
+
+    moderngl re-binds ``ctx.fbo`` after creating any framebuffer; if that one was
+    released, the re-bind names a deleted object (GL_INVALID_OPERATION). Standalone
+    contexts have no screen to fall back to, so keep one tiny framebuffer in ``ctx.extra``.
+    """
+    extra = ctx.extra if isinstance(ctx.extra, dict) else {}
+    fbo = extra.get("hdjade_park_fbo")
+    if fbo is None:
+        fbo = ctx.simple_framebuffer((1, 1))
+        extra["hdjade_park_fbo"] = fbo
+        ctx.extra = extra
+    fbo.use()

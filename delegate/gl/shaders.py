@@ -81,6 +81,8 @@ def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tu
     if name not in files:
         files.append(name)
     file_id = files.index(name)
+    if stack:
+        lines.append(f"#line 1 {file_id}")
     for lineno, line in enumerate(path.read_text().splitlines(), start=1):
         m = _INCLUDE.match(line)
         if m:
@@ -88,7 +90,7 @@ def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tu
             _expand(root, m.group(1), lines, files, stack + (name,))
             lines.append(f"#line {lineno + 1} {file_id}")
         elif _VERSION.match(line) and stack:
-            continue  # only the top file's #version counts
+            lines.append(f"#line {lineno + 1} {file_id}")  # only the top file's #version counts
         else:
             lines.append(line)
 

@@ -1,0 +1,60 @@
+"""``hdjade`` command line: ``main(argv=None) -> int``.
+
+A user error (any ``HdJadeError``) prints one line to stderr and exits 1; ``--verbose``
+shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from ..errors import HdJadeError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hdjade", description="hdJade: USD translucency renderer")
+    p.add_argument("--verbose", "-v", action="store_true", help="debug logging and tracebacks")
+    sub = p.add_subparsers(dest="command", required=True)
+    from . import record
+    rec = sub.add_parser("record", help="render a USD file to EXR frames (usdrecord-style)")
+    record.record_parser(rec)
+    rec.set_defaults(func=record.run_record)
+    _register_optional(sub)
+    return p
+
+
+def _register_optional(sub):
+    """Subcommands living in other modules (bench, scenes, import, service)."""
+    import importlib
+    for module in ("delegate.cli.bench", "delegate.cli.scenes", "delegate.cli.service_commands"):
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as e:
+            if e.name != module:
+                raise
+            continue
+        mod.register(sub)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    verbose = "--verbose" in argv or "-v" in argv
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING,
+                        format="hdjade: %(levelname)s: %(message)s")
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except HdJadeError as e:
+        if verbose:
+            raise
+        print(f"hdjade: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("hdjade: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

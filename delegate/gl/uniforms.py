@@ -1,0 +1,43 @@
+"""Uniform upload helper: tolerant of uniforms the driver optimised away."""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+
+def set_uniforms(program: moderngl.Program, values: dict[str, object]):
+    for name, value in values.items():
+        if name not in program:
+            continue
+        member = program[name]
+        if isinstance(value, (bytes, bytearray)):
+            member.write(value)
+        elif isinstance(value, np.ndarray):
+            member.write(np.ascontiguousarray(value, dtype="f4").tobytes())
+        else:
+            member.value = value
+
+
+def mat4_bytes(m: np.ndarray) -> bytes:
+    """Column-vector numpy matrix → GLSL column-major mat4 bytes."""
+    return np.ascontiguousarray(np.asarray(m).T, dtype="f4").tobytes()
+
+
+GL_CLIP_DISTANCE0 = 0x3000
+TILE_CLIP_PLANES = 4  # clip_to_tile() writes gl_ClipDistance[0..3]
+
+
+class tile_clipping:
+    """Context manager enabling the four clip planes the atlas-tiling shaders write."""
+
+    def __init__(self, ctx: moderngl.Context):
+        self.ctx = ctx
+
+    def __enter__(self):
+        for i in range(TILE_CLIP_PLANES):
+            self.ctx.enable_direct(GL_CLIP_DISTANCE0 + i)
+
+    def __exit__(self, *exc):
+        for i in range(TILE_CLIP_PLANES):
+            self.ctx.disable_direct(GL_CLIP_DISTANCE0 + i)

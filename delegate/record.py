@@ -1,0 +1,176 @@
+"""Frame recording: what ``hdjade record`` and the service worker both call.
+
+A ``Recorder`` holds one warm pipeline (stage, scene delegate, Renderer, GL context)
+for one ``RecordOptions`` and writes each requested time code to an EXR atomically.
+Create it inside the process that renders (never before a fork).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import time
+from dataclasses import dataclass
+
+from .errors import CameraError, HdJadeError, OutputError, SettingsError
+from .render.frame import AOV_CHANNELS
+from .settings import RenderSettings, env_overrides
+
+log = logging.getLogger(__name__)
+
+_PLACEHOLDER = re.compile(r"(#+)(?:\.(#+))?")
+
+
+@dataclass(frozen=True)
+class RecordOptions:
+    usd_path: str
+    output_pattern: str
+    camera: str | None = None
+    frames: str | None = None
+    default_time: bool = False
+    width: int = 960
+    height: int | None = None
+    purposes: tuple[str, ...] = ("default", "proxy")
+    complexity: str = "low"
+    render_settings_prim: str | None = None
+    mask: tuple[str, ...] = ()
+    session_layer: str | None = None
+    disable_camera_light: bool = False
+    aovs: tuple[str, ...] = ("color",)
+    settings: tuple[tuple[str, str], ...] = ()
+
+
+def parse_frames(spec: str | None, default_time: bool = False) -> list[float]:
+    """usdrecord frame specs: ``1:10``, ``1:10x2``, ``10:1``, comma lists. Without a spec:
+    the earliest time code, or USD's default time (NaN) with ``default_time``."""
+    if spec is None:
+        from pxr import Usd
+        code = Usd.TimeCode.Default() if default_time else Usd.TimeCode.EarliestTime()
+        return [code.GetValue()]
+    from pxr import Tf, UsdUtils
+    times: list[float] = []
+    for part in spec.split(","):
+        part = part.strip()
+        try:
+            times += [t.GetValue() for t in UsdUtils.TimeCodeRange.CreateFromFrameSpec(part)]
+        except Tf.ErrorException as e:
+            raise SettingsError(f"--frames {spec!r}: invalid frame spec {part!r}") from e
+    if not times:
+        raise SettingsError(f"--frames {spec!r}: no frames")
+    return times
+
+
+def output_path(pattern: str, time_code: float, has_frames: bool) -> str:
+    """usdrecord's placeholder rules: with frames, exactly one ``#…`` or ``#….#…``."""
+    if not has_frames:
+        return pattern  # usdrecord: without --frames the path is taken literally
+    matches = list(_PLACEHOLDER.finditer(pattern))
+    if len(matches) != 1:
+        raise OutputError(f"{pattern}: output path must contain exactly one frame placeholder "
+                          "('#', '####' or '###.##') when --frames is given")
+    m = matches[0]
+    ints, fracs = len(m.group(1)), len(m.group(2) or "")
+    if fracs:
+        text = f"{time_code:0{ints + fracs + 1}.{fracs}f}"
+    else:
+        text = f"{int(round(time_code)):0{ints}d}"
+    return pattern[: m.start()] + text + pattern[m.end():]
+
+
+def frame_is_done(path: str, width: int, height: int, aovs) -> bool:
+    from .io.exr import exr_is_complete, expected_channels
+    return exr_is_complete(path, width, height, expected_channels(aovs))
+
+
+def build_parser_options(argv: list[str]) -> RecordOptions:
+    from .cli.record import options_from_args, record_parser
+    return options_from_args(record_parser().parse_args(argv))
+
+
+def resolve_settings(options: RecordOptions, stage=None) -> RenderSettings:
+    """defaults → render settings prim → HDJADE_SET environment → --set flags."""
+    settings = RenderSettings(width=options.width, height=options.height,
+                              purposes=tuple(options.purposes), complexity=options.complexity,
+                              camera_light=not options.disable_camera_light)
+    if stage is not None and options.render_settings_prim:
+        from .usd.render_settings import read_render_settings
+        settings = settings.with_overrides(read_render_settings(stage, options.render_settings_prim))
+    settings = settings.with_overrides(env_overrides())
+    return settings.with_overrides(dict(options.settings)).validate()
+
+
+class Recorder:
+    """Warm renderer for one RecordOptions. Call ``close()`` (or use ``with``)."""
+
+    def __init__(self, options: RecordOptions):
+        from .render.renderer import Renderer
+        from .usd.scene_delegate import UsdSceneDelegate
+        from .usd.stage import open_stage
+        unknown = [a for a in options.aovs if a not in AOV_CHANNELS]
+        if unknown:
+            raise SettingsError(f"--aovs: unknown AOV {unknown[0]!r} "
+                                f"(known: {', '.join(AOV_CHANNELS)})")
+        self.options = options
+        self.stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
+        self.settings = resolve_settings(options, self.stage)
+        self.camera_name = options.camera or self._settings_camera()
+        self.delegate = UsdSceneDelegate(self.stage, self.settings, options.usd_path)
+        self.renderer = Renderer(self.settings)
+        self._camera = None
+
+    def _settings_camera(self) -> str | None:
+        if not self.options.render_settings_prim:
+            return None
+        from .usd.render_settings import render_settings_camera
+        return render_settings_camera(self.stage, self.options.render_settings_prim)
+
+    def times(self) -> list[float]:
+        return parse_frames(self.options.frames, self.options.default_time)
+
+    def camera_at(self, snapshot):
+        """The requested camera at this time (framing camera fixed at the first frame)."""
+        from .usd.scene_delegate import find_camera
+        if self._camera is None:
+            self._camera = find_camera(self.stage, self.camera_name, self.settings)
+        path = self._camera.prim_path
+        return snapshot.cameras.get(path, self._camera)
+
+    def image_size(self) -> tuple[int, int]:
+        from .render.camera_math import image_size
+        from .usd.scene_delegate import find_camera
+        if self._camera is None:
+            self._camera = find_camera(self.stage, self.camera_name, self.settings)
+        return image_size(self._camera, self.settings.width, self.settings.height)
+
+    def render(self, time_code: float):
+        """Render one time code to a Frame (no file written)."""
+        snapshot, dirty = self.delegate.sync(time_code)
+        return self.renderer.render(snapshot, self.camera_at(snapshot), dirty, self.options.aovs)
+
+    def render_frame(self, time_code: float) -> dict:
+        """Render and write one frame atomically; returns its stats (with ``path``)."""
+        from .io.exr import write_exr
+        has_frames = self.options.frames is not None
+        path = output_path(self.options.output_pattern, time_code, has_frames)
+        t0 = time.perf_counter()
+        frame = self.render(time_code)
+        write_exr(path, frame, self.settings.exr_type, self.settings.exr_compression)
+        stats = dict(frame.stats)
+        stats.update(path=os.fspath(path), time=None if time_code != time_code else time_code,
+                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
+        return stats
+
+    def close(self):
+        self.renderer.close()
+        self.delegate.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+__all__ = ["RecordOptions", "Recorder", "parse_frames", "output_path", "frame_is_done",
+           "build_parser_options", "resolve_settings", "HdJadeError", "CameraError"]

@@ -1,0 +1,130 @@
+"""Lights → shader uniforms and the shadow-atlas layout (GL-free, testable).
+
+Every shadowed light gets tiles in one R32F atlas: 1 orthographic tile for a distant
+light fitted to the casters' bounding sphere, 6 perspective 90° faces (GL cube-face
+order) for local lights (sphere/point, rect, disk, spots). Dome lights become a uniform
+ambient radiance. At most ``MAX_LIGHTS`` lights are shaded; extras are dropped with a
+warning (the brightest kept).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..shading.sh import face_view_matrix
+from ..snapshot import LightData, LightType
+from .camera_math import frustum_matrix, look_at, ortho_matrix
+
+log = logging.getLogger(__name__)
+
+MAX_LIGHTS = 8
+TILE_COLUMNS = 6
+GLSL_TYPE = {LightType.DISTANT: 0, LightType.CAMERA: 0, LightType.SPHERE: 1,
+             LightType.RECT: 2, LightType.DISK: 3}
+# Local-light shadow near plane as a fraction of the casters' radius.
+NEAR_FRACTION = 1e-3
+
+
+@dataclass
+class LightLayout:
+    lights: list[LightData]
+    ambient: np.ndarray
+    tiles: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (light, clip_from_world)
+    first_tile: list[int] = field(default_factory=list)
+    texel_world: list[float] = field(default_factory=list)
+    tile_size: int = 0
+
+    @property
+    def grid(self) -> tuple[int, int]:
+        n = len(self.tiles)
+        cols = min(max(n, 1), TILE_COLUMNS)
+        return cols, max(1, -(-n // cols))
+
+    def uniforms(self) -> dict[str, object]:
+        """Name → value (lists for arrays) for the ``lights.glsl`` uniform block."""
+        n = len(self.lights)
+        pad = MAX_LIGHTS - n
+        def vec3s(vals):
+            return [tuple(float(x) for x in v) for v in vals] + [(0.0, 0.0, 0.0)] * pad
+        axes, powers, cones = [], [], []
+        for light in self.lights:
+            axis = light.to_light if GLSL_TYPE[light.light_type] == 0 else -light.to_light
+            axes.append(axis)
+            powers.append(light.irradiance if GLSL_TYPE[light.light_type] == 0 else light.intensity)
+            outer = np.cos(np.radians(min(light.cone_angle, 180.0)))
+            inner = np.cos(np.radians(min(light.cone_angle, 180.0) * (1.0 - light.cone_softness)))
+            cones.append((outer, min(inner, 1.0) if inner > outer else outer + 1e-4,
+                          1.0 if light.is_spot else 0.0))
+        mats = [m for _, m in self.tiles] + [np.eye(4)] * (MAX_LIGHTS * 6 - len(self.tiles))
+        return {
+            "u_light_count": n,
+            "u_light_type": [GLSL_TYPE[l.light_type] for l in self.lights] + [0] * pad,
+            "u_light_pos": vec3s([l.position for l in self.lights]),
+            "u_light_axis": vec3s(axes),
+            "u_light_power": vec3s(powers),
+            "u_light_cone": vec3s(cones),
+            "u_light_weights": [(l.diffuse, l.specular) for l in self.lights] + [(0.0, 0.0)] * pad,
+            "u_light_shadow_tile": self.first_tile + [-1] * pad,
+            "u_light_texel_world": self.texel_world + [0.0] * pad,
+            "u_shadow_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes(),
+            "u_shadow_grid": self.grid,
+            "u_shadow_tile_size": self.tile_size,
+        }
+
+    def key(self) -> tuple:
+        """Changes whenever anything the shadow/accumulation passes depend on changes."""
+        return tuple((l.prim_path, l.light_type, l.world_from_light.tobytes(), l.irradiance,
+                      l.intensity, l.cone_angle, l.cone_softness, l.shadow) for l in self.lights)
+
+
+def layout_lights(lights, caster_bounds, shadow_map_size: int) -> LightLayout:
+    """Choose the shaded lights and place their shadow tiles around ``caster_bounds``."""
+    dome = [l for l in lights if l.light_type == LightType.DOME]
+    shaded = [l for l in lights if l.light_type != LightType.DOME]
+    if len(shaded) > MAX_LIGHTS:
+        shaded.sort(key=lambda l: -float(np.sum(l.irradiance) + np.sum(l.intensity)))
+        log.warning("%d lights: only the %d brightest are shaded", len(shaded), MAX_LIGHTS)
+        shaded = shaded[:MAX_LIGHTS]
+    ambient = np.sum([np.asarray(l.radiance) * l.diffuse for l in dome], axis=0) if dome \
+        else np.zeros(3)
+    layout = LightLayout(lights=shaded, ambient=ambient, tile_size=shadow_map_size)
+    lo, hi = caster_bounds
+    centre = (np.asarray(lo) + np.asarray(hi)) / 2.0
+    radius = max(float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) / 2.0, 1e-6)
+    for light in shaded:
+        if not light.shadow or light.light_type == LightType.CAMERA:
+            layout.first_tile.append(-1)
+            layout.texel_world.append(0.0)
+            continue
+        layout.first_tile.append(len(layout.tiles))
+        index = len(layout.first_tile) - 1
+        if light.light_type == LightType.DISTANT:
+            layout.tiles.append((index, _distant_clip(light, centre, radius)))
+            layout.texel_world.append(2.0 * radius / shadow_map_size)
+        else:
+            for face in range(6):
+                layout.tiles.append((index, _face_clip(light.position, face, centre, radius)))
+            layout.texel_world.append(2.0 / shadow_map_size)  # 90° face: 2·r per side
+    return layout
+
+
+def _distant_clip(light: LightData, centre, radius) -> np.ndarray:
+    axis = light.to_light
+    eye = centre + axis * (2.0 * radius)
+    view = np.linalg.inv(look_at(eye, centre, _any_up(axis)))
+    return ortho_matrix(-radius, radius, -radius, radius, radius * 0.5, radius * 3.5) @ view
+
+
+def _face_clip(position, face: int, centre, radius) -> np.ndarray:
+    far = float(np.linalg.norm(np.asarray(position) - centre)) + radius * 1.01
+    near = max(radius * NEAR_FRACTION, 1e-6)
+    translate = np.eye(4)
+    translate[:3, 3] = -np.asarray(position)
+    return frustum_matrix(-1, 1, -1, 1, near, far) @ face_view_matrix(face) @ translate
+
+
+def _any_up(axis) -> np.ndarray:
+    return np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([0.0, 1.0, 0.0])

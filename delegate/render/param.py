@@ -1,0 +1,76 @@
+"""Shared render state handed to every GPU prim and pass (never a module global)."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import moderngl
+
+from ..gl.shaders import ProgramCache
+from ..settings import RenderSettings
+
+
+@dataclass
+class FrameStats:
+    """Per-frame counters reported by ``--stats``."""
+
+    passes: Counter = field(default_factory=Counter)
+    gpu_ms: dict = field(default_factory=dict)
+    synced_prims: int = 0
+    uploads: int = 0
+    uploaded_bytes: int = 0
+
+    def as_dict(self) -> dict:
+        return {"passes": dict(self.passes), "gpu_ms": {k: round(v, 3) for k, v in self.gpu_ms.items()},
+                "synced_prims": self.synced_prims, "uploads": self.uploads,
+                "uploaded_bytes": self.uploaded_bytes}
+
+
+class RenderParam:
+    """The GL context, the program cache, the settings and this frame's stats.
+
+    Owned by the Renderer, which releases the programs in ``release()``."""
+
+    def __init__(self, ctx: moderngl.Context, settings: RenderSettings):
+        self.ctx = ctx
+        self.settings = settings
+        self.programs = ProgramCache(ctx)
+        self.stats = FrameStats()
+        self._queries: dict[str, moderngl.Query] = {}
+
+    def new_frame(self):
+        self.stats = FrameStats()
+
+    def upload(self, buffer_or_texture, data: bytes):
+        buffer_or_texture.write(data)
+        self.stats.uploads += 1
+        self.stats.uploaded_bytes += len(data)
+
+    def buffer(self, data: bytes) -> moderngl.Buffer:
+        self.stats.uploads += 1
+        self.stats.uploaded_bytes += len(data)
+        return self.ctx.buffer(data)
+
+    @contextmanager
+    def timed_pass(self, name: str):
+        """Counts the pass and measures its GPU time with a timer query (ms)."""
+        query = self._queries.get(name)
+        if query is None:
+            query = self._queries[name] = self.ctx.query(time=True)
+        start = time.perf_counter()
+        with query:
+            yield
+        self.ctx.finish()
+        wall_ms = (time.perf_counter() - start) * 1e3
+        self.stats.passes[name] += 1
+        gpu_ms = query.elapsed / 1e6
+        # llvmpipe sometimes answers a timer query with garbage (e.g. 2^32 ns): then the
+        # synchronised wall time of the pass is the honest figure
+        elapsed = gpu_ms if 0.0 < gpu_ms <= wall_ms * 1.5 + 0.5 else wall_ms
+        self.stats.gpu_ms[name] = self.stats.gpu_ms.get(name, 0.0) + elapsed
+
+    def release(self):
+        self.programs.release()

@@ -1,0 +1,144 @@
+"""UsdShade materials → :class:`MaterialData`.
+
+Binding: ``ComputeBoundMaterial`` (direct and collection bindings) for purpose ``full``
+(which falls back to all-purpose), then ``preview``. Surface resolution: the ``jade``
+render context (``outputs:jade:surface``) first, then the universal ``outputs:surface``.
+A JadeTranslucent node there gives ``translucent`` (coefficients per mm, ``mm_per_unit
+= metersPerUnit · 1000``, missing inputs from the Sdr definition); ``surface`` comes from a
+universal UsdPreviewSurface when there is one, else from the jade node's diffuseColor.
+Input values follow connections to constant values (interface inputs). Textures are not
+sampled yet: a texture on an input gives its authored ``inputs:fallback`` or, for
+diffuseColor, the mesh displayColor — with one warning per material.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pxr import Usd, UsdShade
+
+from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
+from .diagnostics import Diagnostics
+from .schema import JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, jade_defaults
+
+PREVIEW_SURFACE_ID = "UsdPreviewSurface"
+UV_TEXTURE_ID = "UsdUVTexture"
+PRIMVAR_READER_PREFIX = "UsdPrimvarReader"
+MM_PER_METER = 1000.0
+# UsdPreviewSurface input → (PreviewSurfaceData field, kind)
+PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),
+                  "emissiveColor": ("emissive_color", "color"),
+                  "specularColor": ("specular_color", "color"),
+                  "useSpecularWorkflow": ("use_specular_workflow", "bool"),
+                  "metallic": ("metallic", "float"), "roughness": ("roughness", "float"),
+                  "opacity": ("opacity", "float"), "ior": ("ior", "float")}
+
+
+def bound_material_path(prim) -> str | None:
+    """Path of the material bound to ``prim`` (purpose full, then preview), or None."""
+    api = UsdShade.MaterialBindingAPI(prim)
+    for purpose in (UsdShade.Tokens.full, UsdShade.Tokens.preview):
+        material, _ = api.ComputeBoundMaterial(purpose)
+        if material and material.GetPrim().IsValid():
+            return str(material.GetPath())
+    return None
+
+
+def material_might_vary(material_prim) -> bool:
+    """True when any attribute in the material's subtree has time samples."""
+    return any(attr.ValueMightBeTimeVarying()
+               for prim in Usd.PrimRange(material_prim) for attr in prim.GetAttributes())
+
+
+def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics) -> MaterialData:
+    material = UsdShade.Material(material_prim)
+    path = str(material_prim.GetPath())
+    jade, _, _ = material.ComputeSurfaceSource(JADE_RENDER_CONTEXT)
+    universal, _, _ = material.ComputeSurfaceSource(UsdShade.Tokens.universalRenderContext)
+    textured: list[str] = []
+    translucent = None
+    for shader in (jade, universal):
+        if _shader_id(shader) == JADE_TRANSLUCENT_ID:
+            translucent = _translucent(shader, time, meters_per_unit * MM_PER_METER, textured)
+            break
+    if _shader_id(universal) == PREVIEW_SURFACE_ID:
+        surface = _preview_surface(universal, time, textured)
+    elif translucent is not None:
+        surface = PreviewSurfaceData(diffuse_color=translucent.diffuse_color)
+    else:
+        surface = PreviewSurfaceData(diffuse_from_display_color=True)
+        if universal or jade:
+            diag.warn(f"<{path}>: surface shader {_shader_id(universal or jade)!r} is not "
+                      "supported; displayColor used")
+    if textured:
+        diag.warn(f"<{path}>: textures are not sampled yet; inputs {', '.join(textured)} "
+                  "use the texture fallback or displayColor")
+    return MaterialData(path, surface, translucent)
+
+
+def _shader_id(shader) -> str | None:
+    return shader.GetShaderId() if shader and shader.GetPrim().IsValid() else None
+
+
+def _input_value(shader, name, time):
+    """(constant value or None, connected source shader or None) of ``inputs:name``."""
+    inp = shader.GetInput(name)
+    if not inp:
+        return None, None
+    attrs = inp.GetValueProducingAttributes(False)
+    if not attrs:
+        return None, None
+    attr = attrs[0]
+    if UsdShade.Output.IsOutput(attr):
+        return None, UsdShade.Shader(attr.GetPrim())
+    return attr.Get(time), None
+
+
+def _texture_fallback(source, time):
+    """An authored UsdUVTexture ``inputs:fallback``, else None."""
+    if _shader_id(source) != UV_TEXTURE_ID:
+        return None
+    fallback = source.GetInput("fallback")
+    return fallback.Get(time) if fallback and fallback.GetAttr().HasAuthoredValue() else None
+
+
+def _preview_surface(shader, time, textured: list[str]) -> PreviewSurfaceData:
+    values = {}
+    for name, (field, kind) in PREVIEW_INPUTS.items():
+        value, source = _input_value(shader, name, time)
+        if source is not None:
+            if name == "diffuseColor" and (_shader_id(source) or "").startswith(
+                    PRIMVAR_READER_PREFIX):
+                values["diffuse_from_display_color"] = True
+                continue
+            textured.append(name)
+            value = _texture_fallback(source, time)
+            if value is None and name == "diffuseColor":
+                values["diffuse_from_display_color"] = True
+        if value is not None:
+            values[field] = _convert(value, kind)
+    return PreviewSurfaceData(**values)
+
+
+def _convert(value, kind):
+    if kind == "color":
+        return tuple(float(c) for c in list(value)[:3])
+    if kind == "bool":
+        return bool(value)
+    if hasattr(value, "__len__"):        # a float4 texture fallback on a float input
+        value = value[0]
+    return float(value)
+
+
+def _translucent(shader, time, mm_per_unit: float, textured: list[str]) -> TranslucentData:
+    defaults = jade_defaults()
+    values = {}
+    for name in defaults:
+        value, source = _input_value(shader, name, time)
+        if source is not None:
+            textured.append(name)
+            value = _texture_fallback(source, time)
+        values[name] = defaults[name] if value is None else value
+    color = lambda v: tuple(float(c) for c in np.asarray(v, np.float64).ravel()[:3])  # noqa: E731
+    return TranslucentData(sigma_s=color(values["sigmaS"]), sigma_a=color(values["sigmaA"]),
+                           ior=float(values["ior"]), diffuse_color=color(values["diffuseColor"]),
+                           mm_per_unit=float(mm_per_unit))

@@ -1,0 +1,159 @@
+"""``UsdGeom.Mesh`` → the object-space geometry fields of a :class:`MeshData`.
+
+Contract of :func:`read_mesh_geometry`: any face counts (concave n-gons ear-clipped),
+holes removed, ``orientation = leftHanded`` flipped to counter-clockwise front faces,
+normals from ``primvars:normals`` (preferred) or ``normals`` in any interpolation, else
+computed — smooth area-weighted per vertex unless ``subdivisionScheme`` is ``none``
+(then flat per face, as Storm does). Subdivision surfaces are drawn as their cage.
+``displayColor``/``displayOpacity``/``st`` in any interpolation, indexed or not. Drawn
+vertices are the points when all data is per vertex, the face corners otherwise.
+Bad data goes through :class:`Diagnostics` (strict → PrimDataError).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pxr import UsdGeom
+
+from ..geometry.normals import (corner_faces, degenerate_faces, newell_normals, normalize,
+                                smooth_vertex_normals)
+from ..geometry.triangulate import triangulate
+from .diagnostics import Diagnostics
+from .primvars import PER_CORNER, Primvar, VertexMap, check_count, expand, read_primvar
+
+FALLBACK_DISPLAY_COLOR = (0.5, 0.5, 0.5)   # UsdImaging's gprim fallback, linear RGB
+FALLBACK_DISPLAY_OPACITY = 1.0
+
+
+def read_mesh_geometry(prim, time, diag: Diagnostics) -> dict | None:
+    """Geometry fields (points, normals, indices, colors, opacity, face_ids, uvs,
+    double_sided) at ``time``, or None for an empty mesh. Raises SkipPrim/PrimDataError."""
+    mesh = UsdGeom.Mesh(prim)
+    path = str(prim.GetPath())
+    points = _array(mesh.GetPointsAttr().Get(time), np.float64).reshape(-1, 3)
+    counts = _array(mesh.GetFaceVertexCountsAttr().Get(time), np.int64)
+    indices = _array(mesh.GetFaceVertexIndicesAttr().Get(time), np.int64)
+    if len(points) == 0 or len(counts) == 0:
+        return None
+    _validate_topology(path, points, counts, indices, diag)
+    keep = _kept_faces(mesh, path, points, counts, indices, time, diag)
+    topo = _Topology(points, counts, indices, keep)
+    sign = -1.0 if mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded else 1.0
+    tris, tri_faces = triangulate(points, topo.counts, topo.indices)
+    if sign < 0:
+        tris = tris[:, [0, 2, 1]]
+    sizes = (len(points), len(counts), len(indices))
+    normals = _authored_normals(mesh, time, sizes, path, diag)
+    pvs = {name: _optional(prim, name, time, sizes, path, diag, dtype)
+           for name, dtype in (("displayColor", np.float32), ("displayOpacity", np.float32),
+                               ("st", np.float32))}
+    flat = normals is None and mesh.GetSubdivisionSchemeAttr().Get(time) == UsdGeom.Tokens.none
+    corner_mode = flat or any(pv is not None and pv.interpolation in PER_CORNER
+                              for pv in (normals, *pvs.values()))
+    vmap, tris = topo.vertex_map(tris, corner_mode)
+    return {
+        "points": points[vmap.point_of],
+        "normals": _drawn_normals(normals, vmap, topo, sign, flat),
+        "indices": tris,
+        "colors": _color(pvs["displayColor"], vmap),
+        "opacity": _opacity(pvs["displayOpacity"], vmap),
+        "face_ids": topo.kept[tri_faces],
+        "uvs": None if pvs["st"] is None else expand(pvs["st"], vmap).reshape(-1, 2),
+        "double_sided": bool(mesh.GetDoubleSidedAttr().Get(time)),
+    }
+
+
+class _Topology:
+    """The faces that survive validation, with maps back to authored faces/corners."""
+
+    def __init__(self, points, counts, indices, keep):
+        self.kept = np.flatnonzero(keep)                          # authored face ids
+        self.kept_corners = np.flatnonzero(keep[corner_faces(counts)])
+        self.counts = counts[keep]
+        self.indices = indices[self.kept_corners]
+        self.newell = newell_normals(points, self.counts, self.indices)
+        self.n_points = len(points)
+
+    def vertex_map(self, tris, corner_mode: bool):
+        if corner_mode:
+            local_face = corner_faces(self.counts)
+            return VertexMap(self.indices, self.kept_corners, self.kept[local_face]), tris
+        vmap = VertexMap(np.arange(self.n_points), None, None)
+        return vmap, self.indices[tris]
+
+
+def _array(value, dtype) -> np.ndarray:
+    return np.zeros(0, dtype) if value is None else np.asarray(value, dtype=dtype)
+
+
+def _validate_topology(path, points, counts, indices, diag):
+    nan = int(np.isnan(points).sum())
+    inf = int(np.isinf(points).sum())
+    if nan or inf:
+        parts = [f"{nan} NaN values"] * bool(nan) + [f"{inf} Inf values"] * bool(inf)
+        diag.problem(path, "points", ", ".join(parts))
+    if (counts < 0).any():
+        diag.problem(path, "faceVertexCounts", f"{int((counts < 0).sum())} negative counts")
+    if counts.sum() != len(indices):
+        diag.problem(path, "faceVertexCounts", f"counts sum to {int(counts.sum())} but "
+                     f"faceVertexIndices has {len(indices)} entries")
+    bad = (indices < 0) | (indices >= len(points))
+    if bad.any():
+        diag.problem(path, "faceVertexIndices", f"{int(bad.sum())} indices out of range "
+                     f"[0, {len(points)})")
+
+
+def _kept_faces(mesh, path, points, counts, indices, time, diag) -> np.ndarray:
+    keep = np.ones(len(counts), bool)
+    holes = _array(mesh.GetHoleIndicesAttr().Get(time), np.int64)
+    keep[holes[(holes >= 0) & (holes < len(counts))]] = False
+    degenerate = degenerate_faces(points, counts, indices) & keep
+    if degenerate.all():
+        diag.problem(path, "faceVertexIndices", "every face is degenerate")
+    if degenerate.any():
+        diag.problem(path, "faceVertexIndices",
+                     f"{int(degenerate.sum())} degenerate faces (zero area or < 3 vertices)",
+                     recoverable=True, consequence="those faces dropped")
+    return keep & ~degenerate
+
+
+def _authored_normals(mesh, time, sizes, path, diag) -> Primvar | None:
+    pv = read_primvar(mesh.GetPrim(), "normals", time)
+    if pv is None:
+        attr = mesh.GetNormalsAttr()
+        value = attr.Get(time) if attr.HasAuthoredValue() else None
+        if value is None or len(value) == 0:
+            return None
+        pv = Primvar("normals", np.asarray(value, np.float32), mesh.GetNormalsInterpolation())
+    pv = Primvar(pv.name, pv.values.reshape(-1, 3), pv.interpolation)
+    check_count(pv, sizes, path, diag, fatal=True)
+    return pv
+
+
+def _optional(prim, name, time, sizes, path, diag, dtype) -> Primvar | None:
+    pv = read_primvar(prim, name, time, dtype)
+    if pv is None or not check_count(pv, sizes, path, diag, fatal=False):
+        return None
+    return pv
+
+
+def _drawn_normals(normals, vmap, topo, sign, flat) -> np.ndarray:
+    if normals is not None:
+        return normalize(expand(normals, vmap))
+    if flat:
+        return normalize(sign * topo.newell)[corner_faces(topo.counts)]
+    smooth = smooth_vertex_normals(np.zeros((topo.n_points, 3)), topo.counts, topo.indices,
+                                   sign * topo.newell)
+    return smooth[vmap.point_of]
+
+
+def _color(pv, vmap) -> np.ndarray:
+    if pv is None:
+        return np.broadcast_to(np.asarray(FALLBACK_DISPLAY_COLOR, np.float32), (vmap.size, 3))
+    return expand(Primvar(pv.name, pv.values.reshape(-1, 3), pv.interpolation), vmap)
+
+
+def _opacity(pv, vmap) -> np.ndarray:
+    if pv is None:
+        return np.full(vmap.size, FALLBACK_DISPLAY_OPACITY, np.float32)
+    return expand(Primvar(pv.name, pv.values.reshape(-1), pv.interpolation), vmap)

@@ -1,0 +1,48 @@
+"""The JadeTranslucent shader node (DESIGN §3): Sdr registration and its defaults.
+
+:func:`register_jade_translucent` runs when :mod:`delegate.usd` is imported. The
+definition lives in ``schema/jade_translucent.usda``; its ``info:glsl:sourceAsset`` is a
+path relative to that file (``glsl/include/jade_translucent.glsl`` of the package), which
+Sdr resolves at registration. The input names are product API and fixed.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from pxr import Sdr, Usd, UsdShade
+
+log = logging.getLogger("hdjade.usd")
+
+JADE_TRANSLUCENT_ID = "JadeTranslucent"
+JADE_RENDER_CONTEXT = "jade"
+DEFINITION_FILE = Path(__file__).resolve().parent / "schema" / "jade_translucent.usda"
+INPUT_NAMES = ("sigmaS", "sigmaA", "ior", "diffuseColor")
+
+
+def register_jade_translucent() -> bool:
+    """Add the node to the Sdr registry (idempotent). Returns True when registered."""
+    registry = Sdr.Registry()
+    if JADE_TRANSLUCENT_ID in registry.GetShaderNodeIdentifiers():
+        return True
+    stage = Usd.Stage.Open(str(DEFINITION_FILE))
+    shader = UsdShade.Shader(stage.GetPrimAtPath(f"/{JADE_TRANSLUCENT_ID}"))
+    for result in UsdShade.ShaderDefUtils.GetDiscoveryResults(shader, str(DEFINITION_FILE)):
+        registry.AddDiscoveryResult(result)
+    ok = registry.GetShaderNodeByIdentifier(JADE_TRANSLUCENT_ID) is not None
+    if not ok:
+        log.error("could not register %s from %s", JADE_TRANSLUCENT_ID, DEFINITION_FILE)
+    return ok
+
+
+def jade_node():
+    """The registered Sdr node (registers it first if needed)."""
+    register_jade_translucent()
+    return Sdr.Registry().GetShaderNodeByIdentifier(JADE_TRANSLUCENT_ID)
+
+
+def jade_defaults() -> dict:
+    """Input name → default value, read from the Sdr definition (not duplicated here)."""
+    node = jade_node()
+    return {name: node.GetShaderInput(name).GetDefaultValue() for name in INPUT_NAMES}

@@ -1,0 +1,24 @@
+#version 430
+// Forward pass: camera view, one draw per mesh, instanced over its instance transforms.
+#include "include/common.glsl"
+
+layout(location = 0) in vec3 in_position;
+layout(location = 1) in vec3 in_normal;
+layout(location = 2) in vec4 in_color;      // displayColor.rgb, displayOpacity
+
+layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[]; };
+
+uniform mat4 u_clip_from_world;
+
+out vec3 v_world;
+out vec3 v_normal;
+out vec4 v_color;
+
+void main() {
+    InstanceXform inst = instances[gl_InstanceID];
+    vec4 world = inst.world_from_object * vec4(in_position, 1.0);
+    v_world = world.xyz;
+    v_normal = mat3(inst.normal_from_object) * in_normal;
+    v_color = in_color;
+    gl_Position = u_clip_from_world * world;
+}

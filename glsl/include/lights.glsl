@@ -1,0 +1,116 @@
+// Light evaluation and shadow-map lookups shared by the accumulate and forward passes.
+//
+// Units: distant lights carry irradiance (W/m² on a surface facing the light);
+// local lights (sphere/point, rect, disk) carry radiant intensity (W/sr) and fall off
+// as 1/r². Shadow maps store a *metric* in world units: the distance along the light
+// direction for distant lights (orthographic), the radial distance from the light for
+// local lights (6 perspective faces). The thickness d = metric(x) − stored metric is
+// the distance travelled inside matter from the light's entry point x_in to x.
+#ifndef HDJADE_LIGHTS_GLSL
+#define HDJADE_LIGHTS_GLSL
+#include "include/common.glsl"
+
+#ifndef MAX_LIGHTS
+#define MAX_LIGHTS 8
+#endif
+#define MAX_SHADOW_TILES (MAX_LIGHTS * 6)
+
+#define LIGHT_DISTANT 0
+#define LIGHT_SPHERE 1
+#define LIGHT_RECT 2
+#define LIGHT_DISK 3
+
+// A grazing-angle cap on the slope-scaled shadow bias (tan of ~84°).
+const float MAX_BIAS_SLOPE = 10.0;
+// The metric cleared into shadow-map texels that see no caster (world units).
+const float SHADOW_FAR_METRIC = 1.0e30;
+
+uniform int u_light_count;
+uniform int u_light_type[MAX_LIGHTS];
+uniform vec3 u_light_pos[MAX_LIGHTS];        // world position (local lights)
+uniform vec3 u_light_axis[MAX_LIGHTS];       // distant: unit to-light; local: emission axis
+uniform vec3 u_light_power[MAX_LIGHTS];      // distant: irradiance; local: intensity
+uniform vec3 u_light_cone[MAX_LIGHTS];       // cos(outer), cos(inner), 1 = spot shaping on
+uniform vec2 u_light_weights[MAX_LIGHTS];    // inputs:diffuse, inputs:specular
+uniform int u_light_shadow_tile[MAX_LIGHTS]; // first shadow tile, -1 = unshadowed
+uniform float u_light_texel_world[MAX_LIGHTS]; // shadow texel size: world units (distant),
+                                               // world units per unit distance (local)
+uniform mat4 u_shadow_clip_from_world[MAX_SHADOW_TILES];
+uniform ivec2 u_shadow_grid;                  // tiles per row, rows
+uniform int u_shadow_tile_size;               // texels per tile side
+uniform sampler2D u_shadow_atlas;             // R32F metric
+uniform float u_shadow_bias_texels;
+uniform int u_shadow_pcf;                     // kernel radius in texels
+
+struct LightSample {
+    vec3 to_light;     // unit vector from the shaded point towards the light
+    vec3 irradiance;   // at normal incidence (before the cosine), W/m²
+};
+
+LightSample light_sample(int i, vec3 x) {
+    LightSample s;
+    if (u_light_type[i] == LIGHT_DISTANT) {
+        s.to_light = u_light_axis[i];
+        s.irradiance = u_light_power[i];
+        return s;
+    }
+    vec3 v = u_light_pos[i] - x;
+    float r2 = max(dot(v, v), 1e-20);
+    s.to_light = v * inversesqrt(r2);
+    float emit = 1.0;
+    float cos_emit = dot(-s.to_light, u_light_axis[i]);
+    if (u_light_type[i] == LIGHT_RECT || u_light_type[i] == LIGHT_DISK)
+        emit = max(cos_emit, 0.0);                     // Lambertian emitter along its -Z
+    if (u_light_cone[i].z > 0.5)
+        emit *= smoothstep(u_light_cone[i].x, u_light_cone[i].y, cos_emit);
+    s.irradiance = u_light_power[i] * emit / r2;
+    return s;
+}
+
+int shadow_face(vec3 v) {  // GL cube-face order +X −X +Y −Y +Z −Z by major axis
+    vec3 a = abs(v);
+    if (a.x >= a.y && a.x >= a.z) return v.x > 0.0 ? 0 : 1;
+    if (a.y >= a.z) return v.y > 0.0 ? 2 : 3;
+    return v.z > 0.0 ? 4 : 5;
+}
+
+float shadow_metric(int i, vec3 x) {
+    if (u_light_type[i] == LIGHT_DISTANT) return dot(x, -u_light_axis[i]);
+    return length(x - u_light_pos[i]);
+}
+
+// (visibility in [0,1], thickness d in world units) of point x with normal n for light i.
+vec2 shadow_lookup(int i, vec3 x, vec3 n, vec3 to_light) {
+    int first = u_light_shadow_tile[i];
+    if (first < 0) return vec2(1.0, 0.0);
+    int tile = first;
+    float texel = u_light_texel_world[i];
+    if (u_light_type[i] != LIGHT_DISTANT) {
+        tile += shadow_face(x - u_light_pos[i]);
+        texel *= length(x - u_light_pos[i]);
+    }
+    vec4 clip = u_shadow_clip_from_world[tile] * vec4(x, 1.0);
+    vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
+    ivec2 origin = ivec2(tile % u_shadow_grid.x, tile / u_shadow_grid.x) * u_shadow_tile_size;
+    ivec2 centre = ivec2(floor(uv * float(u_shadow_tile_size)));
+    float metric = shadow_metric(i, x);
+    float cos_t = clamp(abs(dot(n, to_light)), 1e-3, 1.0);
+    float slope = min(sqrt(1.0 - cos_t * cos_t) / cos_t, MAX_BIAS_SLOPE);
+    // constant + slope-scaled bias; PCF taps k texels away see the slope k times more
+    float bias = texel * (u_shadow_bias_texels * (1.0 + slope) + float(u_shadow_pcf) * slope);
+    float lit = 0.0;
+    float taps = 0.0;
+    float stored_centre = SHADOW_FAR_METRIC;
+    for (int dy = -u_shadow_pcf; dy <= u_shadow_pcf; ++dy)
+        for (int dx = -u_shadow_pcf; dx <= u_shadow_pcf; ++dx) {
+            ivec2 p = clamp(centre + ivec2(dx, dy), ivec2(0), ivec2(u_shadow_tile_size - 1));
+            float stored = texelFetch(u_shadow_atlas, origin + p, 0).r;
+            if (dx == 0 && dy == 0) stored_centre = stored;
+            lit += (metric - stored <= bias) ? 1.0 : 0.0;
+            taps += 1.0;
+        }
+    float d = stored_centre >= SHADOW_FAR_METRIC ? 0.0 : max(metric - stored_centre, 0.0);
+    return vec2(lit / taps, d);
+}
+
+#endif

@@ -1,0 +1,174 @@
+"""Job, chunk, frame, worker and event tables (SQLAlchemy), the service's source of truth.
+
+SQLite runs in WAL mode with ``BEGIN IMMEDIATE`` transactions so that several worker
+processes serialise their writes instead of failing a read→write lock upgrade; PostgreSQL
+is used as is (READ COMMITTED) and transitions that look at siblings lock the job row first
+(``Database.lock_job``), always in the order job → chunk → frames.
+
+Times are UNIX seconds (float) from the writer's clock: hosts need NTP, as every render
+farm does. Huey's result store is never consulted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from pathlib import Path
+
+from sqlalchemy import (Boolean, Float, ForeignKey, Integer, String, Text, create_engine,
+                        event, select)
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
+
+# Job states (the CLI and API vocabulary) and chunk / frame states.
+JOB_STATES = ("queued", "running", "paused", "done", "failed", "canceled")
+CHUNK_STATES = ("queued", "leased", "paused", "done", "failed", "canceled")
+FRAME_STATES = ("queued", "rendering", "done", "failed", "canceled")
+FINAL_JOB_STATES = ("done", "failed", "canceled")
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+class Job(Base):
+    __tablename__ = "jobs"
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    state: Mapped[str] = mapped_column(String(16), index=True)
+    priority: Mapped[int] = mapped_column(Integer, default=0)
+    usd_path: Mapped[str] = mapped_column(Text)
+    output_pattern: Mapped[str] = mapped_column(Text)
+    frame_spec: Mapped[str | None] = mapped_column(Text, nullable=True)
+    options_json: Mapped[str] = mapped_column(Text)      # RecordOptions as JSON
+    chunk_size: Mapped[int] = mapped_column(Integer)
+    frame_count: Mapped[int] = mapped_column(Integer)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    created_at: Mapped[float] = mapped_column(Float)
+    started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+
+
+class Chunk(Base):
+    __tablename__ = "chunks"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+    index: Mapped[int] = mapped_column(Integer)
+    state: Mapped[str] = mapped_column(String(16), index=True)
+    priority: Mapped[int] = mapped_column(Integer, default=0)
+    ticket: Mapped[int] = mapped_column(Integer, default=0)   # bumped at each enqueue
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    lease_token: Mapped[str | None] = mapped_column(String(40), nullable=True)
+    lease_expires: Mapped[float | None] = mapped_column(Float, nullable=True)
+    worker_id: Mapped[str | None] = mapped_column(String(120), nullable=True)
+    queued_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
+
+
+class Frame(Base):
+    __tablename__ = "frames"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+    chunk_id: Mapped[int] = mapped_column(ForeignKey("chunks.id", ondelete="CASCADE"),
+                                          index=True)
+    index: Mapped[int] = mapped_column(Integer)          # position in the job's frame list
+    time_code: Mapped[float] = mapped_column(Float)
+    path: Mapped[str] = mapped_column(Text)
+    state: Mapped[str] = mapped_column(String(16))
+    attempts: Mapped[int] = mapped_column(Integer, default=0)  # renders started
+    skipped: Mapped[bool] = mapped_column(Boolean, default=False)  # valid file found on resume
+    wall_ms: Mapped[float | None] = mapped_column(Float, nullable=True)
+    worker_id: Mapped[str | None] = mapped_column(String(120), nullable=True)
+    started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+
+
+class Worker(Base):
+    __tablename__ = "workers"
+    id: Mapped[str] = mapped_column(String(120), primary_key=True)
+    host: Mapped[str] = mapped_column(String(200))
+    pid: Mapped[int] = mapped_column(Integer)
+    render_pid: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    state: Mapped[str] = mapped_column(String(16))       # idle | busy | offline
+    chunk_id: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    frames_rendered: Mapped[int] = mapped_column(Integer, default=0)
+    started_at: Mapped[float] = mapped_column(Float)
+    last_seen: Mapped[float] = mapped_column(Float)
+
+
+class Event(Base):
+    """Append-only log: the monitor's log tail and the SSE stream read it."""
+
+    __tablename__ = "events"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    ts: Mapped[float] = mapped_column(Float)
+    job_id: Mapped[str | None] = mapped_column(String(32), nullable=True, index=True)
+    kind: Mapped[str] = mapped_column(String(32))        # submitted, claimed, frame, error…
+    level: Mapped[str] = mapped_column(String(8), default="info")
+    source: Mapped[str] = mapped_column(String(120), default="")
+    message: Mapped[str] = mapped_column(Text)
+
+
+class Database:
+    """Engine + session factory for one URL. Thread-safe; one per process (never shared
+    across a fork). Callers use ``with db.session() as s:`` — one transaction, committed
+    on exit, rolled back on error."""
+
+    def __init__(self, url: str):
+        self.url = url
+        parsed = make_url(url)
+        self.is_sqlite = parsed.get_backend_name() == "sqlite"
+        if self.is_sqlite:
+            if parsed.database:
+                Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
+            self.engine = create_engine(url, connect_args={"check_same_thread": False,
+                                                           "timeout": 30})
+            _configure_sqlite(self.engine)
+        else:
+            if parsed.drivername == "postgresql":
+                url = str(parsed.set(drivername="postgresql+psycopg"))
+            self.engine = create_engine(url, pool_pre_ping=True, pool_size=5)
+        self._sessions = sessionmaker(self.engine, expire_on_commit=False)
+
+    def create_all(self) -> "Database":
+        Base.metadata.create_all(self.engine)
+        return self
+
+    @contextlib.contextmanager
+    def session(self):
+        with self._sessions.begin() as s:
+            yield s
+
+    def lock_job(self, s: Session, job_id: str) -> Job | None:
+        """Load the job row and hold its lock until the transaction ends (PostgreSQL
+        ``FOR UPDATE``; SQLite already holds the database write lock)."""
+        q = select(Job).where(Job.id == job_id)
+        if not self.is_sqlite:
+            q = q.with_for_update()
+        return s.scalars(q).first()
+
+    def log(self, s: Session, kind: str, message: str, job_id: str | None = None,
+            level: str = "info", source: str = "") -> None:
+        s.add(Event(ts=time.time(), job_id=job_id, kind=kind, level=level, source=source,
+                    message=message[:4000]))
+
+    def dispose(self) -> None:
+        self.engine.dispose()
+
+
+def _configure_sqlite(engine) -> None:
+    @event.listens_for(engine, "connect")
+    def _connect(dbapi_conn, _record):
+        dbapi_conn.isolation_level = None  # let "begin" below issue BEGIN IMMEDIATE
+        cur = dbapi_conn.cursor()
+        cur.execute("PRAGMA journal_mode=WAL")
+        cur.execute("PRAGMA synchronous=NORMAL")
+        cur.execute("PRAGMA foreign_keys=ON")
+        cur.execute("PRAGMA busy_timeout=30000")
+        cur.close()
+
+    @event.listens_for(engine, "begin")
+    def _begin(conn):
+        conn.exec_driver_sql("BEGIN IMMEDIATE")

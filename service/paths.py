@@ -1,0 +1,44 @@
+"""Confine job paths to the configured input and output roots.
+
+A relative path is taken relative to the first root; every path is resolved with
+``os.path.realpath`` (so ``..`` and symlinks cannot escape) before the containment test.
+"""
+
+from __future__ import annotations
+
+import os
+
+from .errors import JobSpecError, PathNotAllowed
+
+
+def confine(kind: str, path: str, roots: tuple[str, ...]) -> str:
+    """Absolute real path of ``path`` if it lies inside one of ``roots``; else PathNotAllowed
+    naming the path as given."""
+    if not isinstance(path, str) or not path or "\x00" in path:
+        raise JobSpecError(f"{kind} path {path!r} is empty or invalid")
+    base = roots[0] if roots else os.getcwd()
+    candidate = path if os.path.isabs(path) else os.path.join(base, path)
+    real = os.path.realpath(os.path.expanduser(candidate))
+    for root in roots:
+        if real == root or real.startswith(root.rstrip(os.sep) + os.sep):
+            return real
+    raise PathNotAllowed(kind, path, roots)
+
+
+def confine_input(path: str, roots: tuple[str, ...]) -> str:
+    real = confine("input", path, roots)
+    if not os.path.isfile(real):
+        raise JobSpecError(f"input path {path!r}: no such file")
+    return real
+
+
+def confine_output_pattern(pattern: str, roots: tuple[str, ...]) -> str:
+    """Resolve the folder of an output pattern (placeholders live in the file name)."""
+    folder, name = os.path.split(pattern)
+    if not name:
+        raise JobSpecError(f"output pattern {pattern!r} has no file name")
+    real_folder = confine("output", folder or ".", roots)
+    if "#" in real_folder:
+        raise JobSpecError(f"output pattern {pattern!r}: frame placeholders belong in the file "
+                           f"name, not the folder")
+    return os.path.join(real_folder, name)

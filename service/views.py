@@ -1,0 +1,123 @@
+"""Read-only queries that turn table rows into the plain dicts the API and CLI show.
+
+Progress is derived from frame rows (never stored twice), so two workers finishing frames
+at once cannot make a counter drift.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+from sqlalchemy import func, select
+
+from .db import Chunk, Database, Event, Frame, Job, Worker
+from .errors import JobNotFound
+
+
+def list_jobs(db: Database, state: str | None = None, limit: int = 200) -> list[dict]:
+    with db.session() as s:
+        q = select(Job).order_by(Job.created_at.desc()).limit(limit)
+        if state:
+            q = q.where(Job.state == state)
+        jobs = s.scalars(q).all()
+        counts = _frame_counts(s, [j.id for j in jobs])
+        return [_summary(j, counts.get(j.id, {})) for j in jobs]
+
+
+def get_job(db: Database, job_id: str, with_frames: bool = True) -> dict:
+    with db.session() as s:
+        job = s.get(Job, job_id)
+        if job is None:
+            raise JobNotFound(job_id)
+        out = _summary(job, _frame_counts(s, [job_id]).get(job_id, {}))
+        out["options"] = json.loads(job.options_json)
+        out["chunks"] = _chunk_counts(s, job_id)
+        if with_frames:
+            out["frames"] = _frames(s, job_id)
+        return out
+
+
+def get_frames(db: Database, job_id: str) -> list[dict]:
+    with db.session() as s:
+        if s.get(Job, job_id) is None:
+            raise JobNotFound(job_id)
+        return _frames(s, job_id)
+
+
+def get_frame(db: Database, job_id: str, index: int) -> dict | None:
+    with db.session() as s:
+        f = s.scalars(select(Frame).where(Frame.job_id == job_id, Frame.index == index)).first()
+        return _frame(f) if f is not None else None
+
+
+def list_workers(db: Database, stale_after_s: float = 30.0) -> list[dict]:
+    now = time.time()
+    with db.session() as s:
+        rows = s.scalars(select(Worker).order_by(Worker.started_at)).all()
+        out = []
+        for w in rows:
+            state = w.state if now - w.last_seen <= stale_after_s else "offline"
+            out.append({"id": w.id, "host": w.host, "pid": w.pid, "render_pid": w.render_pid,
+                        "state": state, "chunk_id": w.chunk_id,
+                        "frames_rendered": w.frames_rendered, "last_seen": w.last_seen,
+                        "started_at": w.started_at})
+        return out
+
+
+def events(db: Database, job_id: str | None = None, after_id: int = 0,
+           tail: int | None = None) -> list[dict]:
+    """Events newer than ``after_id`` (oldest first); ``tail`` keeps only the last N."""
+    with db.session() as s:
+        q = select(Event).where(Event.id > after_id)
+        if job_id:
+            q = q.where(Event.job_id == job_id)
+        if tail:
+            rows = list(reversed(s.scalars(q.order_by(Event.id.desc()).limit(tail)).all()))
+        else:
+            rows = s.scalars(q.order_by(Event.id).limit(1000)).all()
+        return [{"id": e.id, "ts": e.ts, "job_id": e.job_id, "kind": e.kind, "level": e.level,
+                 "source": e.source, "message": e.message} for e in rows]
+
+
+def _frame_counts(s, job_ids: list[str]) -> dict[str, dict[str, int]]:
+    if not job_ids:
+        return {}
+    rows = s.execute(select(Frame.job_id, Frame.state, func.count())
+                     .where(Frame.job_id.in_(job_ids))
+                     .group_by(Frame.job_id, Frame.state)).all()
+    out: dict[str, dict[str, int]] = {}
+    for job_id, state, n in rows:
+        out.setdefault(job_id, {})[state] = n
+    return out
+
+
+def _chunk_counts(s, job_id: str) -> dict[str, int]:
+    rows = s.execute(select(Chunk.state, func.count()).where(Chunk.job_id == job_id)
+                     .group_by(Chunk.state)).all()
+    return {state: n for state, n in rows}
+
+
+def _summary(job: Job, counts: dict[str, int]) -> dict:
+    done = counts.get("done", 0)
+    total = job.frame_count or 1
+    return {"id": job.id, "name": job.name, "state": job.state, "priority": job.priority,
+            "usd_path": job.usd_path, "output_pattern": job.output_pattern,
+            "frame_spec": job.frame_spec, "chunk_size": job.chunk_size,
+            "frames_total": job.frame_count, "frames_done": done,
+            "frames_rendering": counts.get("rendering", 0),
+            "frames_failed": counts.get("failed", 0),
+            "progress": round(100.0 * done / total, 1), "error": job.error,
+            "created_at": job.created_at, "started_at": job.started_at,
+            "finished_at": job.finished_at}
+
+
+def _frames(s, job_id: str) -> list[dict]:
+    rows = s.scalars(select(Frame).where(Frame.job_id == job_id).order_by(Frame.index)).all()
+    return [_frame(f) for f in rows]
+
+
+def _frame(f: Frame) -> dict:
+    return {"index": f.index, "time_code": f.time_code, "path": f.path, "state": f.state,
+            "attempts": f.attempts, "skipped": f.skipped, "wall_ms": f.wall_ms,
+            "worker": f.worker_id, "started_at": f.started_at, "finished_at": f.finished_at}

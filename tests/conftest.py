@@ -1,0 +1,59 @@
+"""Shared fixtures: one EGL context per test session, checked for GL errors after each
+test that used it; helpers to require ../shared data (skip locally, fail in CI)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+
+
+def require(condition: bool, reason: str):
+    """Skip on a user's machine, fail in CI (CI=true) when a prerequisite is absent."""
+    if condition:
+        return
+    if IN_CI:
+        pytest.fail(f"required in CI: {reason}")
+    pytest.skip(reason)
+
+
+def shared_asset(relative: str) -> Path:
+    path = SHARED / "assets" / relative
+    require(path.exists(), f"../shared/assets/{relative} not present")
+    return path
+
+
+@pytest.fixture(scope="session")
+def gl_context():
+    from delegate.gl.context import create_context
+    ctx = create_context()
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture
+def ctx(gl_context):
+    gl_context.error  # reset the error flag
+    yield gl_context
+    assert gl_context.error == "GL_NO_ERROR"
+
+
+@pytest.fixture
+def renderer_factory(ctx):
+    """Renderers sharing the session context; closed after the test."""
+    from delegate.render.renderer import Renderer
+    from delegate.settings import RenderSettings
+    made = []
+
+    def make(**settings):
+        r = Renderer(RenderSettings(**settings), ctx=ctx)
+        made.append(r)
+        return r
+    yield make
+    for r in made:
+        r.close()

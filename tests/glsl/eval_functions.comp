@@ -1,0 +1,59 @@
+#version 430
+// Test harness: evaluates one include function per item of an input SSBO and writes its
+// result to an output SSBO, so tests can compare it with the numpy twin.
+// FUNC selects the function (values below); each item has IN_VEC4S input vec4s and
+// OUT_VEC4S output vec4s (set by the test). Modes travel as floats and are rounded.
+#include "include/cube_faces.glsl"
+#include "include/sh.glsl"
+#include "include/optics.glsl"
+#include "include/attenuation.glsl"
+
+#define FUNC_CUBE_FACE_DIRECTION 0   // in (face, s, t, -)             out (dir, 0)
+#define FUNC_SH_BASIS 1              // in (dir, -)                    out 3 × 3 basis values
+#define FUNC_SH_IRRADIANCE 2         // in (n, -), coeff SSBO          out (E, 0)
+#define FUNC_TEXEL_SOLID_ANGLE 3     // in (u, v, h, -)                out (Δω, 0, 0, 0)
+#define FUNC_REFRACT_LIGHT 4         // in (L, ior), (n, mode)         out (R, 0)
+#define FUNC_FRESNEL 5               // in (cos_i, eta, -, -)          out (F, schlick, 0, 0)
+#define FUNC_ATTENUATION 6           // in (d, mode), σ_s, σ_a         out (value, 0)
+
+layout(local_size_x = 64) in;
+layout(std430, binding = 0) readonly buffer Inputs { vec4 inputs[]; };
+layout(std430, binding = 1) writeonly buffer Outputs { vec4 outputs[]; };
+layout(std430, binding = 2) readonly buffer Coefficients { vec4 coefficients[]; };
+uniform int u_count;
+
+void main()
+{
+    int item = int(gl_GlobalInvocationID.x);
+    if (item >= u_count)
+        return;
+    int i = item * IN_VEC4S;
+    int o = item * OUT_VEC4S;
+#if FUNC == FUNC_CUBE_FACE_DIRECTION
+    vec4 a = inputs[i];
+    outputs[o] = vec4(cube_face_direction(int(round(a.x)), a.yz), 0.0);
+#elif FUNC == FUNC_SH_BASIS
+    float basis[SH_COEFFICIENT_COUNT];
+    sh_basis(inputs[i].xyz, basis);
+    for (int k = 0; k < 3; ++k)
+        outputs[o + k] = vec4(basis[3 * k], basis[3 * k + 1], basis[3 * k + 2], 0.0);
+#elif FUNC == FUNC_SH_IRRADIANCE
+    vec3 L[SH_COEFFICIENT_COUNT];
+    for (int k = 0; k < SH_COEFFICIENT_COUNT; ++k)
+        L[k] = coefficients[k].xyz;
+    outputs[o] = vec4(sh_irradiance(L, inputs[i].xyz), 0.0);
+#elif FUNC == FUNC_TEXEL_SOLID_ANGLE
+    vec4 a = inputs[i];
+    outputs[o] = vec4(texel_solid_angle(a.xy, a.z), 0.0, 0.0, 0.0);
+#elif FUNC == FUNC_REFRACT_LIGHT
+    vec4 a = inputs[i], b = inputs[i + 1];
+    outputs[o] = vec4(refract_light(a.xyz, b.xyz, a.w, int(round(b.w))), 0.0);
+#elif FUNC == FUNC_FRESNEL
+    vec4 a = inputs[i];
+    outputs[o] = vec4(fresnel_dielectric(a.x, a.y), schlick(a.x, a.y), 0.0, 0.0);
+#elif FUNC == FUNC_ATTENUATION
+    vec4 a = inputs[i];
+    outputs[o] = vec4(thickness_attenuation(a.x, inputs[i + 1].xyz, inputs[i + 2].xyz,
+                                            int(round(a.y))), 0.0);
+#endif
+}
