@@ -118,6 +118,7 @@ class Recorder:
         self.delegate = UsdSceneDelegate(self.stage, self.settings, options.usd_path)
         self.renderer = Renderer(self.settings)
         self._camera = None
+        self._camera_is_framing = False
 
     def _settings_camera(self) -> str | None:
         if not self.options.render_settings_prim:
@@ -128,25 +129,29 @@ class Recorder:
     def times(self) -> list[float]:
         return parse_frames(self.options.frames, self.options.default_time)
 
-    def camera_at(self, snapshot):
-        """The requested camera at this time (framing camera fixed at the first frame)."""
-        from .usd.scene_delegate import find_camera
+    def camera_at(self, time_code: float):
+        """The requested camera at this time; a framing camera is fixed at the first frame
+        so a sequence does not reframe as objects move."""
+        from .usd.camera import find_camera
+        if self._camera is not None and self._camera_is_framing:
+            return self._camera
+        camera = find_camera(self.stage, self.camera_name, self.settings, time_code)
         if self._camera is None:
-            self._camera = find_camera(self.stage, self.camera_name, self.settings)
-        path = self._camera.prim_path
-        return snapshot.cameras.get(path, self._camera)
+            prim = self.stage.GetPrimAtPath(camera.prim_path) if camera.prim_path.startswith("/") \
+                else None
+            self._camera_is_framing = not (prim and prim.IsValid())
+        self._camera = camera
+        return camera
 
     def image_size(self) -> tuple[int, int]:
         from .render.camera_math import image_size
-        from .usd.scene_delegate import find_camera
-        if self._camera is None:
-            self._camera = find_camera(self.stage, self.camera_name, self.settings)
-        return image_size(self._camera, self.settings.width, self.settings.height)
+        camera = self._camera or self.camera_at(self.times()[0])
+        return image_size(camera, self.settings.width, self.settings.height)
 
     def render(self, time_code: float):
         """Render one time code to a Frame (no file written)."""
         snapshot, dirty = self.delegate.sync(time_code)
-        return self.renderer.render(snapshot, self.camera_at(snapshot), dirty, self.options.aovs)
+        return self.renderer.render(snapshot, self.camera_at(time_code), dirty, self.options.aovs)
 
     def render_frame(self, time_code: float) -> dict:
         """Render and write one frame atomically; returns its stats (with ``path``)."""

@@ -3,9 +3,11 @@
 
 Why a subprocess: a GL segfault, an out-of-memory kill or ``kill -9`` ends only this
 process. The worker sees EOF on the pipe, raises :class:`RenderServerCrashed` (outcome:
-retry) and starts a fresh server for the next chunk. It is started with the ``spawn``
-context (no fork: never a GL context inherited across a fork) and asks the kernel to kill it
-when its parent dies (``PR_SET_PDEATHSIG``), so an orphan never writes a stale frame.
+retry) and starts a fresh server for the next chunk. It is a fresh interpreter
+(``python -m service.render_server``, fork+exec: no GL state is ever inherited, and unlike
+multiprocessing's spawn it does not re-import the caller's ``__main__``) talking over a
+socketpair wrapped in ``multiprocessing.connection.Connection``. It asks the kernel to kill
+it when its parent dies (``PR_SET_PDEATHSIG``), so an orphan never writes a stale frame.
 
 Protocol (pickled tuples): ``("prepare", key, options)`` → ``("ok", (w, h))``;
 ``("render", key, time_code)`` → ``("ok", stats)``; ``("close",)``. Failures answer
@@ -18,11 +20,14 @@ from __future__ import annotations
 import ctypes
 import importlib
 import logging
-import multiprocessing as mp
 import os
 import signal
+import socket
+import subprocess
+import sys
 import time
 import traceback
+from multiprocessing.connection import Connection
 
 from .errors import RenderError, RenderFailed, RenderServerCrashed, RenderTimeout
 from .recording import options_key
@@ -46,13 +51,16 @@ class RenderServer:
 
     @property
     def pid(self) -> int | None:
-        return self._proc.pid if self._proc is not None and self._proc.is_alive() else None
+        return self._proc.pid if self._alive() else None
+
+    def _alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
 
     def prepare(self, options: dict) -> tuple[int, int]:
         """Make the Recorder for ``options`` warm (reused when the options match);
         returns the image size."""
         key = options_key(options)
-        if self._proc is not None and not self._proc.is_alive():
+        if self._proc is not None and not self._alive():
             self._reset()
         if self._proc is not None and key == self._key:
             return self._size
@@ -73,33 +81,33 @@ class RenderServer:
             return
         try:
             self._conn.send(("close",))
-            self._proc.join(10)
-        except (OSError, EOFError, BrokenPipeError):
+            self._proc.wait(10)
+        except (OSError, EOFError, subprocess.TimeoutExpired):
             pass
         self.kill()
 
     def kill(self) -> None:
-        if self._proc is not None and self._proc.is_alive():
+        if self._alive():
             self._proc.kill()
-            self._proc.join(5)
+            self._proc.wait(5)
         self._reset()
 
     def _ensure_started(self) -> None:
         if self._proc is not None:
             return
-        ctx = mp.get_context("spawn")
-        parent, child = ctx.Pipe()
-        self._proc = ctx.Process(target=serve, args=(child, self.factory, os.getpid()),
-                                 name="hdjade-render-server", daemon=True)
-        self._proc.start()
-        child.close()
-        self._conn = parent
+        parent, child = socket.socketpair()
+        with child:
+            fd = child.fileno()
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "service.render_server", str(fd), self.factory,
+                 str(os.getpid())], pass_fds=(fd,), stdin=subprocess.DEVNULL)
+        self._conn = Connection(parent.detach())
         log.info("render server started, pid %s", self._proc.pid)
 
     def _reply(self, timeout_s: float, doing: str):
         deadline = time.monotonic() + timeout_s
         while not self._conn.poll(0.25):
-            if not self._proc.is_alive() and not self._conn.poll(0):
+            if not self._alive() and not self._conn.poll(0):
                 self._crashed(doing)
             if time.monotonic() > deadline:
                 pid = self._proc.pid
@@ -121,8 +129,11 @@ class RenderServer:
 
     def _crashed(self, doing: str):
         proc = self._proc
-        proc.join(5)
-        code = proc.exitcode
+        try:
+            code = proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            code = proc.wait(5)
         how = (f"killed by signal {signal.Signals(-code).name}" if code is not None and code < 0
                else f"exited with status {code}")
         self._reset()
@@ -191,3 +202,7 @@ def _die_with_parent(parent_pid: int) -> None:
         pass
     if os.getppid() != parent_pid:  # the parent died before prctl took effect
         os._exit(1)
+
+
+if __name__ == "__main__":
+    serve(Connection(int(sys.argv[1])), sys.argv[2], int(sys.argv[3]))

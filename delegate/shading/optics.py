@@ -13,7 +13,8 @@ Conventions (DESIGN §2.5):
   medium from air, ``1/ior`` leaving it), the reciprocal.
 
 Modes: ``off`` R = L; ``enter`` the light crosses into the medium, η = 1/ior ≤ 1, never
-total internal reflection; ``paper`` the literal reading η = ior > 1. Past the critical
+total internal reflection (R jumps by 180° − 2·asin(1/ior) where n·L changes sign, as
+n_f flips side); ``paper`` the literal reading η = ior > 1. Past the critical
 angle asin(1/ior) GLSL's ``refract`` returns the zero vector, which the SH would turn
 into a constant and a seam; we use the k = 0 limit instead (the grazing tangent
 normalize(η·I − η·dot(n_f, I)·n_f)), so R is continuous across the critical angle.

@@ -73,7 +73,8 @@ def _shape_terms(kind, prim, time, L, normalize, diag) -> dict:
         return _distant(float(_input(prim, "angle", time, 0.53)), L, normalize)
     if kind is LightType.SPHERE:
         r = float(_input(prim, "radius", time, 0.5))
-        if r <= 0.0 or bool(_input(prim, "treatAsPoint", time, False)):
+        treat_as_point = prim.GetAttribute("treatAsPoint")
+        if r <= 0.0 or (treat_as_point and bool(treat_as_point.Get(time))):
             return {"radiance": L, "intensity": L, "radius": 0.0}
         return _area(L, normalize, 4.0 * math.pi * r * r, math.pi * r * r, radius=r)
     if kind is LightType.RECT:

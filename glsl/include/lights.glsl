@@ -109,7 +109,8 @@ vec2 shadow_lookup(int i, vec3 x, vec3 n, vec3 to_light) {
             lit += (metric - stored <= bias) ? 1.0 : 0.0;
             taps += 1.0;
         }
-    float d = stored_centre >= SHADOW_FAR_METRIC ? 0.0 : max(metric - stored_centre, 0.0);
+    // the bias that hides acne in the visibility test hides it in the thickness too
+    float d = stored_centre >= SHADOW_FAR_METRIC ? 0.0 : max(metric - stored_centre - bias, 0.0);
     return vec2(lit / taps, d);
 }
 

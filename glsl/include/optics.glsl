@@ -14,7 +14,9 @@
 // Modes:
 //   REFRACT_OFF    R = L.
 //   REFRACT_ENTER  light crosses into the medium: η = 1/ior ≤ 1, never total internal
-//                  reflection (TIR); R lies within asin(1/ior) of n_f.
+//                  reflection (TIR); R lies within asin(1/ior) of n_f. R jumps by
+//                  180° − 2·asin(1/ior) where n·L changes sign (n_f flips sides);
+//                  PAPER mode is continuous there (R → L at grazing from both sides).
 //   REFRACT_PAPER  the literal reading η = ior > 1 (light leaving the medium). Past the
 //                  critical angle asin(1/ior) (50.3° for 1.3) refract() returns the zero
 //                  vector, which the SH would turn into a constant and a seam; the k = 0

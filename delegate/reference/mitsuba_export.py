@@ -1,0 +1,209 @@
+"""SceneSnapshot + camera → a Mitsuba 3 scene description (pure data; Mitsuba not imported).
+
+The result is a :class:`MitsubaScene`: a JSON-able ``description`` (the ``mi.load_dict``
+tree with mesh shapes as ``{"type": "ply", "filename": "<mesh:NAME>"}`` placeholders) plus
+the world-space mesh arrays. ``render.py`` writes the PLY files and resolves the
+placeholders; the cache key is :meth:`MitsubaScene.digest` (the description and the mesh
+bytes), so equal scenes share a reference.
+
+Matching rules (DESIGN.md §4):
+
+* Camera: Mitsuba ``perspective`` with ``fov_axis = "x"`` and the horizontal field of the
+  conformed window (usdrecord's Fit policy, as our rasterizer uses); ``look_at`` from the
+  camera's eye, −Z and +Y; box reconstruction filter (our side antialiases by
+  supersampling). Mitsuba's film and our Frame both have row 0 at the top.
+* Lights: a DistantLight becomes ``directional`` with ``irradiance`` = E (W/m²) and
+  ``direction`` = −to_light; a sphere/point light becomes ``point`` with the same radiant
+  intensity. Dome lights become a ``constant`` emitter of the same radiance.
+* Materials: a preview surface becomes ``diffuse`` with its diffuse colour (Lambert; the
+  specular lobe is not exported). A JadeTranslucent prim becomes an interior
+  ``homogeneous`` medium (σ per mm → per scene unit with ``mm_per_unit``, isotropic phase:
+  the presets' σ_s are reduced coefficients σ_s′) inside a boundary:
+  ``null`` (index-matched, tier A: compare with our renderer at ior = 1), ``dielectric``
+  (tier B: needs area lights) or ``roughdielectric``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import HdJadeError
+from ..render.camera_math import conformed_window, image_size
+from ..snapshot import CameraData, LightType, Projection, SceneSnapshot
+
+BOUNDARIES = ("null", "dielectric", "roughdielectric")
+MESH_PLACEHOLDER = "<mesh:{}>"
+# Roughness (GGX α) of the ``roughdielectric`` boundary: rough enough that a distant light
+# reaches the medium by next-event estimation, smooth enough to look like a polish.
+ROUGH_BOUNDARY_ALPHA = 0.1
+
+
+class ExportError(HdJadeError):
+    """The snapshot holds something the reference exporter cannot express."""
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    boundary: str = "null"           # null | dielectric | roughdielectric
+    max_depth: int = 1024            # path length cap (high-albedo media need long paths)
+    rr_depth: int = 1024             # Russian roulette start (late: keep the estimate unbiased)
+    integrator: str = "volpathmis"   # far lower variance than volpath for chromatic media
+    export_specular: bool = False    # preview-surface GGX lobe (not matched: off)
+
+
+@dataclass(eq=False)
+class MitsubaScene:
+    description: dict
+    meshes: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+    width: int = 0
+    height: int = 0
+
+    def digest(self) -> str:
+        """sha256 of the description and every mesh's bytes (the reference cache key)."""
+        h = hashlib.sha256(json.dumps(self.description, sort_keys=True).encode())
+        for name in sorted(self.meshes):
+            h.update(name.encode())
+            for arr in self.meshes[name]:
+                h.update(np.ascontiguousarray(arr).tobytes())
+        return h.hexdigest()
+
+
+def export_scene(snapshot: SceneSnapshot, camera: CameraData, width: int,
+                 height: int | None = None, options: ExportOptions | None = None) -> MitsubaScene:
+    """The whole frame: sensor, emitters and one shape per (mesh, instance)."""
+    options = options or ExportOptions()
+    if options.boundary not in BOUNDARIES:
+        raise ExportError(f"reference boundary {options.boundary!r} not one of {BOUNDARIES}")
+    width, height = image_size(camera, width, height)
+    desc = {"type": "scene",
+            "integrator": {"type": options.integrator, "max_depth": options.max_depth,
+                           "rr_depth": options.rr_depth},
+            "sensor": export_camera(camera, width, height)}
+    for i, light in enumerate(snapshot.lights):
+        emitter = export_light(light)
+        if emitter is not None:
+            desc[f"emitter_{i}"] = emitter
+    scene = MitsubaScene(desc, width=width, height=height)
+    for mesh in snapshot.meshes:
+        if not mesh.visible:
+            continue
+        material = snapshot.material_of(mesh)
+        mats = [mesh.world_from_object] if mesh.instance_transforms is None else \
+            [mesh.world_from_object @ m for m in mesh.instance_transforms]
+        for k, world_from_object in enumerate(mats):
+            name = f"{_safe(mesh.prim_path)}_{k}"
+            scene.meshes[name] = _world_mesh(mesh, world_from_object)
+            desc[f"shape_{name}"] = {"type": "ply", "filename": MESH_PLACEHOLDER.format(name),
+                                     "face_normals": False,
+                                     **export_material(material, options, mesh.prim_path)}
+    return scene
+
+
+def export_camera(camera: CameraData, width: int, height: int) -> dict:
+    if camera.projection != Projection.PERSPECTIVE:
+        raise ExportError(f"<{camera.prim_path}>: only perspective cameras are exported")
+    l, r, b, t = conformed_window(camera, width / height)
+    if abs(l + r) > 1e-9 or abs(b + t) > 1e-9:
+        raise ExportError(f"<{camera.prim_path}>: aperture offsets are not exported")
+    m = camera.world_from_camera
+    eye = m[:3, 3]
+    forward = -m[:3, 2] / np.linalg.norm(m[:3, 2])
+    return {"type": "perspective", "fov_axis": "x", "fov": math.degrees(2.0 * math.atan(r)),
+            "near_clip": float(camera.near), "far_clip": float(camera.far),
+            "to_world": {"look_at": {"origin": _vec(eye), "target": _vec(eye + forward),
+                                     "up": _vec(m[:3, 1])}},
+            "film": {"type": "hdrfilm", "width": int(width), "height": int(height),
+                     "rfilter": {"type": "box"}, "pixel_format": "rgb"}}
+
+
+def export_light(light) -> dict | None:
+    if light.light_type in (LightType.DISTANT, LightType.CAMERA):
+        return {"type": "directional", "direction": _vec(-light.to_light),
+                "irradiance": _rgb(light.irradiance)}
+    if light.light_type == LightType.SPHERE and light.radius == 0.0 and not light.is_spot:
+        return {"type": "point", "position": _vec(light.position),
+                "intensity": _rgb(light.intensity)}
+    if light.light_type == LightType.DOME:
+        return {"type": "constant", "radiance": _rgb(light.radiance)}
+    raise ExportError(f"<{light.prim_path}>: {light.light_type.value} lights are not exported")
+
+
+def export_material(material, options: ExportOptions, prim_path: str) -> dict:
+    """``bsdf`` (+ ``interior`` medium for translucent prims) entries of a shape."""
+    if material is None:
+        return {"bsdf": {"type": "diffuse", "reflectance": _rgb((0.5, 0.5, 0.5))}}
+    trans = material.translucent
+    if trans is None:
+        return {"bsdf": {"type": "diffuse",
+                         "reflectance": _rgb(material.surface.diffuse_color)}}
+    return {"bsdf": _boundary(options.boundary, trans.ior), "interior": export_medium(trans)}
+
+
+def export_medium(trans) -> dict:
+    """Homogeneous medium; RGB values must lie in [0, 1], so σ_t is passed normalised by
+    its largest channel with the magnitude in ``scale`` (per scene unit)."""
+    sigma_s = trans.sigma_s_scene
+    sigma_t = sigma_s + trans.sigma_a_scene
+    scale = float(sigma_t.max())
+    if scale <= 0.0:
+        return {"type": "homogeneous", "sigma_t": _rgb((0, 0, 0)), "albedo": _rgb((0, 0, 0)),
+                "scale": 1.0}
+    albedo = np.where(sigma_t > 0, sigma_s / np.where(sigma_t > 0, sigma_t, 1.0), 0.0)
+    return {"type": "homogeneous", "sigma_t": _rgb(sigma_t / scale), "albedo": _rgb(albedo),
+            "scale": scale, "phase": {"type": "isotropic"}}
+
+
+def _boundary(kind: str, ior: float) -> dict:
+    if kind == "null":
+        return {"type": "null"}
+    if kind == "dielectric":
+        return {"type": "dielectric", "int_ior": float(ior), "ext_ior": 1.0}
+    return {"type": "roughdielectric", "int_ior": float(ior), "ext_ior": 1.0,
+            "distribution": "ggx", "alpha": ROUGH_BOUNDARY_ALPHA}
+
+
+def _world_mesh(mesh, world_from_object):
+    pts = np.c_[mesh.points.astype(np.float64), np.ones(len(mesh.points))] @ world_from_object.T
+    normal_from_object = np.linalg.inv(world_from_object[:3, :3]).T
+    n = mesh.normals.astype(np.float64) @ normal_from_object.T
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    idx = mesh.indices.astype(np.uint32)
+    if np.linalg.det(world_from_object[:3, :3]) < 0:
+        idx = idx[:, ::-1]
+    return (np.ascontiguousarray(pts[:, :3], np.float32), np.ascontiguousarray(n, np.float32),
+            np.ascontiguousarray(idx))
+
+
+def write_ply(path, points: np.ndarray, normals: np.ndarray, indices: np.ndarray):
+    """Binary little-endian PLY with per-vertex normals (what Mitsuba's ``ply`` reads)."""
+    header = ("ply\nformat binary_little_endian 1.0\n"
+              f"element vertex {len(points)}\n"
+              "property float x\nproperty float y\nproperty float z\n"
+              "property float nx\nproperty float ny\nproperty float nz\n"
+              f"element face {len(indices)}\nproperty list uchar uint vertex_indices\n"
+              "end_header\n").encode()
+    verts = np.hstack([points, normals]).astype("<f4")
+    faces = np.zeros(len(indices), dtype=[("n", "u1"), ("i", "<u4", 3)])
+    faces["n"] = 3
+    faces["i"] = indices
+    with open(path, "wb") as f:
+        f.write(header)
+        f.write(verts.tobytes())
+        f.write(faces.tobytes())
+
+
+def _vec(v) -> list[float]:
+    return [float(x) for x in v]
+
+
+def _rgb(v) -> dict:
+    return {"type": "rgb", "value": [float(x) for x in v]}
+
+
+def _safe(prim_path: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in prim_path).strip("_") or "mesh"

@@ -1,0 +1,158 @@
+"""``hdjade serve``: the API + monitor (uvicorn), a reaper thread and local worker processes.
+
+Local workers are separate processes (``python -m service worker …``), each with its own
+render server, supervised here: one that dies (kill -9, out of memory) is started again
+after a short back-off; its chunk comes back through its lease. Stopping the server sends
+SIGTERM to the workers, which give their chunks back to the queue at the next frame
+boundary, so a restart resumes the queued work.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from .config import ServiceConfig
+from .db import Database
+from .leases import Leases
+from .queue import ChunkQueue
+
+log = logging.getLogger(__name__)
+RECONCILE_EVERY_S = 10.0
+RESTART_BACKOFF_S = 1.0
+STOP_GRACE_S = 30.0
+
+
+def worker_command(config: ServiceConfig) -> list[str]:
+    """The command line of one local worker (same engines and timings as the server)."""
+    return [sys.executable, "-m", "service", "worker",
+            "--queue", config.resolved_queue_url, "--db", config.resolved_db_url,
+            "--queue-name", config.queue_name, "--data-dir", str(config.data_path),
+            "--lease", str(config.lease_s), "--heartbeat", str(config.heartbeat_s),
+            "--reaper", str(config.reaper_s), "--max-attempts", str(config.max_attempts),
+            "--frame-timeout", str(config.frame_timeout_s), "--poll", str(config.poll_s)]
+
+
+class LocalWorkers:
+    """Starts, restarts and stops the local worker processes. Owned by ``serve``."""
+
+    def __init__(self, config: ServiceConfig, count: int):
+        self.config, self.count = config, count
+        self.procs: list[subprocess.Popen | None] = [None] * count
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._supervise, name="hdjade-workers",
+                                        daemon=True)
+        self.log_dir = config.data_path / "logs"
+
+    def start(self) -> "LocalWorkers":
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for i in range(self.count):
+            self._spawn(i)
+        self._thread.start()
+        return self
+
+    def stop(self, grace_s: float = STOP_GRACE_S) -> None:
+        self._stop.set()
+        live = [p for p in self.procs if p is not None and p.poll() is None]
+        for p in live:
+            p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + grace_s
+        for p in live:
+            try:
+                p.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                log.warning("worker pid %s did not stop in %.0f s; killing", p.pid, grace_s)
+                p.kill()
+                p.wait(5)
+
+    def _spawn(self, i: int) -> None:
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parent.parent)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
+        out = open(self.log_dir / f"worker-{i}.log", "ab")
+        self.procs[i] = subprocess.Popen(worker_command(self.config), stdout=out,
+                                         stderr=subprocess.STDOUT, env=env,
+                                         start_new_session=True, preexec_fn=_term_with_parent)
+        out.close()
+        log.info("local worker %d started, pid %s", i, self.procs[i].pid)
+
+    def _supervise(self) -> None:
+        while not self._stop.wait(RESTART_BACKOFF_S):
+            for i, p in enumerate(self.procs):
+                if p is not None and p.poll() is not None and not self._stop.is_set():
+                    log.warning("local worker %d (pid %s) exited with %s; restarting",
+                                i, p.pid, p.returncode)
+                    self._spawn(i)
+
+
+def _term_with_parent() -> None:
+    """In the child before exec: SIGTERM it when the server dies (even by kill -9), so a
+    local worker gives its chunk back instead of living on as an orphan."""
+    import ctypes
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+class Reaper:
+    """Requeues expired leases and lost hints while the server runs (workers do it too)."""
+
+    def __init__(self, config: ServiceConfig, db: Database, queue: ChunkQueue):
+        self.config = config
+        self.leases = Leases(db, queue, f"serve@{os.uname().nodename}", config.lease_s,
+                             config.max_attempts)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="hdjade-reaper", daemon=True)
+
+    def start(self) -> "Reaper":
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+
+    def _run(self) -> None:
+        next_reconcile = 0.0
+        while True:
+            try:
+                self.leases.reap()
+                if time.monotonic() >= next_reconcile:
+                    next_reconcile = time.monotonic() + RECONCILE_EVERY_S
+                    self.leases.reconcile()
+            except Exception:
+                log.exception("reaper pass failed; next in %.1f s", self.config.reaper_s)
+            if self._stop.wait(self.config.reaper_s):
+                return
+
+
+def serve(config: ServiceConfig) -> int:
+    import uvicorn
+
+    from .api import create_app
+
+    config.data_path.mkdir(parents=True, exist_ok=True)
+    db = Database(config.resolved_db_url).create_all()
+    queue = ChunkQueue(config.resolved_queue_url, config.queue_name)
+    reaper = Reaper(config, db, queue).start()
+    workers = LocalWorkers(config, config.workers).start()
+    app = create_app(config, db, queue)
+    server = uvicorn.Server(uvicorn.Config(app, host=config.host, port=config.port,
+                                           log_level="warning", access_log=False))
+    log.info("hdjade service on http://%s:%d (data %s, %d local workers)", config.host,
+             config.port, config.data_path, config.workers)
+    try:
+        server.run()
+    finally:
+        workers.stop()
+        reaper.stop()
+        queue.close()
+        db.dispose()
+    return 0
