@@ -162,7 +162,8 @@ class Recorder:
         frame = self.render(time_code)
         write_exr(path, frame, self.settings.exr_type, self.settings.exr_compression)
         stats = dict(frame.stats)
-        stats.update(path=os.fspath(path), time=None if time_code != time_code else time_code,
+        finite = time_code == time_code and abs(time_code) < 1e300
+        stats.update(path=os.fspath(path), time=time_code if finite else None,
                      wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
         return stats
 

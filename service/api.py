@@ -126,8 +126,12 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
 
     @r.get("/events", tags=["service"],
            response_description="text/event-stream of event rows (id, kind, data=JSON)")
-    async def event_stream(request: Request, job: str | None = None, after: int = 0):
-        last = int(request.headers.get("last-event-id") or after)
+    async def event_stream(request: Request, job: str | None = None, after: int | None = None):
+        """Events after id ``after`` (default: only new ones; 0 = the whole history)."""
+        last = request.headers.get("last-event-id")
+        last = int(last) if last else after
+        if last is None:
+            last = await run_in_threadpool(views.last_event_id, db)
         return StreamingResponse(_sse(request, db, job, last), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-cache"})
 

@@ -37,7 +37,10 @@ def confine_output_pattern(pattern: str, roots: tuple[str, ...]) -> str:
     folder, name = os.path.split(pattern)
     if not name:
         raise JobSpecError(f"output pattern {pattern!r} has no file name")
-    real_folder = confine("output", folder or ".", roots)
+    try:
+        real_folder = confine("output", folder or ".", roots)
+    except PathNotAllowed:
+        raise PathNotAllowed("output", pattern, roots) from None
     if "#" in real_folder:
         raise JobSpecError(f"output pattern {pattern!r}: frame placeholders belong in the file "
                            f"name, not the folder")

@@ -2,7 +2,7 @@
 
 A sphere (radius 1 cm, ``metersPerUnit`` 0.01) with a JadeTranslucent material (marble
 coefficients, a UsdPreviewSurface fallback on the universal output) moving along x over
-the frame range, lit from behind by a UsdLux DistantLight, seen by camera ``main_cam``.
+the frame range, lit by a UsdLux DistantLight from above left, seen by camera ``main_cam``.
 """
 
 from __future__ import annotations
@@ -50,7 +50,8 @@ def write_shot(path: str | Path, frames: int = 8, travel: float = 1.0) -> Path:
 
     light = UsdLux.DistantLight.Define(stage, "/World/key")
     light.CreateIntensityAttr(3.0)
-    light.AddRotateXYZOp().Set(Gf.Vec3f(-30.0, 150.0, 0.0))  # from behind and above
+    light.CreateNormalizeAttr(True)  # intensity is irradiance (3), not radiance of a 0.53° disc
+    light.AddRotateXYZOp().Set(Gf.Vec3f(-35.0, 35.0, 0.0))  # from above, left of camera
 
     camera = UsdGeom.Camera.Define(stage, "/World/main_cam")
     camera.CreateFocalLengthAttr(50.0)

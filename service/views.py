@@ -80,6 +80,11 @@ def events(db: Database, job_id: str | None = None, after_id: int = 0,
                  "source": e.source, "message": e.message} for e in rows]
 
 
+def last_event_id(db: Database) -> int:
+    with db.session() as s:
+        return s.scalar(select(func.max(Event.id))) or 0
+
+
 def _frame_counts(s, job_ids: list[str]) -> dict[str, dict[str, int]]:
     if not job_ids:
         return {}

@@ -3,8 +3,9 @@
 Triangles are returned as *corner* indices (positions in the face-vertex list), so that
 callers can index face-varying data and points alike. Every triangle winds
 counter-clockwise about its face's Newell normal, i.e. it keeps the authored winding.
-Quads are split vectorised along the diagonal through a reflex corner; larger polygons
-are ear-clipped after projection onto their best-fit plane. No pxr in here.
+Quads are split vectorised along the diagonal through a reflex corner, convex larger
+polygons are fanned (vectorised), concave ones ear-clipped after projection onto their
+best-fit plane. No pxr in here.
 """
 
 from __future__ import annotations
@@ -28,7 +29,10 @@ def triangulate(points, counts, indices) -> tuple[np.ndarray, np.ndarray]:
     points = np.asarray(points, dtype=np.float64)
     offsets = np.cumsum(counts) - counts
     parts = [_triangles(offsets, counts), _quads(points, indices, offsets, counts)]
-    for face in np.flatnonzero(counts > 4):
+    large = np.flatnonzero(counts > 4)
+    convex = _convex(points, indices, offsets, counts, large)
+    parts.append(_fans(offsets, counts, large[convex]))
+    for face in large[~convex]:
         corners = np.arange(offsets[face], offsets[face] + counts[face])
         tris = ear_clip(points[indices[corners]])
         parts.append((corners[tris], np.full(len(tris), face)))
@@ -57,6 +61,35 @@ def _quads(points, indices, offsets, counts):
     a = np.where(split13[:, None], c[:, [1, 2, 3]], c[:, [0, 1, 2]])
     b = np.where(split13[:, None], c[:, [1, 3, 0]], c[:, [0, 2, 3]])
     return np.concatenate([a, b]), np.concatenate([face, face])
+
+
+def _convex(points, indices, offsets, counts, faces) -> np.ndarray:
+    """Mask of ``faces`` whose every corner turns left about the Newell normal."""
+    if len(faces) == 0:
+        return np.zeros(0, bool)
+    cnt = counts[faces]
+    local = np.arange(len(cnt)).repeat(cnt)
+    start = np.cumsum(cnt) - cnt
+    pos = np.arange(int(cnt.sum())) - start[local]
+    corners = offsets[faces][local] + pos
+    prev = corners[start[local] + (pos - 1) % cnt[local]]
+    nxt = corners[start[local] + (pos + 1) % cnt[local]]
+    p, a, b = (points[indices[c]] for c in (corners, prev, nxt))
+    n = newell_normals(points, cnt, indices[corners])
+    size2 = np.einsum("ij,ij->i", n, n)[local] ** 0.5
+    turn = np.einsum("ij,ij->i", np.cross(p - a, b - p), n[local])
+    left = turn > _REL_EPS * 1e3 * size2 * np.linalg.norm(b - a, axis=1) ** 2
+    return np.logical_and.reduceat(left, start)
+
+
+def _fans(offsets, counts, faces):
+    if len(faces) == 0:
+        return np.zeros((0, 3), np.int64), faces
+    cnt = counts[faces] - 2
+    face = faces.repeat(cnt)
+    k = np.arange(int(cnt.sum())) - (np.cumsum(cnt) - cnt).repeat(cnt)
+    o = offsets[face]
+    return np.stack([o, o + k + 1, o + k + 2], 1), face
 
 
 def plane_basis(normal: np.ndarray) -> np.ndarray:

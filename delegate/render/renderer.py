@@ -145,7 +145,7 @@ class Renderer:
     def _metadata(self, snapshot: SceneSnapshot, view: View, wall_ms: float) -> dict:
         return {
             "worldToCamera": view.camera_from_world, "worldToNDC": view.clip_from_world,
-            "timeCode": float(snapshot.time_code), "hdjade:stage": snapshot.stage_path,
+            "timeCode": _finite_time(snapshot.time_code), "hdjade:stage": snapshot.stage_path,
             "hdjade:camera": view.camera.prim_path, "hdjade:settings": self.settings.as_dict(),
             "hdjade:version": __version__, "hdjade:renderTimeMs": round(wall_ms, 3),
             "hdjade:metersPerUnit": float(snapshot.meters_per_unit),
@@ -175,3 +175,8 @@ def _bounds(meshes):
         return np.zeros(3), np.ones(3)
     b = [g.data.world_bounds() for g in meshes]
     return np.min([x[0] for x in b], axis=0), np.max([x[1] for x in b], axis=0)
+
+
+def _finite_time(t: float) -> float:
+    """USD's default time is NaN and 'earliest' is -DBL_MAX: store both as NaN."""
+    return float(t) if np.isfinite(t) and abs(t) < 1e300 else float("nan")

@@ -1,0 +1,154 @@
+"""Render a :class:`MitsubaScene` with Mitsuba 3, cached on disk.
+
+A reference is two independent half-sample renders (seeds 0 and 1, ``spp/2`` each):
+their mean is the image, their difference the noise estimate (``noise_relmse`` is the
+relMSE between the halves divided by 4 ≈ the relMSE of the mean against the truth, since
+each half has twice the variance of the mean and the two errors are independent).
+
+Cache: ``<cache_dir>/<key>.exr`` with channels R G B (mean), ``halfA.R/G/B`` and
+``halfB.R/G/B``; key = sha256 of the scene digest, spp and ``CACHE_VERSION``. The
+header records the description, spp, variant and render time. ``refresh=True`` (the CLI's
+``--refresh-references``) re-renders; ``allow_render=False`` raises
+:class:`MissingReference` instead of path tracing (CI uses the committed references).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import HdJadeError
+from ..io.exr import read_exr, write_exr
+from ..render.frame import Frame
+from .mitsuba_export import MESH_PLACEHOLDER, MitsubaScene, write_ply
+
+CACHE_VERSION = 1
+VARIANTS = ("llvm_ad_rgb", "scalar_rgb")
+LIBLLVM_CANDIDATES = ("/usr/lib/x86_64-linux-gnu/libLLVM-19.so",
+                      "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1",
+                      "/usr/lib/llvm-19/lib/libLLVM-19.so")
+DEFAULT_CACHE = Path(os.environ.get("HDJADE_REFERENCE_CACHE",
+                                    Path.home() / ".cache" / "hdjade" / "references"))
+
+
+class MissingReference(HdJadeError):
+    """A reference is not cached and rendering it was not allowed."""
+
+
+@dataclass
+class Reference:
+    image: np.ndarray          # (H, W, 3) float32, mean of the halves
+    half_a: np.ndarray
+    half_b: np.ndarray
+    spp: int
+    path: Path | None
+    render_s: float = 0.0      # 0 when read from the cache
+
+    @property
+    def noise_relmse(self) -> float:
+        """Estimated relMSE of ``image`` against the converged answer (see module doc)."""
+        from .metrics import relmse
+        return relmse(self.half_a, self.half_b) / 4.0
+
+
+_MI = None
+
+
+def mitsuba():
+    """Import Mitsuba once with the fastest variant that works (llvm needs libLLVM 19)."""
+    global _MI
+    if _MI is not None:
+        return _MI
+    if "DRJIT_LIBLLVM_PATH" not in os.environ:
+        for cand in LIBLLVM_CANDIDATES:
+            if Path(cand).exists():
+                os.environ["DRJIT_LIBLLVM_PATH"] = cand
+                break
+    try:
+        import mitsuba as mi
+    except ImportError as e:
+        raise HdJadeError("Mitsuba is not installed: pip install 'hdjade[reference]'") from e
+    for variant in VARIANTS:
+        try:
+            mi.set_variant(variant)
+            break
+        except (ImportError, AttributeError, RuntimeError):
+            continue
+    _MI = mi
+    return mi
+
+
+def cache_key(scene: MitsubaScene, spp: int) -> str:
+    return hashlib.sha256(f"{scene.digest()}|{spp}|v{CACHE_VERSION}".encode()).hexdigest()[:24]
+
+
+def render_reference(scene: MitsubaScene, spp: int, cache_dir: os.PathLike | None = None,
+                     refresh: bool = False, allow_render: bool = True) -> Reference:
+    cache_dir = Path(cache_dir or DEFAULT_CACHE)
+    path = cache_dir / f"{cache_key(scene, spp)}.exr"
+    if path.exists() and not refresh:
+        return load_reference(path)
+    if not allow_render:
+        raise MissingReference(f"reference {path} is missing: regenerate it with "
+                               f"`python scenes/reference/make_references.py` (or --refresh-references)")
+    t0 = time.perf_counter()
+    halves = render_halves(scene, spp)
+    elapsed = time.perf_counter() - t0
+    ref = Reference((halves[0] + halves[1]) / 2.0, halves[0], halves[1], spp, path, elapsed)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    _save(ref, scene, path)
+    return ref
+
+
+def render_halves(scene: MitsubaScene, spp: int) -> tuple[np.ndarray, np.ndarray]:
+    mi = mitsuba()
+    half = max(spp // 2, 1)
+    with tempfile.TemporaryDirectory(prefix="hdjade_mi_") as tmp:
+        loaded = mi.load_dict(_resolve(scene, Path(tmp), mi))
+        images = [np.array(mi.render(loaded, spp=half, seed=seed), dtype=np.float32)[..., :3]
+                  for seed in (0, 1)]
+    return images[0], images[1]
+
+
+def load_reference(path: os.PathLike) -> Reference:
+    chans, header = read_exr(path)
+    def rgb(prefix):
+        return np.stack([chans[f"{prefix}{c}"] for c in "RGB"], axis=-1)
+    return Reference(rgb(""), rgb("halfA."), rgb("halfB."), int(header.get("hdjade:spp", 0)),
+                     Path(path))
+
+
+def _save(ref: Reference, scene: MitsubaScene, path: Path):
+    h, w = ref.image.shape[:2]
+    color = np.concatenate([ref.image, np.ones((h, w, 1), np.float32)], axis=-1)
+    meta = {"hdjade:spp": int(ref.spp), "hdjade:renderSeconds": round(ref.render_s, 3),
+            "hdjade:variant": str(mitsuba().variant()),
+            "hdjade:scene": json.dumps(scene.description, sort_keys=True)}
+    frame = Frame(w, h, {"color": color, "halfA": ref.half_a, "halfB": ref.half_b}, meta)
+    write_exr(path, frame, pixel_type="float", compression="zip")
+
+
+def _resolve(scene: MitsubaScene, folder: Path, mi) -> dict:
+    """Placeholders → PLY files in ``folder``; ``look_at`` dicts → transforms."""
+    def walk(node):
+        if isinstance(node, dict):
+            if set(node) == {"look_at"}:
+                la = node["look_at"]
+                return mi.ScalarTransform4f().look_at(origin=la["origin"], target=la["target"],
+                                                      up=la["up"])
+            return {k: walk(v) for k, v in node.items()}
+        if isinstance(node, str) and node.startswith("<mesh:"):
+            name = node[len("<mesh:"):-1]
+            ply = folder / f"{name}.ply"
+            write_ply(ply, *scene.meshes[name])
+            return str(ply)
+        return node
+    assert MESH_PLACEHOLDER.startswith("<mesh:")
+    return walk(scene.description)

@@ -1,0 +1,96 @@
+"""``hdjade record``: usdrecord's frames, placeholders and error behaviour."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pxr import Gf, Usd, UsdGeom
+
+from delegate import scenes
+from delegate.cli.main import main
+from delegate.errors import OutputError
+from delegate.io.exr import read_exr
+from delegate.record import output_path, parse_frames
+
+
+@pytest.fixture
+def animated_usd(tmp_path):
+    path = tmp_path / "anim.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    sphere = UsdGeom.Sphere.Define(stage, "/World/ball")
+    sphere.CreateRadiusAttr(1.0)
+    op = sphere.AddTranslateOp()
+    for f in (1, 2, 3):
+        op.Set(Gf.Vec3d(f - 2.0, 0, 0), f)
+    scenes.distant_light(stage, "/World/sun", [0.2, 0.5, 1.0], 2.0)
+    scenes.camera(stage, [0, 0, 12], [0, 0, 0], aperture_mm=(30.0, 15.0))
+    stage.GetRootLayer().Save()
+    return path
+
+
+def test_frame_range_writes_one_file_per_frame(tmp_path, animated_usd, capsys):
+    out = tmp_path / "out.####.exr"
+    rc = main(["record", str(animated_usd), str(out), "--frames", "1:3", "-w", "32",
+               "--set", "pixelSamples=1", "--stats", str(tmp_path / "stats.json")])
+    assert rc == 0
+    files = sorted(p.name for p in tmp_path.glob("out.*.exr"))
+    assert files == ["out.0001.exr", "out.0002.exr", "out.0003.exr"]
+    # the ball moves right by one unit per frame: its alpha centroid moves right
+    xs = []
+    for name in files:
+        ch, header = read_exr(tmp_path / name)
+        assert ch["R"].shape == (16, 32)  # height from the camera aperture aspect
+        a = ch["A"]
+        xs.append((a * np.arange(32)).sum() / a.sum())
+        assert header["timeCode"] == float(name.split(".")[1])
+    assert xs[0] < xs[1] < xs[2]
+    import json
+    stats = json.load(open(tmp_path / "stats.json"))
+    assert [f["time"] for f in stats["frames"]] == [1.0, 2.0, 3.0]
+    assert all(f["passes"]["forward"] == 1 for f in stats["frames"])
+
+
+@pytest.mark.parametrize("pattern,time,expected", [
+    ("a.####.exr", 7, "a.0007.exr"), ("a.#.exr", 12, "a.12.exr"),
+    ("a.###.##.exr", 1.5, "a.001.50.exr"), ("shot_##.exr", 3, "shot_03.exr")])
+def test_placeholder_rules(pattern, time, expected):
+    assert output_path(pattern, time, has_frames=True) == expected
+
+
+@pytest.mark.parametrize("pattern", ["a.exr", "a.##.#_##.exr"])
+def test_frames_need_exactly_one_placeholder(pattern):
+    with pytest.raises(OutputError, match="exactly one frame placeholder"):
+        output_path(pattern, 1, has_frames=True)
+
+
+def test_frame_specs():
+    assert parse_frames("1:3") == [1.0, 2.0, 3.0]
+    assert parse_frames("1:10x3") == [1.0, 4.0, 7.0, 10.0]
+    assert parse_frames("3:1") == [3.0, 2.0, 1.0]
+    assert parse_frames("1,5,9:10") == [1.0, 5.0, 9.0, 10.0]
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "delegate", *args], capture_output=True, text=True)
+
+
+def test_missing_file_is_one_line_and_exit_1(tmp_path):
+    r = run_cli("record", str(tmp_path / "missing.usda"), str(tmp_path / "o.exr"))
+    assert r.returncode == 1
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "missing.usda" in lines[0]
+    assert not list(tmp_path.glob("*.exr"))
+
+
+def test_bad_frame_spec_and_missing_placeholder_exit_1(tmp_path, animated_usd):
+    r = run_cli("record", str(animated_usd), str(tmp_path / "o.####.exr"), "--frames", "1:x")
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and "1:x" in r.stderr
+    r = run_cli("record", str(animated_usd), str(tmp_path / "o.exr"), "--frames", "1:2")
+    assert r.returncode == 1 and "placeholder" in r.stderr
+    r = run_cli("record", str(animated_usd), str(tmp_path / "o.exr"), "--camera", "/World/nope")
+    assert r.returncode == 1 and "/World/nope" in r.stderr
+    r = run_cli("record", str(animated_usd), str(tmp_path / "o.exr"), "--set", "cubeFaceSize=1")
+    assert r.returncode == 1 and "cubeFaceSize" in r.stderr
+    assert not list(tmp_path.glob("o*.exr"))
