@@ -40,7 +40,7 @@ class RenderSettings:
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
     attenuation: str = "sigma_tr"    # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr
     refraction: str = "enter"        # off | enter (η=1/ior) | paper (η=ior, TIR handled)
-    proxy_triangles: int = 20000     # cube pass draws a decimated proxy above this (0 = never)
+    proxy_triangles: int = 5000      # cube pass draws a decimated proxy above this (0 = never)
     translucency_scale: float = 1.0  # global artistic multiplier (1 = the model as measured)
     # --- validation and output -------------------------------------------------
     strict: bool = False             # bad prims raise instead of being skipped with a warning

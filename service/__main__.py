@@ -12,6 +12,7 @@ from delegate.cli.service_commands import register
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m service",
                                      description="hdJade batch render service")
+    parser.add_argument("--verbose", "-v", action="store_true", help="debug logging")
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
     return args.func(args)

@@ -23,7 +23,7 @@ def serve(args) -> int:
     from .errors import ServiceError
     from .server import serve as run_server
 
-    _logging(args.verbose)
+    _logging(getattr(args, "verbose", False))
     try:
         config = _config(args, host=args.host, port=args.port, workers=args.workers,
                          token=args.token, default_chunk=args.default_chunk,
@@ -38,7 +38,7 @@ def worker(args) -> int:
     from .errors import ServiceError
     from .worker import Worker
 
-    _logging(args.verbose)
+    _logging(getattr(args, "verbose", False))
     try:
         w = Worker(_config(args), worker_id=args.worker_id)
     except ServiceError as e:
@@ -161,8 +161,13 @@ def _progress_to_stderr(job: dict) -> None:
 
 
 def _logging(verbose: bool) -> None:
-    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    """Long-running commands log at INFO (``hdjade -v``: DEBUG) with timestamps."""
+    root = logging.getLogger()
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root.handlers[:] = [handler]
+    root.setLevel(logging.DEBUG if verbose else logging.INFO)
+    logging.getLogger("huey").setLevel(logging.INFO if verbose else logging.WARNING)
 
 
 def _fail(e: Exception) -> int:

@@ -56,6 +56,11 @@ class RenderServer:
     def _alive(self) -> bool:
         return self._proc is not None and self._proc.poll() is None
 
+    def start(self) -> None:
+        """Start the process now (it imports the renderer while the worker waits for work),
+        so the first chunk does not pay for interpreter start and imports."""
+        self._ensure_started()
+
     def prepare(self, options: dict) -> tuple[int, int]:
         """Make the Recorder for ``options`` warm (reused when the options match);
         returns the image size."""
@@ -152,9 +157,10 @@ def serve(conn, factory: str, parent_pid: int) -> None:
     _die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C goes to the worker; it closes us
     module, _, name = factory.partition(":")
-    recorder_cls = getattr(importlib.import_module(module), name)
-    from delegate.errors import HdJadeError
     record = importlib.import_module(module)
+    recorder_cls = getattr(record, name)
+    from delegate.errors import HdJadeError
+    _warm_imports()
     key, recorder = None, None
     while True:
         try:
@@ -182,6 +188,20 @@ def serve(conn, factory: str, parent_pid: int) -> None:
             conn.send(("error", type(e).__name__, traceback.format_exc(limit=8)))
     if recorder is not None:
         recorder.close()
+
+
+# What Recorder.__init__ imports (delegate/record.py): loaded before the first request.
+_WARM_MODULES = ("pxr.Usd", "pxr.UsdGeom", "pxr.UsdShade", "pxr.UsdLux", "moderngl",
+                 "delegate.render.renderer", "delegate.usd.scene_delegate", "delegate.usd.stage",
+                 "delegate.io.exr")
+
+
+def _warm_imports() -> None:
+    for name in _WARM_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError as e:  # the Recorder will report it properly when it is used
+            log.debug("warm import of %s failed: %s", name, e)
 
 
 def _options(record, data: dict):

@@ -25,7 +25,8 @@ class JobSubmit(BaseModel):
     session_layer: str | None = Field(None, description="layer stacked over the root layer")
     disable_camera_light: bool = False
     aovs: list[str] = ["color"]
-    settings: dict[str, str] = Field({}, description="render settings, as --set key=value")
+    settings: dict[str, str] | list[tuple[str, str]] = Field(
+        {}, description="render settings as --set key=value: {key: value} or [[key, value]]")
     name: str | None = None
     chunk: int | None = Field(None, description="frames per chunk (default: server's)")
     priority: int = Field(0, description="higher runs first; -1000..1000")
@@ -34,7 +35,9 @@ class JobSubmit(BaseModel):
         """Only the fields the client set: the renderer's RecordOptions keeps its defaults."""
         data = self.model_dump(exclude_unset=True, exclude={"name", "chunk", "priority"})
         if "settings" in data:
-            data["settings"] = sorted(data["settings"].items())
+            pairs = data["settings"]
+            pairs = dict(pairs.items() if isinstance(pairs, dict) else pairs)  # last one wins
+            data["settings"] = sorted(pairs.items())
         return data
 
 

@@ -53,6 +53,12 @@ class Worker:
     def run(self) -> None:
         self._publish("idle")
         self._pulse.start()
+        try:
+            self.server.start()
+            self._render_pid = self.server.pid
+            self._publish("idle")
+        except OSError:
+            log.exception("worker %s: cannot start its render server yet", self.id)
         backoff = 0.5
         try:
             while not self.stop_event.is_set():

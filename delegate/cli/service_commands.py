@@ -80,7 +80,6 @@ def _engine_args(p: argparse.ArgumentParser) -> None:
                    metavar="S", help="kill the render server after S seconds on one frame")
     g.add_argument("--poll", dest="poll_s", type=float, default=None, metavar="S",
                    help=argparse.SUPPRESS)
-    p.add_argument("--verbose", "-v", action="store_true", help="debug logging")
 
 
 def _serve(p: argparse.ArgumentParser) -> None:

@@ -69,7 +69,8 @@ def _cap(radius: float, z: float, up: bool, segments: int):
     p = np.vstack([[0.0, 0.0, z], ring])
     n = np.tile([0.0, 0.0, 1.0 if up else -1.0], (len(p), 1))
     j = np.arange(1, segments + 1)
-    t = np.stack([np.zeros_like(j), j, j + 1], 1) if up else np.stack([np.zeros_like(j), j + 1, j], 1)
+    a, b = (j, j + 1) if up else (j + 1, j)            # CCW seen from the cap's side
+    t = np.stack([np.zeros_like(j), a, b], 1)
     uv = np.vstack([[0.5, 0.5], 0.5 + 0.5 * np.stack([np.cos(phi), np.sin(phi)], 1)])
     return p, n, t, uv
 

@@ -43,7 +43,7 @@ class ForwardPass:
         self._fbo = ctx.framebuffer(self._textures, self._depth)
         self._size = (width, height)
 
-    def run(self, draws, view, layout, shadow_atlas, width: int, height: int) -> dict:
+    def run(self, draws, view, layout, shadow_atlas, width: int, height: int, aovs) -> dict:
         """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None). Returns the
         supersampled attachments as float32 arrays (row 0 = top)."""
         s = self.param.settings.pixel_samples
@@ -62,8 +62,9 @@ class ForwardPass:
             for mesh, material, sh_buffer in draws:
                 self._draw_one(prog, mesh, material, sh_buffer)
             ctx.disable(moderngl.CULL_FACE)
+        wanted = attachments_for(aovs)
         return {name: self._read(tex, width * s, height * s)
-                for name, tex in zip(ATTACHMENTS, self._textures)}
+                for name, tex in zip(ATTACHMENTS, self._textures) if name in wanted}
 
     def _frame_uniforms(self, view, layout) -> dict:
         st = self.param.settings
@@ -136,13 +137,21 @@ class ForwardPass:
         self._size = (0, 0)
 
 
+def attachments_for(aovs) -> set[str]:
+    """Attachments to read back for these AOVs (aux carries coverage for the scalar ones)."""
+    wanted = {a for a in aovs if a in ATTACHMENTS}
+    if any(a in ("depth", "primId", "thickness") for a in aovs):
+        wanted.add("aux")
+    return wanted
+
+
 def resolve(samples: dict, pixel_samples: int, aovs) -> dict[str, np.ndarray]:
     """Supersampled attachments → requested AOVs at image resolution."""
     s = pixel_samples
     def blocks(a):
         h, w, c = a.shape
         return a.reshape(h // s, s, w // s, s, c)
-    aux = blocks(samples["aux"])  # coverage 0 where nothing was drawn (cleared to zero)
+    aux = blocks(samples["aux"]) if "aux" in samples else None  # coverage 0 where empty
     out = {}
     for name in aovs:
         if name in ("color", "direct", "translucency", "normal"):

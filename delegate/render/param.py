@@ -39,6 +39,10 @@ class RenderParam:
         self.settings = settings
         self.programs = ProgramCache(ctx)
         self.stats = FrameStats()
+        renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
+        # software rasterizers answer timer queries with submit-side times; a pass's
+        # synchronised wall time is its real cost there
+        self.gpu_timer_trusted = not any(s in renderer for s in ("llvmpipe", "softpipe", "swrast"))
         self._queries: dict[str, moderngl.Query] = {}
 
     def new_frame(self):
@@ -67,9 +71,9 @@ class RenderParam:
         wall_ms = (time.perf_counter() - start) * 1e3
         self.stats.passes[name] += 1
         gpu_ms = query.elapsed / 1e6
-        # llvmpipe sometimes answers a timer query with garbage (e.g. 2^32 ns): then the
-        # synchronised wall time of the pass is the honest figure
-        elapsed = gpu_ms if 0.0 < gpu_ms <= wall_ms * 1.5 + 0.5 else wall_ms
+        # a timer query may also answer garbage (2^32 ns seen on llvmpipe)
+        trusted = self.gpu_timer_trusted and 0.0 < gpu_ms <= wall_ms * 1.5 + 0.5
+        elapsed = gpu_ms if trusted else wall_ms
         self.stats.gpu_ms[name] = self.stats.gpu_ms.get(name, 0.0) + elapsed
 
     def release(self):

@@ -90,7 +90,7 @@ class Renderer:
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
         sh = self._translucency(snapshot, layout, in_view, shadow_atlas)
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
-        samples = self.forward.run(draws, view, layout, shadow_atlas, width, height)
+        samples = self.forward.run(draws, view, layout, shadow_atlas, width, height, aovs)
         frame_aovs = resolve(samples, self.settings.pixel_samples, aovs)
         wall_ms = (time.perf_counter() - t0) * 1e3
         stats = {"time": snapshot.time_code, "wall_ms": round(wall_ms, 3), **self.param.stats.as_dict()}

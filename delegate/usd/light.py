@@ -10,7 +10,8 @@
 * RectLight: ``J = L · width · height`` along its -Z, cosine lobe (L ÷ w·h when
   normalized). DiskLight: ``J = L · π r²`` (L ÷ π r² when normalized).
 * DomeLight: uniform ``radiance = L``; an ``inputs:texture:file`` scales it by the image's
-  solid-angle weighted lat-long average colour when OpenImageIO can read it, else it is ignored with one warning.
+  solid-angle weighted lat-long average colour when OpenImageIO can read it, else it is
+  ignored with one warning.
 * ShapingAPI ``inputs:shaping:cone:angle`` (half-angle, degrees) and ``cone:softness``;
   ShadowAPI ``inputs:shadow:enable``; ``inputs:diffuse`` / ``inputs:specular`` multipliers.
 Light sizes are taken as authored (the transform's scale is not applied to them).

@@ -37,7 +37,7 @@ def import_mesh(mesh_file: str, usd_out: str, preset=None, *, meters_per_unit: f
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
     mesh_path = f"/World/{prim_name}"
-    _author_mesh(stage, mesh_path, mesh)
+    author_mesh(stage, mesh_path, mesh)
     if preset is not None:
         author_translucent_material(stage, "/World/Looks/Translucent", preset, bind_to=[mesh_path])
     lo, hi = mesh.bounds
@@ -61,7 +61,9 @@ def _load(mesh_file: str):
     return mesh
 
 
-def _author_mesh(stage, path, mesh):
+def author_mesh(stage, path, mesh):
+    """Author a trimesh mesh as a UsdGeom.Mesh at ``path`` (triangles, vertex normals,
+    ``subdivisionScheme = none``, extent); returns the UsdGeom.Mesh."""
     usd_mesh = UsdGeom.Mesh.Define(stage, path)
     points = np.asarray(mesh.vertices, np.float32)
     usd_mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points))
@@ -97,3 +99,6 @@ def _author_light(stage, path, up_axis):
     return light
 
 
+
+
+_author_mesh = author_mesh   # kept: delegate/scenes.py imports the old private name

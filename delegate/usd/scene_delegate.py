@@ -102,7 +102,7 @@ class UsdSceneDelegate:
             if had and not has:
                 dirty[path] = Dirty.REMOVED
             elif has and bits:
-                dirty[path] = (bits | Dirty.ADDED) if not had else bits & ~(Dirty.ADDED | Dirty.REMOVED)
+                dirty[path] = bits & ~(Dirty.ADDED | Dirty.REMOVED) | (Dirty.CLEAN if had else Dirty.ADDED)
         return dirty
 
     def _read(self, path, entry, time, xcache, mpu) -> Dirty:
@@ -191,7 +191,8 @@ class UsdSceneDelegate:
 
     def _apply_notices(self):
         resynced, changed = self._notices.drain()
-        prims = sorted({p.GetPrimPath() for p in resynced if p.IsPrimPath() or p.IsAbsoluteRootPath()})
+        prims = sorted({p.GetPrimPath() for p in resynced
+                        if p.IsPrimPath() or p.IsAbsoluteRootPath()})
         for path in _outermost(prims):
             self._resync(path)
         for path in [p for p in resynced if p.IsPropertyPath()] + changed:

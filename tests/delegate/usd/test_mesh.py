@@ -112,13 +112,35 @@ def test_computed_normals_flat_and_smooth(stage):
     assert (np.einsum("ij,ij->i", triangle_normals(smooth), smooth.points[smooth.indices[:, 0]]) > 0).all()
 
 
+def uv_sphere(rings=16, segments=32):
+    """Shared-vertex lat-long sphere: pole triangles, quads between rings."""
+    theta = np.pi * np.arange(1, rings) / rings
+    phi = 2 * np.pi * np.arange(segments) / segments
+    ring_pts = np.stack([np.outer(np.sin(theta), np.cos(phi)), np.outer(np.sin(theta), np.sin(phi)),
+                         np.repeat(np.cos(theta)[:, None], segments, 1)], -1).reshape(-1, 3)
+    pts = np.vstack([[0, 0, 1], ring_pts, [0, 0, -1]])
+    v = lambda r, j: 1 + r * segments + j % segments  # noqa: E731
+    counts, idx = [], []
+    for j in range(segments):
+        counts.append(3), idx.extend([0, v(0, j), v(0, j + 1)])
+        counts.append(3), idx.extend([len(pts) - 1, v(rings - 2, j + 1), v(rings - 2, j)])
+        for r in range(rings - 2):
+            counts.append(4), idx.extend([v(r, j), v(r + 1, j), v(r + 1, j + 1), v(r, j + 1)])
+    return pts, counts, idx
+
+
 def test_smooth_normals_of_a_sphere_mesh_are_radial(stage):
-    import trimesh
-    ico = trimesh.creation.icosphere(subdivisions=3)
-    define_mesh(stage, "/ico", ico.vertices, [3] * len(ico.faces), ico.faces.ravel())
-    m = mesh_of(snapshot(stage, strict=True), "/ico")
+    define_mesh(stage, "/ball", *uv_sphere())
+    m = mesh_of(snapshot(stage, strict=True), "/ball")
+    assert len(m.points) == 16 * 32 - 32 + 2
     radial = m.points / np.linalg.norm(m.points, axis=1)[:, None]
-    assert np.degrees(np.arccos(np.clip((m.normals * radial).sum(1), -1, 1))).max() < 1.0
+    error = np.degrees(np.arccos(np.clip((m.normals * radial).sum(1), -1, 1)))
+    # area weighting tilts a ring towards its bigger (equator-side) faces: exact at the
+    # poles and the equator, largest (< 1/4 of the 11.25° ring step) next to a pole
+    assert error.max() < 180 / 16 / 4
+    assert error[np.abs(m.points[:, 2]) < 1e-6].max() < 1e-3
+    assert error[np.abs(m.points[:, 2]) < 0.75].max() < 0.6
+    assert (np.einsum("ij,ij->i", triangle_normals(m), m.points[m.indices[:, 0]]) > 0).all()
 
 
 def test_double_sided_and_holes(stage):

@@ -171,3 +171,20 @@ def test_close_revokes_listener(stage):
     delegate.close()
     stage.GetPrimAtPath("/a").GetAttribute("points").Set([(0, 0, 0), (3, 0, 0), (3, 3, 0)])
     assert delegate._notices.resynced == [] and delegate._notices.changed == []
+
+
+def test_time_sampled_points_and_color_are_reread(stage):
+    mesh = quad(stage, "/q")
+    mesh.GetPointsAttr().Set([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)], 1.0)
+    mesh.GetPointsAttr().Set([(0, 0, 0), (2, 0, 0), (2, 2, 0), (0, 2, 0)], 2.0)
+    color = mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant)
+    color.Set([(1, 0, 0)], 1.0)
+    color.Set([(0, 0, 1)], 2.0)
+    quad(stage, "/still", z=1.0)
+    delegate = UsdSceneDelegate(stage, RenderSettings(strict=True))
+    delegate.sync(1.0)
+    snap, dirty = delegate.sync(2.0)
+    assert set(dirty) == {"/q"} and dirty["/q"] & Dirty.POINTS and dirty["/q"] & Dirty.PRIMVARS
+    q = mesh_of(snap, "/q")
+    assert q.points.max() == 2.0 and np.allclose(q.colors, [0, 0, 1])
+    delegate.close()

@@ -1,0 +1,148 @@
+"""``hdjade bench accuracy``: our renderer against Mitsuba references.
+
+For every (scene, light, material) of the suite: one cached reference (tier A: null
+boundary, our side at η = 1; DESIGN.md §4), then every method of ``methods.py``; each
+record holds the settings, ms per frame (wall, and GPU per pass) and, per region
+(object, interior, back-lit, front-lit, silhouette), relMSE, RMSE, HDR-FLIP and the
+per-channel mean ratio. ``k_fit`` is the translucency scale that minimises the object's
+relMSE for that record (closed form: the relMSE is quadratic in the scale), and
+``relmse_fit`` the relMSE it reaches: how far the *shape* of the term is from the
+reference once its overall calibration is fitted.
+
+Outputs under ``--out``: results.json, charts (ms vs error, Pareto front per scene and
+light), grid.png (ours / reference / error), report.md.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..reference import metrics as M
+from ..reference.mitsuba_export import export_scene
+from ..reference.render import render_reference
+from ..render.renderer import Renderer
+from ..settings import RenderSettings
+from . import methods as methods_mod
+from . import scenes as S
+from .report import write_outputs
+
+
+@dataclass(frozen=True)
+class SuiteConfig:
+    scenes: tuple[str, ...]
+    lights: tuple[str, ...]
+    materials: tuple[str, ...]
+    width: int
+    spp: int
+    pixel_samples: int = 3
+    methods: dict = field(default_factory=methods_mod.quick_methods)
+
+    @classmethod
+    def quick(cls):
+        return cls(("sphere", "torus"), ("front", "back"), ("skin1", "marble"), 64, 256)
+
+    @classmethod
+    def full(cls):
+        return cls(("sphere", "torus", "slab", "fin"), ("front", "grazing", "back"),
+                   ("skin1", "marble", "wholemilk", S.LOW_ALBEDO), 96, 512,
+                   methods=methods_mod.full_methods())
+
+
+def run_suite(config: SuiteConfig, out: Path, cache_dir=None, refresh=False,
+              allow_render=True, log=print) -> list[dict]:
+    out.mkdir(parents=True, exist_ok=True)
+    base = RenderSettings(width=config.width, pixel_samples=config.pixel_samples)
+    records, images = [], {}
+    from ..gl.context import create_context
+    ctx = create_context()
+    try:
+        for scene_name in config.scenes:
+            scene = S.build_scene(scene_name)
+            for light_name in config.lights:
+                light = S.suite_light(scene_name, light_name)
+                for material_name in config.materials:
+                    snap = S.suite_snapshot(scene, light, S.translucent_material(material_name))
+                    ref = render_reference(export_scene(snap, scene.camera, config.width),
+                                           config.spp, cache_dir, refresh, allow_render)
+                    key = (scene_name, light_name, material_name)
+                    log(f"{'/'.join(key)}: reference {ref.spp} spp "
+                        f"({ref.render_s:.1f} s), noise relMSE {ref.noise_relmse:.2e}")
+                    for method, spec in config.methods.items():
+                        rec, img = evaluate(ctx, base, spec, snap, scene, light, ref)
+                        rec.update(scene=scene_name, light=light_name,
+                                   material=material_name, method=method)
+                        records.append(rec)
+                        images[key + (method,)] = img
+                    images[key + ("reference",)] = ref.image
+    finally:
+        ctx.release()
+    write_outputs(records, images, out, config)
+    return records
+
+
+def evaluate(ctx, base, spec, snap, scene, light, ref):
+    settings = methods_mod.method_settings(base, spec)
+    with Renderer(settings, ctx=ctx) as r:
+        r.render(snap, scene.camera, aovs=("color",))      # warm-up: programs, buffers
+        t0 = time.perf_counter()
+        frame = r.render(_nudged(snap, light), scene.camera,
+                         aovs=("color", "normal", "direct", "translucency", "thickness"))
+        wall_ms = (time.perf_counter() - t0) * 1e3
+    img = methods_mod.post_process(spec, frame, snap, settings)
+    masks = M.regions(frame["color"][..., 3], frame["normal"], light.to_light)
+    metrics = M.compare(img, ref.image, masks)
+    noise = M.compare(ref.half_a, ref.half_b, masks, with_flip=True)
+    trans = img - frame["direct"].astype(np.float64)  # both already coverage-weighted
+    k, fit = fit_scale(img - trans, trans, ref.image, masks["object"])
+    rec = {"settings": {k2: v for k2, v in asdict(settings).items()
+                        if k2 in ("cube_face_size", "sh_order", "attenuation", "refraction",
+                                  "shadow_map_size", "shadow_pcf", "translucency",
+                                  "translucency_scale", "width", "pixel_samples")},
+           "ms_per_frame": round(wall_ms, 2), "gpu_ms": frame.stats.get("gpu_ms", {}),
+           "regions": metrics,
+           "noise_floor": {reg: {"relmse": v["relmse"] / 4.0, "flip": v["flip"]}
+                           for reg, v in noise.items()},
+           "k_fit": k, "relmse_fit": fit}
+    obj = metrics.get("object", {})
+    rec.update(relmse=obj.get("relmse"), flip=obj.get("flip"), bias=obj.get("bias"),
+               relmse_backlit=metrics.get("backlit", {}).get("relmse"))
+    return rec, img.astype(np.float32)
+
+
+def fit_scale(base_img, trans, ref, mask):
+    """argmin_k relMSE(base + k·trans, ref) over ``mask`` and the relMSE it reaches."""
+    w = 1.0 / (ref[mask] ** 2 + M.RELMSE_EPSILON)
+    t, resid = trans[mask], ref[mask] - base_img[mask]
+    den = float((w * t * t).sum())
+    if den <= 0.0:
+        return None, M.relmse(base_img, ref, mask)
+    k = float((w * t * resid).sum() / den)
+    k = max(k, 0.0)
+    return k, M.relmse(base_img + k * trans, ref, mask)
+
+
+def _nudged(snap, light):
+    """The same scene with the light turned by 1e-6 rad: a frame that redoes the shadow,
+    accumulation and SH passes (they are cached for a static light)."""
+    import dataclasses
+    m = light.world_from_light.copy()
+    c, s = np.cos(1e-6), np.sin(1e-6)
+    m[:3, :3] = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]) @ m[:3, :3]
+    return dataclasses.replace(snap, lights=(dataclasses.replace(light, world_from_light=m),))
+
+
+def main_accuracy(quick: bool, out: Path, refresh: bool = False, cache_dir=None) -> int:
+    config = SuiteConfig.quick() if quick else SuiteConfig.full()
+    t0 = time.perf_counter()
+    records = run_suite(config, Path(out), cache_dir, refresh)
+    print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {out}/report.md")
+    return 0
+
+
+def save_json(records, path: Path):
+    path.write_text(json.dumps(records, indent=1, default=float))

@@ -1,0 +1,62 @@
+"""The methods the accuracy suite compares: name → how to render it with our renderer.
+
+A method is a settings override plus an optional post step computed from AOVs:
+``direct`` (translucency off), ``thickness`` (direct + E/π·T(d) from the shadow-map
+thickness AOV, no SH: the depth-map baseline), ``paper`` (the sketch read literally) and
+the seed with one knob swept away from the defaults.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..settings import RenderSettings
+from ..shading.attenuation import thickness_attenuation
+
+
+def quick_methods() -> dict[str, dict]:
+    return {
+        "direct": {"translucency": False},
+        "thickness": {"translucency": False, "_post": "thickness"},
+        "paper": {"attenuation": "paper", "refraction": "paper"},
+        "seed": {},
+        "attenuation=sigma_t": {"attenuation": "sigma_t"},
+        "attenuation=paper": {"attenuation": "paper"},
+        "cube_face_size=4": {"cube_face_size": 4},
+        "cube_face_size=16": {"cube_face_size": 16},
+        "sh_order=1": {"sh_order": 1},
+        "shadow_map_size=256": {"shadow_map_size": 256},
+    }
+
+
+def full_methods() -> dict[str, dict]:
+    m = quick_methods()
+    for n in (8, 32, 128):
+        m[f"cube_face_size={n}"] = {"cube_face_size": n}
+    for s in (512, 2048):
+        m[f"shadow_map_size={s}"] = {"shadow_map_size": s}
+    for r in ("off", "paper"):
+        m[f"refraction={r}"] = {"refraction": r}
+    m["shadow_pcf=0"] = {"shadow_pcf": 0}
+    m["shadow_pcf=2"] = {"shadow_pcf": 2}
+    return m
+
+
+def method_settings(base: RenderSettings, spec: dict) -> RenderSettings:
+    return base.replace(**{k: v for k, v in spec.items() if not k.startswith("_")})
+
+
+def post_process(spec: dict, frame, snapshot, settings: RenderSettings) -> np.ndarray:
+    """The method's RGB image from the frame's AOVs."""
+    rgb = frame["color"][..., :3].astype(np.float64)
+    if spec.get("_post") != "thickness":
+        return rgb
+    mesh = snapshot.meshes[0]
+    trans = snapshot.material_of(mesh).translucent
+    light = snapshot.lights[0]
+    d = frame["thickness"][..., 0].astype(np.float64)
+    t = thickness_attenuation(d, trans.sigma_s_scene, trans.sigma_a_scene, settings.attenuation)
+    e = np.asarray(light.irradiance, np.float64)
+    covered = frame["color"][..., 3:4]
+    return rgb + covered * np.where(d[..., None] > 0, t * e / np.pi, 0.0) \
+        * settings.translucency_scale
