@@ -17,6 +17,7 @@ from .errors import SettingsError
 ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr")
 REFRACTION_MODES = ("off", "enter", "paper")
 CUBE_CAPTURE_MODES = ("centre_outermost",)
+CUBE_TEXEL_MODES = ("irradiance", "radiance")
 EXR_TYPES = ("half", "float")
 EXR_COMPRESSIONS = ("zip", "piz", "none", "zips", "rle", "dwaa")
 
@@ -38,10 +39,15 @@ class RenderSettings:
     translucency: bool = True        # False = direct light only
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
-    attenuation: str = "sigma_tr"    # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr
+    attenuation: str = "sigma_t"     # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr
+                                     # (sigma_t measured closest: docs_accuracy_section.md)
     refraction: str = "enter"        # off | enter (η=1/ior) | paper (η=ior, TIR handled)
     proxy_triangles: int = 5000      # cube pass draws a decimated proxy above this (0 = never)
     translucency_scale: float = 1.0  # global artistic multiplier (1 = the model as measured)
+    cube_texel: str = "radiance"     # what a cube texel means: irradiance ((1−F)·E·cos, the
+                                     # sketch's literal reading) | radiance (the same ÷ π:
+                                     # outgoing diffuse radiance; measured closest, and the
+                                     # only one that keeps a back-lit slab's output ≤ input)
     # --- validation and output -------------------------------------------------
     strict: bool = False             # bad prims raise instead of being skipped with a warning
     exr_type: str = "half"           # half | float
@@ -70,6 +76,8 @@ class RenderSettings:
              "must be low, medium, high or veryhigh")
         need(self.proxy_triangles >= 0, "proxy_triangles", "must be >= 0")
         need(self.shadow_pcf >= 0, "shadow_pcf", "must be >= 0")
+        need(self.cube_texel in CUBE_TEXEL_MODES, "cube_texel",
+             f"{self.cube_texel!r} not one of {', '.join(CUBE_TEXEL_MODES)}")
         return self
 
     def replace(self, **changes) -> "RenderSettings":

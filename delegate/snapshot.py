@@ -10,6 +10,7 @@ name says otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from enum import Enum
 
 import numpy as np
@@ -66,18 +67,26 @@ class MeshData:
     def instance_count(self) -> int:
         return 1 if self.instance_transforms is None else int(self.instance_transforms.shape[0])
 
-    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned world bounds (lo, hi) of all instances."""
-        pts = np.c_[self.points.astype(np.float64), np.ones(len(self.points))]
+    @cached_property
+    def object_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        if len(self.points) == 0:
+            return np.zeros(3), np.zeros(3)
+        return self.points.min(axis=0).astype(np.float64), self.points.max(axis=0).astype(np.float64)
+
+    @cached_property
+    def _world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = self.object_bounds
+        corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])
         mats = [self.world_from_object] if self.instance_transforms is None else \
             [self.world_from_object @ m for m in self.instance_transforms]
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
-        for m in mats:
-            w = (pts @ m.T)[:, :3]
-            lo = np.minimum(lo, w.min(axis=0))
-            hi = np.maximum(hi, w.max(axis=0))
-        return lo, hi
+        w = np.concatenate([(corners @ m.T)[:, :3] for m in mats])
+        return w.min(axis=0), w.max(axis=0)
+
+    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World AABB (lo, hi) of the transformed object-space box of every instance:
+        conservative (a rotated box grows), computed once per MeshData."""
+        return self._world_bounds
 
 
 class Projection(str, Enum):

@@ -179,7 +179,8 @@ class Leases:
                 chunk.attempts = max(0, chunk.attempts - 1)
                 ticket, priority = self._requeue_chunk(s, chunk, "worker shut down"), chunk.priority
             else:
-                if chunk.state == "paused":
+                if chunk.state == "paused":  # a pause is not a failed attempt either
+                    chunk.attempts = max(0, chunk.attempts - 1)
                     s.execute(update(Frame).where(Frame.chunk_id == chunk.id,
                                                   Frame.state == "rendering")
                               .values(state="queued"))

@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from pydantic import BaseModel, ConfigDict, Field
+
+from delegate.record import RecordOptions
+
+# The renderer's defaults, shown in the schema (unset fields are left to RecordOptions).
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(RecordOptions)
+             if f.default is not dataclasses.MISSING}
 
 
 class JobSubmit(BaseModel):
@@ -16,15 +24,15 @@ class JobSubmit(BaseModel):
     frames: str | None = Field(None, description="USD frame spec: 1:8, 1:10x2, 1,3,5")
     default_time: bool = False
     camera: str | None = None
-    width: int = 960
+    width: int = _DEFAULTS["width"]
     height: int | None = None
-    purposes: list[str] = ["default", "render"]
-    complexity: str = "low"
+    purposes: list[str] = list(_DEFAULTS["purposes"])
+    complexity: str = _DEFAULTS["complexity"]
     render_settings_prim: str | None = None
     mask: list[str] = []
     session_layer: str | None = Field(None, description="layer stacked over the root layer")
     disable_camera_light: bool = False
-    aovs: list[str] = ["color"]
+    aovs: list[str] = list(_DEFAULTS["aovs"])
     settings: dict[str, str] | list[tuple[str, str]] = Field(
         {}, description="render settings as --set key=value: {key: value} or [[key, value]]")
     name: str | None = None

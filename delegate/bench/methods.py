@@ -3,7 +3,7 @@
 A method is a settings override plus an optional post step computed from AOVs:
 ``direct`` (translucency off), ``thickness`` (direct + E/π·T(d) from the shadow-map
 thickness AOV, no SH: the depth-map baseline), ``paper`` (the sketch read literally) and
-the seed with one knob swept away from the defaults.
+the seed (current defaults) with one knob swept away from the defaults.
 """
 
 from __future__ import annotations
@@ -18,9 +18,10 @@ def quick_methods() -> dict[str, dict]:
     return {
         "direct": {"translucency": False},
         "thickness": {"translucency": False, "_post": "thickness"},
-        "paper": {"attenuation": "paper", "refraction": "paper"},
+        "paper": {"attenuation": "paper", "refraction": "paper", "cube_texel": "irradiance"},
         "seed": {},
-        "attenuation=sigma_t": {"attenuation": "sigma_t"},
+        "attenuation=sigma_tr": {"attenuation": "sigma_tr"},
+        "cube_texel=irradiance": {"cube_texel": "irradiance"},
         "attenuation=paper": {"attenuation": "paper"},
         "cube_face_size=4": {"cube_face_size": 4},
         "cube_face_size=16": {"cube_face_size": 16},

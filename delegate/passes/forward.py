@@ -79,7 +79,9 @@ class ForwardPass:
             "u_shadow_bias_texels": st.shadow_bias_texels, "u_shadow_pcf": st.shadow_pcf,
             "u_attenuation_mode": attenuation_mode_id(st.attenuation),
             "u_refraction_mode": refraction_mode_id(st.refraction),
-            "u_translucency_scale": st.translucency_scale,
+            # cube_texel "radiance": texels hold (1−F)·E·cos/π (see settings.py)
+            "u_translucency_scale": st.translucency_scale
+            * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
         }
 
     def _draw_one(self, prog, mesh, material, sh_buffer):

@@ -38,11 +38,15 @@ class GpuMesh:
         self.prim_id = prim_id
         self.data: MeshData | None = None
         self.geometry_version = 0
+        self.topology_version = 0
         self.transform_version = 0
         self._buffers: dict[str, moderngl.Buffer] = {}
         self._vaos: dict[tuple, moderngl.VertexArray] = {}
         self._proxy: tuple[moderngl.Buffer, ...] | None = None
         self._proxy_version = -1
+        self._proxy_topology = -1
+        self._proxy_map = None
+        self._proxy_faces = None
 
     # --- lifecycle -----------------------------------------------------------------
     def sync(self, data: MeshData, dirty: Dirty, param: RenderParam):
@@ -55,6 +59,7 @@ class GpuMesh:
                 self._buffers[name] = param.buffer(arr.tobytes())
             self._buffers["indices"] = param.buffer(data.indices.tobytes())
             self.geometry_version += 1
+            self.topology_version += 1
         else:
             changed = {"position": bool(dirty & Dirty.POINTS),
                        "normal": bool(dirty & (Dirty.POINTS | Dirty.NORMALS)),
@@ -100,24 +105,41 @@ class GpuMesh:
         vao.render(moderngl.TRIANGLES, instances=instances * self.data.instance_count)
 
     def ensure_proxy(self, param: RenderParam, max_triangles: int) -> bool:
-        """Build (or rebuild after a geometry change) a decimated proxy; True if one is used."""
+        """A decimated proxy for the cube pass; True if one is used.
+
+        Decimation (fast-simplification) runs once per *topology*; each proxy vertex is
+        tied to its nearest original vertex, so a deforming mesh only gathers its new
+        points through that map (no re-decimation per frame)."""
         tris = len(self.data.indices)
         if max_triangles <= 0 or tris <= max_triangles:
             return False
-        if self._proxy is not None and self._proxy_version == self.geometry_version:
-            return True
+        if self._proxy is None or self._proxy_topology != self.topology_version:
+            self._build_proxy(param, max_triangles)
+        elif self._proxy_version != self.geometry_version:
+            points = self.data.points[self._proxy_map]
+            param.upload(self._proxy[0], np.ascontiguousarray(points, np.float32).tobytes())
+            normals = _vertex_normals(points, self._proxy_faces)
+            param.upload(self._proxy[1], np.ascontiguousarray(normals, np.float32).tobytes())
+        self._proxy_version = self.geometry_version
+        return True
+
+    def _build_proxy(self, param: RenderParam, max_triangles: int):
         import fast_simplification
+        from scipy.spatial import cKDTree
+        tris = len(self.data.indices)
         pts, faces = fast_simplification.simplify(
             self.data.points, self.data.indices.astype(np.int64),
             target_reduction=1.0 - max_triangles / tris)
-        normals = _vertex_normals(pts, faces)
+        self._proxy_map = cKDTree(self.data.points).query(pts)[1]
+        self._proxy_faces = faces
+        pts = self.data.points[self._proxy_map]
         colors = np.ones((len(pts), 4), dtype=np.float32)
         self._release_proxy()
         self._proxy = tuple(param.buffer(np.ascontiguousarray(a, dtype=dt).tobytes()) for a, dt in (
-            (pts, np.float32), (normals, np.float32), (colors, np.float32), (faces, np.uint32)))
-        self._proxy_version = self.geometry_version
+            (pts, np.float32), (_vertex_normals(pts, faces), np.float32), (colors, np.float32),
+            (faces, np.uint32)))
+        self._proxy_topology = self.topology_version
         log.debug("%s: cube-pass proxy %d → %d triangles", self.prim_path, tris, len(faces))
-        return True
 
     # --- internals -----------------------------------------------------------------
     @staticmethod

@@ -24,6 +24,8 @@ from .changes import (CAMERA, INITIAL, LIGHT, MATERIAL, MESH, REREAD, RESYNCED, 
                       attribute_bits, is_hierarchical, varying_mask)
 from .diagnostics import Diagnostics, SkipPrim
 from .implicit import IMPLICIT_TYPES, read_implicit_geometry
+from .instancing import (POINT_INSTANCER, instancer_drawables, instancer_mesh_matrices,
+                         instancer_varying, native_varying, native_world_matrices)
 from .light import LIGHT_TYPES, read_light
 from .material import bound_material_path, material_might_vary, read_material
 from .mesh import read_mesh_geometry
@@ -38,7 +40,9 @@ SUPPORTED_TYPES = {
     "Camera": (CAMERA, None),
     **{t: (LIGHT, None) for t in LIGHT_TYPES},
 }
-TRAVERSAL = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)  # active, loaded, defined
+# active, loaded, defined; instance proxies are not visited: each prototype is read once
+# and drawn instanced (delegate/usd/instancing.py)
+TRAVERSAL = Usd.PrimDefaultPredicate
 
 
 @dataclass
@@ -48,6 +52,7 @@ class _Entry:
     bits: Dirty = INITIAL
     data: object | None = None
     warnings: tuple[str, ...] = ()
+    instancer: str | None = None     # PointInstancer whose prototypes hold this mesh
 
 
 class UsdSceneDelegate:
@@ -62,6 +67,8 @@ class UsdSceneDelegate:
         self._unsupported: set[str] = set()
         self._removed: set[str] = set()
         self._time_key = None
+        self._prototypes: set[str] = set()      # native prototypes already populated
+        self._instancer_cache: dict[str, dict] = {}
         self._notices = NoticeQueue(stage)
         self._populate(stage.GetPseudoRoot())
 
@@ -83,6 +90,7 @@ class UsdSceneDelegate:
                 entry.bits |= entry.varying
             self._time_key = key
         mpu, up = stage_units(self.stage)
+        self._instancer_cache = {}
         dirty = self._read_dirty(self._entries, time, UsdGeom.XformCache(time), mpu)
         self._update_material_entries()
         dirty.update(self._read_dirty(self._materials, time, None, mpu))
@@ -130,7 +138,12 @@ class UsdSceneDelegate:
     def _read_prim(self, prim, kind, time, xcache, diag):
         if not self._purpose_ok(prim, kind):
             return None
-        world = np.array(xcache.GetLocalToWorldTransform(prim)).T
+        if kind == MESH:
+            world, instances = self._mesh_transforms(prim, time, xcache)
+            if instances is not None and len(instances) == 0:
+                return None
+        else:
+            world = np.array(xcache.GetLocalToWorldTransform(prim)).T
         if kind == CAMERA:
             return read_camera(prim, time, world)
         if not self._visible(prim, time) and kind == LIGHT:
@@ -141,7 +154,23 @@ class UsdSceneDelegate:
         if geometry is None:
             return None
         return MeshData(str(prim.GetPath()), world_from_object=world,
-                        **self._placement(prim, time), **geometry)
+                        instance_transforms=instances, **self._placement(prim, time), **geometry)
+
+    def _mesh_transforms(self, prim, time, xcache):
+        """(world_from_object, instance_transforms or None); instanced meshes get an
+        identity world and their full per-instance matrices (see instancing.py)."""
+        path = str(prim.GetPath())
+        entry = self._entries.get(path)
+        if entry is not None and entry.instancer is not None:
+            key = entry.instancer
+            if key not in self._instancer_cache:
+                self._instancer_cache[key] = instancer_mesh_matrices(
+                    self.stage.GetPrimAtPath(key), time, xcache, _drawable)
+            return np.eye(4), self._instancer_cache[key].get(path, np.zeros((0, 4, 4)))
+        if prim.IsInPrototype():
+            mats = native_world_matrices(prim, time, xcache)
+            return np.eye(4), np.array(mats).reshape(-1, 4, 4)
+        return np.array(xcache.GetLocalToWorldTransform(prim)).T, None
 
     def _placement(self, prim, time) -> dict:
         return {"visible": self._visible(prim, time),
@@ -152,12 +181,18 @@ class UsdSceneDelegate:
         """Same arrays, new transform/visibility/binding; ``old`` itself when unchanged."""
         if not self._purpose_ok(prim, MESH):
             return None
-        world = np.array(xcache.GetLocalToWorldTransform(prim)).T
+        world, instances = self._mesh_transforms(prim, time, xcache)
+        if instances is not None and len(instances) == 0:
+            return None
         fields = self._placement(prim, time)
-        if np.array_equal(world, old.world_from_object) and all(
+        same_instances = (instances is None and old.instance_transforms is None) or (
+            instances is not None and old.instance_transforms is not None
+            and np.array_equal(instances, old.instance_transforms))
+        if np.array_equal(world, old.world_from_object) and same_instances and all(
                 getattr(old, k) == v for k, v in fields.items()):
             return old
-        return dataclasses.replace(old, world_from_object=world, **fields)
+        return dataclasses.replace(old, world_from_object=world, instance_transforms=instances,
+                                   **fields)
 
     def _visible(self, prim, time) -> bool:
         return UsdGeom.Imageable(prim).ComputeVisibility(time) != UsdGeom.Tokens.invisible
@@ -175,12 +210,37 @@ class UsdSceneDelegate:
         for prim in it:
             kind = SUPPORTED_TYPES.get(prim.GetTypeName(), (None,))[0]
             path = str(prim.GetPath())
+            if prim.IsInstance() and prim.GetPrototype():
+                found |= self._populate_prototype(prim.GetPrototype())
             if kind is not None:
-                self._entries[path] = _Entry(kind, varying_mask(prim, kind))
+                self._entries[path] = _Entry(kind, varying_mask(prim, kind) | native_varying(prim))
                 found.add(path)
+            elif prim.GetTypeName() == POINT_INSTANCER:
+                found |= self._populate_instancer(prim)
+                it.PruneChildren()
             elif prim.IsA(UsdGeom.Boundable):
                 self._report_unsupported(prim)
                 it.PruneChildren()
+        return found
+
+    def _populate_prototype(self, prototype) -> set[str]:
+        """Entries for a native prototype's prims, once per sync of its subtree."""
+        path = str(prototype.GetPath())
+        if path in self._prototypes:
+            return set()
+        self._prototypes.add(path)
+        return self._populate(prototype)
+
+    def _populate_instancer(self, instancer) -> set[str]:
+        """One entry per drawable prim under the instancer's prototypes."""
+        found = set()
+        varying = instancer_varying(instancer)
+        for prim in instancer_drawables(instancer, _drawable):
+            kind = SUPPORTED_TYPES[prim.GetTypeName()][0]
+            path = str(prim.GetPath())
+            self._entries[path] = _Entry(kind, varying_mask(prim, kind) | varying,
+                                         instancer=str(instancer.GetPath()))
+            found.add(path)
         return found
 
     def _report_unsupported(self, prim):
@@ -202,6 +262,7 @@ class UsdSceneDelegate:
 
     def _resync(self, root: Sdf.Path):
         old = {p: e for p, e in self._entries.items() if Sdf.Path(p).HasPrefix(root)}
+        self._prototypes = {p for p in self._prototypes if not Sdf.Path(p).HasPrefix(root)}
         for path in old:
             del self._entries[path]
         prim = self.stage.GetPrimAtPath(root)
@@ -226,6 +287,7 @@ class UsdSceneDelegate:
         for mat_path, entry in self._materials.items():
             if prim_path.HasPrefix(Sdf.Path(mat_path)):
                 entry.bits |= Dirty.PARAMS
+        self._mark_instanced(prim_path, name)
         if is_hierarchical(name) or name.startswith("material:binding"):
             self._mark_under(prim_path, attribute_bits(name, MESH), None, refresh=True)
         elif name.startswith("collection:"):
@@ -234,6 +296,15 @@ class UsdSceneDelegate:
             entry = self._entries[str(prim_path)]
             entry.bits |= attribute_bits(name, entry.kind) if name else Dirty.PARAMS
             entry.varying = varying_mask(self.stage.GetPrimAtPath(prim_path), entry.kind)
+
+    def _mark_instanced(self, prim_path: Sdf.Path, name: str):
+        """Edits of an instance prim's placement or of a PointInstancer's attributes move
+        instanced meshes whose entries live elsewhere (prototype or prototype-mesh paths)."""
+        inst_bits = Dirty.TRANSFORM | Dirty.INSTANCER | Dirty.VISIBILITY
+        for path, entry in self._entries.items():
+            if entry.instancer == str(prim_path) or (
+                    is_hierarchical(name) and (entry.instancer or path.startswith("/__Prototype"))):
+                entry.bits |= inst_bits
 
     def _mark_under(self, root: Sdf.Path, bits: Dirty, kind: str | None, refresh=False):
         for path, entry in self._entries.items():
@@ -270,6 +341,10 @@ class UsdSceneDelegate:
             lights=tuple(by_kind[LIGHT]),
             materials={p: e.data for p, e in sorted(self._materials.items()) if e.data is not None},
             cameras={c.prim_path: c for c in by_kind[CAMERA]}, warnings=tuple(warnings))
+
+
+def _drawable(prim) -> bool:
+    return SUPPORTED_TYPES.get(prim.GetTypeName(), (None,))[0] == MESH
 
 
 def _outermost(paths: list[Sdf.Path]) -> list[Sdf.Path]:

@@ -40,12 +40,17 @@ def test_thickness_aov_is_diameter_at_centre_and_zero_on_lit_side(ctx):
     assert front["thickness"][covered].max() <= texel * 2
 
 
+# A thin medium (σ per mm; ×10 per cm scene unit): light reaches the far side of a 2 cm
+# sphere under every attenuation mode, so the test does not depend on the calibration.
+THIN_MEDIUM = dict(sigma_s=(0.1, 0.1, 0.1), sigma_a=(0.01, 0.01, 0.01))
+
+
 def test_backlit_translucent_sphere_glows_where_opaque_is_dark(ctx):
     settings = RenderSettings(width=32, shadow_map_size=256)
-    jade = render(backlit_sphere_stage("translucent"), settings, aovs=AOVS, ctx=ctx)
+    jade = render(backlit_sphere_stage("translucent", **THIN_MEDIUM), settings, aovs=AOVS, ctx=ctx)
     opaque = render(backlit_sphere_stage("opaque"), settings, aovs=AOVS, ctx=ctx)
     centre = (slice(12, 20), slice(12, 20))
-    assert np.all(jade["translucency"][centre] > 0.05)
+    assert np.all(jade["translucency"][centre] > 1e-3)
     assert jade["color"][centre][..., :3].mean() > 10 * max(opaque["color"][centre][..., :3].mean(), 1e-3)
     assert np.all(opaque["translucency"] == 0.0)
     # all colour AOVs are coverage-premultiplied, so beauty = direct + translucency exactly

@@ -1,0 +1,48 @@
+"""Distributed end to end: PriorityRedisHuey on a real Redis, state on a real PostgreSQL,
+an API-only server and two `hdjade worker` processes (unique key prefix and database)."""
+
+from __future__ import annotations
+
+import pytest
+
+from delegate.record import frame_is_done
+
+from .conftest import (FileWatch, ServiceProcess, WorkerProcess, engine_args, submit,
+                       temp_files, wait_for)
+
+pytestmark = [pytest.mark.service, pytest.mark.slow, pytest.mark.timeout(180)]
+
+
+def test_redis_and_postgres_with_two_workers(shot_dir, tmp_path, redis_queue, pg_database):
+    queue_url, queue_name = redis_queue
+    engines = ["--queue", queue_url, "--queue-name", queue_name, "--db", pg_database]
+    svc = ServiceProcess(shot_dir, workers=0, data_dir=tmp_path / "api", extra=engines)
+    workers = []
+    folder = shot_dir / "dist"
+    watch = FileWatch(folder)
+    try:
+        c = svc.client
+        # Queued before any worker exists: the priority queue must hand out `high` first.
+        low = submit(c, shot_dir, "long.usda", "dist/low.####.exr", "1:8", chunk=2)
+        high = submit(c, shot_dir, "shot.usda", "dist/high.####.exr", "1:2", chunk=2,
+                      priority=5)
+        args = engine_args(tmp_path / "w", queue_url, pg_database, queue_name)
+        workers = [WorkerProcess(tmp_path, args + ["--id", f"dist-{i}"]) for i in range(2)]
+        for job_id in (high, low):
+            assert c.wait(job_id, timeout=90, poll_s=0.1)["state"] == "done", svc.log()
+        seen = watch.stop()
+
+        claims = [e for e in c.log(high, 100) + c.log(low, 100) if e["kind"] == "claimed"]
+        first = min(claims, key=lambda e: e["id"])
+        assert first["job_id"] == high, claims
+        frames = c.frames(low) + c.frames(high)
+        assert {f["worker"] for f in frames} == {"dist-0", "dist-1"}
+        assert all(frame_is_done(f["path"], 32, 32, ("color",)) for f in frames)
+        assert len(seen) == 10 and all(len(h) == 1 for h in seen.values())
+        assert temp_files(folder) == []
+        assert {w["id"] for w in c.workers()} == {"dist-0", "dist-1"}
+    finally:
+        for w in workers:
+            w.stop()
+        svc.stop()
+    wait_for(lambda: all(w.proc.poll() is not None for w in workers), 10, "workers stopped")
