@@ -177,9 +177,45 @@ class LightData:
         return self.cone_angle < 90.0
 
 
+# UsdUVTexture output → channel index; RGB_CHANNELS (-1) = outputs:rgb
+RGB_CHANNELS = -1
+TEXTURE_CHANNELS = {"rgb": RGB_CHANNELS, "r": 0, "g": 1, "b": 2, "a": 3}
+
+
+@dataclass(frozen=True)
+class TextureData:
+    """One ``UsdUVTexture`` node feeding one surface input (GL-free: a path + params;
+    the GPU side decodes and caches pixels by ``file``).
+
+    ``file``: resolved path (package paths ``a.usdz[tex.png]`` allowed). ``wrap_s/t``:
+    repeat | clamp | mirror | black. ``color_space``: sRGB | raw | auto (auto = sRGB for
+    8-bit 3/4-channel images). value = texel·scale + bias; ``fallback`` when unreadable.
+    ``channel``: the output used (``TEXTURE_CHANNELS``). ``uv_primvar``: the primvar
+    the reader names (the mesh's uvs come from it, else from ``st``). ``uv_transform``:
+    UsdTransform2d as (scale_x, scale_y, rotation degrees, translation_x, translation_y),
+    applied ``scale → rotate → translate``.
+    """
+
+    file: str
+    wrap_s: str = "repeat"
+    wrap_t: str = "repeat"
+    scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    bias: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    fallback: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    color_space: str = "auto"
+    channel: int = RGB_CHANNELS
+    uv_primvar: str = "st"
+    uv_transform: tuple[float, float, float, float, float] = (1.0, 1.0, 0.0, 0.0, 0.0)
+
+
 @dataclass(frozen=True)
 class PreviewSurfaceData:
-    """UsdPreviewSurface inputs the forward pass evaluates (linear RGB)."""
+    """UsdPreviewSurface inputs the forward pass evaluates (linear RGB).
+
+    ``textures``: (input name, TextureData) pairs for inputs driven by a UsdUVTexture
+    (diffuseColor, emissiveColor, roughness, metallic, opacity, normal); the constant
+    field keeps the value used where the texture is absent. ``opacity_threshold`` > 0:
+    masked (fragments with opacity below it are discarded, the rest opaque)."""
 
     diffuse_color: tuple[float, float, float] = (0.18, 0.18, 0.18)
     emissive_color: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -190,6 +226,17 @@ class PreviewSurfaceData:
     opacity: float = 1.0
     ior: float = 1.5
     diffuse_from_display_color: bool = False
+    opacity_threshold: float = 0.0
+    textures: tuple[tuple[str, TextureData], ...] = ()
+
+    def texture(self, input_name: str) -> TextureData | None:
+        return dict(self.textures).get(input_name)
+
+    @property
+    def blended(self) -> bool:
+        """Drawn with alpha blending (opacity < 1 or an opacity texture, not masked)."""
+        return self.opacity_threshold <= 0.0 and (
+            self.opacity < 1.0 or self.texture("opacity") is not None)
 
 
 @dataclass(frozen=True)
