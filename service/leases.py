@@ -80,8 +80,8 @@ class Leases:
                              json.loads(job.options_json),
                              tuple(FramePlan(f.id, f.index, f.time_code, f.path, f.state,
                                              f.attempts, f.started_at) for f in frames))
-            self.db.log(s, "claimed", f"chunk {chunk.index} (attempt {chunk.attempts}) "
-                        f"claimed by {self.worker_id}", job.id, source=self.worker_id)
+            self.db.log(s, "claimed", f"chunk {chunk.index} claimed (attempt {chunk.attempts})",
+                        job.id, source=self.worker_id)
         return plan
 
     def heartbeat(self, lease: Lease) -> bool:

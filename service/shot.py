@@ -13,7 +13,7 @@ MARBLE_SIGMA_S = (2.19, 2.62, 3.00)       # per mm (Jensen et al. 2001)
 MARBLE_SIGMA_A = (0.0021, 0.0041, 0.0071)  # per mm
 
 
-def write_shot(path: str | Path, frames: int = 8, travel: float = 1.0) -> Path:
+def write_shot(path: str | Path, frames: int = 8, travel: float = 0.5) -> Path:
     """Write the shot to ``path`` (frames 1..``frames``); returns the path."""
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade
 

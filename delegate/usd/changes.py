@@ -10,6 +10,7 @@ from __future__ import annotations
 from pxr import Sdf, Tf, Usd, UsdGeom
 
 from ..dirty import Dirty
+from .skel import skinning_varying_mask
 
 MESH, CAMERA, LIGHT, MATERIAL = "mesh", "camera", "light", "material"
 
@@ -24,6 +25,7 @@ _MESH_ATTRS = {
     "normals": Dirty.NORMALS, "primvars:normals": Dirty.NORMALS,
     "primvars:normals:indices": Dirty.NORMALS,
     "extent": Dirty.CLEAN,
+    "velocities": Dirty.POINTS | Dirty.NORMALS, "accelerations": Dirty.POINTS | Dirty.NORMALS,
     "doubleSided": Dirty.PARAMS,
 }
 _TOPOLOGY_ATTRS = ("faceVertexCounts", "faceVertexIndices", "holeIndices", "orientation",
@@ -56,8 +58,9 @@ def attribute_bits(name: str, kind: str) -> Dirty:
 
 def varying_mask(prim, kind: str) -> Dirty:
     """Bits that may change with the time code: own time-sampled attributes, plus the
-    transform and visibility of the prim and every ancestor."""
-    mask = Dirty.CLEAN
+    transform and visibility of the prim and every ancestor, and for meshes what their
+    skeleton and its animation add (skel.skinning_varying_mask)."""
+    mask = skinning_varying_mask(prim) if kind == MESH else Dirty.CLEAN
     for attr in prim.GetAttributes():
         if attr.ValueMightBeTimeVarying():
             mask |= attribute_bits(attr.GetName(), kind)

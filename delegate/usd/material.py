@@ -6,9 +6,11 @@ render context (``outputs:jade:surface``) first, then the universal ``outputs:su
 A JadeTranslucent node there gives ``translucent`` (coefficients per mm, ``mm_per_unit
 = metersPerUnit · 1000``, missing inputs from the Sdr definition); ``surface`` comes from a
 universal UsdPreviewSurface when there is one, else from the jade node's diffuseColor.
-Input values follow connections to constant values (interface inputs). Textures are not
-sampled yet: a texture on an input gives its authored ``inputs:fallback`` or, for
-diffuseColor, the mesh displayColor — with one warning per material.
+Input values follow connections to constant values (interface inputs). A UsdUVTexture
+on diffuseColor, emissiveColor, roughness, metallic, opacity or normal becomes a
+:class:`TextureData` (texture_network.py; sampled in the forward pass). Any other
+connected network (a texture on specularColor, an unknown node) gives its authored
+``inputs:fallback`` or, for diffuseColor, the mesh displayColor — one warning per material.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pxr import Usd, UsdShade
 from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from .diagnostics import Diagnostics
 from .schema import JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, jade_defaults
+from .texture_network import read_texture, source_of
 
 PREVIEW_SURFACE_ID = "UsdPreviewSurface"
 UV_TEXTURE_ID = "UsdUVTexture"
@@ -30,7 +33,10 @@ PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),
                   "specularColor": ("specular_color", "color"),
                   "useSpecularWorkflow": ("use_specular_workflow", "bool"),
                   "metallic": ("metallic", "float"), "roughness": ("roughness", "float"),
-                  "opacity": ("opacity", "float"), "ior": ("ior", "float")}
+                  "opacity": ("opacity", "float"), "ior": ("ior", "float"),
+                  "opacityThreshold": ("opacity_threshold", "float")}
+# inputs a UsdUVTexture may drive in the forward pass (normal: tangent-space normal map)
+TEXTURED_INPUTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "opacity", "normal")
 
 
 def bound_material_path(prim) -> str | None:
@@ -61,7 +67,7 @@ def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics
             translucent = _translucent(shader, time, meters_per_unit * MM_PER_METER, textured)
             break
     if _shader_id(universal) == PREVIEW_SURFACE_ID:
-        surface = _preview_surface(universal, time, textured)
+        surface = _preview_surface(universal, time, textured, path, diag)
     elif translucent is not None:
         surface = PreviewSurfaceData(diffuse_color=translucent.diffuse_color)
     else:
@@ -70,8 +76,8 @@ def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics
             diag.warn(f"<{path}>: surface shader {_shader_id(universal or jade)!r} is not "
                       "supported; displayColor used")
     if textured:
-        diag.warn(f"<{path}>: textures are not sampled yet; inputs {', '.join(textured)} "
-                  "use the texture fallback or displayColor")
+        diag.warn(f"<{path}>: unsupported shading networks on inputs {', '.join(textured)}; "
+                  "texture fallback or displayColor used")
     return MaterialData(path, surface, translucent)
 
 
@@ -101,22 +107,32 @@ def _texture_fallback(source, time):
     return fallback.Get(time) if fallback and fallback.GetAttr().HasAuthoredValue() else None
 
 
-def _preview_surface(shader, time, textured: list[str]) -> PreviewSurfaceData:
-    values = {}
-    for name, (field, kind) in PREVIEW_INPUTS.items():
+def _preview_surface(shader, time, textured: list[str], path: str,
+                     diag: Diagnostics) -> PreviewSurfaceData:
+    """Constant inputs, and UsdUVTexture networks on TEXTURED_INPUTS (an unresolved
+    file: its fallback, one warning from read_texture)."""
+    values, textures = {}, []
+    for name in (*PREVIEW_INPUTS, "normal"):
+        field, kind = PREVIEW_INPUTS.get(name, (None, None))
         value, source = _input_value(shader, name, time)
         if source is not None:
             if name == "diffuseColor" and (_shader_id(source) or "").startswith(
                     PRIMVAR_READER_PREFIX):
                 values["diffuse_from_display_color"] = True
                 continue
-            textured.append(name)
+            texture = None
+            if _shader_id(source) == UV_TEXTURE_ID and name in TEXTURED_INPUTS:
+                texture = read_texture(source, source_of(shader, name)[2], time, path, name, diag)
+            else:
+                textured.append(name)
+            if texture is not None:
+                textures.append((name, texture))
             value = _texture_fallback(source, time)
-            if value is None and name == "diffuseColor":
+            if value is None and name == "diffuseColor" and texture is None:
                 values["diffuse_from_display_color"] = True
-        if value is not None:
+        if value is not None and field is not None:
             values[field] = _convert(value, kind)
-    return PreviewSurfaceData(**values)
+    return PreviewSurfaceData(**values, textures=tuple(textures))
 
 
 def _convert(value, kind):

@@ -20,21 +20,26 @@ from ..geometry.normals import (corner_faces, degenerate_faces, newell_normals, 
 from ..geometry.triangulate import triangulate
 from .diagnostics import Diagnostics
 from .primvars import PER_CORNER, Primvar, VertexMap, check_count, expand, read_primvar
+from .velocities import points_at_time
 
 FALLBACK_DISPLAY_COLOR = (0.5, 0.5, 0.5)   # UsdImaging's gprim fallback, linear RGB
 FALLBACK_DISPLAY_OPACITY = 1.0
 
 
-def read_mesh_geometry(prim, time, diag: Diagnostics) -> dict | None:
+def read_mesh_geometry(prim, time, diag: Diagnostics, deformer=None) -> dict | None:
     """Geometry fields (points, normals, indices, colors, opacity, face_ids, uvs,
-    double_sided) at ``time``, or None for an empty mesh. Raises SkipPrim/PrimDataError."""
+    double_sided) at ``time``, or None for an empty mesh. Raises SkipPrim/PrimDataError.
+    Points honour ``velocities`` (velocities.py); ``deformer`` (skel.MeshDeformer) skins
+    the authored points and normals before anything else uses them."""
     mesh = UsdGeom.Mesh(prim)
     path = str(prim.GetPath())
-    points = _array(mesh.GetPointsAttr().Get(time), np.float64).reshape(-1, 3)
+    points = points_at_time(mesh, time)
     counts = _array(mesh.GetFaceVertexCountsAttr().Get(time), np.int64)
     indices = _array(mesh.GetFaceVertexIndicesAttr().Get(time), np.int64)
     if len(points) == 0 or len(counts) == 0:
         return None
+    if deformer is not None:
+        points = deformer.deform_points(points, diag)
     _validate_topology(path, points, counts, indices, diag)
     keep = _kept_faces(mesh, path, points, counts, indices, time, diag)
     topo = _Topology(points, counts, indices, keep)
@@ -44,7 +49,10 @@ def read_mesh_geometry(prim, time, diag: Diagnostics) -> dict | None:
         tris = tris[:, [0, 2, 1]]
     sizes = (len(points), len(counts), len(indices))
     normals = _authored_normals(mesh, time, sizes, path, diag)
-    pvs = {name: _optional(prim, name, time, sizes, path, diag, dtype)
+    if deformer is not None:
+        normals = _deformed_normals(deformer, normals, indices, len(points), diag)
+    pvs = {name: _optional(prim, uv_primvar_name(prim) if name == "st" else name, time,
+                           sizes, path, diag, dtype)
            for name, dtype in (("displayColor", np.float32), ("displayOpacity", np.float32),
                                ("st", np.float32))}
     flat = normals is None and mesh.GetSubdivisionSchemeAttr().Get(time) == UsdGeom.Tokens.none
@@ -80,6 +88,18 @@ class _Topology:
             return VertexMap(self.indices, self.kept_corners, self.kept[local_face]), tris
         vmap = VertexMap(np.arange(self.n_points), None, None)
         return vmap, self.indices[tris]
+
+
+def uv_primvar_name(prim) -> str:
+    """The uv set drawn: ``st`` when authored, else the first texCoord2f/float2 primvar
+    (glTF and DCC exports name it st0, UVMap, map1...). One uv set per mesh."""
+    api = UsdGeom.PrimvarsAPI(prim)
+    if api.HasPrimvar("st"):
+        return "st"
+    for pv in api.GetPrimvarsWithAuthoredValues():
+        if str(pv.GetTypeName().scalarType) in ("texCoord2f", "float2", "texCoord2d"):
+            return pv.GetPrimvarName()
+    return "st"
 
 
 def _array(value, dtype) -> np.ndarray:
@@ -128,6 +148,14 @@ def _authored_normals(mesh, time, sizes, path, diag) -> Primvar | None:
     pv = Primvar(pv.name, pv.values.reshape(-1, 3), pv.interpolation)
     check_count(pv, sizes, path, diag, fatal=True)
     return pv
+
+
+def _deformed_normals(deformer, normals, face_vertex_indices, n_points, diag):
+    if normals is None:
+        return None
+    values = deformer.deform_normals(normals.values, normals.interpolation,
+                                     face_vertex_indices, n_points, diag)
+    return None if values is None else Primvar(normals.name, values, normals.interpolation)
 
 
 def _optional(prim, name, time, sizes, path, diag, dtype) -> Primvar | None:

@@ -94,3 +94,26 @@ def test_bad_frame_spec_and_missing_placeholder_exit_1(tmp_path, animated_usd):
     r = run_cli("record", str(animated_usd), str(tmp_path / "o.exr"), "--set", "cubeFaceSize=1")
     assert r.returncode == 1 and "cubeFaceSize" in r.stderr
     assert not list(tmp_path.glob("o*.exr"))
+
+
+def test_bad_prim_is_skipped_by_default_and_fatal_in_strict_mode(tmp_path):
+    path = tmp_path / "bad.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    good = UsdGeom.Sphere.Define(stage, "/World/good")
+    good.CreateRadiusAttr(1.0)
+    bad = UsdGeom.Mesh.Define(stage, "/World/bad")
+    bad.CreatePointsAttr([(0, 0, 0), (float("nan"), 0, 0), (0, 1, 0)])
+    bad.CreateFaceVertexCountsAttr([3])
+    bad.CreateFaceVertexIndicesAttr([0, 1, 2])
+    scenes.distant_light(stage, "/World/sun", [0, 0, 1], 2.0)
+    scenes.camera(stage, [0, 0, 8], [0, 0, 0], aperture_mm=(20.0, 20.0))
+    stage.GetRootLayer().Save()
+    ok = run_cli("record", str(path), str(tmp_path / "ok.exr"), "-w", "24")
+    assert ok.returncode == 0
+    assert "/World/bad" in ok.stderr and ok.stderr.count("/World/bad") == 1
+    ch, _ = read_exr(tmp_path / "ok.exr")
+    assert ch["A"].mean() > 0.05  # the good sphere rendered
+    strict = run_cli("record", str(path), str(tmp_path / "strict.exr"), "-w", "24", "--set", "strict=1")
+    assert strict.returncode == 1
+    assert "</World/bad>.points" in strict.stderr and len(strict.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "strict.exr").exists()
