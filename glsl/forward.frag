@@ -10,10 +10,12 @@
 #include "include/sh.glsl"
 #include "include/optics.glsl"
 #include "include/attenuation.glsl"
+#include "include/textures.glsl"
 
 in vec3 v_world;
 in vec3 v_normal;
 in vec4 v_color;
+in vec2 v_uv;
 
 uniform vec3 u_eye;                 // world camera position (perspective)
 uniform vec3 u_view_dir;            // world view direction (orthographic)
@@ -33,6 +35,8 @@ uniform float u_roughness;
 uniform float u_opacity;
 uniform float u_ior;
 uniform bool u_has_specular;        // false for the unbound fallback (pure Lambert)
+uniform float u_opacity_threshold;  // > 0: masked (discard below, opaque above)
+uniform bool u_blended;             // blended opacity: only the colour target accumulates
 
 // JadeTranslucent
 uniform bool u_translucent;
@@ -65,11 +69,25 @@ void main() {
 
     vec3 base = u_use_vertex_color ? v_color.rgb : u_diffuse;
     float alpha = u_use_vertex_color ? v_color.a * u_opacity : u_opacity;
+    // --- UsdUVTexture inputs (textures.glsl) ---
+    vec3 emissive = u_emissive;
+    float roughness = u_roughness, metallic = u_metallic;
+    if (u_tex_on[SLOT_DIFFUSE]) base = sample_slot(SLOT_DIFFUSE, v_uv).rgb;
+    if (u_tex_on[SLOT_EMISSIVE]) emissive = sample_slot(SLOT_EMISSIVE, v_uv).rgb;
+    if (u_tex_on[SLOT_ROUGHNESS]) roughness = sample_slot_scalar(SLOT_ROUGHNESS, v_uv);
+    if (u_tex_on[SLOT_METALLIC]) metallic = sample_slot_scalar(SLOT_METALLIC, v_uv);
+    if (u_tex_on[SLOT_OPACITY]) alpha = sample_slot_scalar(SLOT_OPACITY, v_uv);
+    if (u_tex_on[SLOT_NORMAL])
+        n = perturb_normal(n, v_world, v_uv, normalize(sample_slot(SLOT_NORMAL, v_uv).xyz));
+    if (u_opacity_threshold > 0.0) {
+        if (alpha < u_opacity_threshold) discard;
+        alpha = 1.0;
+    }
     vec3 f0 = u_specular_workflow ? u_specular
-            : mix(vec3(pow((u_ior - 1.0) / (u_ior + 1.0), 2.0)), base, u_metallic);
-    vec3 diffuse_albedo = u_specular_workflow ? base : base * (1.0 - u_metallic);
+            : mix(vec3(pow((u_ior - 1.0) / (u_ior + 1.0), 2.0)), base, metallic);
+    vec3 diffuse_albedo = u_specular_workflow ? base : base * (1.0 - metallic);
 
-    vec3 direct = u_emissive + diffuse_albedo * u_ambient;   // uniform dome: E = π·L
+    vec3 direct = emissive + diffuse_albedo * u_ambient;   // uniform dome: E = π·L
     vec3 trans = vec3(0.0);
     float thickness = 0.0;
     bool thickness_set = false;
@@ -85,7 +103,7 @@ void main() {
             vec3 e = s.irradiance * (cos_l * vis_d.x);
             direct += diffuse_albedo * INV_PI * e * u_light_weights[i].x;
             if (u_has_specular)
-                direct += ggx_specular(n, v, s.to_light, f0, u_roughness) * e
+                direct += ggx_specular(n, v, s.to_light, f0, roughness) * e
                           * u_light_weights[i].y;
         }
         if (u_translucent && u_light_shadow_tile[i] >= 0)
@@ -97,4 +115,7 @@ void main() {
     out_translucency = vec4(trans, 1.0);
     out_normal = vec4(n, 1.0);
     out_aux = vec4(thickness, gl_FragCoord.z, u_prim_id, 1.0);
+    if (u_blended) {   // premultiplied "over" blending: alpha 0 leaves the AOV targets as is
+        out_direct = out_translucency = out_normal = out_aux = vec4(0.0);
+    }
 }

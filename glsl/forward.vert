@@ -5,6 +5,7 @@
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_color;      // displayColor.rgb, displayOpacity
+layout(location = 3) in vec2 in_uv;         // texture primvar (st), 0 when absent
 
 layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[]; };
 
@@ -13,6 +14,7 @@ uniform mat4 u_clip_from_world;
 out vec3 v_world;
 out vec3 v_normal;
 out vec4 v_color;
+out vec2 v_uv;
 
 void main() {
     InstanceXform inst = instances[gl_InstanceID];
@@ -20,5 +22,6 @@ void main() {
     v_world = world.xyz;
     v_normal = mat3(inst.normal_from_object) * in_normal;
     v_color = in_color;
+    v_uv = in_uv;
     gl_Position = u_clip_from_world * world;
 }

@@ -10,6 +10,7 @@ Service times come from the state database (job ``created_at`` → frame ``finis
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import socket
@@ -31,11 +32,12 @@ def run_service_bench(out_dir, workers: int = 2, frames: int = 48, size: int = 6
     out.mkdir(parents=True, exist_ok=True)
     usd = write_shot(out / "bench_shot.usda", frames=frames)
     chunk = chunk or max(1, frames // (4 * workers))
-    record_s = _run_record(usd, out / "record", workers, frames, size)
+    record_s, record_frames_s = _run_record(usd, out / "record", workers, frames, size)
     timing = _run_service(usd, out, workers, frames, size, chunk)
     service_s = timing["last_frame_s"]
     return {"workers": workers, "frames": frames, "size": size, "chunk": chunk,
             "record_s": round(record_s, 3), "record_fps": round(frames / record_s, 3),
+            "record_render_s": round(record_frames_s, 3),
             "service_s": round(service_s, 3), "service_fps": round(frames / service_s, 3),
             "ratio": round(record_s / service_s, 3), "goal": GOAL_RATIO,
             "meets_goal": record_s / service_s >= GOAL_RATIO,
@@ -46,7 +48,8 @@ def run_service_bench(out_dir, workers: int = 2, frames: int = 48, size: int = 6
 def format_result(r: dict) -> str:
     return (f"service bench: {r['frames']} frames at {r['size']}², {r['workers']} workers, "
             f"chunks of {r['chunk']}\n"
-            f"  hdjade record ×{r['workers']}: {r['record_s']:.2f} s  {r['record_fps']:.2f} fps\n"
+            f"  hdjade record ×{r['workers']}: {r['record_s']:.2f} s  {r['record_fps']:.2f} fps "
+            f"(of which rendering {r['record_render_s']:.2f} s)\n"
             f"  queue:            {r['service_s']:.2f} s  {r['service_fps']:.2f} fps\n"
             f"  ratio {r['ratio']:.3f} (goal ≥ {r['goal']}: "
             f"{'met' if r['meets_goal'] else 'NOT met'}), submit → first frame "
@@ -61,12 +64,17 @@ def _env() -> dict:
     return env
 
 
-def _run_record(usd: Path, folder: Path, workers: int, frames: int, size: int) -> float:
+def _run_record(usd: Path, folder: Path, workers: int, frames: int,
+                size: int) -> tuple[float, float]:
+    """(wall seconds of the W processes, longest per-process sum of frame times): the gap
+    is interpreter start, imports, stage open and GL set-up, which warm workers skip."""
     folder.mkdir(parents=True, exist_ok=True)
     bounds = [round(i * frames / workers) for i in range(workers + 1)]
+    stats = [folder / f"stats-{i}.json" for i in range(workers)]
     cmds = [[sys.executable, "-m", "delegate", "record", str(usd), str(folder / "f.####.exr"),
              "--frames", f"{bounds[i] + 1}:{bounds[i + 1]}", "-w", str(size),
-             "--imageHeight", str(size)] for i in range(workers) if bounds[i + 1] > bounds[i]]
+             "--imageHeight", str(size), "--stats", str(stats[i])]
+            for i in range(workers) if bounds[i + 1] > bounds[i]]
     t0 = time.perf_counter()
     procs = [subprocess.Popen(c, env=_env(), stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE) for c in cmds]
@@ -74,7 +82,10 @@ def _run_record(usd: Path, folder: Path, workers: int, frames: int, size: int) -
         _, err = p.communicate()
         if p.returncode:
             raise RuntimeError(f"hdjade record failed: {err.decode(errors='replace')[-500:]}")
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    render = max(sum(f["wall_ms"] for f in json.loads(p.read_text())["frames"]) / 1e3
+                 for p in stats if p.exists())
+    return wall, render
 
 
 def _run_service(usd: Path, out: Path, workers: int, frames: int, size: int,

@@ -13,7 +13,7 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from ..gl.context import park_framebuffer
+from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
 from ..render.camera_math import frustum_matrix
 from ..shading.sh import face_view_matrix
@@ -35,26 +35,16 @@ class AccumulatePass:
 
     def __init__(self, param):
         self.param = param
-        self.atlas: moderngl.Texture | None = None
-        self._depth = None
-        self._fbo = None
-        self._size = (0, 0)
+        self._target = RenderTarget(param.ctx, (4,))
 
-    def _ensure(self, width: int, height: int):
-        if self._size == (width, height):
-            return
-        self.release()
-        ctx = self.param.ctx
-        self.atlas = ctx.texture((width, height), 4, dtype="f4")
-        self.atlas.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        self._depth = ctx.depth_renderbuffer((width, height))
-        self._fbo = ctx.framebuffer([self.atlas], self._depth)
-        self._size = (width, height)
+    @property
+    def atlas(self) -> moderngl.Texture | None:
+        return self._target.textures[0] if self._target.textures else None
 
     def run(self, mesh, layout, shadow_atlas: moderngl.Texture, ior: float):
         n = self.param.settings.cube_face_size
         bands = max(len(layout.lights), 1)
-        self._ensure(6 * n, n * bands)
+        self._target.ensure(6 * n, n * bands)
         lo, hi = mesh.data.world_bounds()
         centre, radius = (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6)
         ctx = self.param.ctx
@@ -69,9 +59,7 @@ class AccumulatePass:
         set_uniforms(prog, uniforms)
         use_proxy = mesh.ensure_proxy(self.param, self.param.settings.proxy_triangles)
         with self.param.timed_pass("accumulate"), tile_clipping(ctx):
-            self._fbo.use()
-            self._fbo.viewport = (0, 0, 6 * n, n * bands)
-            self._fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
+            self._target.begin((0.0, 0.0, 0.0, 0.0), 0.0)  # depth 0: GREATER keeps outermost
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = ">"
@@ -81,9 +69,4 @@ class AccumulatePass:
         return centre
 
     def release(self):
-        park_framebuffer(self.param.ctx)
-        for obj in (self._fbo, self._depth, self.atlas):
-            if obj is not None:
-                obj.release()
-        self._fbo = self._depth = self.atlas = None
-        self._size = (0, 0)
+        self._target.release()

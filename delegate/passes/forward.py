@@ -12,8 +12,9 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from ..gl.context import park_framebuffer
+from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..render.textures import TextureCache
 from ..render.frame import AOV_CHANNELS
 from ..shading.attenuation import mode_id as attenuation_mode_id
 from ..shading.optics import mode_id as refraction_mode_id
@@ -27,44 +28,33 @@ FAR_DEPTH = 1.0
 class ForwardPass:
     def __init__(self, param):
         self.param = param
-        self._fbo = None
-        self._textures: list[moderngl.Texture] = []
-        self._depth = None
-        self._size = (0, 0)
+        self._target = RenderTarget(param.ctx, (4,) * len(ATTACHMENTS))
         self._empty_sh = None
-
-    def _ensure(self, width: int, height: int):
-        if self._size == (width, height):
-            return
-        self.release()
-        ctx = self.param.ctx
-        self._textures = [ctx.texture((width, height), 4, dtype="f4") for _ in ATTACHMENTS]
-        self._depth = ctx.depth_renderbuffer((width, height))
-        self._fbo = ctx.framebuffer(self._textures, self._depth)
-        self._size = (width, height)
+        self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
     def run(self, draws, view, layout, shadow_atlas, width: int, height: int, aovs) -> dict:
         """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None). Returns the
         supersampled attachments as float32 arrays (row 0 = top)."""
         s = self.param.settings.pixel_samples
-        self._ensure(width * s, height * s)
+        self._target.ensure(width * s, height * s)
         ctx = self.param.ctx
         prog = self.param.programs.program("forward.vert", "forward.frag",
                                            {"SH_ORDER": self.param.settings.sh_order})
         set_uniforms(prog, {**layout.uniforms(), **self._frame_uniforms(view, layout)})
         with self.param.timed_pass("forward"):
-            self._fbo.use()
-            self._fbo.viewport = (0, 0, width * s, height * s)
-            self._fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            self._target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
             shadow_atlas.use(0)
-            for mesh, material, sh_buffer in draws:
+            for mesh, material, sh_buffer in _blended_last(draws, view):
                 self._draw_one(prog, mesh, material, sh_buffer)
             ctx.disable(moderngl.CULL_FACE)
+            ctx.disable(moderngl.BLEND)
+            ctx.depth_mask = True
+            self._textures.unbind()
         wanted = attachments_for(aovs)
         return {name: self._read(tex, width * s, height * s)
-                for name, tex in zip(ATTACHMENTS, self._textures) if name in wanted}
+                for name, tex in zip(ATTACHMENTS, self._target.textures) if name in wanted}
 
     def _frame_uniforms(self, view, layout) -> dict:
         st = self.param.settings
@@ -108,9 +98,19 @@ class ForwardPass:
                       "u_use_vertex_color": False, "u_ior": trans.ior,
                       "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                       "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
+        # textures, masked and blended opacity (blended: premultiplied over, no depth write)
+        blended = surf is not None and surf.blended
+        u.update(self._textures.bind(surf), u_blended=blended,
+                 u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0)
         set_uniforms(prog, u)
         (sh_buffer or self._empty_sh_buffer()).bind_to_storage_buffer(1)
         ctx = self.param.ctx
+        if blended:
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+        else:
+            ctx.disable(moderngl.BLEND)
+        ctx.depth_mask = not blended
         if data.double_sided:
             ctx.disable(moderngl.CULL_FACE)
         else:
@@ -131,12 +131,22 @@ class ForwardPass:
         return arr[::-1]
 
     def release(self):
-        park_framebuffer(self.param.ctx)
-        for obj in (*self._textures, self._depth, self._fbo, self._empty_sh):
-            if obj is not None:
-                obj.release()
-        self._textures, self._depth, self._fbo, self._empty_sh = [], None, None, None
-        self._size = (0, 0)
+        self._target.release()
+        self._textures.release()
+        if self._empty_sh is not None:
+            self._empty_sh.release()
+            self._empty_sh = None
+
+
+def _blended_last(draws, view):
+    """Opaque draws first (as given), then blended ones back to front by box centre."""
+    eye = view.camera.world_from_camera[:3, 3]
+    def distance(draw):
+        lo, hi = draw[0].data.world_bounds()
+        return -float(np.linalg.norm((lo + hi) / 2.0 - eye))
+    blended = [d for d in draws if d[1] is not None and d[1].surface.blended]
+    return [d for d in draws if not (d[1] is not None and d[1].surface.blended)] + \
+        sorted(blended, key=distance)
 
 
 def attachments_for(aovs) -> set[str]:

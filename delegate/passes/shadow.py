@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import moderngl
 
-from ..gl.context import park_framebuffer
+from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
 from ..render.light_layout import LightLayout
 
@@ -18,22 +18,12 @@ class ShadowPass:
 
     def __init__(self, param):
         self.param = param
-        self.atlas: moderngl.Texture | None = None
-        self._depth = None
-        self._fbo = None
-        self._size = (0, 0)
+        self._target = RenderTarget(param.ctx, (1,))
         self._dummy = None
 
-    def _ensure(self, width: int, height: int):
-        if self._size == (width, height):
-            return
-        self.release()
-        ctx = self.param.ctx
-        self.atlas = ctx.texture((width, height), 1, dtype="f4")
-        self.atlas.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        self._depth = ctx.depth_renderbuffer((width, height))
-        self._fbo = ctx.framebuffer([self.atlas], self._depth)
-        self._size = (width, height)
+    @property
+    def atlas(self) -> moderngl.Texture | None:
+        return self._target.textures[0] if self._target.textures else None
 
     def dummy_atlas(self) -> moderngl.Texture:
         """A 1×1 far-metric atlas bound when nothing is shadowed."""
@@ -46,7 +36,7 @@ class ShadowPass:
     def run(self, layout: LightLayout, casters):
         cols, rows = layout.grid
         s = layout.tile_size
-        self._ensure(cols * s, rows * s)
+        self._target.ensure(cols * s, rows * s)
         ctx = self.param.ctx
         prog = self.param.programs.program("shadow.vert", "shadow.frag")
         uniforms = layout.uniforms()
@@ -55,9 +45,7 @@ class ShadowPass:
             [0] * (len(uniforms["u_light_type"]) * 6 - len(layout.tiles))
         set_uniforms(prog, uniforms)
         with self.param.timed_pass("shadow"), tile_clipping(ctx):
-            self._fbo.use()
-            self._fbo.viewport = (0, 0, cols * s, rows * s)
-            self._fbo.clear(SHADOW_FAR_METRIC, 0.0, 0.0, 0.0, depth=1.0)
+            self._target.begin((SHADOW_FAR_METRIC, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = "<"
@@ -65,12 +53,7 @@ class ShadowPass:
                 mesh.draw(prog, instances=len(layout.tiles))
 
     def release(self):
-        park_framebuffer(self.param.ctx)
-        for obj in (self._fbo, self._depth, self.atlas):
-            if obj is not None:
-                obj.release()
-        self._fbo = self._depth = self.atlas = None
-        self._size = (0, 0)
+        self._target.release()
         if self._dummy is not None:
             self._dummy.release()
             self._dummy = None

@@ -63,7 +63,7 @@ class GpuMesh:
         else:
             changed = {"position": bool(dirty & Dirty.POINTS),
                        "normal": bool(dirty & (Dirty.POINTS | Dirty.NORMALS)),
-                       "color": bool(dirty & Dirty.PRIMVARS)}
+                       "color": bool(dirty & Dirty.PRIMVARS), "uv": bool(dirty & Dirty.PRIMVARS)}
             arrays = self._vertex_arrays(data)
             for name, flag in changed.items():
                 if flag:
@@ -95,9 +95,11 @@ class GpuMesh:
             pos, nrm, col, idx = self._proxy if proxy else (
                 self._buffers["position"], self._buffers["normal"], self._buffers["color"],
                 self._buffers["indices"])
+            uv = None if proxy else self._buffers["uv"]          # the proxy has no uvs
             content = [(buf, fmt, name) for buf, fmt, name in
-                       ((pos, "3f", "in_position"), (nrm, "3f", "in_normal"), (col, "4f", "in_color"))
-                       if name in program]  # attributes the program kept
+                       ((pos, "3f", "in_position"), (nrm, "3f", "in_normal"), (col, "4f", "in_color"),
+                        (uv, "2f", "in_uv"))
+                       if name in program and buf is not None]  # attributes the program kept
             vao = program.ctx.vertex_array(program, content, index_buffer=idx,
                                            index_element_size=4)
             self._vaos[key] = vao
@@ -145,7 +147,10 @@ class GpuMesh:
     @staticmethod
     def _vertex_arrays(data: MeshData) -> dict[str, np.ndarray]:
         color = np.ascontiguousarray(np.c_[data.colors, data.opacity.reshape(-1, 1)], np.float32)
-        return {"position": data.points, "normal": data.normals, "color": color}
+        uv = data.uvs if data.uvs is not None and len(data.uvs) == len(data.points) else \
+            np.zeros((len(data.points), 2), np.float32)
+        return {"position": data.points, "normal": data.normals, "color": color,
+                "uv": np.ascontiguousarray(uv, np.float32)}
 
     def _drop_vaos(self):
         for vao in self._vaos.values():

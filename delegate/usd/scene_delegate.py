@@ -29,6 +29,7 @@ from .instancing import (POINT_INSTANCER, instancer_drawables, instancer_mesh_ma
 from .light import LIGHT_TYPES, read_light
 from .material import bound_material_path, material_might_vary, read_material
 from .mesh import read_mesh_geometry
+from .skel import SkelDeformers, is_skel_scaffolding
 from .stage import stage_units
 
 log = logging.getLogger("hdjade.usd")
@@ -70,6 +71,7 @@ class UsdSceneDelegate:
         self._prototypes: set[str] = set()      # native prototypes already populated
         self._instancer_cache: dict[str, dict] = {}
         self._notices = NoticeQueue(stage)
+        self._skel = SkelDeformers(stage)       # UsdSkel bindings, found lazily
         self._populate(stage.GetPseudoRoot())
 
     def close(self):
@@ -150,7 +152,8 @@ class UsdSceneDelegate:
             return None
         if kind == LIGHT:
             return read_light(prim, time, world, diag)
-        geometry = SUPPORTED_TYPES[prim.GetTypeName()][1](prim, time, diag)
+        geometry = SUPPORTED_TYPES[prim.GetTypeName()][1](prim, time, diag,
+                                                          **self._skel.reader_args(prim, time))
         if geometry is None:
             return None
         return MeshData(str(prim.GetPath()), world_from_object=world,
@@ -170,7 +173,7 @@ class UsdSceneDelegate:
         if prim.IsInPrototype():
             mats = native_world_matrices(prim, time, xcache)
             return np.eye(4), np.array(mats).reshape(-1, 4, 4)
-        return np.array(xcache.GetLocalToWorldTransform(prim)).T, None
+        return self._skel.world_from_object(prim, time, xcache), None   # skinned: skeleton
 
     def _placement(self, prim, time) -> dict:
         return {"visible": self._visible(prim, time),
@@ -218,7 +221,7 @@ class UsdSceneDelegate:
             elif prim.GetTypeName() == POINT_INSTANCER:
                 found |= self._populate_instancer(prim)
                 it.PruneChildren()
-            elif prim.IsA(UsdGeom.Boundable):
+            elif prim.IsA(UsdGeom.Boundable) and not is_skel_scaffolding(prim):
                 self._report_unsupported(prim)
                 it.PruneChildren()
         return found
@@ -261,6 +264,7 @@ class UsdSceneDelegate:
             self._mark_under(Sdf.Path.absoluteRootPath, Dirty.MATERIAL_BINDING, MESH)
 
     def _resync(self, root: Sdf.Path):
+        self._skel.invalidate()
         old = {p: e for p, e in self._entries.items() if Sdf.Path(p).HasPrefix(root)}
         self._prototypes = {p for p in self._prototypes if not Sdf.Path(p).HasPrefix(root)}
         for path in old:

@@ -201,6 +201,12 @@ class _BlendShapes:
         return out
 
 
+def is_skel_scaffolding(prim) -> bool:
+    """SkelRoot and Skeleton are Boundable but draw nothing themselves (bones are not
+    drawn); the traversal goes on below them instead of reporting them unsupported."""
+    return prim.IsA(UsdSkel.Root) or prim.IsA(UsdSkel.Skeleton)
+
+
 def skinning_varying_mask(prim) -> Dirty:
     """Bits a skinned prim gets from its skeleton and animation changing with time:
     POINTS|NORMALS for deformed meshes (TRANSFORM for rigid non-mesh prims) when joint

@@ -41,8 +41,9 @@ def points_at_time(point_based: UsdGeom.PointBased, time) -> np.ndarray:
 
 
 def _sample_at_or_below(attr, t: float) -> float:
-    found, lower, _upper = attr.GetBracketingTimeSamples(t)
-    return lower if found else attr.GetTimeSamples()[0]
+    """The lower bracketing sample (the first one when ``t`` precedes every sample)."""
+    lower, _upper = attr.GetBracketingTimeSamples(t)
+    return lower
 
 
 def _aligned(attr, sample: float) -> np.ndarray | None:

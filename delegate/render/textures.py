@@ -1,0 +1,111 @@
+"""GPU textures for UsdPreviewSurface networks: decode once per (file, colour space),
+bind per draw (hdEmbree-style lifecycle: the ForwardPass owns the cache and calls
+``release``).
+
+Slots (forward.frag ``u_tex[k]``): the inputs in ``TEXTURE_SLOTS``, bound to texture units
+``FIRST_TEXTURE_UNIT + k`` (unit 0 is the shadow atlas). Textures use GL_REPEAT wrap;
+clamp/mirror/black are applied in the shader on top of a clamp-to-edge sampler, and
+the shader samples with ``textureGrad`` of the unwrapped uv so wrapped seams keep
+their mip level. An unreadable file warns once per path and the draw uses the
+material's constant (the texture's authored fallback).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import moderngl
+import numpy as np
+
+from ..io.texture_image import TextureReadError, read_texture_image
+from ..snapshot import TextureData
+
+log = logging.getLogger(__name__)
+
+TEXTURE_SLOTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "opacity", "normal")
+FIRST_TEXTURE_UNIT = 2
+MAX_TEXTURE_SIZE = 1024        # texels per side; larger images are box-downsampled
+WRAP_IDS = {"repeat": 0, "clamp": 1, "mirror": 2, "black": 3}
+
+
+def uv_matrix(uv_transform) -> np.ndarray:
+    """UsdTransform2d (sx, sy, rotation°, tx, ty) → 3×3: translate · rotate · scale."""
+    sx, sy, deg, tx, ty = uv_transform
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.array([[c * sx, -s * sy, tx], [s * sx, c * sy, ty], [0.0, 0.0, 1.0]])
+
+
+class TextureCache:
+    """Decoded textures by (file, colour space) and samplers by wrap modes."""
+
+    def __init__(self, param):
+        self.param = param
+        self._textures: dict[tuple[str, str], moderngl.Texture | None] = {}
+        self._samplers: dict[tuple[bool, bool], moderngl.Sampler] = {}
+
+    def texture(self, tex: TextureData) -> moderngl.Texture | None:
+        key = (tex.file, tex.color_space)
+        if key not in self._textures:
+            self._textures[key] = self._load(tex)
+        return self._textures[key]
+
+    def _load(self, tex: TextureData) -> moderngl.Texture | None:
+        try:
+            rgba = read_texture_image(tex.file, tex.color_space, MAX_TEXTURE_SIZE)
+        except (TextureReadError, OSError) as e:
+            log.warning("texture %s; fallback used", e)
+            return None
+        h, w = rgba.shape[:2]
+        gl_tex = self.param.ctx.texture((w, h), 4, rgba.astype(np.float16).tobytes(), dtype="f2")
+        self.param.stats.uploads += 1
+        self.param.stats.uploaded_bytes += rgba.size * 2
+        gl_tex.build_mipmaps()
+        gl_tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        return gl_tex
+
+    def sampler(self, tex: TextureData) -> moderngl.Sampler:
+        key = (tex.wrap_s == "repeat", tex.wrap_t == "repeat")
+        if key not in self._samplers:
+            self._samplers[key] = self.param.ctx.sampler(
+                repeat_x=key[0], repeat_y=key[1],
+                filter=(moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR))
+        return self._samplers[key]
+
+    def bind(self, surface) -> dict:
+        """Bind the surface's textures to their units; returns the slot uniforms."""
+        on, scale, bias, channel, wrap, uv_rows = [], [], [], [], [], []
+        for k, name in enumerate(TEXTURE_SLOTS):
+            tex = surface.texture(name) if surface is not None else None
+            gl_tex = self.texture(tex) if tex is not None else None
+            on.append(gl_tex is not None)
+            tex = tex or TextureData("")
+            if gl_tex is not None:
+                gl_tex.use(FIRST_TEXTURE_UNIT + k)
+                self.sampler(tex).use(FIRST_TEXTURE_UNIT + k)
+            scale.append(tex.scale)
+            bias.append(tex.bias)
+            channel.append(tex.channel)
+            wrap.append((WRAP_IDS[tex.wrap_s], WRAP_IDS[tex.wrap_t]))
+            m = uv_matrix(tex.uv_transform)
+            uv_rows += [tuple(m[0]), tuple(m[1])]
+        return {"u_tex": [FIRST_TEXTURE_UNIT + k for k in range(len(TEXTURE_SLOTS))],
+                "u_tex_on": on, "u_tex_scale": scale, "u_tex_bias": bias,
+                "u_tex_channel": channel, "u_tex_wrap": wrap, "u_tex_uv_rows": uv_rows}
+
+    def unbind(self):
+        for k in range(len(TEXTURE_SLOTS)):
+            moderngl_unbind_sampler(self.param.ctx, FIRST_TEXTURE_UNIT + k)
+
+    def release(self):
+        for t in self._textures.values():
+            if t is not None:
+                t.release()
+        for s in self._samplers.values():
+            s.release()
+        self._textures.clear()
+        self._samplers.clear()
+
+
+def moderngl_unbind_sampler(ctx, unit: int):
+    """Leave no sampler object on a unit other passes use with texture parameters."""
+    ctx.clear_samplers(unit, unit + 1)
