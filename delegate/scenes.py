@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel
 
 from .render.camera_math import look_at
 from .shading.presets import author_translucent_material
@@ -20,7 +20,7 @@ from .usd.mesh_import import _author_mesh as author_mesh
 
 METERS_PER_UNIT = 0.01
 SCENE_NAMES = ("lambert_sphere", "lambert_sphere_point", "marble_sphere", "jade_torus",
-               "backlit_slab", "demo")
+               "backlit_slab", "demo", "jade_bend", "marble_flyaround")
 
 
 def _new_stage(path: Path) -> Usd.Stage:
@@ -177,9 +177,112 @@ def write_all(folder: Path) -> list[Path]:
     builders = {"lambert_sphere": lambert_sphere,
                 "lambert_sphere_point": lambda p: lambert_sphere(p, point_light=True),
                 "marble_sphere": marble_sphere, "jade_torus": jade_torus,
-                "backlit_slab": backlit_slab, "demo": demo}
+                "backlit_slab": backlit_slab, "demo": demo,
+                "jade_bend": jade_bend, "marble_flyaround": marble_flyaround}
     out = []
     for name in SCENE_NAMES:
         builders[name](folder / f"{name}.usda")
         out.append(folder / f"{name}.usda")
     return out
+
+
+# --- animated shots (issue 5) ----------------------------------------------------------
+SHOT_FRAMES = (1, 24)            # time codes, 24 per second
+BEND_JOINTS = ("base", "base/mid", "base/mid/tip")
+BEND_JOINT_HEIGHTS = (-3.7, -1.2, 1.3)       # cm, along the capsule's axis (+Y)
+BEND_BLEND_HALF_WIDTH = 1.0                  # cm: weights blend over ±this around a joint
+BEND_MAX_DEG = 28.0                          # per bending joint, degrees
+
+
+def _animated_stage(path: Path) -> Usd.Stage:
+    stage = _new_stage(path)
+    stage.SetStartTimeCode(SHOT_FRAMES[0])
+    stage.SetEndTimeCode(SHOT_FRAMES[1])
+    stage.SetTimeCodesPerSecond(24)
+    return stage
+
+
+def _frames():
+    return range(SHOT_FRAMES[0], SHOT_FRAMES[1] + 1)
+
+
+def _bend_weights(y: np.ndarray) -> np.ndarray:
+    """(N,3) weights for (base, mid, tip): smoothsteps around the mid and tip joints."""
+    def step(edge):
+        x = np.clip((y - edge + BEND_BLEND_HALF_WIDTH) / (2 * BEND_BLEND_HALF_WIDTH), 0, 1)
+        return x * x * (3 - 2 * x)
+    past_mid, past_tip = step(BEND_JOINT_HEIGHTS[1]), step(BEND_JOINT_HEIGHTS[2])
+    return np.c_[1 - past_mid, past_mid - past_tip, past_tip]
+
+
+def _bend_skeleton(stage, path: str) -> UsdSkel.Skeleton:
+    """Three joints up the Y axis; mid and tip sway about Z, ±BEND_MAX_DEG over the shot."""
+    skel = UsdSkel.Skeleton.Define(stage, path)
+    skel.CreateJointsAttr(list(BEND_JOINTS))
+    heights = np.asarray(BEND_JOINT_HEIGHTS)
+    local = np.diff(heights, prepend=0.0)                       # rest: parent → joint
+    skel.CreateBindTransformsAttr([Gf.Matrix4d().SetTranslate((0, h, 0)) for h in heights])
+    skel.CreateRestTransformsAttr([Gf.Matrix4d().SetTranslate((0, h, 0)) for h in local])
+    anim = UsdSkel.Animation.Define(stage, f"{path}/Anim")
+    anim.CreateJointsAttr(list(BEND_JOINTS))
+    anim.CreateTranslationsAttr([Gf.Vec3f(0, float(h), 0) for h in local])
+    anim.CreateScalesAttr([Gf.Vec3h(1, 1, 1)] * len(BEND_JOINTS))
+    rotations = anim.CreateRotationsAttr()
+    for t in _frames():
+        phase = (t - SHOT_FRAMES[0]) / (SHOT_FRAMES[1] - SHOT_FRAMES[0])
+        deg = BEND_MAX_DEG * np.sin(2 * np.pi * phase)
+        bend = Gf.Quatf(Gf.Rotation(Gf.Vec3d(0, 0, 1), float(deg)).GetQuat())
+        rotations.Set([Gf.Quatf(1), bend, bend], float(t))
+    UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+    return skel
+
+
+def jade_bend(path: Path):
+    """Deforming translucent shot: a jade capsule (2,048 triangles) bending through UsdSkel
+    (3 joints, linear blend skinning, frames 1–24), back-lit."""
+    stage = _animated_stage(path)
+    UsdSkel.Root.Define(stage, "/World/jade_bend")
+    skel = _bend_skeleton(stage, "/World/jade_bend/Skel")
+    capsule = trimesh.creation.capsule(height=5.0, radius=1.2, count=[32, 32])
+    capsule.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))
+    mesh = _mesh(stage, "/World/jade_bend/capsule", capsule)
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
+    weights = _bend_weights(np.asarray(capsule.vertices)[:, 1])
+    binding.CreateJointIndicesPrimvar(False, 3).Set(np.tile([0, 1, 2], len(weights)).tolist())
+    binding.CreateJointWeightsPrimvar(False, 3).Set(weights.ravel().tolist())
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1))
+    author_translucent_material(stage, "/World/Looks/jade", "jade",
+                                bind_to=["/World/jade_bend/capsule"])
+    distant_light(stage, "/World/back_light", [0.2, 0.4, -1.0], 3.0)
+    distant_light(stage, "/World/fill_light", [-0.4, 0.5, 1.0], 0.3)
+    camera(stage, [0, 0.5, 22], [0, 0, 0], aperture_mm=(36.0, 27.0))
+    stage.GetRootLayer().Save()
+
+
+def marble_flyaround(path: Path):
+    """Camera fly-around of a static translucent object: a 2 cm marble sphere on an opaque
+    floor, the main camera orbiting it once over frames 1–24; lights fixed."""
+    stage = _animated_stage(path)
+    floor = UsdGeom.Cube.Define(stage, "/World/floor")
+    floor.CreateSizeAttr(1.0)
+    floor_xf = np.diag([16.0, 0.2, 16.0, 1.0])
+    floor_xf[1, 3] = -0.1  # top face at y = 0
+    _set_matrix(floor.GetPrim(), floor_xf)
+    _bind(stage, "/World/floor", preview_material(stage, "/World/Looks/floor", (0.35, 0.33, 0.3),
+                                                  roughness=0.9))
+    UsdGeom.Sphere.Define(stage, "/World/marble").CreateRadiusAttr(2.0)
+    _set_matrix(stage.GetPrimAtPath("/World/marble"), _translate(0.0, 2.0, 0.0))
+    author_translucent_material(stage, "/World/Looks/marble", "marble", bind_to=["/World/marble"])
+    distant_light(stage, "/World/back_light", [0.3, 0.45, -1.0], 3.0)
+    distant_light(stage, "/World/fill_light", [-0.4, 0.5, 1.0], 0.3)
+    cam = camera(stage, [0, 5.0, 14], [0, 2.0, 0], aperture_mm=(36.0, 27.0))
+    orbit = UsdGeom.Xformable(cam).GetOrderedXformOps()[0]
+    orbit.GetAttr().Clear()
+    frames = _frames()
+    for t in frames:
+        angle = 2 * np.pi * (t - SHOT_FRAMES[0]) / len(frames)      # one turn, no repeat
+        eye = [14 * np.sin(angle), 5.0, 14 * np.cos(angle)]
+        orbit.Set(Gf.Matrix4d(look_at(eye, [0, 2.0, 0], [0, 1, 0]).T.tolist()), float(t))
+    stage.GetRootLayer().Save()
+

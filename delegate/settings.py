@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 
 from .errors import SettingsError
 
-ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr")
+ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr", "diffusion")
 REFRACTION_MODES = ("off", "enter", "paper")
 CUBE_CAPTURE_MODES = ("centre_outermost",)
 CUBE_TEXEL_MODES = ("irradiance", "radiance")
@@ -39,7 +39,7 @@ class RenderSettings:
     translucency: bool = True        # False = direct light only
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
-    attenuation: str = "sigma_t"     # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr
+    attenuation: str = "sigma_t"     # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr | diffusion
                                      # (sigma_t measured closest: docs_accuracy_section.md)
     refraction: str = "enter"        # off | enter (η=1/ior) | paper (η=ior, TIR handled)
     proxy_triangles: int = 5000      # cube pass draws a decimated proxy above this (0 = never)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from sqlalchemy import func, select, update
 
-from .db import Chunk, Database, Frame, Job
+from .db import Chunk, Database, Frame, Job, Worker
 from .errors import ChunkStopped, LeaseLost
 from .queue import ChunkMessage, ChunkQueue
 
@@ -62,6 +62,9 @@ class Leases:
         """Lease the chunk for this worker, or None when the message is stale."""
         token, now = uuid.uuid4().hex, time.time()
         with self.db.session() as s:
+            job_id = s.scalar(select(Chunk.job_id).where(Chunk.id == msg.chunk_id))
+            if job_id is None or self.db.lock_job(s, job_id) is None:  # lock order: job first
+                return None
             n = s.execute(update(Chunk)
                           .where(Chunk.id == msg.chunk_id, Chunk.state == "queued",
                                  Chunk.ticket == msg.ticket)
@@ -201,6 +204,10 @@ class Leases:
             lease = Lease(row.id, row.job_id, row.lease_token, row.attempts)
             if self.retry(lease, f"lease expired (worker {row.worker_id} lost)"):
                 log.warning("chunk %s: lease of %s expired, requeued", row.id, row.worker_id)
+            with self.db.session() as s:  # silent for a whole lease: show it offline
+                s.execute(update(Worker).where(Worker.id == row.worker_id,
+                                               Worker.last_seen < now - self.lease_s)
+                          .values(state="offline", chunk_id=None))
         return len(expired)
 
     def reconcile(self, grace_s: float = 2.0) -> int:
@@ -209,17 +216,22 @@ class Leases:
         if self.queue.immediate:
             return 0
         pending = {(m.chunk_id, m.ticket) for m in self.queue.pending()}
-        hints = []
         with self.db.session() as s:
-            rows = s.scalars(select(Chunk).where(Chunk.state == "queued",
-                                                 Chunk.queued_at < time.time() - grace_s)).all()
-            for chunk in rows:
-                if (chunk.id, chunk.ticket) not in pending:
-                    chunk.ticket += 1
-                    hints.append((chunk.id, chunk.ticket, chunk.priority))
-        for chunk_id, ticket, priority in hints:
-            self.queue.put(chunk_id, ticket, priority)
-        return len(hints)
+            rows = s.execute(select(Chunk.id, Chunk.ticket, Chunk.priority)
+                             .where(Chunk.state == "queued",
+                                    Chunk.queued_at < time.time() - grace_s)).all()
+        count = 0
+        for row in rows:
+            if (row.id, row.ticket) in pending:
+                continue
+            with self.db.session() as s:  # one row per transaction: no lock-order cycles
+                n = s.execute(update(Chunk).where(Chunk.id == row.id, Chunk.state == "queued",
+                                                  Chunk.ticket == row.ticket)
+                              .values(ticket=row.ticket + 1)).rowcount
+            if n == 1:
+                self.queue.put(row.id, row.ticket + 1, row.priority)
+                count += 1
+        return count
 
     # --- helpers ---------------------------------------------------------------
     @staticmethod

@@ -144,8 +144,10 @@ def serve(config: ServiceConfig) -> int:
     reaper = Reaper(config, db, queue).start()
     workers = LocalWorkers(config, config.workers).start()
     app = create_app(config, db, queue)
+    # Open event streams (the monitor's EventSource) must not hold a shutdown forever.
     server = uvicorn.Server(uvicorn.Config(app, host=config.host, port=config.port,
-                                           log_level="warning", access_log=False))
+                                           log_level="warning", access_log=False,
+                                           timeout_graceful_shutdown=3))
     log.info("hdjade service on http://%s:%d (data %s, %d local workers)", config.host,
              config.port, config.data_path, config.workers)
     try:

@@ -134,8 +134,9 @@ class Worker:
         message = str(exc) or type(exc).__name__
         try:
             if isinstance(exc, RenderServerCrashed):
-                self._render_pid = None
                 recording.remove_stale_temp_files([f.path for f in plan.frames])
+                self.server.start()  # a fresh one imports while the chunk waits in the queue
+                self._render_pid = self.server.pid
             if outcome is Outcome.STOPPED:
                 log.info("chunk %s stopped: %s", lease.chunk_id, message)
                 self.leases.stop(lease, shutdown=self.stop_event.is_set())

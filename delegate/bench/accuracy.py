@@ -136,9 +136,15 @@ def _nudged(snap, light):
     return dataclasses.replace(snap, lights=(dataclasses.replace(light, world_from_light=m),))
 
 
-def main_accuracy(quick: bool, out: Path, refresh: bool = False, cache_dir=None) -> int:
-    config = SuiteConfig.quick() if quick else SuiteConfig.full()
+def main_accuracy(quick: bool, out: Path, refresh: bool = False, cache_dir=None,
+                  sizes: bool = False) -> int:
     t0 = time.perf_counter()
+    if sizes:
+        from .sizes import run_size_sweep
+        records = run_size_sweep(Path(out), cache_dir, refresh)
+        print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {out}/sizes.md")
+        return 0
+    config = SuiteConfig.quick() if quick else SuiteConfig.full()
     records = run_suite(config, Path(out), cache_dir, refresh)
     print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {out}/report.md")
     return 0

@@ -26,6 +26,9 @@ def register_bench(name: str, help: str, add_arguments, run):
 def _accuracy_args(p: argparse.ArgumentParser):
     p.add_argument("--quick", action="store_true",
                    help="reduced suite: 64², 256 spp, sphere + torus, front/back, skin1/marble")
+    p.add_argument("--sizes", action="store_true",
+                   help="object-size sweep instead: sphere r = 1–20 mm, back/grazing light, "
+                        "every σ mapping (sizes.json, sizes.md)")
     p.add_argument("--out", required=True, type=Path, help="output folder (results.json, charts)")
     p.add_argument("--refresh-references", action="store_true",
                    help="re-render Mitsuba references even when cached")
@@ -36,7 +39,8 @@ def _accuracy_args(p: argparse.ArgumentParser):
 
 def _accuracy_run(args) -> int:
     from ..bench.accuracy import main_accuracy
-    return main_accuracy(args.quick, args.out, args.refresh_references, args.reference_cache)
+    return main_accuracy(args.quick, args.out, args.refresh_references, args.reference_cache,
+                         sizes=args.sizes)
 
 
 register_bench("accuracy", "error against Mitsuba references, speed-vs-accuracy charts",

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..render.textures import TextureCache
+from ..render.textures import TextureCache, fit_arrays
 from ..render.frame import AOV_CHANNELS
 from ..shading.attenuation import mode_id as attenuation_mode_id
 from ..shading.optics import mode_id as refraction_mode_id
@@ -100,7 +100,7 @@ class ForwardPass:
                       "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
         # textures, masked and blended opacity (blended: premultiplied over, no depth write)
         blended = surf is not None and surf.blended
-        u.update(self._textures.bind(surf), u_blended=blended,
+        u.update(fit_arrays(prog, self._textures.bind(surf)), u_blended=blended,
                  u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0)
         set_uniforms(prog, u)
         (sh_buffer or self._empty_sh_buffer()).bind_to_storage_buffer(1)

@@ -109,3 +109,14 @@ class TextureCache:
 def moderngl_unbind_sampler(ctx, unit: int):
     """Leave no sampler object on a unit other passes use with texture parameters."""
     ctx.clear_samplers(unit, unit + 1)
+
+
+def fit_arrays(program, uniforms: dict) -> dict:
+    """Trim array uniforms to the length the driver kept (trailing unused elements of a
+    uniform array may be optimised away)."""
+    out = {}
+    for name, value in uniforms.items():
+        if name in program and isinstance(value, list):
+            value = value[:max(program[name].array_length, 1)]
+        out[name] = value
+    return out

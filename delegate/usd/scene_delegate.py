@@ -24,6 +24,7 @@ from .changes import (CAMERA, INITIAL, LIGHT, MATERIAL, MESH, REREAD, RESYNCED, 
                       attribute_bits, is_hierarchical, varying_mask)
 from .diagnostics import Diagnostics, SkipPrim
 from .implicit import IMPLICIT_TYPES, read_implicit_geometry
+from ..geometry.subdivide import refine
 from .instancing import (POINT_INSTANCER, instancer_drawables, instancer_mesh_matrices,
                          instancer_varying, native_varying, native_world_matrices)
 from .light import LIGHT_TYPES, read_light
@@ -44,6 +45,7 @@ SUPPORTED_TYPES = {
 # active, loaded, defined; instance proxies are not visited: each prototype is read once
 # and drawn instanced (delegate/usd/instancing.py)
 TRAVERSAL = Usd.PrimDefaultPredicate
+SUBDIVIDED_SCHEMES = ("catmullClark", "loop")   # refined at complexity medium and up
 
 
 @dataclass
@@ -156,6 +158,9 @@ class UsdSceneDelegate:
                                                           **self._skel.reader_args(prim, time))
         if geometry is None:
             return None
+        if self.settings.complexity != "low" and prim.GetTypeName() == "Mesh" and \
+                UsdGeom.Mesh(prim).GetSubdivisionSchemeAttr().Get(time) in SUBDIVIDED_SCHEMES:
+            geometry = refine(geometry, self.settings.complexity)  # uniform Loop, no creases
         return MeshData(str(prim.GetPath()), world_from_object=world,
                         instance_transforms=instances, **self._placement(prim, time), **geometry)
 
@@ -288,6 +293,9 @@ class UsdSceneDelegate:
                 entry.bits |= Dirty.PARAMS
             return
         name = path.name if path.IsPropertyPath() else ""
+        for skinned in self._skel.driven_by(prim_path):      # edited Skeleton / SkelAnimation
+            if skinned in self._entries:
+                self._entries[skinned].bits |= Dirty.POINTS | Dirty.NORMALS
         for mat_path, entry in self._materials.items():
             if prim_path.HasPrefix(Sdf.Path(mat_path)):
                 entry.bits |= Dirty.PARAMS

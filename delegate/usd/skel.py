@@ -50,6 +50,16 @@ class SkelDeformers:
     def is_skinned(self, prim) -> bool:
         return str(prim.GetPath()) in self._bindings()
 
+    def driven_by(self, prim_path) -> list[str]:
+        """Skinned prims whose Skeleton or SkelAnimation is ``prim_path`` (an edited prim).
+        Any edit also drops the cached joint transforms, which would be stale."""
+        self._xforms = {}
+        if self._targets is None:
+            return []
+        path = str(prim_path)
+        return [p for p, (_q, skel_query) in self._targets.items()
+                if path in (str(skel_query.GetPrim().GetPath()), _anim_path(skel_query))]
+
     def world_from_object(self, prim, time, xcache: UsdGeom.XformCache) -> np.ndarray:
         """Column-vector world_from_object for any prim, skinned or not (see module doc)."""
         target = self._bindings().get(str(prim.GetPath()))
@@ -161,7 +171,8 @@ class _BlendShapes:
 
     def __init__(self, query: UsdSkel.BlendShapeQuery, weights):
         self.query = query
-        self.sub_weights, self.shape_indices, self.sub_indices = query.ComputeSubShapeWeights(weights)
+        sub = query.ComputeSubShapeWeights(weights)
+        self.sub_weights, self.shape_indices, self.sub_indices = sub
         self.point_indices = query.ComputeBlendShapePointIndices()
         self.point_offsets = query.ComputeSubShapePointOffsets()
 
@@ -220,12 +231,18 @@ def skinning_varying_mask(prim) -> Dirty:
         return Dirty.CLEAN
     anim_prim = UsdSkel.BindingAPI(skeleton.GetPrim()).GetInheritedAnimationSource()
     mask = Dirty.CLEAN
-    if anim_prim and _anim_varies(anim_prim, joints=binding.GetJointIndicesAttr().HasAuthoredValue(),
-                                  shapes=binding.GetBlendShapesAttr().HasAuthoredValue()):
+    joints = binding.GetJointIndicesAttr().HasAuthoredValue()
+    shapes = binding.GetBlendShapesAttr().HasAuthoredValue()
+    if anim_prim and _anim_varies(anim_prim, joints, shapes):
         mask |= Dirty.POINTS | Dirty.NORMALS if prim.IsA(UsdGeom.PointBased) else Dirty.TRANSFORM
     if _transform_might_vary(skeleton.GetPrim()):
         mask |= Dirty.TRANSFORM
     return mask
+
+
+def _anim_path(skel_query) -> str | None:
+    anim = skel_query.GetAnimQuery()
+    return str(anim.GetPrim().GetPath()) if anim else None
 
 
 def _has_skel_data(prim, binding) -> bool:

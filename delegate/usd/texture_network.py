@@ -66,6 +66,8 @@ def read_texture(texture, output: str, time, material_path: str, input_name: str
     resolved = (asset.resolvedPath if asset is not None else "") or ""
     if not resolved:
         authored = asset.path if asset is not None else ""
+        if not authored:          # @@: no image authored, the fallback is the intent
+            return None
         diag.warn(f"<{material_path}>: inputs:{input_name} texture {authored!r} not found; "
                   "fallback used")
         return None

@@ -29,12 +29,9 @@ PG_HOST = "127.0.0.1"
 
 
 def need(ok: bool, reason: str) -> None:
-    """Skip locally, fail on CI, when a real component is missing."""
-    if ok:
-        return
-    if os.environ.get("CI", "").lower() == "true":
-        pytest.fail(f"{reason} (required when CI=true)")
-    pytest.skip(reason)
+    """Skip locally, fail on CI (CI=true), when a real component is missing."""
+    from tests.conftest import require
+    require(ok, reason)
 
 
 def wait_for(predicate, timeout: float, what: str, interval: float = 0.05):

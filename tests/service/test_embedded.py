@@ -126,8 +126,8 @@ def test_cancel_stops_further_frames(embedded, shot_dir):
     wait_for(lambda: embedded.client.job(job_id, frames=False)["frames_done"] >= 2, 60,
              "two frames done")
     assert embedded.client.cancel(job_id) == "canceled"
-    wait_for(lambda: all(w["state"] == "idle" for w in embedded.client.workers()
-                         if w["state"] != "offline"), 10, "workers idle again")
+    wait_for(lambda: _live_pids(embedded.client, "idle") == _live_pids(embedded.client), 10,
+             "workers idle again")
     settled = sorted(p.name for p in folder.glob("*.exr"))
     time.sleep(1.0)
     assert sorted(p.name for p in folder.glob("*.exr")) == settled, "frames after cancel"
@@ -193,10 +193,11 @@ def test_events_stream_reports_progress(embedded, shot_dir):
     assert kinds[0] == "submitted" and kinds.count("frame") == 4 and kinds[-1] == "done"
 
 
-def _live_pids(client) -> list[int]:
+def _live_pids(client, *states) -> list[int]:
+    """Workers that sent a heartbeat lately (a killed one keeps its last row for a while)."""
     now = time.time()
     return sorted(w["pid"] for w in client.workers()
-                  if w["state"] in ("idle", "busy") and now - w["last_seen"] < 3.0)
+                  if w["state"] in (states or ("idle", "busy")) and now - w["last_seen"] < 3.0)
 
 
 def _gone(pid: int) -> bool:

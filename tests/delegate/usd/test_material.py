@@ -44,6 +44,7 @@ def test_connection_to_interface_input_and_texture_fallback(stage):
     tex = UsdShade.Shader.Define(stage, "/Looks/m/Tex")
     tex.CreateIdAttr("UsdUVTexture")
     tex.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set((0.3, 0.3, 0.3, 1))
+    tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set("missing.png")   # unresolved
     shader.CreateInput("emissiveColor", C3).ConnectToSource(
         tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3))
     bind(quad(stage, "/q").GetPrim(), mat)
