@@ -39,11 +39,17 @@ class RenderSettings:
     translucency: bool = True        # False = direct light only
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
-    attenuation: str = "sigma_t"     # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr | diffusion
-                                     # (sigma_t measured closest: docs_accuracy_section.md)
+    attenuation: str = "diffusion"   # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr | diffusion
+                                     # (diffusion measured closest across object sizes
+                                     # 1–20 mm: docs_accuracy_section.md)
     refraction: str = "enter"        # off | enter (η=1/ior) | paper (η=ior, TIR handled)
     proxy_triangles: int = 5000      # cube pass draws a decimated proxy above this (0 = never)
     translucency_scale: float = 1.0  # global artistic multiplier (1 = the model as measured)
+    peeled_thickness: bool = False   # d without the air gaps of concave shapes (an extra
+                                     # additive shadow-atlas pass: passes/thickness_peel.py)
+    exit_cosine: bool = True         # weight the term by max(−n·L, 0) at the exit point: the
+                                     # entry irradiance's cosine (equal at both ends of a
+                                     # sphere's chord and of a slab); measured closer
     cube_texel: str = "radiance"     # what a cube texel means: irradiance ((1−F)·E·cos, the
                                      # sketch's literal reading) | radiance (the same ÷ π:
                                      # outgoing diffuse radiance; measured closest, and the

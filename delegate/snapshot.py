@@ -22,6 +22,16 @@ def _frozen(a, dtype) -> np.ndarray:
     return arr
 
 
+@dataclass(frozen=True)
+class MaterialSubset:
+    """A ``materialBind`` face GeomSubset of a mesh: its authored face indices and the
+    material bound to it (usd/geom_subsets.py splits the mesh into one draw per subset)."""
+
+    prim_path: str
+    material_path: str | None
+    faces: tuple[int, ...]
+
+
 @dataclass(frozen=True, eq=False)
 class MeshData:
     """A triangulated, drawable mesh in object space.
@@ -46,6 +56,7 @@ class MeshData:
     purpose: str = "default"
     uvs: np.ndarray | None = None
     instance_transforms: np.ndarray | None = None  # (I,4,4) world_from_instance, None = one
+    material_subsets: tuple[MaterialSubset, ...] = ()  # drawn as separate MeshData
 
     def __post_init__(self):
         for name, dtype in (("points", np.float32), ("normals", np.float32),

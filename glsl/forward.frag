@@ -45,6 +45,7 @@ uniform vec3 u_sigma_a;             // 1/world unit
 uniform int u_attenuation_mode;
 uniform int u_refraction_mode;
 uniform float u_translucency_scale;
+uniform bool u_exit_cosine;         // weight by max(−n·L, 0): the entry cosine of a chord
 layout(std430, binding = 1) readonly buffer ShCoefficients { vec4 sh_coeffs[]; };  // L×9
 
 layout(location = 0) out vec4 out_color;         // premultiplied RGBA
@@ -59,7 +60,10 @@ vec3 translucency_from(int i, vec3 n, vec3 to_light, float d) {
     vec3 R = refract_light(to_light, n, u_ior, u_refraction_mode);
     vec3 E = sh_irradiance(L, R);
     vec3 T = thickness_attenuation(d, u_sigma_s, u_sigma_a, u_attenuation_mode);
-    return E * T * (INV_PI * u_translucency_scale);
+    // a sphere's chord and a slab meet both surfaces at the same angle, so the exit
+    // cosine stands in for the entry irradiance's cosine (no normal in the shadow map)
+    float entry_cos = u_exit_cosine ? max(-dot(n, to_light), 0.0) : 1.0;
+    return E * T * (INV_PI * u_translucency_scale * entry_cos);
 }
 
 void main() {

@@ -130,7 +130,8 @@ def job(args) -> int:
     print(f"{'FRAME':>5} {'TIME':>9}  {'STATE':9} {'MS':>7}  PATH")
     for f in j["frames"]:
         ms = f"{f['wall_ms']:.0f}" if f["wall_ms"] is not None else "-"
-        print(f"{f['index']:>5} {f['time_code']:>9g}  {f['state']:9} {ms:>7}  {f['path']}")
+        t = "default" if f["time_code"] is None else f"{f['time_code']:g}"
+        print(f"{f['index']:>5} {t:>9}  {f['state']:9} {ms:>7}  {f['path']}")
     for e in lines:
         print(f"[{e['level']}] {e['source']}: {e['message']}")
     return 0

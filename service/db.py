@@ -74,7 +74,7 @@ class Frame(Base):
     chunk_id: Mapped[int] = mapped_column(ForeignKey("chunks.id", ondelete="CASCADE"),
                                           index=True)
     index: Mapped[int] = mapped_column(Integer)          # position in the job's frame list
-    time_code: Mapped[float] = mapped_column(Float)
+    time_code: Mapped[float | None] = mapped_column(Float, nullable=True)  # None: default time
     path: Mapped[str] = mapped_column(Text)
     state: Mapped[str] = mapped_column(String(16))
     attempts: Mapped[int] = mapped_column(Integer, default=0)  # renders started

@@ -9,6 +9,7 @@ message, which ``Leases.reconcile`` re-enqueues.
 from __future__ import annotations
 
 import json
+import math
 import time
 import uuid
 from dataclasses import dataclass
@@ -87,7 +88,8 @@ class Jobs:
                 s.flush()
                 chunks.append(chunk.id)
                 for i, (t, path) in enumerate(frames[start:start + request.chunk], start):
-                    s.add(Frame(job_id=job_id, chunk_id=chunk.id, index=i, time_code=t,
+                    s.add(Frame(job_id=job_id, chunk_id=chunk.id, index=i,
+                                time_code=None if math.isnan(t) else t,
                                 path=path, state="queued"))
             self.db.log(s, "submitted", f"job {job_id} submitted: {len(frames)} frames in "
                         f"{len(chunks)} chunks, priority {request.priority}", job_id, source="api")

@@ -37,7 +37,7 @@ class Lease:
 class FramePlan:
     frame_id: int
     index: int
-    time_code: float
+    time_code: float | None   # None: USD's default time (rendered as NaN)
     path: str
     state: str
     attempts: int
@@ -126,7 +126,7 @@ class Leases:
                                   worker_id=self.worker_id, finished_at=time.time())).rowcount
             if n == 1:
                 what = "found valid, kept" if skipped else f"rendered in {wall or 0:.0f} ms"
-                self.db.log(s, "frame", f"frame {frame.index} (t={frame.time_code:g}) {what}",
+                self.db.log(s, "frame", f"frame {frame.index} (t={_t(frame.time_code)}) {what}",
                             lease.job_id, source=self.worker_id)
         if n != 1:
             raise LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
@@ -264,3 +264,7 @@ class Leases:
                   .values(state="failed"))
         self.db.log(s, "failed", f"job {job_id} failed: {reason}", job_id, level="error",
                     source=self.worker_id)
+
+
+def _t(time_code: float | None) -> str:
+    return "default" if time_code is None else f"{time_code:g}"

@@ -20,6 +20,7 @@ from __future__ import annotations
 import ctypes
 import importlib
 import logging
+import math
 import os
 import signal
 import socket
@@ -75,10 +76,12 @@ class RenderServer:
         self._key, self._size = key, tuple(size)
         return self._size
 
-    def render(self, time_code: float, timeout_s: float) -> dict:
+    def render(self, time_code: float | None, timeout_s: float) -> dict:
+        """Render one frame (None: USD's default time) and wait for its stats."""
+        time_code = math.nan if time_code is None else float(time_code)
         if self._key is None:
             raise RuntimeError("render() before prepare()")
-        self._conn.send(("render", self._key, float(time_code)))
+        self._conn.send(("render", self._key, time_code))
         return self._reply(timeout_s, f"rendering t={time_code:g}")
 
     def close(self) -> None:

@@ -81,7 +81,7 @@ class JobSummary(BaseModel):
 
 class FrameInfo(BaseModel):
     index: int
-    time_code: float
+    time_code: float | None = Field(description="null: USD's default time")
     path: str
     state: str
     attempts: int

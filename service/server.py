@@ -57,11 +57,16 @@ class LocalWorkers:
         self._thread.start()
         return self
 
-    def stop(self, grace_s: float = STOP_GRACE_S) -> None:
+    def signal_stop(self) -> None:
+        """Ask every worker to stop (SIGTERM) without waiting: safe in a signal handler."""
         self._stop.set()
+        for p in self.procs:
+            if p is not None and p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+
+    def stop(self, grace_s: float = STOP_GRACE_S) -> None:
+        self.signal_stop()
         live = [p for p in self.procs if p is not None and p.poll() is None]
-        for p in live:
-            p.send_signal(signal.SIGTERM)
         deadline = time.monotonic() + grace_s
         for p in live:
             try:
@@ -144,12 +149,22 @@ def serve(config: ServiceConfig) -> int:
     reaper = Reaper(config, db, queue).start()
     workers = LocalWorkers(config, config.workers).start()
     app = create_app(config, db, queue)
+
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig, frame):  # stop the workers while HTTP winds down
+            workers.signal_stop()
+            super().handle_exit(sig, frame)
+
     # Open event streams (the monitor's EventSource) must not hold a shutdown forever.
-    server = uvicorn.Server(uvicorn.Config(app, host=config.host, port=config.port,
-                                           log_level="warning", access_log=False,
-                                           timeout_graceful_shutdown=3))
+    server = Server(uvicorn.Config(app, host=config.host, port=config.port,
+                                   log_level="warning", access_log=False,
+                                   timeout_graceful_shutdown=3))
     log.info("hdjade service on http://%s:%d (data %s, %d local workers)", config.host,
              config.port, config.data_path, config.workers)
+    # uvicorn restores the handlers it found and re-raises the signal after shutdown; with
+    # Python's default SIGTERM handler that would end this process before the workers are
+    # stopped, so leave one that only notes it.
+    signal.signal(signal.SIGTERM, lambda *_: log.info("SIGTERM: stopping"))
     try:
         server.run()
     finally:

@@ -29,6 +29,7 @@ from .render_server import DEFAULT_FACTORY, RenderServer
 
 log = logging.getLogger(__name__)
 RECONCILE_EVERY_S = 10.0
+IDLE_WAIT_S = 0.25  # an idle worker notices a stop request this fast (Redis: its read timeout)
 
 
 class Worker:
@@ -64,7 +65,7 @@ class Worker:
             while not self.stop_event.is_set():
                 try:
                     self._housekeeping()
-                    self.queue.run_next(timeout=1.0, poll=self.config.poll_s)
+                    self.queue.run_next(timeout=IDLE_WAIT_S, poll=self.config.poll_s)
                     backoff = 0.5
                 except Exception:  # database or queue down: log, back off, keep going
                     log.exception("worker %s: loop error; retrying in %.1f s", self.id, backoff)

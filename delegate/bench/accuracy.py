@@ -102,7 +102,9 @@ def evaluate(ctx, base, spec, snap, scene, light, ref):
     rec = {"settings": {k2: v for k2, v in asdict(settings).items()
                         if k2 in ("cube_face_size", "sh_order", "attenuation", "refraction",
                                   "shadow_map_size", "shadow_pcf", "translucency",
-                                  "translucency_scale", "cube_texel", "width", "pixel_samples")},
+                                  "translucency_scale", "cube_texel", "exit_cosine",
+                                  "peeled_thickness", "width",
+                                  "pixel_samples")},
            "ms_per_frame": round(wall_ms, 2), "gpu_ms": frame.stats.get("gpu_ms", {}),
            "regions": metrics,
            "noise_floor": {reg: {"relmse": v["relmse"] / 4.0, "flip": v["flip"]}

@@ -47,13 +47,16 @@ REFERENCE_OPTIONS = ExportOptions(max_depth=65536, rr_depth=65536)
 
 
 def size_methods() -> dict[str, dict]:
-    """Every σ mapping with the radiance texel, plus direct-only and the sketch literally."""
-    return {"direct": {"translucency": False},
-            "paper": {"attenuation": "paper", "refraction": "paper", "cube_texel": "irradiance"},
-            "sigma_a": {"attenuation": "paper"},
-            "sigma_t": {"attenuation": "sigma_t"},
-            "sigma_tr": {"attenuation": "sigma_tr"},
-            "diffusion": {"attenuation": "diffusion"}}
+    """Every σ mapping (radiance texel), with and without the exit cosine, plus
+    direct-only and the sketch literally."""
+    methods = {"direct": {"translucency": False},
+               "paper": {"attenuation": "paper", "refraction": "paper",
+                         "cube_texel": "irradiance", "exit_cosine": False}}
+    for mode, label in (("paper", "sigma_a"), ("sigma_t", "sigma_t"),
+                        ("sigma_tr", "sigma_tr"), ("diffusion", "diffusion")):
+        methods[f"{label},cos=off"] = {"attenuation": mode, "exit_cosine": False}
+        methods[label] = {"attenuation": mode, "exit_cosine": True}
+    return methods
 
 
 def sized_sphere(radius_mm: float) -> S.SuiteScene:
@@ -113,7 +116,8 @@ def evaluate_size(renderer_for, snap, scene, light, ref, methods) -> list[dict]:
         img = methods_mod.post_process(spec, frame, snap, r.settings)
         trans = img - frame["direct"][..., :3].astype(np.float64)
         masks = M.regions(frame["color"][..., 3], frame["normal"], light.to_light)
-        rec = {"method": method, "settings": {"attenuation": r.settings.attenuation},
+        rec = {"method": method, "settings": {"attenuation": r.settings.attenuation,
+                                              "exit_cosine": r.settings.exit_cosine},
                "relmse": M.relmse(img, ref.image, masks["object"]),
                "relmse_backlit": M.relmse(img, ref.image, masks["backlit"])}
         rec.update(backlit_metrics(img, trans, ref.image, ref.half_a, ref.half_b,
@@ -176,6 +180,15 @@ def size_table(records) -> str:
             k = f"{np.median(ks):.2g}" if ks else "–"
             cells.append(f"{np.mean([r['profile_error'] for r in sub]):.3g} / "
                          f"{np.mean([r['log_ratio'] for r in sub]):.2f} / {k}")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    lines += ["", "Object relMSE (ε = 0.01, the suite's metric; blind to a glow ≪ 0.1) "
+                  "/ back-lit relMSE", "", head, "|" + "---|" * (len(sizes) + 2)]
+    for m in methods:
+        cells = []
+        for sel in [[s] for s in sizes] + [sizes]:
+            sub = [r for r in records if r["method"] == m and r["radius_mm"] in sel]
+            cells.append(f"{np.mean([r['relmse'] for r in sub]):.3g} / "
+                         f"{np.mean([r['relmse_backlit'] for r in sub]):.3g}")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     noise = [r["profile_noise"] for r in records if r["method"] == methods[0]]
     rnoise = [r["ratio_noise"] for r in records if r["method"] == methods[0]]

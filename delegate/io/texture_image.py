@@ -64,7 +64,8 @@ def read_texture_image(path: str, color_space: str = "auto",
     import OpenImageIO as oiio
     buf = oiio.ImageBuf(local_file(path))
     if buf.has_error:
-        raise TextureReadError(path, buf.geterror().splitlines()[0] if buf.geterror() else
+        message = buf.geterror()           # reading the error clears it: read it once
+        raise TextureReadError(path, message.splitlines()[0] if message.strip() else
                                "unreadable")
     spec = buf.spec()
     pixels = np.asarray(buf.get_pixels(oiio.FLOAT), np.float32)

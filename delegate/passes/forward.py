@@ -17,6 +17,7 @@ from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..render.textures import TextureCache, fit_arrays
 from ..render.frame import AOV_CHANNELS
 from ..shading.attenuation import mode_id as attenuation_mode_id
+from .thickness_peel import THICKNESS_ATLAS_UNIT
 from ..shading.optics import mode_id as refraction_mode_id
 from ..snapshot import Projection
 
@@ -69,6 +70,9 @@ class ForwardPass:
             "u_shadow_bias_texels": st.shadow_bias_texels, "u_shadow_pcf": st.shadow_pcf,
             "u_attenuation_mode": attenuation_mode_id(st.attenuation),
             "u_refraction_mode": refraction_mode_id(st.refraction),
+            "u_exit_cosine": st.exit_cosine,
+            "u_peeled_thickness": st.peeled_thickness,
+            "u_thickness_atlas": THICKNESS_ATLAS_UNIT,   # bound by the Renderer
             # cube_texel "radiance": texels hold (1−F)·E·cos/π (see settings.py)
             "u_translucency_scale": st.translucency_scale
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),

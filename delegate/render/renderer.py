@@ -20,6 +20,7 @@ from ..passes.accumulate import AccumulatePass
 from ..passes.forward import ForwardPass, resolve
 from ..passes.sh_project import ShProjectPass
 from ..passes.shadow import ShadowPass
+from ..passes.thickness_peel import THICKNESS_ATLAS_UNIT, ThicknessPeelPass
 from ..settings import RenderSettings
 from ..snapshot import CameraData, LightData, LightType, SceneSnapshot
 from .camera_math import camera_from_world, clip_from_camera, image_size
@@ -69,6 +70,7 @@ class Renderer:
         self.accumulate = AccumulatePass(self.param)
         self.sh_project = ShProjectPass(self.ctx, self.param.programs)
         self.forward = ForwardPass(self.param)
+        self.thickness_peel = ThicknessPeelPass(self.param)
         self._shadow_key = None
         self._sh_cache: dict[str, tuple[tuple, object]] = {}
 
@@ -90,6 +92,8 @@ class Renderer:
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
         sh = self._translucency(snapshot, layout, in_view, shadow_atlas)
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
+        if self.settings.peeled_thickness and self.thickness_peel.atlas is not None:
+            self.thickness_peel.atlas.use(THICKNESS_ATLAS_UNIT)
         samples = self.forward.run(draws, view, layout, shadow_atlas, width, height, aovs)
         frame_aovs = resolve(samples, self.settings.pixel_samples, aovs)
         wall_ms = (time.perf_counter() - t0) * 1e3
@@ -105,6 +109,8 @@ class Renderer:
                tuple((g.prim_path, g.geometry_version, g.transform_version) for g in casters))
         if key != self._shadow_key:
             self.shadow.run(layout, casters)
+            if self.settings.peeled_thickness:
+                self.thickness_peel.run(layout, casters)
             self._shadow_key = key
             self._sh_cache.clear()
         return self.shadow.atlas
@@ -157,7 +163,8 @@ class Renderer:
             buf.release()
         self._sh_cache.clear()
         self.index.finalize(self.param)
-        for p in (self.shadow, self.accumulate, self.sh_project, self.forward):
+        for p in (self.shadow, self.thickness_peel, self.accumulate, self.sh_project,
+                  self.forward):
             p.release()
         self.param.release()
         if self._own_ctx:

@@ -17,7 +17,7 @@ Modes (DESIGN §2.6), names as in settings.ATTENUATION_MODES:
   index-matched boundary; Fresnel is in the cube texel). Thin: → single scattering;
   thick: → C·e^(−σ_tr d), the diffusion glow (σ2 = σ_tr) that ``sigma_t`` loses.
 
-The two physical modes are clamped per channel to ≤ the albedo σ_s/σ_t: every photon
+The physical modes (all but ``paper``) are clamped per channel to ≤ the albedo σ_s/σ_t: every photon
 of the scattered term has interacted at least once, and each interaction keeps only the
 fraction σ_s/σ_t of its energy, so a slab never re-emits more than albedo × what it
 receives. (``sigma_t`` satisfies it by itself — its maximum is albedo/e — but
@@ -58,7 +58,8 @@ assert tuple(m.name.lower() for m in AttenuationMode) == ATTENUATION_MODES
 
 
 def mode_id(name: str) -> int:
-    """``"paper"|"sigma_t"|"sigma_tr"|"diffusion"`` → the integer ``thickness_attenuation`` expects."""
+    """``"paper"|"sigma_t"|"sigma_tr"|"diffusion"`` → the integer that
+    ``thickness_attenuation`` expects."""
     try:
         return int(AttenuationMode[name.upper()])
     except KeyError:

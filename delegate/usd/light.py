@@ -24,12 +24,14 @@ import math
 import numpy as np
 from pxr import UsdLux
 
+from ..io.texture_image import TextureReadError, read_texture_image
 from ..snapshot import LightData, LightType
 from .diagnostics import Diagnostics
 
 LIGHT_TYPES = {"DistantLight": LightType.DISTANT, "SphereLight": LightType.SPHERE,
                "RectLight": LightType.RECT, "DiskLight": LightType.DISK,
                "DomeLight": LightType.DOME}
+DOME_AVERAGE_SIZE = 512      # texels per side the dome average is computed at
 NO_CONE = 180.0              # LightData.cone_angle when no ShapingAPI cone is authored
 
 
@@ -129,18 +131,14 @@ def _dome_texture_scale(prim, time, diag: Diagnostics) -> np.ndarray:
 
 
 def _image_mean_rgb(path: str) -> np.ndarray | None:
-    """Average RGB of an image via OpenImageIO, or None when it cannot be read."""
+    """Average linear RGB of a lat-long image, or None when it cannot be read. Decoded as
+    the forward pass decodes textures (texture_image.py: package paths inside a USDZ, sRGB
+    8-bit images linearised), at most ``DOME_AVERAGE_SIZE`` texels per side."""
     try:
-        import OpenImageIO as oiio
-    except ImportError:
+        rgba = read_texture_image(path, "auto", DOME_AVERAGE_SIZE)
+    except (ImportError, OSError, TextureReadError):
         return None
-    buf = oiio.ImageBuf(path)
-    if buf.has_error:
-        return None
-    pixels = np.asarray(buf.get_pixels(oiio.FLOAT))
-    if pixels.ndim != 3 or pixels.size == 0:
-        return None
-    rgb = pixels[..., :3] if pixels.shape[2] >= 3 else np.repeat(pixels[..., :1], 3, axis=2)
+    rgb = rgba[..., :3].astype(np.float64)
     rows = rgb.shape[0]
     # lat-long rows cover solid angle ∝ sin(polar angle): weight them so the mean is
     # the average radiance over the sphere, not over the image

@@ -27,6 +27,7 @@ PREVIEW_SURFACE_ID = "UsdPreviewSurface"
 UV_TEXTURE_ID = "UsdUVTexture"
 PRIMVAR_READER_PREFIX = "UsdPrimvarReader"
 MM_PER_METER = 1000.0
+MATERIALX_NODE_PREFIX = "ND_"          # MaterialX node definitions (ND_standard_surface_...)
 # UsdPreviewSurface input → (PreviewSurfaceData field, kind)
 PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),
                   "emissiveColor": ("emissive_color", "color"),
@@ -72,13 +73,33 @@ def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics
         surface = PreviewSurfaceData(diffuse_color=translucent.diffuse_color)
     else:
         surface = PreviewSurfaceData(diffuse_from_display_color=True)
-        if universal or jade:
-            diag.warn(f"<{path}>: surface shader {_shader_id(universal or jade)!r} is not "
-                      "supported; displayColor used")
+        _warn_unreadable_surface(material, universal or jade, path, diag)
     if textured:
         diag.warn(f"<{path}>: unsupported shading networks on inputs {', '.join(textured)}; "
                   "texture fallback or displayColor used")
     return MaterialData(path, surface, translucent)
+
+
+def _warn_unreadable_surface(material, shader, path: str, diag: Diagnostics):
+    """One warning for a material drawn with displayColor because its surface is not a
+    UsdPreviewSurface/JadeTranslucent: an unknown universal shader, or only other render
+    contexts (``outputs:mtlx:surface`` → ND_standard_surface_surfaceshader: usd-core has
+    no MaterialX reader, so nothing in that network is evaluated)."""
+    context = None
+    if not shader:
+        for output in material.GetSurfaceOutputs():
+            name = output.GetBaseName()                     # "mtlx:surface", "ri:surface"
+            context = name.rsplit(":", 1)[0] if ":" in name else None
+            shader = material.ComputeSurfaceSource(context)[0] if context else None
+            if shader:
+                break
+    if not shader:
+        return                                              # no surface at all: intended
+    where = f" (render context {context!r} only)" if context else ""
+    hint = "; usd-core cannot read MaterialX" if (_shader_id(shader) or "").startswith(
+        MATERIALX_NODE_PREFIX) or context == "mtlx" else ""
+    diag.warn(f"<{path}>: surface shader {_shader_id(shader)!r}{where} is not supported"
+              f"{hint}; displayColor used")
 
 
 def _shader_id(shader) -> str | None:

@@ -19,8 +19,9 @@ from ..geometry.normals import (corner_faces, degenerate_faces, newell_normals, 
                                 smooth_vertex_normals)
 from ..geometry.triangulate import triangulate
 from .diagnostics import Diagnostics
-from .primvars import PER_CORNER, Primvar, VertexMap, check_count, expand, read_primvar
-from .velocities import points_at_time
+from .primvars import (PER_CORNER, Primvar, VertexMap, check_count, expand, read_primvar,
+                       value_kind, vec3_values)
+from .velocities import PointsTypeError, points_at_time
 
 FALLBACK_DISPLAY_COLOR = (0.5, 0.5, 0.5)   # UsdImaging's gprim fallback, linear RGB
 FALLBACK_DISPLAY_OPACITY = 1.0
@@ -33,7 +34,10 @@ def read_mesh_geometry(prim, time, diag: Diagnostics, deformer=None) -> dict | N
     the authored points and normals before anything else uses them."""
     mesh = UsdGeom.Mesh(prim)
     path = str(prim.GetPath())
-    points = points_at_time(mesh, time)
+    try:
+        points = points_at_time(mesh, time)
+    except PointsTypeError as e:
+        diag.problem(path, "points", str(e))
     counts = _array(mesh.GetFaceVertexCountsAttr().Get(time), np.int64)
     indices = _array(mesh.GetFaceVertexIndicesAttr().Get(time), np.int64)
     if len(points) == 0 or len(counts) == 0:
@@ -138,14 +142,22 @@ def _kept_faces(mesh, path, points, counts, indices, time, diag) -> np.ndarray:
 
 
 def _authored_normals(mesh, time, sizes, path, diag) -> Primvar | None:
-    pv = read_primvar(mesh.GetPrim(), "normals", time)
+    """``primvars:normals``, else ``normals``. A value that is not an array of 3-vectors
+    (int, double[], a single normal3f) is reported and the normals are computed."""
+    pv = read_primvar(mesh.GetPrim(), "normals", time, np.float64)
+    name, value = "primvars:normals", None if pv is None else pv.values
     if pv is None:
         attr = mesh.GetNormalsAttr()
-        value = attr.Get(time) if attr.HasAuthoredValue() else None
-        if value is None or len(value) == 0:
+        name, value = "normals", attr.Get(time) if attr.HasAuthoredValue() else None
+        if value is None or (hasattr(value, "__len__") and len(value) == 0):
             return None
-        pv = Primvar("normals", np.asarray(value, np.float32), mesh.GetNormalsInterpolation())
-    pv = Primvar(pv.name, pv.values.reshape(-1, 3), pv.interpolation)
+    values = vec3_values(value)
+    if values is None:
+        diag.problem(path, name, f"authored as {value_kind(value)}, expected normal3f[]",
+                     recoverable=True, consequence="normals computed")
+        return None
+    interpolation = mesh.GetNormalsInterpolation() if pv is None else pv.interpolation
+    pv = Primvar("normals", values.astype(np.float32), interpolation)
     check_count(pv, sizes, path, diag, fatal=True)
     return pv
 

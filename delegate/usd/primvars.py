@@ -18,6 +18,21 @@ from .diagnostics import Diagnostics
 PER_CORNER = (UsdGeom.Tokens.faceVarying, UsdGeom.Tokens.uniform)
 
 
+def vec3_values(value) -> np.ndarray | None:
+    """(N,3) float64 of an array of 3-vectors (point3f[], double3[], color3f[]...: any
+    role and precision), None for any other value (int, double[], a single point3f).
+    The schema's declared type says nothing here: ``Get`` returns what was authored."""
+    arr = np.asarray(value, np.float64) if value is not None else None
+    if arr is None or arr.ndim != 2 or arr.shape[1] != 3:
+        return None
+    return arr
+
+
+def value_kind(value) -> str:
+    """A short name of an authored value's type for messages (``int``, ``DoubleArray``)."""
+    return type(value).__name__
+
+
 @dataclass(frozen=True)
 class VertexMap:
     point_of: np.ndarray               # (D,) point index per drawn vertex

@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom
 
+from .primvars import value_kind, vec3_values
+
 
 def points_at_time(point_based: UsdGeom.PointBased, time) -> np.ndarray:
     """(N,3) float64 points at ``time`` (a float or ``Usd.TimeCode``); (0,3) when unset."""
@@ -53,5 +55,14 @@ def _aligned(attr, sample: float) -> np.ndarray | None:
     return _array(attr.Get(sample))
 
 
+class PointsTypeError(ValueError):
+    """``points`` holds something other than an array of 3-vectors (int, double[]...)."""
+
+
 def _array(value) -> np.ndarray:
-    return np.zeros((0, 3)) if value is None else np.asarray(value, np.float64).reshape(-1, 3)
+    if value is None or (hasattr(value, "__len__") and len(value) == 0):
+        return np.zeros((0, 3))
+    arr = vec3_values(value)
+    if arr is None:
+        raise PointsTypeError(f"authored as {value_kind(value)}, expected point3f[]")
+    return arr

@@ -41,6 +41,8 @@ uniform int u_shadow_tile_size;               // texels per tile side
 uniform sampler2D u_shadow_atlas;             // R32F metric
 uniform float u_shadow_bias_texels;
 uniform int u_shadow_pcf;                     // kernel radius in texels
+uniform bool u_peeled_thickness;              // d = min(d, inside length without air gaps)
+uniform sampler2D u_thickness_atlas;          // R32F: Σ exit − Σ entry metrics (world units)
 
 struct LightSample {
     vec3 to_light;     // unit vector from the shaded point towards the light
@@ -111,6 +113,9 @@ vec2 shadow_lookup(int i, vec3 x, vec3 n, vec3 to_light) {
         }
     // the bias that hides acne in the visibility test hides it in the thickness too
     float d = stored_centre >= SHADOW_FAR_METRIC ? 0.0 : max(metric - stored_centre - bias, 0.0);
+    // passes/thickness_peel.py: the air gaps left out; exact for the last exit on the ray
+    if (u_peeled_thickness && d > 0.0)
+        d = min(d, max(texelFetch(u_thickness_atlas, origin + centre, 0).r - bias, 0.0));
     return vec2(lit / taps, d);
 }
 

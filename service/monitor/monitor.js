@@ -86,7 +86,7 @@ function renderDetail(job, log) {
   error.textContent = job.error || "";
   document.getElementById("frame-grid").replaceChildren(...job.frames.map(f => el("div", {
     class: `cell ${f.state}`, "data-frame": f.index,
-    title: `t=${f.time_code} ${f.state}${f.wall_ms ? ` ${Math.round(f.wall_ms)} ms` : ""}` },
+    title: `t=${f.time_code ?? "default"} ${f.state}${f.wall_ms ? ` ${Math.round(f.wall_ms)} ms` : ""}` },
     f.index)));
   const thumbs = document.getElementById("thumbs");
   if (thumbs.dataset.job !== job.id) { thumbs.replaceChildren(); thumbs.dataset.job = job.id; }
@@ -97,7 +97,7 @@ function renderDetail(job, log) {
     seen.add(f.index);
     thumbs.append(el("figure", {}, el("img", {
       src: withToken(`/api/jobs/${job.id}/frames/${f.index}/thumbnail`), alt: `frame ${f.index}`,
-      loading: "lazy" }), `t=${f.time_code}`));
+      loading: "lazy" }), `t=${f.time_code ?? "default"}`));
   }
   document.getElementById("log").textContent = log.map(e =>
     `${new Date(e.ts * 1000).toLocaleTimeString()} [${e.level}] ${e.source}: ${e.message}`).join("\n");

@@ -96,6 +96,9 @@ def test_kill_render_server_mid_frame_resumes(embedded, shot_dir):
 def test_kill_worker_mid_chunk_is_reaped_within_lease(embedded, shot_dir):
     embedded.wait_healthy(2)
     folder = shot_dir / "crash-worker"
+    folder.mkdir()
+    # What an EXR writer killed mid-write leaves (delegate/io/exr.py's mkstemp naming).
+    (folder / ".f.0012.k1lled00.tmp.exr").write_bytes(b"partial")
     watch = FileWatch(folder)
     job_id = submit(embedded.client, shot_dir, "long.usda", "crash-worker/f.####.exr", "1:16",
                     chunk=8, **SLOW_FRAME)

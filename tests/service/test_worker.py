@@ -3,9 +3,11 @@ task inline through the real render server and Recorder — the queue stepped wi
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from delegate.record import frame_is_done
+from delegate.record import frame_is_done, parse_frames
 from service import views
 from service.config import ServiceConfig
 from service.jobs import Jobs
@@ -55,3 +57,19 @@ def test_user_errors_fail_the_job_at_once_without_retry(worker, shot_dir, tmp_pa
     assert [e["kind"] for e in views.events(w.db, job_id)].count("retry") == 0
     ok = _submit(jobs, shot_dir, tmp_path, "shot.usda", "1:2")
     assert views.get_job(w.db, ok)["state"] == "done"  # the worker carries on
+
+
+@pytest.mark.parametrize("default_time", [False, True])
+def test_without_frames_one_literal_frame_at_earliest_or_default_time(worker, shot_dir, tmp_path,
+                                                                      default_time):
+    w, jobs = worker
+    (t,) = parse_frames(None, default_time)   # Usd.TimeCode.EarliestTime() or Default() (NaN)
+    expected = None if math.isnan(t) else t
+    body = {"usd_path": str(shot_dir / "shot.usda"), "output_pattern": str(tmp_path / "one.exr"),
+            "default_time": default_time, **FAST_OPTIONS}
+    body["settings"] = sorted(body["settings"].items())
+    job = views.get_job(w.db, jobs.submit(jobs.validate(body)))
+    assert job["state"] == "done", job["error"]
+    assert [(f["time_code"], f["path"]) for f in job["frames"]] == [(expected,
+                                                                     str(tmp_path / "one.exr"))]
+    assert frame_is_done(str(tmp_path / "one.exr"), 32, 32, ("color",))

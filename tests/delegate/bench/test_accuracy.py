@@ -22,7 +22,8 @@ def test_seed_beats_direct_only_on_the_backlit_sphere(cached_reference, renderer
             snap, cam, aovs=("color", "normal"))
         mask = M.regions(f["color"][..., 3], f["normal"], light.to_light)["backlit"]
         errors[method] = M.relmse(f["color"][..., :3], ref.image, mask)
-    # measured (64², 256 spp): skin1 0.072 vs 0.335, marble 0.134 vs 0.207
+    # measured (64², 256 spp; defaults diffusion + exit cosine): skin1 0.047 vs 0.339,
+    # marble 0.145 vs 0.207 (sigma_t without the cosine: 0.031, 0.134)
     assert errors["seed"] < 0.8 * errors["direct"], errors
     assert errors["seed"] > 4 * ref.noise_relmse   # the comparison is above the noise floor
 

@@ -4,7 +4,7 @@ import logging
 
 import numpy as np
 import pytest
-from pxr import UsdGeom
+from pxr import Gf, Sdf, UsdGeom, Vt
 
 from delegate.errors import PrimDataError
 
@@ -30,11 +30,30 @@ def bad_normals(stage):
     quad(stage, "/World/bunny").CreateNormalsAttr([(0, 0, 1)] * 3)
 
 
+def int_points(stage):
+    """points authored as int[] (usd-wg pointsTypes.usda): USD returns what was authored,
+    whatever the schema declares."""
+    quad(stage, "/World/bunny")
+    prim_spec = stage.GetRootLayer().GetPrimAtPath("/World/bunny")
+    prim_spec.RemoveProperty(prim_spec.attributes["points"])
+    spec = Sdf.AttributeSpec(prim_spec, "points", Sdf.ValueTypeNames.IntArray)
+    spec.default = Vt.IntArray([0, 4, 6, 0, 6, 2])
+
+
+def singular_transform(stage):
+    """weird_matrix_transform.usda's matrix: its 3×3 part has rank 2."""
+    quad(stage, "/World/bunny")
+    UsdGeom.Xformable(stage.GetPrimAtPath("/World/bunny")).AddTransformOp().Set(
+        Gf.Matrix4d(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 1))
+
+
 CASES = [(nan_points, "points", "3 NaN values"), (out_of_range, "faceVertexIndices", "out of range"),
-         (bad_counts, "faceVertexCounts", "sum"), (bad_normals, "normals", "expected 4")]
+         (bad_counts, "faceVertexCounts", "sum"), (bad_normals, "normals", "expected 4"),
+         (int_points, "points", "authored as IntArray, expected point3f[]"),
+         (singular_transform, "xformOp", "singular (3×3 part of rank 2")]
 
 
-@pytest.mark.parametrize("author,attribute,reason", CASES, ids=[c[1] for c in CASES])
+@pytest.mark.parametrize("author,attribute,reason", CASES, ids=[c[0].__name__ for c in CASES])
 def test_strict_raises_naming_prim_and_attribute(stage, author, attribute, reason):
     author(stage)
     with pytest.raises(PrimDataError) as info:
@@ -43,7 +62,7 @@ def test_strict_raises_naming_prim_and_attribute(stage, author, attribute, reaso
     assert info.value.prim_path == "/World/bunny"
 
 
-@pytest.mark.parametrize("author,attribute,reason", CASES, ids=[c[1] for c in CASES])
+@pytest.mark.parametrize("author,attribute,reason", CASES, ids=[c[0].__name__ for c in CASES])
 def test_default_skips_prim_with_one_warning(stage, caplog, author, attribute, reason):
     author(stage)
     quad(stage, "/World/good")

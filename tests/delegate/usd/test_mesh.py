@@ -1,7 +1,7 @@
 """UsdGeom.Mesh reading: winding, normals and primvars on the right drawn vertices."""
 
 import numpy as np
-from pxr import Sdf, UsdGeom, Vt
+from pxr import Gf, Sdf, UsdGeom, Vt
 
 from .usd_helpers import (define_mesh, mesh_of, quad, set_primvar, snapshot, triangle_normals,
                           two_quads)
@@ -149,3 +149,41 @@ def test_double_sided_and_holes(stage):
     mesh.CreateHoleIndicesAttr([0])
     m = mesh_of(snapshot(stage, strict=True), "/pair")
     assert m.double_sided and set(m.face_ids.tolist()) == {1}
+
+
+def _author_attr(stage, prim_path, name, type_name, value, interpolation=None):
+    """Author ``name`` with a value type other than the schema's, as usd-wg's
+    normalsTypes/pointsTypes do (``Get`` returns the authored value)."""
+    prim_spec = stage.GetRootLayer().GetPrimAtPath(prim_path)
+    if name in prim_spec.attributes:
+        prim_spec.RemoveProperty(prim_spec.attributes[name])
+    spec = Sdf.AttributeSpec(prim_spec, name, type_name)
+    spec.default = value
+    if interpolation:
+        spec.SetInfo("interpolation", interpolation)
+
+
+def test_points_and_normals_of_any_vec3_role_and_precision_are_read(stage):
+    quad(stage, "/q")
+    _author_attr(stage, "/q", "points", Sdf.ValueTypeNames.Color3dArray,
+                 Vt.Vec3dArray([(0, 0, 2), (3, 0, 2), (3, 1, 2), (0, 1, 2)]))
+    _author_attr(stage, "/q", "normals", Sdf.ValueTypeNames.Double3Array,
+                 Vt.Vec3dArray([(0, 0.6, 0.8)] * 4), UsdGeom.Tokens.vertex)
+    m = mesh_of(snapshot(stage, strict=True), "/q")
+    assert np.allclose(sorted(map(tuple, m.points)), [(0, 0, 2), (0, 1, 2), (3, 0, 2), (3, 1, 2)])
+    assert np.allclose(m.normals, [0, 0.6, 0.8])
+
+
+def test_scalar_normals_are_reported_and_computed(stage):
+    for path, type_name, value in (("/int", Sdf.ValueTypeNames.Int, 7),
+                                   ("/one", Sdf.ValueTypeNames.Normal3f, Gf.Vec3f(0, 1, 0)),
+                                   ("/dbl", Sdf.ValueTypeNames.DoubleArray, Vt.DoubleArray([.1] * 4))):
+        quad(stage, path)
+        _author_attr(stage, path, "normals", type_name, value)
+    snap = snapshot(stage)
+    for path in ("/int", "/one", "/dbl"):
+        assert np.allclose(mesh_of(snap, path).normals, [0, 0, 1])     # flat computed: +Z
+    assert sorted(w.split(":")[0] for w in snap.warnings) == \
+        ["</dbl>.normals", "</int>.normals", "</one>.normals"]
+    assert "</int>.normals: authored as int, expected normal3f[]; normals computed" in \
+        snap.warnings
