@@ -50,7 +50,7 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
     @app.get("/healthz", response_model=Health, tags=["service"])
     def healthz():
         try:
-            with db.session() as s:
+            with db.read() as s:
                 s.execute(text("SELECT 1"))
             alive = sum(w["state"] != "offline" for w in views.list_workers(db, _stale(config)))
             return Health(ok=True, workers=alive, queue=queue.size())

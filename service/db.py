@@ -131,6 +131,8 @@ class Database:
                 url = str(parsed.set(drivername="postgresql+psycopg"))
             self.engine = create_engine(url, pool_pre_ping=True, pool_size=5)
         self._sessions = sessionmaker(self.engine, expire_on_commit=False)
+        self._readers = sessionmaker(self.engine.execution_options(hdjade_read_only=True),
+                                     expire_on_commit=False)
 
     def create_all(self) -> "Database":
         Base.metadata.create_all(self.engine)
@@ -139,6 +141,13 @@ class Database:
     @contextlib.contextmanager
     def session(self):
         with self._sessions.begin() as s:
+            yield s
+
+    @contextlib.contextmanager
+    def read(self):
+        """A transaction that only reads: on SQLite a deferred BEGIN, so the API's polling
+        never takes the write lock the workers need (WAL readers do not block writers)."""
+        with self._readers.begin() as s:
             yield s
 
     def lock_job(self, s: Session, job_id: str) -> Job | None:
@@ -171,4 +180,5 @@ def _configure_sqlite(engine) -> None:
 
     @event.listens_for(engine, "begin")
     def _begin(conn):
-        conn.exec_driver_sql("BEGIN IMMEDIATE")
+        read_only = conn.get_execution_options().get("hdjade_read_only")
+        conn.exec_driver_sql("BEGIN" if read_only else "BEGIN IMMEDIATE")

@@ -97,7 +97,7 @@ class Leases:
 
     def check(self, lease: Lease) -> None:
         """Raise LeaseLost or ChunkStopped unless the chunk is still leased to us."""
-        with self.db.session() as s:
+        with self.db.read() as s:
             row = s.execute(select(Chunk.state, Chunk.lease_token)
                             .where(Chunk.id == lease.chunk_id)).first()
         if row is None or row.lease_token != lease.token:
@@ -105,31 +105,45 @@ class Leases:
         if row.state != "leased":
             raise ChunkStopped(f"chunk {lease.chunk_id} is {row.state}")
 
-    def frame_started(self, lease: Lease, frame: FramePlan) -> None:
-        now = time.time()
+    def advance(self, lease: Lease, done: FramePlan | None = None, stats: dict | None = None,
+                start: FramePlan | None = None, skipped: bool = False) -> None:
+        """One transaction per frame on the worker's critical path: record ``done`` (with
+        its stats) and mark ``start`` as rendering. ``done`` is fenced by the token only, so
+        a frame finished just after a cancel still counts; ``start`` also needs the chunk to
+        be ``leased``. Raises LeaseLost / ChunkStopped after committing what was allowed."""
+        now, error = time.time(), None
         with self.db.session() as s:
-            n = s.execute(update(Frame)
-                          .where(Frame.id == frame.frame_id, self._fence(lease))
-                          .values(state="rendering", attempts=Frame.attempts + 1,
-                                  worker_id=self.worker_id,
-                                  started_at=func.coalesce(Frame.started_at, now))).rowcount
-        if n != 1:
-            raise LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
+            if done is not None:
+                wall = (stats or {}).get("wall_ms")
+                n = s.execute(update(Frame).where(Frame.id == done.frame_id, self._fence(lease))
+                              .values(state="done", wall_ms=wall, skipped=skipped,
+                                      worker_id=self.worker_id, finished_at=now)).rowcount
+                if n != 1:
+                    raise LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
+                what = "found valid, kept" if skipped else f"rendered in {wall or 0:.0f} ms"
+                self.db.log(s, "frame", f"frame {done.index} (t={_t(done.time_code)}) {what}",
+                            lease.job_id, source=self.worker_id)
+            if start is not None:
+                row = s.execute(select(Chunk.state, Chunk.lease_token)
+                                .where(Chunk.id == lease.chunk_id)).first()
+                if row is None or row.lease_token != lease.token:
+                    error = LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
+                elif row.state != "leased":
+                    error = ChunkStopped(f"chunk {lease.chunk_id} is {row.state}")
+                else:
+                    s.execute(update(Frame).where(Frame.id == start.frame_id)
+                              .values(state="rendering", attempts=Frame.attempts + 1,
+                                      worker_id=self.worker_id,
+                                      started_at=func.coalesce(Frame.started_at, now)))
+        if error is not None:
+            raise error
+
+    def frame_started(self, lease: Lease, frame: FramePlan) -> None:
+        self.advance(lease, start=frame)
 
     def frame_done(self, lease: Lease, frame: FramePlan, stats: dict | None,
                    skipped: bool = False) -> None:
-        wall = (stats or {}).get("wall_ms")
-        with self.db.session() as s:
-            n = s.execute(update(Frame)
-                          .where(Frame.id == frame.frame_id, self._fence(lease))
-                          .values(state="done", wall_ms=wall, skipped=skipped,
-                                  worker_id=self.worker_id, finished_at=time.time())).rowcount
-            if n == 1:
-                what = "found valid, kept" if skipped else f"rendered in {wall or 0:.0f} ms"
-                self.db.log(s, "frame", f"frame {frame.index} (t={_t(frame.time_code)}) {what}",
-                            lease.job_id, source=self.worker_id)
-        if n != 1:
-            raise LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
+        self.advance(lease, done=frame, stats=stats, skipped=skipped)
 
     def complete(self, lease: Lease) -> None:
         with self.db.session() as s:

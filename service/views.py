@@ -16,7 +16,7 @@ from .errors import JobNotFound
 
 
 def list_jobs(db: Database, state: str | None = None, limit: int = 200) -> list[dict]:
-    with db.session() as s:
+    with db.read() as s:
         q = select(Job).order_by(Job.created_at.desc()).limit(limit)
         if state:
             q = q.where(Job.state == state)
@@ -26,7 +26,7 @@ def list_jobs(db: Database, state: str | None = None, limit: int = 200) -> list[
 
 
 def get_job(db: Database, job_id: str, with_frames: bool = True) -> dict:
-    with db.session() as s:
+    with db.read() as s:
         job = s.get(Job, job_id)
         if job is None:
             raise JobNotFound(job_id)
@@ -39,21 +39,21 @@ def get_job(db: Database, job_id: str, with_frames: bool = True) -> dict:
 
 
 def get_frames(db: Database, job_id: str) -> list[dict]:
-    with db.session() as s:
+    with db.read() as s:
         if s.get(Job, job_id) is None:
             raise JobNotFound(job_id)
         return _frames(s, job_id)
 
 
 def get_frame(db: Database, job_id: str, index: int) -> dict | None:
-    with db.session() as s:
+    with db.read() as s:
         f = s.scalars(select(Frame).where(Frame.job_id == job_id, Frame.index == index)).first()
         return _frame(f) if f is not None else None
 
 
 def list_workers(db: Database, stale_after_s: float = 30.0) -> list[dict]:
     now = time.time()
-    with db.session() as s:
+    with db.read() as s:
         rows = s.scalars(select(Worker).order_by(Worker.started_at)).all()
         out = []
         for w in rows:
@@ -68,7 +68,7 @@ def list_workers(db: Database, stale_after_s: float = 30.0) -> list[dict]:
 def events(db: Database, job_id: str | None = None, after_id: int = 0,
            tail: int | None = None) -> list[dict]:
     """Events newer than ``after_id`` (oldest first); ``tail`` keeps only the last N."""
-    with db.session() as s:
+    with db.read() as s:
         q = select(Event).where(Event.id > after_id)
         if job_id:
             q = q.where(Event.job_id == job_id)
@@ -81,7 +81,7 @@ def events(db: Database, job_id: str | None = None, after_id: int = 0,
 
 
 def last_event_id(db: Database) -> int:
-    with db.session() as s:
+    with db.read() as s:
         return s.scalar(select(func.max(Event.id))) or 0
 
 

@@ -104,24 +104,37 @@ class Worker:
     # --- one chunk -------------------------------------------------------------
     def _render_chunk(self, plan: ChunkPlan) -> None:
         lease, opts = plan.lease, plan.options
-        paths = [f.path for f in plan.frames]
-        recording.remove_stale_temp_files(paths)
+        recording.remove_stale_temp_files([f.path for f in plan.frames])
         size = self.server.prepare(opts)
         self._render_pid = self.server.pid
         self._publish("busy")
-        for frame in plan.frames:
-            if self.stop_event.is_set():
-                raise ChunkStopped(f"worker {self.id} shutting down")
-            self.leases.check(lease)
-            if self._already_done(frame, size, opts["aovs"]):
-                if frame.state != "done":
-                    self.leases.frame_done(lease, frame, None, skipped=True)
-                continue
-            os.makedirs(os.path.dirname(frame.path) or ".", exist_ok=True)
-            self.leases.frame_started(lease, frame)
-            stats = self.server.render(frame.time_code, self.config.frame_timeout_s)
-            self._rendered += 1
+        finished = None  # (frame, stats): rendered, recorded with the next frame's start
+        try:
+            for frame in plan.frames:
+                if self.stop_event.is_set():
+                    raise ChunkStopped(f"worker {self.id} shutting down")
+                if self._already_done(frame, size, opts["aovs"]):
+                    if frame.state != "done":
+                        self.leases.frame_done(lease, frame, None, skipped=True)
+                    continue
+                os.makedirs(os.path.dirname(frame.path) or ".", exist_ok=True)
+                self.leases.advance(lease, *(finished or (None, None)), start=frame)
+                finished = None
+                finished = (frame, self.server.render(frame.time_code,
+                                                      self.config.frame_timeout_s))
+                self._rendered += 1
+        except Exception:
+            if finished is not None:  # keep the frame that was written before the error
+                self._record_quietly(lease, *finished)
+            raise
+        if finished is not None:
+            self.leases.frame_done(lease, *finished)
+
+    def _record_quietly(self, lease: Lease, frame: FramePlan, stats: dict) -> None:
+        try:
             self.leases.frame_done(lease, frame, stats)
+        except Exception as e:  # fenced out or database down: a resume will find the file
+            log.info("frame %s not recorded: %s", frame.index, e)
 
     def _already_done(self, frame: FramePlan, size, aovs) -> bool:
         """Resume rule: only a frame this job already tried (or finished) may be kept, and

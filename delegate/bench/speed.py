@@ -155,39 +155,3 @@ def format_speed(results: dict) -> str:
                          + " | ".join(f"{g.get(p, 0.0):.1f}" for p in
                                       ("shadow", "accumulate", "sh_project", "forward")) + " |")
     return "\n".join(lines)
-
-
-# --- `hdjade bench speed` -------------------------------------------------------------
-def _speed_args(p):
-    p.add_argument("--asset", default="dragon", choices=sorted(ASSETS))
-    p.add_argument("--size", type=int, default=512, help="image size (square), default 512")
-    p.add_argument("--frames", type=int, default=7, help="timed frames per mode")
-    p.add_argument("--pixel-samples", type=int, default=1, help="supersampling per axis")
-    p.add_argument("--skip-animation", action="store_true", help="only the per-pass table")
-    p.add_argument("--out", default=None, help="folder for speed_*.json")
-
-
-def _speed_run(args) -> int:
-    from .animation import format_animation, run_animation_bench
-    try:
-        results = run_speed_bench(args.out, args.asset, args.size, args.frames, args.pixel_samples)
-    except FileNotFoundError as e:
-        from ..errors import HdJadeError
-        raise HdJadeError(str(e)) from e
-    print(format_speed(results))
-    if not args.skip_animation:
-        anim = run_animation_bench(args.size, args.frames)
-        print()
-        print(format_animation(anim))
-        if args.out:
-            (Path(args.out) / "speed_animation.json").write_text(json.dumps(anim, indent=1))
-    return 0
-
-
-def _register():
-    from ..cli.bench import register_bench
-    register_bench("speed", "ms per frame: direct-only vs translucency per pass, animated shots",
-                   _speed_args, _speed_run)
-
-
-_register()

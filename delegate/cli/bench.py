@@ -16,7 +16,7 @@ BenchEntry = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[arg
 BENCHES: dict[str, BenchEntry] = {}
 # Modules that may define more sub-benches (speed, service, gallery): each calls
 # register_bench at import. Missing modules are skipped.
-OPTIONAL_BENCH_MODULES = ("delegate.bench.speed", "delegate.bench.service", "delegate.bench.gallery")
+OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery")
 
 
 def register_bench(name: str, help: str, add_arguments, run):
@@ -45,6 +45,40 @@ def _accuracy_run(args) -> int:
 
 register_bench("accuracy", "error against Mitsuba references, speed-vs-accuracy charts",
                _accuracy_args, _accuracy_run)
+
+
+def _speed_args(p: argparse.ArgumentParser):
+    from ..bench.speed import ASSETS
+    p.add_argument("--asset", default="dragon", choices=sorted(ASSETS))
+    p.add_argument("--size", type=int, default=512, help="image size (square), default 512")
+    p.add_argument("--frames", type=int, default=7, help="timed frames per mode")
+    p.add_argument("--pixel-samples", type=int, default=1, help="supersampling per axis")
+    p.add_argument("--skip-animation", action="store_true", help="only the per-pass table")
+    p.add_argument("--out", default=None, help="folder for speed_*.json")
+
+
+def _speed_run(args) -> int:
+    import json
+
+    from ..bench.animation import format_animation, run_animation_bench
+    from ..bench.speed import format_speed, run_speed_bench
+    from ..errors import HdJadeError
+    try:
+        results = run_speed_bench(args.out, args.asset, args.size, args.frames, args.pixel_samples)
+    except FileNotFoundError as e:
+        raise HdJadeError(str(e)) from e
+    print(format_speed(results))
+    if not args.skip_animation:
+        anim = run_animation_bench(args.size, args.frames)
+        print()
+        print(format_animation(anim))
+        if args.out:
+            (Path(args.out) / "speed_animation.json").write_text(json.dumps(anim, indent=1))
+    return 0
+
+
+register_bench("speed", "ms per frame: direct-only vs translucency per pass, animated shots",
+               _speed_args, _speed_run)
 
 
 def _load_optional():
