@@ -165,7 +165,7 @@ def demo(path: Path):
     author_translucent_material(stage, "/World/Looks/jade", "jade", bind_to=["/World/jade_torus"])
     _mesh(stage, "/World/skin_slab", trimesh.creation.box(extents=(3.0, 4.0, 0.5)), _translate(5.5, 2.0, 0.0))
     author_translucent_material(stage, "/World/Looks/skin", "skin1", bind_to=["/World/skin_slab"])
-    distant_light(stage, "/World/back_light", [0.15, 0.45, -1.0], 3.0)
+    distant_light(stage, "/World/back_light", [0.15, 0.45, -1.0], 8.0)  # strong rim/back key
     distant_light(stage, "/World/fill_light", [-0.4, 0.5, 1.0], 0.4)
     camera(stage, [0, 7.0, 30], [0, 2.0, 0], aperture_mm=(36.0, 20.25))
     stage.GetRootLayer().Save()
