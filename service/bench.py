@@ -14,6 +14,7 @@ import json
 import logging
 import os
 import socket
+import statistics
 import subprocess
 import sys
 import time
@@ -24,30 +25,43 @@ GOAL_RATIO = 0.95
 
 
 def run_service_bench(out_dir, workers: int = 2, frames: int = 48, size: int = 64,
-                      chunk: int | None = None) -> dict:
-    """Run both sides and return the measurements (see the module docstring)."""
+                      chunk: int | None = None, repeats: int = 3) -> dict:
+    """Run both sides ``repeats`` times, interleaved (this machine's noise is ±20 % per
+    run), and return the medians plus every run (see the module docstring)."""
     from .shot import write_shot
 
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     usd = write_shot(out / "bench_shot.usda", frames=frames)
     chunk = chunk or max(1, frames // (4 * workers))
-    record_s, record_frames_s = _run_record(usd, out / "record", workers, frames, size)
-    timing = _run_service(usd, out, workers, frames, size, chunk)
-    service_s = timing["last_frame_s"]
+    runs = []
+    for r in range(repeats):
+        record_s, render_s = _run_record(usd, out / f"record-{r}", workers, frames, size)
+        timing = _run_service(usd, out, f"service-{r}", workers, frames, size, chunk)
+        runs.append({"record_s": round(record_s, 3), "record_render_s": round(render_s, 3),
+                     "service_s": round(timing["last_frame_s"], 3),
+                     "first_frame_latency_s": round(timing["first_frame_s"], 3)})
+    record_s = _median(r["record_s"] for r in runs)
+    service_s = _median(r["service_s"] for r in runs)
+    ratio = _median(r["record_s"] / r["service_s"] for r in runs)
     return {"workers": workers, "frames": frames, "size": size, "chunk": chunk,
-            "record_s": round(record_s, 3), "record_fps": round(frames / record_s, 3),
-            "record_render_s": round(record_frames_s, 3),
-            "service_s": round(service_s, 3), "service_fps": round(frames / service_s, 3),
-            "ratio": round(record_s / service_s, 3), "goal": GOAL_RATIO,
-            "meets_goal": record_s / service_s >= GOAL_RATIO,
-            "first_frame_latency_s": round(timing["first_frame_s"], 3),
-            "identical_frames": _identical(out / "record", out / "service", frames)}
+            "repeats": repeats, "record_s": record_s, "record_fps": round(frames / record_s, 3),
+            "record_render_s": _median(r["record_render_s"] for r in runs),
+            "service_s": service_s, "service_fps": round(frames / service_s, 3),
+            "ratio": round(ratio, 3), "goal": GOAL_RATIO, "meets_goal": ratio >= GOAL_RATIO,
+            "first_frame_latency_s": _median(r["first_frame_latency_s"] for r in runs),
+            "identical_frames": all(_identical(out / f"record-{r}", out / f"service-{r}", frames)
+                                    for r in range(repeats)),
+            "runs": runs}
+
+
+def _median(values) -> float:
+    return round(statistics.median(list(values)), 3)
 
 
 def format_result(r: dict) -> str:
     return (f"service bench: {r['frames']} frames at {r['size']}², {r['workers']} workers, "
-            f"chunks of {r['chunk']}\n"
+            f"chunks of {r['chunk']}, median of {r['repeats']} runs\n"
             f"  hdjade record ×{r['workers']}: {r['record_s']:.2f} s  {r['record_fps']:.2f} fps "
             f"(of which rendering {r['record_render_s']:.2f} s)\n"
             f"  queue:            {r['service_s']:.2f} s  {r['service_fps']:.2f} fps\n"
@@ -88,20 +102,20 @@ def _run_record(usd: Path, folder: Path, workers: int, frames: int,
     return wall, render
 
 
-def _run_service(usd: Path, out: Path, workers: int, frames: int, size: int,
+def _run_service(usd: Path, out: Path, name: str, workers: int, frames: int, size: int,
                  chunk: int) -> dict:
     from .client import Client
 
     port = _free_port()
     cmd = [sys.executable, "-m", "service", "serve", "--port", str(port), "--workers",
-           str(workers), "--data-dir", str(out / "service-data"), "--root", str(out),
+           str(workers), "--data-dir", str(out / f"{name}-data"), "--root", str(out),
            "--poll", "0.02"]
-    logf = open(out / "service.log", "wb")
+    logf = open(out / f"{name}.log", "wb")
     proc = subprocess.Popen(cmd, env=_env(), stdout=logf, stderr=subprocess.STDOUT)
     client = Client(f"http://127.0.0.1:{port}")
     try:
         _wait_warm(client, proc, workers)
-        job_id = client.submit(str(usd), str(out / "service" / "f.####.exr"), f"1:{frames}",
+        job_id = client.submit(str(usd), str(out / name / "f.####.exr"), f"1:{frames}",
                                chunk=chunk, width=size, height=size, name="bench")
         job = client.wait(job_id, timeout=3600, poll_s=0.2)
         if job["state"] != "done":
@@ -157,10 +171,12 @@ def add_bench_arguments(p) -> None:
     p.add_argument("--frames", type=int, default=48)
     p.add_argument("--size", type=int, default=64, help="image width and height")
     p.add_argument("--chunk", type=int, default=None, help="frames per chunk (frames/4W)")
+    p.add_argument("--repeats", type=int, default=3, help="interleaved runs; medians reported")
 
 
 def run_bench_command(args) -> int:
-    result = run_service_bench(args.out, args.workers, args.frames, args.size, args.chunk)
+    result = run_service_bench(args.out, args.workers, args.frames, args.size, args.chunk,
+                               args.repeats)
     Path(args.out, "results.json").write_text(json.dumps(result, indent=2))
     print(format_result(result))
     return 0

@@ -106,8 +106,9 @@ class Worker:
         lease, opts = plan.lease, plan.options
         recording.remove_stale_temp_files([f.path for f in plan.frames])
         size = self.server.prepare(opts)
-        self._render_pid = self.server.pid
-        self._publish("busy")
+        if self.server.pid != self._render_pid:  # a new render server: show its pid
+            self._render_pid = self.server.pid
+            self._publish("busy")
         finished = None  # (frame, stats): rendered, recorded with the next frame's start
         try:
             for frame in plan.frames:

@@ -32,9 +32,11 @@ def test_redis_and_postgres_with_two_workers(shot_dir, tmp_path, redis_queue, pg
             assert c.wait(job_id, timeout=90, poll_s=0.1)["state"] == "done", svc.log()
         seen = watch.stop()
 
-        claims = [e for e in c.log(high, 100) + c.log(low, 100) if e["kind"] == "claimed"]
-        first = min(claims, key=lambda e: e["id"])
-        assert first["job_id"] == high, claims
+        # Two workers dequeue at once: the hint order is exact (see the queue test below),
+        # the order their claims commit is not; `high` is among the first two.
+        claims = sorted((e for e in c.log(high, 100) + c.log(low, 100)
+                         if e["kind"] == "claimed"), key=lambda e: e["id"])
+        assert high in [e["job_id"] for e in claims[:2]], claims
         frames = c.frames(low) + c.frames(high)
         assert {f["worker"] for f in frames} == {"dist-0", "dist-1"}
         assert all(frame_is_done(f["path"], 32, 32, ("color",)) for f in frames)
@@ -46,3 +48,26 @@ def test_redis_and_postgres_with_two_workers(shot_dir, tmp_path, redis_queue, pg
             w.stop()
         svc.stop()
     wait_for(lambda: all(w.proc.poll() is not None for w in workers), 10, "workers stopped")
+
+
+def test_priority_redis_queue_hands_out_higher_priority_first(redis_queue):
+    """PriorityRedisHuey behind ChunkQueue: higher priority first, FIFO within a priority."""
+    from service.queue import ChunkQueue
+
+    url, name = redis_queue
+    queue = ChunkQueue(url, name)
+    taken = []
+    queue.bind(taken.append)
+    try:
+        for chunk_id, priority in ((1, 0), (2, 0), (3, 5), (4, -1), (5, 5)):
+            queue.put(chunk_id, 1, priority)
+        assert queue.size() == 5
+        while queue.run_next(timeout=0):
+            pass
+        assert [m.chunk_id for m in taken] == [3, 5, 1, 2, 4]
+        queue.put(6, 1, 0, delay=0.3)                 # a delayed retry waits in the schedule
+        assert not queue.run_next(timeout=0) and queue.size() == 1
+        assert queue.run_next(timeout=5) and taken[-1].chunk_id == 6
+    finally:
+        queue.flush()
+        queue.close()
