@@ -54,7 +54,7 @@ class SuiteConfig:
 
 
 def run_suite(config: SuiteConfig, out: Path, cache_dir=None, refresh=False,
-              allow_render=True, log=print) -> list[dict]:
+              allow_render=True, log=lambda message: None) -> list[dict]:
     out.mkdir(parents=True, exist_ok=True)
     base = RenderSettings(width=config.width, pixel_samples=config.pixel_samples)
     records, images = [], {}
@@ -136,20 +136,6 @@ def _nudged(snap, light):
     c, s = np.cos(1e-6), np.sin(1e-6)
     m[:3, :3] = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]) @ m[:3, :3]
     return dataclasses.replace(snap, lights=(dataclasses.replace(light, world_from_light=m),))
-
-
-def main_accuracy(quick: bool, out: Path, refresh: bool = False, cache_dir=None,
-                  sizes: bool = False) -> int:
-    t0 = time.perf_counter()
-    if sizes:
-        from .sizes import run_size_sweep
-        records = run_size_sweep(Path(out), cache_dir, refresh)
-        print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {out}/sizes.md")
-        return 0
-    config = SuiteConfig.quick() if quick else SuiteConfig.full()
-    records = run_suite(config, Path(out), cache_dir, refresh)
-    print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {out}/report.md")
-    return 0
 
 
 def save_json(records, path: Path):

@@ -127,7 +127,7 @@ def evaluate_size(renderer_for, snap, scene, light, ref, methods) -> list[dict]:
 
 
 def run_size_sweep(out: Path, cache_dir=None, refresh=False, sizes=SIZES_MM, lights=LIGHTS,
-                   materials=MATERIALS, width=WIDTH, spp=SPP, log=print) -> list[dict]:
+                   materials=MATERIALS, width=WIDTH, spp=SPP, log=lambda message: None) -> list[dict]:
     from ..gl.context import create_context
     out.mkdir(parents=True, exist_ok=True)
     methods = size_methods()

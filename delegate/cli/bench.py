@@ -38,9 +38,20 @@ def _accuracy_args(p: argparse.ArgumentParser):
 
 
 def _accuracy_run(args) -> int:
-    from ..bench.accuracy import main_accuracy
-    return main_accuracy(args.quick, args.out, args.refresh_references, args.reference_cache,
-                         sizes=args.sizes)
+    import time
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    if args.sizes:
+        from ..bench.sizes import run_size_sweep
+        records = run_size_sweep(out, args.reference_cache, args.refresh_references, log=print)
+        report = out / "sizes.md"
+    else:
+        from ..bench.accuracy import SuiteConfig, run_suite
+        config = SuiteConfig.quick() if args.quick else SuiteConfig.full()
+        records = run_suite(config, out, args.reference_cache, args.refresh_references, log=print)
+        report = out / "report.md"
+    print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {report}")
+    return 0
 
 
 register_bench("accuracy", "error against Mitsuba references, speed-vs-accuracy charts",

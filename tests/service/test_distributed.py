@@ -3,6 +3,8 @@ an API-only server and two `hdjade worker` processes (unique key prefix and data
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from delegate.record import frame_is_done
@@ -65,9 +67,11 @@ def test_priority_redis_queue_hands_out_higher_priority_first(redis_queue):
         while queue.run_next(timeout=0):
             pass
         assert [m.chunk_id for m in taken] == [3, 5, 1, 2, 4]
-        queue.put(6, 1, 0, delay=0.3)                 # a delayed retry waits in the schedule
-        assert not queue.run_next(timeout=0) and queue.size() == 1
-        assert queue.run_next(timeout=5) and taken[-1].chunk_id == 6
+        queue.put(6, 1, 0, delay=0.5)                 # a delayed retry waits in the schedule
+        start = time.monotonic()
+        while len(taken) < 6 and time.monotonic() - start < 10:
+            queue.run_next(timeout=0.1)
+        assert taken[-1].chunk_id == 6 and time.monotonic() - start >= 0.45
     finally:
         queue.flush()
         queue.close()
