@@ -119,8 +119,8 @@ class Worker:
                         self.leases.frame_done(lease, frame, None, skipped=True)
                     continue
                 os.makedirs(os.path.dirname(frame.path) or ".", exist_ok=True)
-                self.leases.advance(lease, *(finished or (None, None)), start=frame)
-                finished = None
+                done, finished = finished, None  # advance() commits it even if it raises
+                self.leases.advance(lease, *(done or (None, None)), start=frame)
                 finished = (frame, self.server.render(frame.time_code,
                                                       self.config.frame_timeout_s))
                 self._rendered += 1

@@ -75,7 +75,7 @@ class ServiceProcess:
     """``python -m service serve`` in a subprocess; ``stop()`` sends SIGTERM and waits."""
 
     def __init__(self, root: Path, workers: int, extra: list[str] = (), data_dir=None,
-                 port: int | None = None):
+                 port: int | None = None, idle: bool = True):
         self.root, self.port = root, port or free_port()
         self.data_dir = data_dir or root / "service-data"
         self.url = f"http://127.0.0.1:{self.port}"
@@ -87,17 +87,27 @@ class ServiceProcess:
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=service_env(), cwd=root)
         self.client = Client(self.url, timeout_s=10)
-        self.wait_healthy(workers)
+        try:
+            self.wait_healthy(workers, idle=idle)
+        except BaseException:
+            self.stop()  # never leak a server (and its workers) when the start fails
+            raise
 
-    def wait_healthy(self, workers: int, timeout: float = 60.0) -> None:
+    def wait_healthy(self, workers: int, timeout: float = 60.0, idle: bool = True) -> None:
+        """Until /healthz answers and ``workers`` workers run a render server (and are idle,
+        unless ``idle`` is False: after a restart they may be busy with resumed work)."""
+        states = ("idle",) if idle else ("idle", "busy")
+
         def ready():
             if self.proc.poll() is not None:
                 raise AssertionError(f"serve exited {self.proc.returncode}:\n{self.log()}")
             if not self.client.healthy():
                 return False
-            live = [w for w in self.client.workers() if w["state"] == "idle" and w["render_pid"]]
+            now = time.time()
+            live = [w for w in self.client.workers() if w["state"] in states
+                    and w["render_pid"] and now - w["last_seen"] < 5.0]
             return len(live) >= workers
-        wait_for(ready, timeout, f"service with {workers} idle workers", 0.2)
+        wait_for(ready, timeout, f"service with {workers} {'/'.join(states)} workers", 0.2)
 
     def log(self) -> str:
         text = self.log_path.read_text(errors="replace")

@@ -51,7 +51,7 @@ def test_service_restart_resumes_queued_work(shot_dir, tmp_path):
     assert "leased" not in job["chunks"], job["chunks"]
     assert {f["state"] for f in job["frames"]} <= {"done", "queued"}
 
-    again = ServiceProcess(shot_dir, workers=1, data_dir=data)
+    again = ServiceProcess(shot_dir, workers=1, data_dir=data, idle=False)
     try:
         job = again.client.wait(job_id, timeout=90, poll_s=0.1)
         assert job["state"] == "done", again.log()
