@@ -39,6 +39,7 @@ class RecordOptions:
     disable_camera_light: bool = False
     aovs: tuple[str, ...] = ("color",)
     settings: tuple[tuple[str, str], ...] = ()
+    profile: bool = False            # per-pass GPU times in the stats (--stats turns it on)
 
 
 def parse_frames(spec: str | None, default_time: bool = False) -> list[float]:
@@ -116,7 +117,7 @@ class Recorder:
         self.settings = resolve_settings(options, self.stage)
         self.camera_name = options.camera or self._settings_camera()
         self.delegate = UsdSceneDelegate(self.stage, self.settings, options.usd_path)
-        self.renderer = Renderer(self.settings)
+        self.renderer = Renderer(self.settings, profile=options.profile)
         self._camera = None
         self._camera_is_framing = False
 

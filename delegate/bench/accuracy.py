@@ -87,7 +87,7 @@ def run_suite(config: SuiteConfig, out: Path, cache_dir=None, refresh=False,
 
 def evaluate(ctx, base, spec, snap, scene, light, ref):
     settings = methods_mod.method_settings(base, spec)
-    with Renderer(settings, ctx=ctx) as r:
+    with Renderer(settings, ctx=ctx, profile=True) as r:
         r.render(snap, scene.camera, aovs=("color",))      # warm-up: programs, buffers
         t0 = time.perf_counter()
         frame = r.render(_nudged(snap, light), scene.camera,

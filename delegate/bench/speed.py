@@ -82,7 +82,22 @@ def _frame_snapshot(snapshot, i: int, moving: bool):
 
 def _interleaved(renderers: dict, snapshot, camera, frames: int, moving: bool) -> dict:
     """Frame i of every mode runs back to back (ABCABC…), so load drift on a shared
-    machine hits all modes alike; medians over frames."""
+    machine hits all modes alike; medians over frames. Wall times come from unprofiled
+    renderers; the per-pass breakdown from a second, profiled round (profiling syncs the
+    GPU after every pass, which would inflate the wall time of multi-pass modes)."""
+    walls = _round(renderers, snapshot, camera, frames, moving)["walls"]
+    for r in renderers.values():
+        r.param.profile = True
+    passes = _round(renderers, snapshot, camera, frames, moving)["passes"]
+    for r in renderers.values():
+        r.param.profile = False
+    return {name: {"wall_ms": round(statistics.median(walls[name]), 2),
+                   "gpu_ms": {k: round(statistics.median(v), 2) for k, v in passes[name].items()},
+                   "passes_per_frame": {k: len(v) / frames for k, v in passes[name].items()}}
+            for name in renderers}
+
+
+def _round(renderers: dict, snapshot, camera, frames: int, moving: bool) -> dict:
     walls = {name: [] for name in renderers}
     passes = {name: {} for name in renderers}
     for r in renderers.values():
@@ -95,10 +110,7 @@ def _interleaved(renderers: dict, snapshot, camera, frames: int, moving: bool) -
             walls[name].append((time.perf_counter() - t0) * 1e3)
             for p, ms in frame.stats["gpu_ms"].items():
                 passes[name].setdefault(p, []).append(ms)
-    return {name: {"wall_ms": round(statistics.median(walls[name]), 2),
-                   "gpu_ms": {k: round(statistics.median(v), 2) for k, v in passes[name].items()},
-                   "passes_per_frame": {k: len(v) / frames for k, v in passes[name].items()}}
-            for name in renderers}
+    return {"walls": walls, "passes": passes}
 
 
 def run_speed_bench(out_dir: str | Path | None = None, asset: str = "dragon", size: int = 512,

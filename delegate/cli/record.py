@@ -73,7 +73,7 @@ def options_from_args(a: argparse.Namespace) -> RecordOptions:
         mask=tuple(m.strip() for m in (a.mask or "").split(",") if m.strip()),
         session_layer=a.sessionLayer, disable_camera_light=a.disableCameraLight,
         aovs=tuple(x.strip() for x in a.aovs.split(",") if x.strip()),
-        settings=tuple(parse_set_args(a.set).items()))
+        settings=tuple(parse_set_args(a.set).items()), profile=bool(getattr(a, "stats", None)))
 
 
 def run_record(a: argparse.Namespace) -> int:

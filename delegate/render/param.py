@@ -34,8 +34,9 @@ class RenderParam:
 
     Owned by the Renderer, which releases the programs in ``release()``."""
 
-    def __init__(self, ctx: moderngl.Context, settings: RenderSettings):
+    def __init__(self, ctx: moderngl.Context, settings: RenderSettings, profile: bool = False):
         self.ctx = ctx
+        self.profile = profile
         self.settings = settings
         self.programs = ProgramCache(ctx)
         self.stats = FrameStats()
@@ -60,7 +61,14 @@ class RenderParam:
 
     @contextmanager
     def timed_pass(self, name: str):
-        """Counts the pass and measures its GPU time with a timer query (ms)."""
+        """Counts the pass; with ``profile`` on, also measures its GPU time (ms).
+
+        Profiling synchronises after every pass (``finish``), which serialises CPU and
+        GPU: it is for ``--stats`` and benchmark breakdowns, never for production frames."""
+        if not self.profile:
+            yield
+            self.stats.passes[name] += 1
+            return
         query = self._queries.get(name)
         if query is None:
             query = self._queries[name] = self.ctx.query(time=True)

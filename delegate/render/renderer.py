@@ -60,11 +60,13 @@ class View:
 
 
 class Renderer:
-    def __init__(self, settings: RenderSettings | None = None, ctx=None):
+    def __init__(self, settings: RenderSettings | None = None, ctx=None, profile: bool = False):
+        """``profile``: measure per-pass GPU time into ``frame.stats["gpu_ms"]`` (adds a
+        GPU sync after each pass)."""
         self.settings = (settings or RenderSettings()).validate()
         self._own_ctx = ctx is None
         self.ctx = ctx or create_context()
-        self.param = RenderParam(self.ctx, self.settings)
+        self.param = RenderParam(self.ctx, self.settings, profile)
         self.index = RenderIndex()
         self.shadow = ShadowPass(self.param)
         self.accumulate = AccumulatePass(self.param)
