@@ -39,7 +39,6 @@ class RecordOptions:
     disable_camera_light: bool = False
     aovs: tuple[str, ...] = ("color",)
     settings: tuple[tuple[str, str], ...] = ()
-    profile: bool = False            # per-pass GPU times in the stats (--stats turns it on)
 
 
 def parse_frames(spec: str | None, default_time: bool = False) -> list[float]:
@@ -104,7 +103,8 @@ def resolve_settings(options: RecordOptions, stage=None) -> RenderSettings:
 class Recorder:
     """Warm renderer for one RecordOptions. Call ``close()`` (or use ``with``)."""
 
-    def __init__(self, options: RecordOptions):
+    def __init__(self, options: RecordOptions, profile: bool = False):
+        """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on)."""
         from .render.renderer import Renderer
         from .usd.scene_delegate import UsdSceneDelegate
         from .usd.stage import open_stage
@@ -117,7 +117,7 @@ class Recorder:
         self.settings = resolve_settings(options, self.stage)
         self.camera_name = options.camera or self._settings_camera()
         self.delegate = UsdSceneDelegate(self.stage, self.settings, options.usd_path)
-        self.renderer = Renderer(self.settings, profile=options.profile)
+        self.renderer = Renderer(self.settings, profile=profile)
         self._camera = None
         self._camera_is_framing = False
 

@@ -18,6 +18,10 @@ ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr", "diffusion")
 REFRACTION_MODES = ("off", "enter", "paper")
 CUBE_CAPTURE_MODES = ("centre_outermost",)
 CUBE_TEXEL_MODES = ("irradiance", "radiance")
+# Where the accumulation cube is captured from (passes/accumulate.py): the world bounding-box
+# centre, the area-weighted surface centroid, or that centroid weighted by each face's
+# irradiance Σ E·max(n·L, 0) (where light enters; falls back to ``centroid`` when unlit).
+ACCUMULATION_POINTS = ("bbox_centre", "centroid", "lit_centroid")
 EXR_TYPES = ("half", "float")
 EXR_COMPRESSIONS = ("zip", "piz", "none", "zips", "rle", "dwaa")
 
@@ -43,6 +47,8 @@ class RenderSettings:
                                      # (diffusion measured closest across object sizes
                                      # 1–20 mm: docs_accuracy_section.md)
     refraction: str = "enter"        # off | enter (η=1/ior) | paper (η=ior, TIR handled)
+    accumulation_point: str = "bbox_centre"  # x_a of the cube capture: bbox_centre |
+                                     # centroid | lit_centroid (ACCUMULATION_POINTS)
     proxy_triangles: int = 5000      # cube pass draws a decimated proxy above this (0 = never)
     translucency_scale: float = 1.0  # global artistic multiplier (1 = the model as measured)
     peeled_thickness: bool = False   # d without the air gaps of concave shapes (an extra
@@ -82,6 +88,8 @@ class RenderSettings:
              "must be low, medium, high or veryhigh")
         need(self.proxy_triangles >= 0, "proxy_triangles", "must be >= 0")
         need(self.shadow_pcf >= 0, "shadow_pcf", "must be >= 0")
+        need(self.accumulation_point in ACCUMULATION_POINTS, "accumulation_point",
+             f"{self.accumulation_point!r} not one of {', '.join(ACCUMULATION_POINTS)}")
         need(self.cube_texel in CUBE_TEXEL_MODES, "cube_texel",
              f"{self.cube_texel!r} not one of {', '.join(CUBE_TEXEL_MODES)}")
         return self

@@ -93,7 +93,7 @@ def image_grid(images, out: Path) -> str:
 
 
 def markdown_report(records, charts, grid, config) -> str:
-    lines = [f"# Accuracy report\n",
+    lines = ["# Accuracy report\n",
              f"Suite: scenes {', '.join(config.scenes)}; lights {', '.join(config.lights)}; "
              f"materials {', '.join(config.materials)}; {config.width}² px, reference "
              f"{config.spp} spp (Mitsuba volpathmis, index-matched null boundary, ours at η=1).\n",

@@ -5,6 +5,12 @@ metersPerUnit = mm_per_unit / 1000), so the per-mm Jensen coefficients keep thei
 Every scene is centred at the origin, seen by a perspective camera on +Z; lights are
 distant with irradiance ``E`` (W/m²) and named by the angle between the light and the
 camera direction: front 30°, grazing 90°, back 160° (rotated about the Y axis).
+
+The Stanford bunny and dragon (``ASSET_SCENES``, from ../shared/assets when present) are
+read, centred and uniformly scaled to a half-extent of 1 unit (``ASSET_MM_PER_UNIT``: 4 mm
+across) — never deformed. The bunny's 5 base holes are closed by a fan from each hole's
+centroid (trimesh's ``fill_holes`` only closes 3- and 4-edge holes and fails on them), so
+our renderer and the reference see the same closed surface; the dragon is already closed.
 """
 
 from __future__ import annotations
@@ -23,6 +29,9 @@ IRRADIANCE = 3.0                  # W/m²: a white Lambert surface facing it rea
 LIGHT_ANGLES = {"front": 30.0, "grazing": 90.0, "back": 160.0}   # degrees from the camera
 MATERIAL_PATH = "/Looks/translucent"
 LOW_ALBEDO = "ketchup"            # the suite's low-albedo material
+ASSET_SCENES = {"bunny": "stanford_bunny/bun_zipper_res2.ply",
+                "dragon": "stanford_dragon_res3/dragon_vrip_res3.ply"}
+ASSET_MM_PER_UNIT = 2.0           # half-extent 1 unit = 2 mm: the objects are 4 mm across
 
 
 @dataclass(frozen=True)
@@ -75,7 +84,70 @@ def build_scene(name: str) -> SuiteScene:
         tm = trimesh.creation.box([0.6, 1.8, 0.04])
         tm.apply_transform(trimesh.transformations.rotation_matrix(np.radians(60), [0, 1, 0]))
         return SuiteScene(name, triangle_mesh("/World/fin", tm, smooth=False), camera(), 2.0)
+    if name in ASSET_SCENES:
+        tm = closed_asset_mesh(name)
+        return SuiteScene(name, triangle_mesh(f"/World/{name}", tm), camera(), ASSET_MM_PER_UNIT)
     raise KeyError(f"unknown suite scene {name!r}")
+
+
+def asset_path(name: str):
+    from .speed import shared_assets_dir
+    return shared_assets_dir() / ASSET_SCENES[name]
+
+
+def available_assets() -> tuple[str, ...]:
+    """The asset scenes whose files are present (../shared/assets)."""
+    return tuple(n for n in ASSET_SCENES if asset_path(n).is_file())
+
+
+def closed_asset_mesh(name: str) -> trimesh.Trimesh:
+    """The asset centred at the origin, scaled to a half-extent of 1, holes closed."""
+    path = asset_path(name)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: suite asset not found (../shared/assets)")
+    tm = trimesh.load(str(path), force="mesh", process=True)
+    tm.remove_unreferenced_vertices()
+    tm = fill_holes_fan(tm)
+    tm.apply_translation(-tm.bounds.mean(axis=0))
+    tm.apply_scale(1.0 / (float(np.max(tm.extents)) / 2.0))
+    return tm
+
+
+def boundary_loops(faces: np.ndarray) -> list[list[int]]:
+    """Closed loops of boundary edges (used by one face), each in its face's winding."""
+    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    undirected = np.sort(directed, axis=1)
+    _, inverse, counts = np.unique(undirected, axis=0, return_inverse=True, return_counts=True)
+    boundary = directed[counts[inverse.reshape(-1)] == 1]
+    nxt = {int(u): int(v) for u, v in boundary}
+    loops, seen = [], set()
+    for start in nxt:
+        if start in seen:
+            continue
+        loop, v = [], start
+        while v not in seen and v in nxt:
+            seen.add(v)
+            loop.append(v)
+            v = nxt[v]
+        if v == start and len(loop) >= 3:
+            loops.append(loop)
+    return loops
+
+
+def fill_holes_fan(tm: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Close every boundary loop by a fan from a new vertex at the loop's centroid, wound
+    against the loop's faces (so the surface stays consistently oriented)."""
+    loops = boundary_loops(np.asarray(tm.faces))
+    if not loops:
+        return tm
+    verts, faces = [np.asarray(tm.vertices)], [np.asarray(tm.faces)]
+    n = len(tm.vertices)
+    for loop in loops:
+        verts.append(tm.vertices[loop].mean(axis=0, keepdims=True))
+        ring = np.array(loop)
+        faces.append(np.c_[np.roll(ring, -1), ring, np.full(len(ring), n)])
+        n += 1
+    return trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=False)
 
 
 def translucent_material(preset: str, ior: float = 1.0) -> MaterialData:

@@ -22,7 +22,6 @@ calibration is off at that size), ``profile_error_fit`` the error it reaches.
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 
 import numpy as np

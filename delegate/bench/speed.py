@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..render.camera_math import look_at
 from ..settings import RenderSettings
 from ..snapshot import LightData, LightType
 

@@ -73,13 +73,13 @@ def options_from_args(a: argparse.Namespace) -> RecordOptions:
         mask=tuple(m.strip() for m in (a.mask or "").split(",") if m.strip()),
         session_layer=a.sessionLayer, disable_camera_light=a.disableCameraLight,
         aovs=tuple(x.strip() for x in a.aovs.split(",") if x.strip()),
-        settings=tuple(parse_set_args(a.set).items()), profile=bool(getattr(a, "stats", None)))
+        settings=tuple(parse_set_args(a.set).items()))
 
 
 def run_record(a: argparse.Namespace) -> int:
     options = options_from_args(a)
     frames_stats = []
-    with Recorder(options) as recorder:
+    with Recorder(options, profile=bool(a.stats)) as recorder:
         times = recorder.times()
         for t in _progress(times):
             frames_stats.append(recorder.render_frame(t))

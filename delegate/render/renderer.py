@@ -129,7 +129,7 @@ class Renderer:
                 continue
             key = (self._shadow_key, g.geometry_version, g.transform_version,
                    self.index.material_versions.get(material.prim_path),
-                   st.cube_face_size, st.proxy_triangles)
+                   st.cube_face_size, st.proxy_triangles, st.accumulation_point)
             cached = self._sh_cache.get(g.prim_path)
             if cached is None or cached[0] != key:
                 self.accumulate.run(g, layout, shadow_atlas, material.translucent.ior)

@@ -117,3 +117,52 @@ def test_bad_prim_is_skipped_by_default_and_fatal_in_strict_mode(tmp_path):
     assert strict.returncode == 1
     assert "</World/bad>.points" in strict.stderr and len(strict.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "strict.exr").exists()
+
+
+def test_render_settings_prim_sets_resolution_and_camera(tmp_path, animated_usd):
+    from pxr import Sdf, UsdRender
+    stage = Usd.Stage.Open(str(animated_usd))
+    scenes.camera(stage, [0, 0, -12], [0, 0, 0], aperture_mm=(30.0, 15.0), path="/World/back_cam")
+    rs = UsdRender.Settings.Define(stage, "/Render/settings")
+    rs.CreateResolutionAttr(Gf.Vec2i(40, 20))
+    rs.CreateCameraRel().SetTargets([Sdf.Path("/World/back_cam")])
+    stage.GetRootLayer().Save()
+    rc = main(["record", str(animated_usd), str(tmp_path / "rs.exr"), "-rs", "/Render/settings",
+               "--set", "pixelSamples=1"])
+    assert rc == 0
+    ch, header = read_exr(tmp_path / "rs.exr")
+    assert ch["R"].shape == (20, 40)
+    assert header["hdjade:camera"] == "/World/back_cam"
+
+
+def test_purposes_flag_selects_what_is_drawn(tmp_path):
+    path = tmp_path / "purpose.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    for name, purpose, x in (("plain", "default", -2.5), ("proxy", "proxy", 0.0), ("render", "render", 2.5)):
+        s = UsdGeom.Sphere.Define(stage, f"/World/{name}")
+        s.CreatePurposeAttr(purpose)
+        s.AddTranslateOp().Set(Gf.Vec3d(x, 0, 0))
+    scenes.camera(stage, [0, 0, 12], [0, 0, 0], aperture_mm=(30.0, 10.0))
+    stage.GetRootLayer().Save()
+    def coverage(*flags):
+        out = tmp_path / f"p{len(flags)}{flags[-1] if flags else ''}.exr"
+        assert main(["record", str(path), str(out), "-w", "60", "--set", "pixelSamples=1", *flags]) == 0
+        a = read_exr(out)[0]["A"]
+        # sphere centres land on columns 9, 30 and 51 (8.3 px per unit)
+        return [a[:, 6:12].sum() > 0, a[:, 27:33].sum() > 0, a[:, 48:54].sum() > 0]
+    assert coverage() == [True, True, False]                       # usdrecord: default + proxy
+    assert coverage("--purposes", "render") == [True, False, True]
+
+
+def test_frames_in_one_process_equal_one_process_per_frame(tmp_path, animated_usd):
+    one = tmp_path / "one.#.exr"
+    assert run_cli("record", str(animated_usd), str(one), "--frames", "1:3", "-w", "24",
+                   "--set", "exrType=float", "--aovs", "color,depth").returncode == 0
+    for f in (1, 2, 3):
+        r = run_cli("record", str(animated_usd), str(tmp_path / "sep.#.exr"), "--frames", str(f),
+                    "-w", "24", "--set", "exrType=float", "--aovs", "color,depth")
+        assert r.returncode == 0
+        a, _ = read_exr(tmp_path / f"one.{f}.exr")
+        b, _ = read_exr(tmp_path / f"sep.{f}.exr")
+        for name in a:
+            np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-6)

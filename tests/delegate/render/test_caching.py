@@ -1,7 +1,7 @@
 """Do no more than a frame needs: caches and dirty tracking across frames (issue 5)."""
 
 import numpy as np
-from pxr import Gf, Sdf, UsdGeom, UsdShade
+from pxr import Gf, UsdGeom, UsdShade
 
 from delegate import scenes
 from delegate.api import StageRenderer
