@@ -113,39 +113,35 @@ def closed_asset_mesh(name: str) -> trimesh.Trimesh:
     return tm
 
 
-def boundary_loops(faces: np.ndarray) -> list[list[int]]:
-    """Closed loops of boundary edges (used by one face), each in its face's winding."""
+def boundary_holes(faces: np.ndarray) -> list[np.ndarray]:
+    """Boundary edges (used by one face; (k, 2), each in its face's winding) grouped into
+    holes: the connected components of the boundary-edge graph."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
     directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     undirected = np.sort(directed, axis=1)
     _, inverse, counts = np.unique(undirected, axis=0, return_inverse=True, return_counts=True)
     boundary = directed[counts[inverse.reshape(-1)] == 1]
-    nxt = {int(u): int(v) for u, v in boundary}
-    loops, seen = [], set()
-    for start in nxt:
-        if start in seen:
-            continue
-        loop, v = [], start
-        while v not in seen and v in nxt:
-            seen.add(v)
-            loop.append(v)
-            v = nxt[v]
-        if v == start and len(loop) >= 3:
-            loops.append(loop)
-    return loops
+    if len(boundary) == 0:
+        return []
+    n = int(faces.max()) + 1
+    graph = coo_matrix((np.ones(len(boundary)), (boundary[:, 0], boundary[:, 1])), (n, n))
+    _, label = connected_components(graph, directed=False)
+    return [boundary[label[boundary[:, 0]] == k] for k in np.unique(label[boundary[:, 0]])]
 
 
 def fill_holes_fan(tm: trimesh.Trimesh) -> trimesh.Trimesh:
-    """Close every boundary loop by a fan from a new vertex at the loop's centroid, wound
-    against the loop's faces (so the surface stays consistently oriented)."""
-    loops = boundary_loops(np.asarray(tm.faces))
-    if not loops:
+    """Close every hole by a fan from a new vertex at the centroid of its boundary
+    vertices: one triangle (v, u, c) per boundary edge u→v, wound against the edge's face
+    (so each new triangle agrees with its neighbour's orientation)."""
+    holes = boundary_holes(np.asarray(tm.faces))
+    if not holes:
         return tm
     verts, faces = [np.asarray(tm.vertices)], [np.asarray(tm.faces)]
     n = len(tm.vertices)
-    for loop in loops:
-        verts.append(tm.vertices[loop].mean(axis=0, keepdims=True))
-        ring = np.array(loop)
-        faces.append(np.c_[np.roll(ring, -1), ring, np.full(len(ring), n)])
+    for edges in holes:
+        verts.append(tm.vertices[np.unique(edges)].mean(axis=0, keepdims=True))
+        faces.append(np.c_[edges[:, 1], edges[:, 0], np.full(len(edges), n)])
         n += 1
     return trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=False)
 
