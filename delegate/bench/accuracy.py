@@ -41,6 +41,10 @@ class SuiteConfig:
     spp: int
     pixel_samples: int = 3
     methods: dict = field(default_factory=methods_mod.quick_methods)
+    # asset scenes (Stanford bunny, dragon) run with their own lights × materials
+    assets: tuple[str, ...] = ()
+    asset_lights: tuple[str, ...] = ("front", "back")
+    asset_materials: tuple[str, ...] = ("skin1", "marble")
 
     @classmethod
     def quick(cls):
@@ -49,8 +53,14 @@ class SuiteConfig:
     @classmethod
     def full(cls):
         return cls(("sphere", "torus", "slab", "fin"), ("front", "grazing", "back"),
-                   ("skin1", "marble", "wholemilk", S.LOW_ALBEDO), 96, 512,
-                   methods=methods_mod.full_methods())
+                   ("skin1", "marble", "wholemilk", S.LOW_ALBEDO), 64, 256,
+                   methods=methods_mod.full_methods(), assets=S.available_assets())
+
+    def cases(self):
+        """(scene, light, material) of every case, assets last."""
+        out = [(s, l, m) for s in self.scenes for l in self.lights for m in self.materials]
+        return out + [(s, l, m) for s in self.assets for l in self.asset_lights
+                      for m in self.asset_materials]
 
 
 def run_suite(config: SuiteConfig, out: Path, cache_dir=None, refresh=False,
@@ -61,24 +71,25 @@ def run_suite(config: SuiteConfig, out: Path, cache_dir=None, refresh=False,
     from ..gl.context import create_context
     ctx = create_context()
     try:
-        for scene_name in config.scenes:
-            scene = S.build_scene(scene_name)
-            for light_name in config.lights:
-                light = S.suite_light(scene_name, light_name)
-                for material_name in config.materials:
-                    snap = S.suite_snapshot(scene, light, S.translucent_material(material_name))
-                    ref = render_reference(export_scene(snap, scene.camera, config.width),
-                                           config.spp, cache_dir, refresh, allow_render)
-                    key = (scene_name, light_name, material_name)
-                    log(f"{'/'.join(key)}: reference {ref.spp} spp "
-                        f"({ref.render_s:.1f} s), noise relMSE {ref.noise_relmse:.2e}")
-                    for method, spec in config.methods.items():
-                        rec, img = evaluate(ctx, base, spec, snap, scene, light, ref)
-                        rec.update(scene=scene_name, light=light_name,
-                                   material=material_name, method=method)
-                        records.append(rec)
-                        images[key + (method,)] = img
-                    images[key + ("reference",)] = ref.image
+        scenes = {}
+        for key in config.cases():
+            scene_name, light_name, material_name = key
+            if scene_name not in scenes:
+                scenes[scene_name] = S.build_scene(scene_name)
+            scene = scenes[scene_name]
+            light = S.suite_light(scene_name, light_name)
+            snap = S.suite_snapshot(scene, light, S.translucent_material(material_name))
+            ref = render_reference(export_scene(snap, scene.camera, config.width),
+                                   config.spp, cache_dir, refresh, allow_render)
+            log(f"{'/'.join(key)}: reference {ref.spp} spp "
+                f"({ref.render_s:.1f} s), noise relMSE {ref.noise_relmse:.2e}")
+            for method, spec in config.methods.items():
+                rec, img = evaluate(ctx, base, spec, snap, scene, light, ref)
+                rec.update(scene=scene_name, light=light_name,
+                           material=material_name, method=method)
+                records.append(rec)
+                images[key + (method,)] = img
+            images[key + ("reference",)] = ref.image
     finally:
         ctx.release()
     write_outputs(records, images, out, config)
@@ -104,6 +115,7 @@ def evaluate(ctx, base, spec, snap, scene, light, ref):
                                   "shadow_map_size", "shadow_pcf", "translucency",
                                   "translucency_scale", "cube_texel", "exit_cosine",
                                   "peeled_thickness", "width",
+                                  "accumulation_point", "proxy_triangles",
                                   "pixel_samples")},
            "ms_per_frame": round(wall_ms, 2), "gpu_ms": frame.stats.get("gpu_ms", {}),
            "regions": metrics,

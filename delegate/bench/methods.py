@@ -45,7 +45,23 @@ def full_methods() -> dict[str, dict]:
         m[f"refraction={r}"] = {"refraction": r}
     m["shadow_pcf=0"] = {"shadow_pcf": 0}
     m["shadow_pcf=2"] = {"shadow_pcf": 2}
+    m.update(proxy_methods())
+    m.update(accumulation_point_methods())
     return m
+
+
+def proxy_methods() -> dict[str, dict]:
+    """The cube pass's decimated proxy: the full mesh (0 = never) vs a coarser proxy
+    (the default 5000 already decimates the suite's 20480-triangle icosphere)."""
+    return {f"proxy_triangles={n}": {"proxy_triangles": n} for n in (0, 1000)}
+
+
+def accumulation_point_methods() -> dict[str, dict]:
+    """Every accumulation point other than the default (settings.ACCUMULATION_POINTS)."""
+    from ..settings import ACCUMULATION_POINTS
+    default = RenderSettings().accumulation_point
+    return {f"accumulation_point={p}": {"accumulation_point": p}
+            for p in ACCUMULATION_POINTS if p != default}
 
 
 def method_settings(base: RenderSettings, spec: dict) -> RenderSettings:

@@ -95,7 +95,10 @@ def image_grid(images, out: Path) -> str:
 def markdown_report(records, charts, grid, config) -> str:
     lines = ["# Accuracy report\n",
              f"Suite: scenes {', '.join(config.scenes)}; lights {', '.join(config.lights)}; "
-             f"materials {', '.join(config.materials)}; {config.width}² px, reference "
+             f"materials {', '.join(config.materials)}"
+             + (f"; assets {', '.join(config.assets)} ({', '.join(config.asset_lights)}; "
+                f"{', '.join(config.asset_materials)})" if config.assets else "")
+             + f"; {config.width}² px, reference "
              f"{config.spp} spp (Mitsuba volpathmis, index-matched null boundary, ours at η=1).\n",
              "## Mean over the suite per method\n",
              "| method | relMSE object | relMSE back-lit | HDR-FLIP object | k_fit (median) "

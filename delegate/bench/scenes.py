@@ -133,7 +133,9 @@ def boundary_holes(faces: np.ndarray) -> list[np.ndarray]:
 def fill_holes_fan(tm: trimesh.Trimesh) -> trimesh.Trimesh:
     """Close every hole by a fan from a new vertex at the centroid of its boundary
     vertices: one triangle (v, u, c) per boundary edge u→v, wound against the edge's face
-    (so each new triangle agrees with its neighbour's orientation)."""
+    (so each new triangle agrees with its neighbour's orientation). A hole whose boundary
+    is an open path u₀→…→u_k (its closing edge is non-manifold: shared by 3 faces, so not
+    a boundary edge) also gets the closing triangle (u₀, u_k, c)."""
     holes = boundary_holes(np.asarray(tm.faces))
     if not holes:
         return tm
@@ -141,7 +143,12 @@ def fill_holes_fan(tm: trimesh.Trimesh) -> trimesh.Trimesh:
     n = len(tm.vertices)
     for edges in holes:
         verts.append(tm.vertices[np.unique(edges)].mean(axis=0, keepdims=True))
-        faces.append(np.c_[edges[:, 1], edges[:, 0], np.full(len(edges), n)])
+        fan = np.c_[edges[:, 1], edges[:, 0], np.full(len(edges), n)]
+        starts = np.setdiff1d(edges[:, 0], edges[:, 1])
+        ends = np.setdiff1d(edges[:, 1], edges[:, 0])
+        if len(starts) == 1 and len(ends) == 1:
+            fan = np.r_[fan, [[starts[0], ends[0], n]]]
+        faces.append(fan)
         n += 1
     return trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=False)
 

@@ -29,6 +29,9 @@ def _accuracy_args(p: argparse.ArgumentParser):
     p.add_argument("--sizes", action="store_true",
                    help="object-size sweep instead: sphere r = 1–20 mm, back/grazing light, "
                         "every σ mapping (sizes.json, sizes.md)")
+    p.add_argument("--assets", action="store_true",
+                   help="only the Stanford bunny and dragon cases (front/back, skin1/marble; "
+                        "needs ../shared/assets) at the chosen suite's size and methods")
     p.add_argument("--out", required=True, type=Path, help="output folder (results.json, charts)")
     p.add_argument("--refresh-references", action="store_true",
                    help="re-render Mitsuba references even when cached")
@@ -48,6 +51,14 @@ def _accuracy_run(args) -> int:
     else:
         from ..bench.accuracy import SuiteConfig, run_suite
         config = SuiteConfig.quick() if args.quick else SuiteConfig.full()
+        if args.assets:
+            import dataclasses
+
+            from ..bench.scenes import available_assets
+            from ..errors import HdJadeError
+            if not available_assets():
+                raise HdJadeError("--assets: no suite asset found under ../shared/assets")
+            config = dataclasses.replace(config, scenes=(), assets=available_assets())
         records = run_suite(config, out, args.reference_cache, args.refresh_references, log=print)
         report = out / "report.md"
     print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {report}")

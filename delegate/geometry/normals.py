@@ -31,6 +31,9 @@ def newell_normals(points, counts, indices) -> np.ndarray:
     counts = np.asarray(counts, dtype=np.int64)
     if len(counts) == 0:
         return np.zeros((0, 3))
+    if counts.min() == 3 == counts.max():  # all triangles: (p1 − p0) × (p2 − p0) is the same
+        t = np.asarray(points, dtype=np.float64)[np.asarray(indices, dtype=np.int64).reshape(-1, 3)]
+        return np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
     p = np.asarray(points, dtype=np.float64)[np.asarray(indices, dtype=np.int64)]
     offsets = np.cumsum(counts) - counts
     centroid = np.add.reduceat(p, offsets, axis=0) / counts[:, None]
