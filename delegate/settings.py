@@ -19,9 +19,10 @@ REFRACTION_MODES = ("off", "enter", "paper")
 CUBE_CAPTURE_MODES = ("centre_outermost",)
 CUBE_TEXEL_MODES = ("irradiance", "radiance")
 # Where the accumulation cube is captured from (passes/accumulate.py): the world bounding-box
-# centre, the area-weighted surface centroid, or that centroid weighted by each face's
-# irradiance Σ E·max(n·L, 0) (where light enters; falls back to ``centroid`` when unlit).
-ACCUMULATION_POINTS = ("bbox_centre", "centroid", "lit_centroid")
+# centre; the area-weighted surface centroid; that centroid moved into the medium when it lies
+# outside (a torus's hole: the middle of the first chord along the ray towards the light);
+# or the centroid weighted by each face's unshadowed irradiance Σ E·max(n·L, 0).
+ACCUMULATION_POINTS = ("bbox_centre", "centroid", "centroid_inside", "lit_centroid")
 EXR_TYPES = ("half", "float")
 EXR_COMPRESSIONS = ("zip", "piz", "none", "zips", "rle", "dwaa")
 
@@ -48,7 +49,7 @@ class RenderSettings:
                                      # 1–20 mm: docs_accuracy_section.md)
     refraction: str = "enter"        # off | enter (η=1/ior) | paper (η=ior, TIR handled)
     accumulation_point: str = "bbox_centre"  # x_a of the cube capture: bbox_centre |
-                                     # centroid | lit_centroid (ACCUMULATION_POINTS)
+                                     # centroid | centroid_inside | lit_centroid
     proxy_triangles: int = 5000      # cube pass draws a decimated proxy above this (0 = never)
     translucency_scale: float = 1.0  # global artistic multiplier (1 = the model as measured)
     peeled_thickness: bool = False   # d without the air gaps of concave shapes (an extra

@@ -53,7 +53,7 @@ class SuiteConfig:
     @classmethod
     def full(cls):
         return cls(("sphere", "torus", "slab", "fin"), ("front", "grazing", "back"),
-                   ("skin1", "marble", "wholemilk", S.LOW_ALBEDO), 64, 256,
+                   ("skin1", "marble", "wholemilk", S.LOW_ALBEDO), 64, 512,
                    methods=methods_mod.full_methods(), assets=S.available_assets())
 
     def cases(self):

@@ -1,10 +1,10 @@
 """Accumulation pass (Banterle & Chalmers 2006, step 1) for one translucent prim.
 
-Capture: six 90° cameras at the accumulation point x_a (setting ``accumulationPoint``:
-the prim's world bounding-box centre, its area-weighted surface centroid, or that centroid
-weighted by the unshadowed irradiance Σ E·max(n·L, 0); ``accumulation_point``), GL cube-face
-order, depth test GREATER from a cleared 0 so each texel keeps the *outermost* surface
-along its direction (for a convex prim, the only one). One row-band per light in a
+Capture: six 90° cameras at the accumulation point x_a (setting ``accumulationPoint``, see
+:func:`accumulation_point`: the prim's world bounding-box centre, its area-weighted surface
+centroid, that centroid moved into the medium, or the centroid weighted by the unshadowed
+irradiance), GL cube-face order, depth test GREATER from a cleared 0 so each texel keeps
+the *outermost* surface along its direction (for a convex prim, the only one). One row-band per light in a
 6N × N·L RGBA32F atlas (the layout ``sh_project`` reads), filled by one instanced
 draw of the prim (or its decimated proxy): instances = 6 faces × L bands × instances.
 What a texel stores is documented in ``glsl/accumulate.frag``.
@@ -24,51 +24,113 @@ from ..shading.sh import face_view_matrix
 FACE_NEAR_FRACTION = 1e-4
 
 
-def surface_centroid(mesh_data, lights=None) -> np.ndarray | None:
-    """World-space area-weighted centroid of the prim's triangles (every instance);
-    with ``lights``, each triangle is also weighted by Σ_l E_l·max(n·L_l, 0) (distant:
-    mean irradiance; sphere/point: mean intensity / r²; other lights ignored). None when
-    the weights vanish (no area, or nothing lit)."""
-    from ..snapshot import LightType
+def world_triangles(mesh_data) -> np.ndarray:
+    """(T·instances, 3, 3) world-space triangle corners of the prim."""
     pts = np.asarray(mesh_data.points, np.float64)
     idx = np.asarray(mesh_data.indices, np.int64)
-    if len(idx) == 0:
-        return None
     mats = [mesh_data.world_from_object] if mesh_data.instance_transforms is None else \
         [mesh_data.world_from_object @ m for m in mesh_data.instance_transforms]
-    num, den = np.zeros(3), 0.0
-    for m in mats:
-        w = pts @ m[:3, :3].T + m[:3, 3]
-        a, b, c = w[idx[:, 0]], w[idx[:, 1]], w[idx[:, 2]]
-        cross = np.cross(b - a, c - a)                     # 2·area·n (CCW = outward)
-        weight = 0.5 * np.linalg.norm(cross, axis=1)
-        centres = (a + b + c) / 3.0
-        if lights is not None:
-            normal = cross / np.maximum(2.0 * weight, 1e-30)[:, None]
-            lit = np.zeros(len(idx))
-            for light in lights:
-                if light.light_type in (LightType.DISTANT, LightType.CAMERA):
-                    lit += float(np.mean(light.irradiance)) * np.maximum(normal @ light.to_light, 0)
-                elif light.light_type == LightType.SPHERE:
-                    to = light.position - centres
-                    r2 = np.maximum((to * to).sum(axis=1), 1e-30)
-                    cos = (normal * to).sum(axis=1) / np.sqrt(r2)
-                    lit += float(np.mean(light.intensity)) * np.maximum(cos, 0.0) / r2
-            weight = weight * lit
-        num += (weight[:, None] * centres).sum(axis=0)
-        den += float(weight.sum())
-    return num / den if den > 0.0 else None
+    return np.concatenate([(pts @ m[:3, :3].T + m[:3, 3])[idx] for m in mats]) if len(idx) \
+        else np.zeros((0, 3, 3))
+
+
+def surface_centroid(tris: np.ndarray, lights=None) -> np.ndarray | None:
+    """Area-weighted centroid of world triangles ``tris``; with ``lights``, each triangle
+    is also weighted by Σ_l E_l·max(n·L_l, 0) (distant: mean irradiance; sphere/point: mean
+    intensity / r²; other lights ignored; unshadowed). None when the weights vanish."""
+    from ..snapshot import LightType
+    if len(tris) == 0:
+        return None
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    cross = np.cross(b - a, c - a)                     # 2·area·n (CCW = outward)
+    weight = 0.5 * np.linalg.norm(cross, axis=1)
+    centres = (a + b + c) / 3.0
+    if lights is not None:
+        normal = cross / np.maximum(2.0 * weight, 1e-30)[:, None]
+        lit = np.zeros(len(tris))
+        for light in lights:
+            if light.light_type in (LightType.DISTANT, LightType.CAMERA):
+                lit += float(np.mean(light.irradiance)) * np.maximum(normal @ light.to_light, 0)
+            elif light.light_type == LightType.SPHERE:
+                to = light.position - centres
+                r2 = np.maximum((to * to).sum(axis=1), 1e-30)
+                cos = (normal * to).sum(axis=1) / np.sqrt(r2)
+                lit += float(np.mean(light.intensity)) * np.maximum(cos, 0.0) / r2
+        weight = weight * lit
+    den = float(weight.sum())
+    return (weight[:, None] * centres).sum(axis=0) / den if den > 0.0 else None
+
+
+def ray_hits(tris: np.ndarray, origin, direction) -> np.ndarray:
+    """Sorted distances t > 0 where the ray crosses triangles ``tris`` (Möller–Trumbore)."""
+    a = tris[:, 0]
+    e1, e2 = tris[:, 1] - a, tris[:, 2] - a
+    p = np.cross(direction, e2)
+    det = (e1 * p).sum(axis=1)
+    ok = np.abs(det) > 1e-12 * np.maximum((e1 * e1).sum(axis=1), 1e-30)
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin - a
+    u = (s * p).sum(axis=1) * inv
+    q = np.cross(s, e1)
+    v = (q @ direction) * inv
+    t = (q * e2).sum(axis=1) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    return np.sort(t[hit])
+
+
+def light_direction(lights, point) -> np.ndarray | None:
+    """Irradiance-weighted mean direction from ``point`` towards the lights (distant and
+    sphere/point lights), or None."""
+    from ..snapshot import LightType
+    total = np.zeros(3)
+    for light in lights:
+        if light.light_type in (LightType.DISTANT, LightType.CAMERA):
+            total += float(np.mean(light.irradiance)) * light.to_light
+        elif light.light_type == LightType.SPHERE:
+            to = light.position - point
+            r2 = max(float(to @ to), 1e-30)
+            total += float(np.mean(light.intensity)) * to / (r2 * np.sqrt(r2))
+    norm = float(np.linalg.norm(total))
+    return total / norm if norm > 0.0 else None
+
+
+def move_inside(tris: np.ndarray, point: np.ndarray, lights) -> np.ndarray:
+    """``point`` if the medium encloses it (odd crossings along the ray towards the light),
+    else the middle of the first chord through the medium along that ray (or along the
+    opposite ray when the first misses); unchanged when both miss."""
+    d = light_direction(lights, point)
+    if d is None:
+        d = np.array([0.0, 0.0, 1.0])
+    for direction in (d, -d):
+        t = ray_hits(tris, point, direction)
+        if len(t) % 2 == 1:
+            return point                        # inside
+        if len(t) >= 2:
+            return point + direction * (t[0] + t[1]) / 2.0
+    return point
 
 
 def accumulation_point(mesh_data, mode: str, lights=()) -> np.ndarray:
-    """x_a for ``mode`` (settings.ACCUMULATION_POINTS); inside the world bounding box."""
+    """x_a for ``mode`` (settings.ACCUMULATION_POINTS), clamped into the world bounding box:
+
+    * ``bbox_centre``: the centre of the prim's world AABB (the sketch's reading);
+    * ``centroid``: the area-weighted surface centroid;
+    * ``centroid_inside``: the centroid, moved to the middle of the first chord through the
+      medium along the ray towards the light when it lies outside (concave shapes);
+    * ``lit_centroid``: the centroid weighted by the unshadowed irradiance (``centroid``
+      when nothing faces a light)."""
     lo, hi = mesh_data.world_bounds()
-    point = None
-    if mode == "lit_centroid":
-        point = surface_centroid(mesh_data, lights)
-    if mode in ("centroid", "lit_centroid") and point is None:
-        point = surface_centroid(mesh_data)
-    return (lo + hi) / 2.0 if point is None else np.clip(point, lo, hi)
+    if mode == "bbox_centre":
+        return (lo + hi) / 2.0
+    tris = world_triangles(mesh_data)
+    point = surface_centroid(tris, lights) if mode == "lit_centroid" else None
+    if point is None:
+        point = surface_centroid(tris)
+    if point is None:
+        return (lo + hi) / 2.0
+    if mode == "centroid_inside":
+        point = move_inside(tris, point, lights)
+    return np.clip(point, lo, hi)
 
 
 def face_clip_matrices(centre: np.ndarray, radius: float) -> np.ndarray:
