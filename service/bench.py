@@ -162,28 +162,3 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def add_bench_arguments(p) -> None:
-    """Flags of ``hdjade bench service`` (``delegate.cli.bench.register_bench`` hook)."""
-    p.add_argument("--out", default="bench-service", help="work folder (results.json)")
-    p.add_argument("--workers", type=int, default=2, help="W: workers and record processes")
-    p.add_argument("--frames", type=int, default=48)
-    p.add_argument("--size", type=int, default=64, help="image width and height")
-    p.add_argument("--chunk", type=int, default=None, help="frames per chunk (frames/4W)")
-    p.add_argument("--repeats", type=int, default=3, help="interleaved runs; medians reported")
-
-
-def run_bench_command(args) -> int:
-    result = run_service_bench(args.out, args.workers, args.frames, args.size, args.chunk,
-                               args.repeats)
-    Path(args.out, "results.json").write_text(json.dumps(result, indent=2))
-    print(format_result(result))
-    return 0
-
-
-if __name__ == "__main__":  # python -m service.bench [--out DIR --workers W --frames N --size S]
-    import argparse
-    parser = argparse.ArgumentParser(prog="python -m service.bench")
-    add_bench_arguments(parser)
-    sys.exit(run_bench_command(parser.parse_args()))

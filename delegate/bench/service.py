@@ -2,7 +2,7 @@
 W concurrent ``hdjade record`` processes on the same frames, and submit-to-first-frame
 latency. The measurement lives in ``service/bench.py``; this module only registers it."""
 
-from service.bench import add_bench_arguments, run_bench_command
+from service.cli import add_bench_arguments, run_bench_command
 
 from ..cli.bench import register_bench
 

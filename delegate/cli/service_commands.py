@@ -2,7 +2,7 @@
 resume, retry.
 
 ``register(subparsers)`` is called by ``delegate/cli/main.py``. Only argparse lives here:
-each command's body is in ``service/commands.py`` and is imported when the command runs, so
+each command's body is in ``service/cli.py`` and is imported when the command runs, so
 ``hdjade record`` works without the service extras (FastAPI, Huey, SQLAlchemy).
 """
 
@@ -44,7 +44,7 @@ def register(subparsers) -> None:
 
 def _run(name: str):
     def run(args) -> int:
-        from service import commands
+        from service import cli as commands
         return getattr(commands, name)(args)
     return run
 

@@ -39,11 +39,7 @@ class ShadowPass:
         self._target.ensure(cols * s, rows * s)
         ctx = self.param.ctx
         prog = self.param.programs.program("shadow.vert", "shadow.frag")
-        uniforms = layout.uniforms()
-        uniforms["u_tile_count"] = len(layout.tiles)
-        uniforms["u_tile_light"] = [light for light, _ in layout.tiles] + \
-            [0] * (len(uniforms["u_light_type"]) * 6 - len(layout.tiles))
-        set_uniforms(prog, uniforms)
+        set_uniforms(prog, layout.tile_uniforms())
         with self.param.timed_pass("shadow"), tile_clipping(ctx):
             self._target.begin((SHADOW_FAR_METRIC, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)

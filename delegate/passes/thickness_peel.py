@@ -37,11 +37,7 @@ class ThicknessPeelPass:
         self._target.ensure(cols * s, rows * s)
         ctx = self.param.ctx
         prog = self.param.programs.program("thickness_peel.vert", "thickness_peel.frag")
-        uniforms = layout.uniforms()
-        uniforms["u_tile_count"] = len(layout.tiles)
-        uniforms["u_tile_light"] = [light for light, _ in layout.tiles] + \
-            [0] * (len(uniforms["u_light_type"]) * 6 - len(layout.tiles))
-        set_uniforms(prog, uniforms)
+        set_uniforms(prog, layout.tile_uniforms())
         with self.param.timed_pass("thickness_peel"), tile_clipping(ctx):
             self._target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)

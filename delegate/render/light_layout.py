@@ -74,6 +74,15 @@ class LightLayout:
             "u_shadow_tile_size": self.tile_size,
         }
 
+    def tile_uniforms(self) -> dict[str, object]:
+        """``uniforms()`` plus the tile → light table of the passes that draw every tile
+        in one instanced draw (shadow, thickness peel)."""
+        u = self.uniforms()
+        u["u_tile_count"] = len(self.tiles)
+        u["u_tile_light"] = [light for light, _ in self.tiles] + \
+            [0] * (MAX_LIGHTS * 6 - len(self.tiles))
+        return u
+
     def key(self) -> tuple:
         """Changes whenever anything the shadow/accumulation passes depend on changes."""
         return tuple((l.prim_path, l.light_type, l.world_from_light.tobytes(), l.irradiance,
