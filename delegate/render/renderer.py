@@ -113,8 +113,7 @@ class Renderer:
             self.shadow.run(layout, casters)
             if self.settings.peeled_thickness:
                 self.thickness_peel.run(layout, casters)
-            self._shadow_key = key
-            self._sh_cache.clear()
+            self._shadow_key = key  # part of every SH cache key: stale entries are redone
         return self.shadow.atlas
 
     def _translucency(self, snapshot, layout, in_view, shadow_atlas) -> dict:
@@ -140,6 +139,8 @@ class Renderer:
                     cached[1].release()
                 cached = self._sh_cache[g.prim_path] = (key, buf)
             out[g.prim_path] = cached[1]
+        for path in [p for p in self._sh_cache if p not in self.index.meshes]:
+            self._sh_cache.pop(path)[1].release()  # the prim left the stage
         return out
 
     # --- scene helpers -------------------------------------------------------------
