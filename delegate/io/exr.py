@@ -74,11 +74,18 @@ def write_exr(path: str | os.PathLike, frame: Frame, pixel_type: str = "half",
             f.write(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; frames are ordinary files
         os.replace(tmp, path)
     except Exception as e:
         Path(tmp).unlink(missing_ok=True)
         raise OutputError(f"{path}: cannot write EXR: {e}") from e
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:

@@ -79,3 +79,12 @@ def test_failed_write_leaves_no_file(tmp_path, monkeypatch):
 def test_missing_output_folder_is_a_clear_error(tmp_path):
     with pytest.raises(OutputError, match="does not exist"):
         write_exr(tmp_path / "nope" / "f.exr", make_frame())
+
+
+def test_written_frames_have_ordinary_permissions(tmp_path):
+    old = os.umask(0o022)
+    try:
+        path = write_exr(tmp_path / "f.exr", make_frame())
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644
