@@ -52,6 +52,8 @@ def add_render_args(p: argparse.ArgumentParser):
     g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="render setting override, e.g. cubeFaceSize=32 (repeatable)")
     g.add_argument("--stats", metavar="FILE", help="write per-frame stats as JSON")
+    g.add_argument("--verbose", "-v", action="store_true", default=argparse.SUPPRESS,
+                   help="debug logging and tracebacks (also accepted before 'record')")
 
 
 def record_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
