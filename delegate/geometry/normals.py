@@ -47,6 +47,11 @@ def degenerate_faces(points, counts, indices, rel_eps: float = 1e-10) -> np.ndar
 
     A face is degenerate when |2·area| <= rel_eps · Σ|edge|² (scale-invariant)."""
     counts = np.asarray(counts, dtype=np.int64)
+    if len(counts) and counts.min() == 3 == counts.max():  # all triangles: no regrouping
+        t = np.asarray(points, dtype=np.float64)[np.asarray(indices, dtype=np.int64).reshape(-1, 3)]
+        e0, e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 1], t[:, 0] - t[:, 2]
+        edge2 = (e0 * e0).sum(1) + (e1 * e1).sum(1) + (e2 * e2).sum(1)
+        return np.linalg.norm(np.cross(e0, -e2), axis=1) <= rel_eps * edge2
     bad = counts < 3
     good = ~bad
     if not good.any():
