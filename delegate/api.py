@@ -20,14 +20,18 @@ from .settings import RenderSettings
 
 
 class StageRenderer:
-    """A scene delegate + Renderer kept warm for one stage. Close it (or use ``with``)."""
+    """A scene delegate + Renderer kept warm for one stage. Close it (or use ``with``).
+
+    The CLI's Recorder and the service's render server build on it; ``profile`` puts
+    per-pass GPU times into ``frame.stats``."""
 
     def __init__(self, stage, camera: str | None = None, settings: RenderSettings | None = None,
-                 ctx=None, **overrides):
+                 ctx=None, profile: bool = False, stage_path: str | None = None, **overrides):
         from .render.renderer import Renderer
         from .usd.scene_delegate import UsdSceneDelegate
         from .usd.stage import open_stage
         if isinstance(stage, (str, bytes)) or hasattr(stage, "__fspath__"):
+            stage_path = stage_path or str(stage)
             stage = open_stage(str(stage))
         settings = settings or RenderSettings()
         if overrides:
@@ -35,17 +39,30 @@ class StageRenderer:
         self.stage = stage
         self.settings = settings.validate()
         self.camera_name = camera
-        self.delegate = UsdSceneDelegate(stage, self.settings)
-        self.renderer = Renderer(self.settings, ctx=ctx)
+        self.delegate = UsdSceneDelegate(stage, self.settings, stage_path)
+        self.renderer = Renderer(self.settings, ctx=ctx, profile=profile)
+        self._camera = None
+        self._camera_is_framing = False
+
+    def camera_at(self, time_code: float):
+        """The requested camera at this time; a framing camera (no camera on the stage) is
+        fixed at the first frame so a sequence does not reframe as objects move."""
+        from .usd.camera import find_camera
+        if self._camera is not None and self._camera_is_framing:
+            return self._camera
+        camera = find_camera(self.stage, self.camera_name, self.settings, time_code)
+        if self._camera is None:
+            prim = self.stage.GetPrimAtPath(camera.prim_path) if camera.prim_path.startswith("/") \
+                else None
+            self._camera_is_framing = not (prim and prim.IsValid())
+        self._camera = camera
+        return camera
 
     def render(self, time_code: float | None = None, aovs=("color",)) -> Frame:
         from pxr import Usd
-
-        from .usd.camera import find_camera
         t = Usd.TimeCode.Default().GetValue() if time_code is None else float(time_code)
         snapshot, dirty = self.delegate.sync(t)
-        camera = find_camera(self.stage, self.camera_name, self.settings, t)
-        return self.renderer.render(snapshot, camera, dirty, aovs)
+        return self.renderer.render(snapshot, self.camera_at(t), dirty, aovs)
 
     def close(self):
         self.renderer.close()

@@ -101,58 +101,35 @@ def resolve_settings(options: RecordOptions, stage=None) -> RenderSettings:
 
 
 class Recorder:
-    """Warm renderer for one RecordOptions. Call ``close()`` (or use ``with``)."""
+    """Warm renderer for one RecordOptions: a StageRenderer plus the output rules.
+    Call ``close()`` (or use ``with``)."""
 
     def __init__(self, options: RecordOptions, profile: bool = False):
         """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on)."""
-        from .render.renderer import Renderer
-        from .usd.scene_delegate import UsdSceneDelegate
+        from .api import StageRenderer
         from .usd.stage import open_stage
         unknown = [a for a in options.aovs if a not in AOV_CHANNELS]
         if unknown:
             raise SettingsError(f"--aovs: unknown AOV {unknown[0]!r} "
                                 f"(known: {', '.join(AOV_CHANNELS)})")
         self.options = options
-        self.stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
-        self.settings = resolve_settings(options, self.stage)
-        self.camera_name = options.camera or self._settings_camera()
-        self.delegate = UsdSceneDelegate(self.stage, self.settings, options.usd_path)
-        self.renderer = Renderer(self.settings, profile=profile)
-        self._camera = None
-        self._camera_is_framing = False
-
-    def _settings_camera(self) -> str | None:
-        if not self.options.render_settings_prim:
-            return None
-        from .usd.render_settings import render_settings_camera
-        return render_settings_camera(self.stage, self.options.render_settings_prim)
+        stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
+        settings = resolve_settings(options, stage)
+        self.pipeline = StageRenderer(stage, options.camera or _settings_camera(options, stage),
+                                      settings, profile=profile, stage_path=options.usd_path)
+        self.stage, self.settings = stage, self.pipeline.settings
 
     def times(self) -> list[float]:
         return parse_frames(self.options.frames, self.options.default_time)
 
-    def camera_at(self, time_code: float):
-        """The requested camera at this time; a framing camera is fixed at the first frame
-        so a sequence does not reframe as objects move."""
-        from .usd.camera import find_camera
-        if self._camera is not None and self._camera_is_framing:
-            return self._camera
-        camera = find_camera(self.stage, self.camera_name, self.settings, time_code)
-        if self._camera is None:
-            prim = self.stage.GetPrimAtPath(camera.prim_path) if camera.prim_path.startswith("/") \
-                else None
-            self._camera_is_framing = not (prim and prim.IsValid())
-        self._camera = camera
-        return camera
-
     def image_size(self) -> tuple[int, int]:
         from .render.camera_math import image_size
-        camera = self._camera or self.camera_at(self.times()[0])
+        camera = self.pipeline.camera_at(self.times()[0])
         return image_size(camera, self.settings.width, self.settings.height)
 
     def render(self, time_code: float):
         """Render one time code to a Frame (no file written)."""
-        snapshot, dirty = self.delegate.sync(time_code)
-        return self.renderer.render(snapshot, self.camera_at(time_code), dirty, self.options.aovs)
+        return self.pipeline.render(time_code, self.options.aovs)
 
     def render_frame(self, time_code: float) -> dict:
         """Render and write one frame atomically; returns its stats (with ``path``)."""
@@ -169,14 +146,20 @@ class Recorder:
         return stats
 
     def close(self):
-        self.renderer.close()
-        self.delegate.close()
+        self.pipeline.close()
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _settings_camera(options: RecordOptions, stage) -> str | None:
+    if not options.render_settings_prim:
+        return None
+    from .usd.render_settings import render_settings_camera
+    return render_settings_camera(stage, options.render_settings_prim)
 
 
 __all__ = ["RecordOptions", "Recorder", "parse_frames", "output_path", "frame_is_done",
