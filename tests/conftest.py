@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from delegate.gl.shaders import ProgramCache
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
@@ -34,6 +36,14 @@ def gl_context():
     ctx = create_context()
     yield ctx
     ctx.release()
+
+
+@pytest.fixture(scope="module")
+def program_cache(gl_context):
+    """A ProgramCache per test module on the session context."""
+    programs = ProgramCache(gl_context)
+    yield programs
+    programs.release()
 
 
 @pytest.fixture

@@ -7,16 +7,8 @@ import moderngl
 import numpy as np
 import pytest
 
-from delegate.gl.shaders import ProgramCache
 from delegate.passes.sh_project import ShProjectPass, coefficient_buffer_size
 from delegate.shading import sh
-
-
-@pytest.fixture(scope="module")
-def program_cache(gl_context):
-    programs = ProgramCache(gl_context)
-    yield programs
-    programs.release()
 
 
 @pytest.fixture

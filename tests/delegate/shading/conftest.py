@@ -8,20 +8,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from delegate.gl.shaders import ProgramCache
 
 HARNESS = "../tests/glsl/eval_functions.comp"  # relative to glsl/, so its includes resolve
 HARNESS_FUNCS = {"cube_face_direction": (0, 1, 1), "sh_basis": (1, 1, 3),
                  "sh_irradiance": (2, 1, 1), "texel_solid_angle": (3, 1, 1),
                  "refract_light": (4, 2, 1), "fresnel": (5, 1, 1), "attenuation": (6, 3, 1)}
 HARNESS_GROUP_SIZE = 64
-
-
-@pytest.fixture(scope="module")
-def program_cache(gl_context):
-    programs = ProgramCache(gl_context)
-    yield programs
-    programs.release()
 
 
 @pytest.fixture
