@@ -157,8 +157,8 @@ class MeshDeformer:
             indices, weights = indices[face_vertex_indices], weights[face_vertex_indices]
         xforms = self.xforms
         mapper = self.query.GetJointMapper()
-        if mapper and not mapper.IsIdentity():
-            xforms = mapper.RemapTransforms(xforms)
+        if mapper and not mapper.IsIdentity():     # skeleton order → the mesh's skel:joints
+            xforms = mapper.RemapTransforms(xforms, Vt.Matrix4dArray())
         joints = Vt.Matrix3dArray.FromNumpy(_inverse_transpose3(np.asarray(xforms)))
         bind = _inverse_transpose3(np.asarray(self.query.GetGeomBindTransform(self.time))[None])[0]
         UsdSkel.SkinNormals(self.query.GetSkinningMethod(), _matrix3d(bind), joints,

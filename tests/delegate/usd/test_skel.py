@@ -167,3 +167,38 @@ def test_in_memory_animation_edit_dirties_only_the_skinned_mesh(stage):
     # Straightened: back to the rest tube (|y| ≤ 0.2) from a bent one.
     assert np.abs(after.points[:, 1]).max() <= 0.2 + 1e-6 < np.abs(before.points[:, 1]).max()
     delegate.close()
+
+
+def reordered_rig(stage, interpolation: str) -> Usd.Stage:
+    """bend_rig with the tube's own ``skel:joints`` order (reversed: a/b, a) and authored
+    normals: the case that crashed in AnimMapper.RemapTransforms (issue 12)."""
+    rig = bend_rig(stage)
+    tube = UsdGeom.Mesh(rig.GetPrimAtPath("/Root/tube"))
+    binding = UsdSkel.BindingAPI(tube.GetPrim())
+    binding.CreateJointsAttr(["a/b", "a"])
+    indices = np.asarray(binding.GetJointIndicesPrimvar().Get()).reshape(-1, 2)[:, ::-1]
+    binding.GetJointIndicesPrimvar().Set(indices.ravel().tolist())
+    pts = np.asarray(tube.GetPointsAttr().Get(), np.float64)
+    radial = pts * [0, 1, 1]
+    normals = radial / np.linalg.norm(radial, axis=1, keepdims=True)
+    if interpolation == UsdGeom.Tokens.faceVarying:
+        normals = normals[np.asarray(tube.GetFaceVertexIndicesAttr().Get())]
+    tube.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(normals.astype(np.float32)))
+    tube.SetNormalsInterpolation(interpolation)
+    return rig
+
+
+@pytest.mark.parametrize("interpolation", ["vertex", "faceVarying"])
+def test_mesh_joint_order_with_normals_matches_bake_skinning(stage, interpolation):
+    rig = reordered_rig(stage, interpolation)
+    cache = UsdSkel.Cache()
+    cache.Populate(UsdSkel.Root(rig.GetPrimAtPath("/Root")), Usd.PrimDefaultPredicate)
+    query = cache.GetSkinningQuery(rig.GetPrimAtPath("/Root/tube"))
+    assert not query.GetJointMapper().IsIdentity()
+    errors = max_errors(rig, baked_in_memory(rig, (1.0, 3.0)), (1.0, 2.0, 3.0))
+    assert errors["/Root/tube"][0] <= REL_TOL and errors["/Root/tube"][1] <= REL_TOL
+    # the reorder matters: the same rig read without remapping would bend the base
+    snap = UsdSceneDelegate(rig, RenderSettings(strict=True)).sync(3.0)[0]
+    tube = mesh_of(snap, "/Root/tube")
+    base = tube.points[np.argmin(tube.points[:, 0])]
+    assert abs(base[1]) <= 0.2 + 1e-6          # joint a (the root) does not rotate
