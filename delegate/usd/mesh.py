@@ -12,6 +12,10 @@ Bad data goes through :class:`Diagnostics` (strict → PrimDataError).
 
 from __future__ import annotations
 
+import copy
+from collections import Counter
+from dataclasses import dataclass
+
 import numpy as np
 from pxr import UsdGeom
 
@@ -27,17 +31,27 @@ FALLBACK_DISPLAY_COLOR = (0.5, 0.5, 0.5)   # UsdImaging's gprim fallback, linear
 FALLBACK_DISPLAY_OPACITY = 1.0
 
 
-def read_mesh_geometry(prim, time, diag: Diagnostics, deformer=None) -> dict | None:
+def read_mesh_geometry(prim, time, diag: Diagnostics, deformer=None,
+                       cache: "TopologyCache | None" = None) -> dict | None:
     """Geometry fields (points, normals, indices, colors, opacity, face_ids, uvs,
     double_sided) at ``time``, or None for an empty mesh. Raises SkipPrim/PrimDataError.
     Points honour ``velocities`` (velocities.py); ``deformer`` (skel.MeshDeformer) skins
-    the authored points and normals before anything else uses them."""
+    the authored points and normals before anything else uses them. ``cache``: a
+    :class:`TopologyCache` the caller keeps per mesh; while it holds a plan, only the
+    points and normals are read (see TopologyCache)."""
     mesh = UsdGeom.Mesh(prim)
     path = str(prim.GetPath())
     try:
         points = points_at_time(mesh, time)
     except PointsTypeError as e:
         diag.problem(path, "points", str(e))
+    if cache is not None and cache.plan is not None:
+        moved = _moved_geometry(mesh, cache.plan, points, time, deformer, diag)
+        if moved is not None:
+            cache.reads["points"] += 1
+            return moved
+    if cache is not None:
+        cache.reads["topology"] += 1
     counts = _array(mesh.GetFaceVertexCountsAttr().Get(time), np.int64)
     indices = _array(mesh.GetFaceVertexIndicesAttr().Get(time), np.int64)
     if len(points) == 0 or len(counts) == 0:
@@ -63,9 +77,7 @@ def read_mesh_geometry(prim, time, diag: Diagnostics, deformer=None) -> dict | N
     corner_mode = flat or any(pv is not None and pv.interpolation in PER_CORNER
                               for pv in (normals, *pvs.values()))
     vmap, tris = topo.vertex_map(tris, corner_mode)
-    return {
-        "points": points[vmap.point_of],
-        "normals": _drawn_normals(normals, vmap, topo, sign, flat),
+    static = {
         "indices": tris,
         "colors": _color(pvs["displayColor"], vmap),
         "opacity": _opacity(pvs["displayOpacity"], vmap),
@@ -73,6 +85,62 @@ def read_mesh_geometry(prim, time, diag: Diagnostics, deformer=None) -> dict | N
         "uvs": None if pvs["st"] is None else expand(pvs["st"], vmap).reshape(-1, 2),
         "double_sided": bool(mesh.GetDoubleSidedAttr().Get(time)),
     }
+    if cache is not None:
+        cache.plan = _Plan(sizes, indices, topo, vmap, sign, flat,
+                           None if normals is None else normals.interpolation, static)
+    return {"points": points[vmap.point_of],
+            "normals": _drawn_normals(normals, vmap, topo, sign, flat), **static}
+
+
+class TopologyCache:
+    """What one mesh's last full read decided, kept by the scene delegate between frames.
+
+    While ``plan`` is set, :func:`read_mesh_geometry` reads only the points and the
+    authored normals (skinned when a deformer is given) and reuses the triangulation,
+    the faces kept (holes, degenerate faces), the drawn-vertex map and the expanded
+    displayColor/displayOpacity/st of that read — Hydra's rule that triangulation
+    depends on topology only. The caller clears it (:meth:`invalidate`) whenever
+    anything but points or normals changed; a read whose point count or normals
+    interpolation differs from the plan's falls back to a full read by itself.
+    ``reads`` counts full ("topology") and points-only ("points") reads."""
+
+    def __init__(self):
+        self.plan: _Plan | None = None
+        self.reads: Counter = Counter()
+
+    def invalidate(self):
+        self.plan = None
+
+
+@dataclass(frozen=True)
+class _Plan:
+    sizes: tuple[int, int, int]            # points, faces, face-vertex corners as authored
+    indices: np.ndarray                    # authored faceVertexIndices
+    topo: "_Topology"
+    vmap: VertexMap
+    sign: float
+    flat: bool
+    normals_interpolation: str | None      # None: normals computed from the points
+    static: dict                           # fields that do not depend on the points
+
+
+def _moved_geometry(mesh, plan: _Plan, points, time, deformer, diag) -> dict | None:
+    """Points and normals on ``plan``'s topology, or None when the plan does not fit."""
+    path = str(mesh.GetPrim().GetPath())
+    if len(points) != plan.sizes[0]:
+        return None
+    if deformer is not None:
+        points = deformer.deform_points(points, diag)
+    _check_finite(path, points, diag)
+    normals = _authored_normals(mesh, time, plan.sizes, path, diag)
+    if deformer is not None:
+        normals = _deformed_normals(deformer, normals, plan.indices, len(points), diag)
+    if (None if normals is None else normals.interpolation) != plan.normals_interpolation:
+        return None
+    topo = plan.topo.moved(points)
+    return {"points": points[plan.vmap.point_of],
+            "normals": _drawn_normals(normals, plan.vmap, topo, plan.sign, plan.flat),
+            **plan.static}
 
 
 class _Topology:
@@ -85,6 +153,12 @@ class _Topology:
         self.indices = indices[self.kept_corners]
         self.newell = newell_normals(points, self.counts, self.indices)
         self.n_points = len(points)
+
+    def moved(self, points) -> "_Topology":
+        """The same faces with the Newell normals of new point positions."""
+        other = copy.copy(self)
+        other.newell = newell_normals(points, self.counts, self.indices)
+        return other
 
     def vertex_map(self, tris, corner_mode: bool):
         if corner_mode:
@@ -110,12 +184,16 @@ def _array(value, dtype) -> np.ndarray:
     return np.zeros(0, dtype) if value is None else np.asarray(value, dtype=dtype)
 
 
-def _validate_topology(path, points, counts, indices, diag):
+def _check_finite(path, points, diag):
     nan = int(np.isnan(points).sum())
     inf = int(np.isinf(points).sum())
     if nan or inf:
         parts = [f"{nan} NaN values"] * bool(nan) + [f"{inf} Inf values"] * bool(inf)
         diag.problem(path, "points", ", ".join(parts))
+
+
+def _validate_topology(path, points, counts, indices, diag):
+    _check_finite(path, points, diag)
     if (counts < 0).any():
         diag.problem(path, "faceVertexCounts", f"{int((counts < 0).sum())} negative counts")
     if counts.sum() != len(indices):

@@ -12,7 +12,7 @@ attribute's bits (changes.py) into the entries they affect.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from pxr import Sdf, Usd, UsdGeom
 
@@ -23,7 +23,7 @@ from .implicit import IMPLICIT_TYPES, read_implicit_geometry
 from .instancing import POINT_INSTANCER, instancer_drawables, instancer_varying, native_varying
 from .light import LIGHT_TYPES
 from .material import material_might_vary
-from .mesh import read_mesh_geometry
+from .mesh import TopologyCache, read_mesh_geometry
 from .skel import is_skel_scaffolding
 
 log = logging.getLogger("hdjade.usd")
@@ -51,6 +51,7 @@ class Entry:
     instancer: str | None = None     # PointInstancer whose prototypes hold this mesh
     drawn: tuple = ()                # meshes: data split by materialBind subsets ...
     drawn_of: object | None = None   # ... of this data object
+    topology: TopologyCache = field(default_factory=TopologyCache)  # meshes: reused plan
 
 
 class PrimTable:

@@ -36,6 +36,8 @@ from .stage import stage_units
 from .transforms import check_instances, check_world
 
 SUBDIVIDED_SCHEMES = ("catmullClark", "loop")   # refined at complexity medium and up
+# bits after which a mesh's topology plan (mesh.TopologyCache) is not reused
+TOPOLOGY_BITS = REREAD & ~(Dirty.POINTS | Dirty.NORMALS)
 
 
 class UsdSceneDelegate:
@@ -112,13 +114,21 @@ class UsdSceneDelegate:
                 entry.warnings = tuple(diag.warnings) or entry.warnings
                 return bits
             else:
-                entry.data = self._read_prim(prim, entry.kind, time, xcache, diag)
+                if entry.data is None or bits & TOPOLOGY_BITS:
+                    entry.topology.invalidate()     # only points/normals may be re-read
+                entry.data = self._read_prim(prim, entry.kind, time, xcache, diag, entry.topology)
         except SkipPrim:
             entry.data = None
+            entry.topology.invalidate()
         entry.warnings = tuple(diag.warnings)
         return bits
 
-    def _read_prim(self, prim, kind, time, xcache, diag):
+    def mesh_read_counts(self, path: str) -> dict[str, int]:
+        """Full ("topology") and points-only ("points") reads of a mesh so far."""
+        entry = self._entries.get(path)
+        return dict(entry.topology.reads) if entry is not None else {}
+
+    def _read_prim(self, prim, kind, time, xcache, diag, topology=None):
         if not self._purpose_ok(prim, kind):
             return None
         if kind == MESH:
@@ -134,8 +144,10 @@ class UsdSceneDelegate:
             return None
         if kind == LIGHT:
             return read_light(prim, time, world, diag)
-        geometry = SUPPORTED_TYPES[prim.GetTypeName()][1](prim, time, diag,
-                                                          **self._skel.reader_args(prim, time))
+        kwargs = self._skel.reader_args(prim, time)
+        if prim.GetTypeName() == "Mesh" and topology is not None:
+            kwargs["cache"] = topology
+        geometry = SUPPORTED_TYPES[prim.GetTypeName()][1](prim, time, diag, **kwargs)
         if geometry is None:
             return None
         if self.settings.complexity != "low" and prim.GetTypeName() == "Mesh" and \

@@ -7,6 +7,8 @@ largest side of the reference mesh's world bounding box (must be ≤ 1e-5). Norm
 own C++ skinning is called; see delegate/usd/skel.py).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
@@ -202,3 +204,40 @@ def test_mesh_joint_order_with_normals_matches_bake_skinning(stage, interpolatio
     tube = mesh_of(snap, "/Root/tube")
     base = tube.points[np.argmin(tube.points[:, 0])]
     assert abs(base[1]) <= 0.2 + 1e-6          # joint a (the root) does not rotate
+
+
+# --- skinned topology cached across frames ----------------------------------------------
+JADE_BEND = Path(__file__).resolve().parents[3] / "scenes" / "jade_bend.usda"
+CACHE_FRAMES = (1.0, 5.0, 9.0, 13.0)
+
+
+def test_skinned_topology_is_read_once_and_arrays_equal_uncached():
+    """Frames 2..N read only points and normals (counters); every array equals a fresh
+    delegate's full read of the same frame."""
+    stage = Usd.Stage.Open(str(JADE_BEND))
+    path = "/World/jade_bend/capsule"
+    cached = UsdSceneDelegate(stage, RenderSettings(strict=True))
+    try:
+        for i, t in enumerate(CACHE_FRAMES):
+            mesh = mesh_of(cached.sync(t)[0], path)
+            assert cached.mesh_read_counts(path).get("topology") == 1
+            assert cached.mesh_read_counts(path).get("points", 0) == i
+            fresh = UsdSceneDelegate(stage, RenderSettings(strict=True))
+            ref = mesh_of(fresh.sync(t)[0], path)
+            fresh.close()
+            for name in ("points", "normals", "indices", "colors", "opacity", "face_ids"):
+                assert np.array_equal(getattr(mesh, name), getattr(ref, name)), (t, name)
+        assert cached.mesh_read_counts(path) == {"topology": 1, "points": len(CACHE_FRAMES) - 1}
+    finally:
+        cached.close()
+
+
+def test_skinned_topology_cache_images_equal_uncached(ctx):
+    from delegate.api import StageRenderer
+    small = dict(width=32, shadow_map_size=128, cube_face_size=8, pixel_samples=1)
+    with StageRenderer(str(JADE_BEND), ctx=ctx, **small) as warm:
+        frames = [warm.render(t).aovs["color"] for t in CACHE_FRAMES]
+    for t, image in zip(CACHE_FRAMES, frames):
+        with StageRenderer(str(JADE_BEND), ctx=ctx, **small) as cold:
+            assert np.array_equal(image, cold.render(t).aovs["color"]), t
+    assert np.abs(frames[0] - frames[2]).max() > 0.05       # the capsule really moved
