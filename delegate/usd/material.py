@@ -1,8 +1,9 @@
 """UsdShade materials → :class:`MaterialData`.
 
 Binding: ``ComputeBoundMaterial`` (direct and collection bindings) for purpose ``full``
-(which falls back to all-purpose), then ``preview``. Surface resolution: the ``jade``
-render context (``outputs:jade:surface``) first, then the universal ``outputs:surface``.
+(which falls back to all-purpose), then ``preview``. Render contexts: ``jade``
+(``outputs:jade:surface``), ``mtlx`` (MaterialX networks: mtlx_surface.py), universal
+(``outputs:surface``); see :func:`read_material`.
 A JadeTranslucent node there gives ``translucent`` (coefficients per mm, ``mm_per_unit
 = metersPerUnit · 1000``, missing inputs from the Sdr definition); ``surface`` comes from a
 universal UsdPreviewSurface when there is one, else from the jade node's diffuseColor.
@@ -20,6 +21,9 @@ from pxr import Usd, UsdShade
 
 from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from .diagnostics import Diagnostics
+from .mtlx_document import find_mtlx_material, surface_node
+from .mtlx_graph import UsdNode
+from .mtlx_surface import SUPPORTED_SURFACES, read_mtlx_surface
 from .schema import JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, jade_defaults
 from .texture_network import read_texture, source_of
 
@@ -28,6 +32,7 @@ UV_TEXTURE_ID = "UsdUVTexture"
 PRIMVAR_READER_PREFIX = "UsdPrimvarReader"
 MM_PER_METER = 1000.0
 MATERIALX_NODE_PREFIX = "ND_"          # MaterialX node definitions (ND_standard_surface_...)
+MTLX_RENDER_CONTEXT = "mtlx"
 # UsdPreviewSurface input → (PreviewSurfaceData field, kind)
 PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),
                   "emissiveColor": ("emissive_color", "color"),
@@ -41,54 +46,116 @@ TEXTURED_INPUTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "op
 
 
 def bound_material_path(prim) -> str | None:
-    """Path of the material bound to ``prim`` (purpose full, then preview), or None."""
+    """Path of the material bound to ``prim`` (purpose full, then preview), or None. A
+    direct binding to a material defined only in a referenced .mtlx document (a prim
+    usd-core cannot compose) keeps its path: read_material_path reads the document."""
     api = UsdShade.MaterialBindingAPI(prim)
+    missing = []
     for purpose in (UsdShade.Tokens.full, UsdShade.Tokens.preview):
-        material, _ = api.ComputeBoundMaterial(purpose)
+        material, rel = api.ComputeBoundMaterial(purpose)
         if material and material.GetPrim().IsValid():
             return str(material.GetPath())
+        missing += [str(t) for t in (rel.GetTargets() if rel else [])]
+    for target in missing:               # the binding that won points at a missing prim
+        if find_mtlx_material(prim.GetStage(), target) is not None:
+            return target
     return None
 
 
 def material_might_vary(material_prim) -> bool:
     """True when any attribute in the material's subtree has time samples."""
-    return any(attr.ValueMightBeTimeVarying()
-               for prim in Usd.PrimRange(material_prim) for attr in prim.GetAttributes())
+    return bool(material_prim) and any(
+        attr.ValueMightBeTimeVarying()
+        for prim in Usd.PrimRange(material_prim) for attr in prim.GetAttributes())
+
+
+def read_material_path(stage, path: str, time, meters_per_unit: float,
+                       diag: Diagnostics) -> MaterialData | None:
+    """The material at ``path``: a UsdShade Material, or one from a referenced .mtlx
+    document (mtlx_document.py); None when neither exists."""
+    prim = stage.GetPrimAtPath(path)
+    if prim:
+        return read_material(prim, time, meters_per_unit, diag)
+    ref = find_mtlx_material(stage, path)
+    node = surface_node(ref) if ref is not None else None
+    if node is None:
+        return None
+    look = _mtlx_look(node, meters_per_unit * MM_PER_METER, path, False, diag)
+    if look is None:
+        return MaterialData(path, PreviewSurfaceData(diffuse_from_display_color=True))
+    return MaterialData(path, *look)
 
 
 def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics) -> MaterialData:
+    """Render contexts in order ``jade``, ``mtlx``, universal: the translucency comes from
+    the first that has one (a JadeTranslucent node, a MaterialX surface with subsurface),
+    the surface from the MaterialX network, else the universal UsdPreviewSurface, else the
+    jade node's diffuseColor, else displayColor (one warning)."""
     material = UsdShade.Material(material_prim)
     path = str(material_prim.GetPath())
-    jade, _, _ = material.ComputeSurfaceSource(JADE_RENDER_CONTEXT)
-    universal, _, _ = material.ComputeSurfaceSource(UsdShade.Tokens.universalRenderContext)
+    mm_per_unit = meters_per_unit * MM_PER_METER
+    jade = material.ComputeSurfaceSource(JADE_RENDER_CONTEXT)[0]
+    mtlx = _own_surface(material, MTLX_RENDER_CONTEXT)
+    universal = material.ComputeSurfaceSource(UsdShade.Tokens.universalRenderContext)[0]
+    if not _shader_id(mtlx) and (_shader_id(universal) or "").startswith(MATERIALX_NODE_PREFIX):
+        mtlx = universal                      # an ND_ surface on the universal output
+    has_preview = _shader_id(universal) == PREVIEW_SURFACE_ID
+    look = _mtlx_look(UsdNode(mtlx, time), mm_per_unit, path, has_preview, diag) \
+        if _shader_id(mtlx) else None
     textured: list[str] = []
     translucent = None
-    for shader in (jade, universal):
-        if _shader_id(shader) == JADE_TRANSLUCENT_ID:
-            translucent = _translucent(shader, time, meters_per_unit * MM_PER_METER, textured)
-            break
-    if _shader_id(universal) == PREVIEW_SURFACE_ID:
+    if _shader_id(jade) == JADE_TRANSLUCENT_ID:
+        translucent = _translucent(jade, time, mm_per_unit, textured)
+    elif look is not None and look[1] is not None:
+        translucent = look[1]
+    elif _shader_id(universal) == JADE_TRANSLUCENT_ID:
+        translucent = _translucent(universal, time, mm_per_unit, textured)
+    if look is not None:
+        surface = look[0]
+    elif has_preview:
         surface = _preview_surface(universal, time, textured, path, diag)
     elif translucent is not None:
         surface = PreviewSurfaceData(diffuse_color=translucent.diffuse_color)
     else:
         surface = PreviewSurfaceData(diffuse_from_display_color=True)
-        _warn_unreadable_surface(material, universal or jade, path, diag)
+        if not _shader_id(mtlx):
+            _warn_unreadable_surface(material, universal or jade, path, diag)
     if textured:
         diag.warn(f"<{path}>: unsupported shading networks on inputs {', '.join(textured)}; "
                   "texture fallback or displayColor used")
     return MaterialData(path, surface, translucent)
 
 
+def _mtlx_look(node, mm_per_unit: float, path: str, has_fallback: bool, diag: Diagnostics):
+    """(surface, translucent or None) of a MaterialX surface node, or None when the
+    preview fallback is drawn instead: an unknown surface, or (with a universal preview
+    surface to fall back to) a network with an unsupported node — one warning each."""
+    fallback = "the UsdPreviewSurface fallback" if has_fallback else "displayColor"
+    if node.node_id not in SUPPORTED_SURFACES:
+        diag.warn(f"<{path}>: MaterialX surface <{node.path}> ({node.node_id}) is not "
+                  f"supported; {fallback} drawn")
+        return None
+    surface, translucent, unsupported = read_mtlx_surface(node, mm_per_unit)
+    if node.notes:
+        diag.warn(f"<{path}>: {'; '.join(node.notes)}; the image default used")
+    if unsupported:
+        first = unsupported[0]
+        more = f" (and {len(unsupported) - 1} more)" if len(unsupported) > 1 else ""
+        use = fallback if has_fallback else "those inputs at their defaults"
+        diag.warn(f"<{path}>: MaterialX node {first}{more}; {use} drawn")
+        if has_fallback:
+            return None
+    return surface, translucent
+
+
 def _warn_unreadable_surface(material, shader, path: str, diag: Diagnostics):
     """One warning for a material drawn with displayColor because its surface is not a
-    UsdPreviewSurface/JadeTranslucent: an unknown universal shader, or only other render
-    contexts (``outputs:mtlx:surface`` → ND_standard_surface_surfaceshader: usd-core has
-    no MaterialX reader, so nothing in that network is evaluated)."""
+    UsdPreviewSurface/JadeTranslucent/MaterialX surface: an unknown universal shader, or
+    only other render contexts (``outputs:ri:surface``)."""
     context = None
     if not shader:
         for output in material.GetSurfaceOutputs():
-            name = output.GetBaseName()                     # "mtlx:surface", "ri:surface"
+            name = output.GetBaseName()                     # "ri:surface"
             context = name.rsplit(":", 1)[0] if ":" in name else None
             shader = material.ComputeSurfaceSource(context)[0] if context else None
             if shader:
@@ -96,10 +163,17 @@ def _warn_unreadable_surface(material, shader, path: str, diag: Diagnostics):
     if not shader:
         return                                              # no surface at all: intended
     where = f" (render context {context!r} only)" if context else ""
-    hint = "; usd-core cannot read MaterialX" if (_shader_id(shader) or "").startswith(
-        MATERIALX_NODE_PREFIX) or context == "mtlx" else ""
-    diag.warn(f"<{path}>: surface shader {_shader_id(shader)!r}{where} is not supported"
-              f"{hint}; displayColor used")
+    diag.warn(f"<{path}>: surface shader {_shader_id(shader)!r}{where} is not supported; "
+              "displayColor used")
+
+
+def _own_surface(material, context: str):
+    """The shader behind ``outputs:<context>:surface`` itself (ComputeSurfaceSource would
+    fall back to the universal output), or None."""
+    output = material.GetSurfaceOutput(context)
+    if not output or not output.HasConnectedSource():
+        return None
+    return material.ComputeSurfaceSource(context)[0]
 
 
 def _shader_id(shader) -> str | None:

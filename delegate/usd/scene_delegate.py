@@ -29,7 +29,7 @@ from .diagnostics import Diagnostics, SkipPrim
 from .geom_subsets import read_material_subsets, split_material_subsets
 from .instancing import instancer_mesh_matrices, native_world_matrices
 from .light import read_light
-from .material import bound_material_path, read_material
+from .material import bound_material_path, read_material_path
 from .prim_table import SUPPORTED_TYPES, TRAVERSAL, PrimTable, drawable  # noqa: F401
 from .skel import SkelDeformers
 from .stage import stage_units
@@ -103,10 +103,10 @@ class UsdSceneDelegate:
         diag = Diagnostics(self.settings.strict)
         bits = entry.bits
         try:
-            if not prim:
+            if entry.kind == MATERIAL:          # a prim, or a material in a .mtlx document
+                entry.data = read_material_path(self.stage, path, time, mpu, diag)
+            elif not prim:
                 entry.data = None
-            elif entry.kind == MATERIAL:
-                entry.data = read_material(prim, time, mpu, diag)
             elif entry.kind == MESH and entry.data is not None and not bits & REREAD:
                 new = self._replace_placement(prim, entry.data, time, xcache, diag)
                 bits = bits if new is not entry.data else Dirty.CLEAN

@@ -131,30 +131,3 @@ def test_sdr_node_source_asset_resolves():
     assert Path(node.GetResolvedImplementationURI()).is_file()
 
 
-def test_materialx_only_material_falls_back_to_display_color_with_one_warning(stage, caplog):
-    """A material whose only surface is ``outputs:mtlx:surface`` → ND_standard_surface
-    (usd-core reads no MaterialX): displayColor, one warning per material, not per mesh
-    or per sync."""
-    material = UsdShade.Material.Define(stage, "/Looks/mx")
-    node = UsdShade.Shader.Define(stage, "/Looks/mx/standard_surface")
-    node.CreateIdAttr("ND_standard_surface_surfaceshader")
-    node.CreateInput("base_color", Sdf.ValueTypeNames.Color3f).Set((0.1, 0.2, 0.9))
-    material.CreateSurfaceOutput("mtlx").ConnectToSource(
-        node.CreateOutput("out", Sdf.ValueTypeNames.Token))
-    for path, color in (("/a", (1.0, 0.0, 0.0)), ("/b", (0.0, 1.0, 0.0))):
-        mesh = quad(stage, path)
-        mesh.CreateDisplayColorAttr([color])
-        bind(mesh.GetPrim(), material)
-    delegate = UsdSceneDelegate(stage, RenderSettings())
-    with caplog.at_level(logging.WARNING, "hdjade.usd"):
-        snap, _ = delegate.sync(0.0)
-        delegate.sync(1.0)
-    delegate.close()
-    surface = snap.materials["/Looks/mx"].surface
-    assert surface.diffuse_from_display_color and surface.textures == ()
-    assert np.allclose(mesh_of(snap, "/b").colors, (0.0, 1.0, 0.0))
-    messages = [r.getMessage() for r in caplog.records if "/Looks/mx" in r.getMessage()]
-    assert messages == ["</Looks/mx>: surface shader 'ND_standard_surface_surfaceshader' "
-                        "(render context 'mtlx' only) is not supported; usd-core cannot read "
-                        "MaterialX; displayColor used"]
-    assert list(snap.warnings) == messages

@@ -88,3 +88,34 @@ def triangle_normals(mesh):
 
 
 GfVec3f = Gf.Vec3f
+
+
+def mtlx_node(stage, path, node_id, output_type=Sdf.ValueTypeNames.Token, **inputs):
+    """A MaterialX node as a UsdShade prim; inputs are (type, value) or (type, source
+    output) pairs (a UsdShade.Output connects)."""
+    shader = UsdShade.Shader.Define(stage, path)
+    shader.CreateIdAttr(node_id)
+    for name, (type_name, value) in inputs.items():
+        inp = shader.CreateInput(name, type_name)
+        if isinstance(value, UsdShade.Output):
+            inp.ConnectToSource(value)
+        else:
+            inp.Set(value)
+    return shader.CreateOutput("out", output_type)
+
+
+def mtlx_material(stage, path, node_id="ND_standard_surface_surfaceshader", universal=None,
+                  **inputs) -> UsdShade.Material:
+    """A Material whose ``outputs:mtlx:surface`` is one MaterialX surface node (and,
+    with ``universal``, a UsdPreviewSurface fallback with those inputs)."""
+    material = UsdShade.Material.Define(stage, path)
+    material.CreateSurfaceOutput("mtlx").ConnectToSource(
+        mtlx_node(stage, f"{path}/surface", node_id, **inputs))
+    if universal is not None:
+        shader = UsdShade.Shader.Define(stage, f"{path}/Preview")
+        shader.CreateIdAttr("UsdPreviewSurface")
+        for name, (type_name, value) in universal.items():
+            shader.CreateInput(name, type_name).Set(value)
+        material.CreateSurfaceOutput().ConnectToSource(
+            shader.CreateOutput("surface", Sdf.ValueTypeNames.Token))
+    return material
