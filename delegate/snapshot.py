@@ -57,6 +57,8 @@ class MeshData:
     uvs: np.ndarray | None = None
     instance_transforms: np.ndarray | None = None  # (I,4,4) world_from_instance, None = one
     material_subsets: tuple[MaterialSubset, ...] = ()  # drawn as separate MeshData
+    instance_colors: np.ndarray | None = None      # (I,3) per-instance displayColor, None = vertex
+    instance_materials: tuple[str | None, ...] | None = None  # per instance, None = material_path
 
     def __post_init__(self):
         for name, dtype in (("points", np.float32), ("normals", np.float32),
@@ -69,6 +71,8 @@ class MeshData:
         if self.instance_transforms is not None:
             object.__setattr__(self, "instance_transforms",
                                _frozen(self.instance_transforms, np.float64))
+        if self.instance_colors is not None:
+            object.__setattr__(self, "instance_colors", _frozen(self.instance_colors, np.float32))
 
     @property
     def triangle_count(self) -> int:

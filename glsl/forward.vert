@@ -21,7 +21,7 @@ void main() {
     vec4 world = inst.world_from_object * vec4(in_position, 1.0);
     v_world = world.xyz;
     v_normal = mat3(inst.normal_from_object) * in_normal;
-    v_color = in_color;
+    v_color = instance_color(inst, in_color);
     v_uv = in_uv;
     gl_Position = u_clip_from_world * world;
 }

@@ -19,13 +19,17 @@ from .param import RenderParam
 log = logging.getLogger(__name__)
 
 
-def instance_block(world_from_object: np.ndarray, instances: np.ndarray | None) -> bytes:
-    """std430 array of {mat4 world_from_object; mat4 normal_from_object} (column-major)."""
+def instance_block(world_from_object: np.ndarray, instances: np.ndarray | None,
+                   colors: np.ndarray | None = None) -> bytes:
+    """std430 array of {mat4 world_from_object; mat4 normal_from_object} (column-major);
+    column 3 of the normal matrix carries a per-instance colour (common.glsl)."""
     mats = [world_from_object] if instances is None else [world_from_object @ m for m in instances]
     out = np.empty((len(mats), 2, 4, 4), dtype=np.float32)
     for i, m in enumerate(mats):
-        nrm = np.eye(4)
+        nrm = np.zeros((4, 4))
         nrm[:3, :3] = np.linalg.inv(m[:3, :3]).T
+        if colors is not None:
+            nrm[:3, 3], nrm[3, 3] = colors[i], 1.0
         out[i, 0], out[i, 1] = m.T, nrm.T  # numpy C order of M.T == GLSL column-major M
     return out.tobytes()
 
@@ -70,8 +74,9 @@ class GpuMesh:
                     param.upload(self._buffers[name], arrays[name].tobytes())
             if any(changed.values()):
                 self.geometry_version += 1
-        if topology or dirty & (Dirty.TRANSFORM | Dirty.INSTANCER):
-            block = instance_block(data.world_from_object, data.instance_transforms)
+        if topology or dirty & (Dirty.TRANSFORM | Dirty.INSTANCER | Dirty.PRIMVARS):
+            block = instance_block(data.world_from_object, data.instance_transforms,
+                                   data.instance_colors)
             old = self._buffers.get("instances")
             if old is not None and old.size == len(block):
                 param.upload(old, block)

@@ -57,6 +57,21 @@ def native_world_matrices(prim, time, xcache) -> list[np.ndarray]:
     return out
 
 
+def instance_proxy_paths(prim, time) -> list:
+    """The instance-proxy path of ``prim`` (inside a prototype) for every visible instance,
+    nested instances included, in native_world_matrices order."""
+    if not prim.IsInPrototype():
+        return [prim.GetPath()]
+    root = _prototype_root(prim)
+    relative = prim.GetPath().MakeRelativePath(root.GetPath())
+    out = []
+    for inst in root.GetInstances():
+        if _visible(inst, time):
+            out += [p if prim == root else p.AppendPath(relative)
+                    for p in instance_proxy_paths(inst, time)]
+    return out
+
+
 def instancer_mesh_matrices(instancer_prim, time, xcache, is_drawable) -> dict[str, np.ndarray]:
     """mesh path → (I,4,4) object→world matrices for every drawable prim under the
     prototypes of ``instancer_prim`` (nested instancers included)."""

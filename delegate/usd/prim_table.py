@@ -190,10 +190,13 @@ class PrimTable:
         """Edits of an instance prim's placement or of a PointInstancer's attributes move
         instanced meshes whose entries live elsewhere (prototype or prototype-mesh paths)."""
         inst_bits = Dirty.TRANSFORM | Dirty.INSTANCER | Dirty.VISIBILITY
+        looks = name.startswith("material:binding") or name.startswith("primvars:displayColor")
         for path, entry in self.entries.items():
             if entry.instancer == str(prim_path) or (
                     is_hierarchical(name) and (entry.instancer or path.startswith("/__Prototype"))):
                 entry.bits |= inst_bits
+            elif looks and path.startswith("/__Prototype"):     # instance_looks.py
+                entry.bits |= Dirty.MATERIAL_BINDING
 
     def _mark_under(self, root: Sdf.Path, bits: Dirty, kind: str | None, refresh=False):
         for path, entry in self.entries.items():
@@ -207,7 +210,8 @@ class PrimTable:
         """One material entry per material bound to a mesh in the snapshot."""
         meshes = [e.data for e in self.entries.values() if e.kind == MESH and e.data is not None]
         bound = {path for mesh in meshes for path in (
-            mesh.material_path, *(s.material_path for s in mesh.material_subsets)) if path}
+            mesh.material_path, *(s.material_path for s in mesh.material_subsets),
+            *(mesh.instance_materials or ())) if path}
         for path in bound - self.materials.keys():
             prim = self.stage.GetPrimAtPath(path)
             self.materials[path] = Entry(

@@ -27,6 +27,7 @@ from .camera import read_camera
 from .changes import CAMERA, LIGHT, MATERIAL, MESH, REREAD
 from .diagnostics import Diagnostics, SkipPrim
 from .geom_subsets import read_material_subsets, split_material_subsets
+from .instance_looks import instance_looks, same_looks, split_instance_looks
 from .instancing import instancer_mesh_matrices, native_world_matrices
 from .light import read_light
 from .material import bound_material_path, read_material_path
@@ -93,8 +94,9 @@ class UsdSceneDelegate:
                 dirty[path] = Dirty.REMOVED
             elif has and bits:
                 dirty[path] = bits & ~(Dirty.ADDED | Dirty.REMOVED) | (Dirty.CLEAN if had else Dirty.ADDED)
-                for subset in getattr(entry.data, "material_subsets", ()):
-                    dirty[subset.prim_path] = dirty[path]      # drawn as its own mesh
+                if entry.kind == MESH:
+                    for part in _drawn_meshes(entry):        # subsets, instance looks
+                        dirty[part.prim_path] = dirty[path]
         return dirty
 
     def _read(self, path, entry, time, xcache, mpu) -> Dirty:
@@ -110,6 +112,10 @@ class UsdSceneDelegate:
             elif entry.kind == MESH and entry.data is not None and not bits & REREAD:
                 new = self._replace_placement(prim, entry.data, time, xcache, diag)
                 bits = bits if new is not entry.data else Dirty.CLEAN
+                if new is not None and not same_looks(entry.data, {
+                        "instance_colors": new.instance_colors,
+                        "instance_materials": new.instance_materials}):
+                    bits |= Dirty.INSTANCER             # instance colours: re-upload
                 entry.data = new
                 entry.warnings = tuple(diag.warnings) or entry.warnings
                 return bits
@@ -183,9 +189,11 @@ class UsdSceneDelegate:
 
     def _placement(self, prim, time) -> dict:
         subsets = read_material_subsets(prim, time) if prim.GetTypeName() == "Mesh" else ()
+        looks = instance_looks(prim, time) if prim.IsInPrototype() else \
+            {"instance_materials": None, "instance_colors": None}
         return {"visible": self._visible(prim, time),
                 "purpose": str(UsdGeom.Imageable(prim).ComputePurpose()),
-                "material_path": bound_material_path(prim), "material_subsets": subsets}
+                "material_path": bound_material_path(prim), "material_subsets": subsets, **looks}
 
     def _replace_placement(self, prim, old: MeshData, time, xcache, diag) -> MeshData | None:
         """Same arrays, new transform/visibility/binding; ``old`` itself when unchanged."""
@@ -198,8 +206,9 @@ class UsdSceneDelegate:
         same_instances = (instances is None and old.instance_transforms is None) or (
             instances is not None and old.instance_transforms is not None
             and np.array_equal(instances, old.instance_transforms))
-        if np.array_equal(world, old.world_from_object) and same_instances and all(
-                getattr(old, k) == v for k, v in fields.items()):
+        plain = {k: v for k, v in fields.items() if not k.startswith("instance_")}
+        if np.array_equal(world, old.world_from_object) and same_instances and \
+                same_looks(old, fields) and all(getattr(old, k) == v for k, v in plain.items()):
             return old
         return dataclasses.replace(old, world_from_object=world, instance_transforms=instances,
                                    **fields)
@@ -232,7 +241,10 @@ class UsdSceneDelegate:
 
 
 def _drawn_meshes(entry) -> tuple[MeshData, ...]:
-    """The entry's mesh split by its materialBind subsets, cached while its data stays."""
+    """The entry's mesh split by its instances' materials, then by its materialBind
+    subsets; cached while its data stays."""
     if entry.drawn_of is not entry.data:
-        entry.drawn, entry.drawn_of = split_material_subsets(entry.data), entry.data
+        entry.drawn = tuple(part for group in split_instance_looks(entry.data)
+                            for part in split_material_subsets(group))
+        entry.drawn_of = entry.data
     return entry.drawn
