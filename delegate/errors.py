@@ -53,3 +53,7 @@ class ShaderCompileError(HdJadeError):
 
 class OutputError(HdJadeError):
     """An output path is invalid or an image could not be written."""
+
+
+class EmptyRenderError(HdJadeError):
+    """A frame drew nothing (no visible geometry, or none in view) and strict mode is on."""

@@ -13,7 +13,7 @@ import re
 import time
 from dataclasses import dataclass
 
-from .errors import CameraError, HdJadeError, OutputError, SettingsError
+from .errors import CameraError, EmptyRenderError, HdJadeError, OutputError, SettingsError
 from .render.frame import AOV_CHANNELS
 from .settings import RenderSettings, env_overrides
 
@@ -80,6 +80,9 @@ def output_path(pattern: str, time_code: float, has_frames: bool) -> str:
 
 def frame_is_done(path: str, width: int, height: int, aovs) -> bool:
     from .io.exr import exr_is_complete, expected_channels
+    from .io.images import image_format, image_is_complete
+    if image_format(path).eight_bit:
+        return image_is_complete(path, width, height)
     return exr_is_complete(path, width, height, expected_channels(aovs))
 
 
@@ -107,11 +110,13 @@ class Recorder:
     def __init__(self, options: RecordOptions, profile: bool = False):
         """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on)."""
         from .api import StageRenderer
+        from .io.images import check_output
         from .usd.stage import open_stage
         unknown = [a for a in options.aovs if a not in AOV_CHANNELS]
         if unknown:
             raise SettingsError(f"--aovs: unknown AOV {unknown[0]!r} "
                                 f"(known: {', '.join(AOV_CHANNELS)})")
+        check_output(options.output_pattern, options.aovs)    # before any frame renders
         self.options = options
         stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
         settings = resolve_settings(options, stage)
@@ -132,13 +137,15 @@ class Recorder:
         return self.pipeline.render(time_code, self.options.aovs)
 
     def render_frame(self, time_code: float) -> dict:
-        """Render and write one frame atomically; returns its stats (with ``path``)."""
-        from .io.exr import write_exr
+        """Render and write one frame atomically; returns its stats (with ``path``). An
+        empty image (nothing drawn) is a warning, an EmptyRenderError in strict mode."""
+        from .io.images import write_image
         has_frames = self.options.frames is not None
         path = output_path(self.options.output_pattern, time_code, has_frames)
         t0 = time.perf_counter()
         frame = self.render(time_code)
-        write_exr(path, frame, self.settings.exr_type, self.settings.exr_compression)
+        check_not_empty(frame, self.options.usd_path, time_code, self.settings.strict)
+        write_image(path, frame, self.settings.exr_type, self.settings.exr_compression)
         stats = dict(frame.stats)
         finite = time_code == time_code and abs(time_code) < 1e300
         stats.update(path=os.fspath(path), time=time_code if finite else None,
@@ -153,6 +160,21 @@ class Recorder:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def check_not_empty(frame, usd_path: str, time_code: float, strict: bool):
+    """usdrecord writes an empty image silently; we say so (and fail under strict): a
+    frame whose alpha is 0 everywhere drew nothing — no visible geometry (only over/class
+    prims, a mask or purposes that exclude everything) or none in the camera's view."""
+    if frame.aovs["color"][..., 3].max() > 0.0:
+        return
+    when = ("default time" if time_code != time_code else "the earliest time code"
+            if abs(time_code) >= 1e300 else f"time {time_code:g}")
+    message = (f"{usd_path}: empty image at {when}: nothing drawn (no visible geometry for "
+               f"the purposes and mask, or none in view of camera {frame.metadata.get('hdjade:camera', '?')})")
+    if strict:
+        raise EmptyRenderError(message)
+    log.warning(message)
 
 
 def _settings_camera(options: RecordOptions, stage) -> str | None:

@@ -16,6 +16,7 @@ from ..errors import HdJadeError
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hdjade", description="hdJade: USD translucency renderer")
     p.add_argument("--verbose", "-v", action="store_true", help="debug logging and tracebacks")
+    p.add_argument("--version", action="version", version=f"hdjade {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     from . import record
     rec = sub.add_parser("record", help="render a USD file to EXR frames (usdrecord-style)")
@@ -23,6 +24,16 @@ def build_parser() -> argparse.ArgumentParser:
     rec.set_defaults(func=record.run_record)
     _register_optional(sub)
     return p
+
+
+def _version() -> str:
+    """The installed distribution's version, else the package's own (a source checkout)."""
+    from importlib import metadata
+    from .. import __version__
+    try:
+        return metadata.version("hdjade")
+    except metadata.PackageNotFoundError:
+        return __version__
 
 
 def _register_optional(sub):

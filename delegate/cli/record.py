@@ -7,17 +7,22 @@ import json
 import logging
 import os
 import sys
+import time
 
+from ..errors import SettingsError
 from ..record import RecordOptions, Recorder
 from ..settings import parse_set_args
+
+PURPOSES = ("default", "render", "proxy", "guide")     # UsdGeom's purpose tokens
 
 log = logging.getLogger(__name__)
 
 
 def add_input_args(p: argparse.ArgumentParser):
     p.add_argument("usdFilePath", help="USD file to render")
-    p.add_argument("outputImagePath", help="EXR path; with --frames it needs one '#…' or "
-                   "'#….#…' placeholder (out.####.exr → out.0001.exr)")
+    p.add_argument("outputImagePath", help="image path; the extension picks the format: .exr "
+                   "(linear, all AOVs), .png/.jpg/.tif (8-bit sRGB, color only); with --frames "
+                   "it needs one '#…' or '#….#…' placeholder (out.####.exr → out.0001.exr)")
     p.add_argument("--sessionLayer", "-sl", help="a layer to use as the stage's session layer")
     p.add_argument("--mask", help="comma-separated prim paths to populate (stage mask)")
 
@@ -42,7 +47,7 @@ def add_time_args(p: argparse.ArgumentParser):
 def add_render_args(p: argparse.ArgumentParser):
     g = p.add_argument_group("rendering")
     g.add_argument("--purposes", default="proxy", help="purposes drawn besides 'default' "
-                   "(comma list; default 'proxy', as usdrecord)")
+                   f"(comma list of {', '.join(PURPOSES)}; default 'proxy', as usdrecord)")
     g.add_argument("--complexity", "-c", default="low",
                    choices=("low", "medium", "high", "veryhigh"))
     g.add_argument("--disableCameraLight", action="store_true",
@@ -52,6 +57,8 @@ def add_render_args(p: argparse.ArgumentParser):
     g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="render setting override, e.g. cubeFaceSize=32 (repeatable)")
     g.add_argument("--stats", metavar="FILE", help="write per-frame stats as JSON")
+    g.add_argument("--strict", action="store_true", help="fail (exit 1) on bad prims and on "
+                   "empty images instead of warning")
     g.add_argument("--verbose", "-v", action="store_true", default=argparse.SUPPRESS,
                    help="debug logging and tracebacks (also accepted before 'record')")
 
@@ -66,8 +73,20 @@ def record_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Arg
     return p
 
 
+def parse_purposes(text: str) -> tuple[str, ...]:
+    """``default`` plus the comma list, each one of UsdGeom's purposes."""
+    extra = tuple(x.strip() for x in text.split(",") if x.strip())
+    bad = [x for x in extra if x not in PURPOSES]
+    if bad:
+        raise SettingsError(f"--purposes: unknown purpose {bad[0]!r} (known: {', '.join(PURPOSES)})")
+    return ("default",) + tuple(x for x in dict.fromkeys(extra) if x != "default")
+
+
 def options_from_args(a: argparse.Namespace) -> RecordOptions:
-    purposes = ("default",) + tuple(x.strip() for x in a.purposes.split(",") if x.strip())
+    purposes = parse_purposes(a.purposes)
+    settings = parse_set_args(a.set)
+    if getattr(a, "strict", False):
+        settings["strict"] = "1"
     return RecordOptions(
         usd_path=a.usdFilePath, output_pattern=a.outputImagePath, camera=a.camera,
         frames=a.frames, default_time=a.defaultTime, width=a.imageWidth, height=a.imageHeight,
@@ -75,26 +94,48 @@ def options_from_args(a: argparse.Namespace) -> RecordOptions:
         mask=tuple(m.strip() for m in (a.mask or "").split(",") if m.strip()),
         session_layer=a.sessionLayer, disable_camera_light=a.disableCameraLight,
         aovs=tuple(x.strip() for x in a.aovs.split(",") if x.strip()),
-        settings=tuple(parse_set_args(a.set).items()))
+        settings=tuple(settings.items()))
 
 
 def run_record(a: argparse.Namespace) -> int:
     options = options_from_args(a)
     frames_stats = []
+    t0 = time.perf_counter()
     with Recorder(options, profile=bool(a.stats)) as recorder:
         times = recorder.times()
-        for t in _progress(times):
+        terminal = sys.stderr.isatty()
+        for i, t in enumerate(_progress(times, terminal)):
             frames_stats.append(recorder.render_frame(t))
+            if not terminal:
+                _frame_line(i, len(times), frames_stats[-1])
             if a.stats:
                 _write_stats(a.stats, frames_stats)
+    _summary_line(frames_stats, time.perf_counter() - t0)
     return 0
 
 
-def _progress(times):
-    if len(times) < 2:
+def _progress(times, terminal: bool):
+    """A tqdm bar on a terminal for sequences; farm logs get one line per frame instead."""
+    if len(times) < 2 or not terminal:
         return times
     from tqdm import tqdm
-    return tqdm(times, unit="frame", file=sys.stderr, disable=None)
+    return tqdm(times, unit="frame", file=sys.stderr)
+
+
+def _frame_line(index: int, count: int, stats: dict):
+    when = "default time" if stats.get("time") is None else f"time {stats['time']:g}"
+    print(f"hdjade: frame {index + 1}/{count} ({when}) → {stats['path']} "
+          f"{stats['wall_ms'] / 1e3:.2f} s", file=sys.stderr, flush=True)
+
+
+def _summary_line(frames: list[dict], seconds: float):
+    if not frames:
+        return
+    per = sum(f["wall_ms"] for f in frames) / len(frames) / 1e3
+    last = frames[-1]["path"]
+    where = last if len(frames) == 1 else f"{os.path.dirname(last) or '.'}/"
+    print(f"hdjade: wrote {len(frames)} frame{'s' * (len(frames) != 1)} in {seconds:.2f} s "
+          f"({per:.2f} s/frame) → {where}", file=sys.stderr, flush=True)
 
 
 def _write_stats(path: str, frames: list[dict]):

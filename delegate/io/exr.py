@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,7 @@ import OpenEXR
 
 from ..errors import OutputError
 from ..render.frame import Frame
+from .atomic import atomic_write
 
 _COMPRESSION = {
     "none": OpenEXR.NO_COMPRESSION, "zip": OpenEXR.ZIP_COMPRESSION,
@@ -62,30 +62,13 @@ def _header_value(v):
 def write_exr(path: str | os.PathLike, frame: Frame, pixel_type: str = "half",
               compression: str = "zip") -> Path:
     """Write atomically; on any failure no file (partial or temp) is left at ``path``."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise OutputError(f"{path}: output folder {path.parent} does not exist")
     header = {"compression": _COMPRESSION[compression], "type": OpenEXR.scanlineimage}
     header.update({k: _header_value(v) for k, v in frame.metadata.items()})
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.exr", dir=path.parent)
-    os.close(fd)
-    try:
+
+    def write(tmp):
         with OpenEXR.File(header, exr_channels(frame, pixel_type)) as f:
             f.write(tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; frames are ordinary files
-        os.replace(tmp, path)
-    except Exception as e:
-        Path(tmp).unlink(missing_ok=True)
-        raise OutputError(f"{path}: cannot write EXR: {e}") from e
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+    return atomic_write(path, write, "EXR")
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 from pxr import Sdf, Tf, Usd, UsdGeom
 
@@ -37,6 +38,8 @@ def open_stage(path: str, session_layer: str | None = None, mask: list[str] | No
 
 
 def _open_layer(path: str) -> Sdf.Layer:
+    if os.path.isdir(path):
+        raise StageOpenError(path, "is a directory, not a USD file")
     if not os.path.isfile(path):
         raise StageOpenError(path, "no such file")
     try:
@@ -48,9 +51,21 @@ def _open_layer(path: str) -> Sdf.Layer:
     return layer
 
 
+_TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file \S+ : '(.*?)'\s*$", re.S)
+_CPP_NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+__pxrReserved__::")
+MAX_MESSAGE = 300        # characters of a USD error kept in the one-line message
+
+
 def _first_line(e: Exception) -> str:
-    text = " ".join(str(e).split())
-    return text[:300] or type(e).__name__
+    """The message of a Tf error without its C++ origin ("Error in 'pxrInternal_…::
+    Sdf_TextFileFormatParser::…' at line 48 in file …/textParserHelpers.h : '…'"):
+    only the quoted commentary, on one line, cut at a word boundary."""
+    text = str(e)
+    match = _TF_ERROR.search(text)
+    text = " ".join(_CPP_NAMESPACE.sub("", match.group(1) if match else text).split())
+    if len(text) > MAX_MESSAGE:
+        text = text[:MAX_MESSAGE].rsplit(" ", 1)[0] + " …"
+    return text or type(e).__name__
 
 
 def stage_units(stage) -> tuple[float, str]:

@@ -18,9 +18,11 @@ DEGENERATE = ("</vehicleVariant/tractorFullAsset/tractor/geo/{}>.faceVertexIndic
               "faces (zero area or < 3 vertices); those faces dropped")
 PINNED_WARNINGS = {
     "full_assets/StandardShaderBall/standard_shader_ball_scene.usda": (
-        # ground.ACEScg.exr (>= 4 MiB) is absent from the snapshot (PROVENANCE.md)
-        "</standard_shader_ball_scene/materials/ground>: inputs:diffuseColor texture "
-        "'../maps/ground.ACEScg.exr' not found; fallback used",),
+        # ground.ACEScg.exr (>= 4 MiB) is absent from the snapshot (PROVENANCE.md); the
+        # ground draws its MaterialX look (mtlx context first) with the image's default
+        "</standard_shader_ball_scene/materials/ground>: texture '../maps/ground.ACEScg.exr' "
+        "of </standard_shader_ball_scene/materials/ground/mtlximage1> not found; the image "
+        "default used",),
     "full_assets/Teapot/Teapot.usd": (),
     "full_assets/Vehicles/USD_Mini_Car_Kit/assets/vehicles/vehicleVariants.usda": (
         DEGENERATE.format("tractor", 13), DEGENERATE.format("tractorShovel", 2)),
