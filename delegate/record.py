@@ -162,15 +162,20 @@ class Recorder:
         self.close()
 
 
+def time_label(time_code: float) -> str:
+    """"time 12", "default time" (NaN) or "earliest time" (USD's EarliestTime)."""
+    if time_code != time_code:
+        return "default time"
+    return "earliest time" if abs(time_code) >= 1e300 else f"time {time_code:g}"
+
+
 def check_not_empty(frame, usd_path: str, time_code: float, strict: bool):
     """usdrecord writes an empty image silently; we say so (and fail under strict): a
     frame whose alpha is 0 everywhere drew nothing — no visible geometry (only over/class
     prims, a mask or purposes that exclude everything) or none in the camera's view."""
     if frame.aovs["color"][..., 3].max() > 0.0:
         return
-    when = ("default time" if time_code != time_code else "the earliest time code"
-            if abs(time_code) >= 1e300 else f"time {time_code:g}")
-    message = (f"{usd_path}: empty image at {when}: nothing drawn (no visible geometry for "
+    message = (f"{usd_path}: empty image at {time_label(time_code)}: nothing drawn (no visible geometry for "
                f"the purposes and mask, or none in view of camera {frame.metadata.get('hdjade:camera', '?')})")
     if strict:
         raise EmptyRenderError(message)

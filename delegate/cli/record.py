@@ -10,7 +10,7 @@ import sys
 import time
 
 from ..errors import SettingsError
-from ..record import RecordOptions, Recorder
+from ..record import RecordOptions, Recorder, time_label
 from ..settings import parse_set_args
 
 PURPOSES = ("default", "render", "proxy", "guide")     # UsdGeom's purpose tokens
@@ -107,7 +107,7 @@ def run_record(a: argparse.Namespace) -> int:
         for i, t in enumerate(_progress(times, terminal)):
             frames_stats.append(recorder.render_frame(t))
             if not terminal:
-                _frame_line(i, len(times), frames_stats[-1])
+                _frame_line(i, len(times), t, frames_stats[-1])
             if a.stats:
                 _write_stats(a.stats, frames_stats)
     _summary_line(frames_stats, time.perf_counter() - t0)
@@ -122,8 +122,8 @@ def _progress(times, terminal: bool):
     return tqdm(times, unit="frame", file=sys.stderr)
 
 
-def _frame_line(index: int, count: int, stats: dict):
-    when = "default time" if stats.get("time") is None else f"time {stats['time']:g}"
+def _frame_line(index: int, count: int, time_code: float, stats: dict):
+    when = time_label(time_code)
     print(f"hdjade: frame {index + 1}/{count} ({when}) → {stats['path']} "
           f"{stats['wall_ms'] / 1e3:.2f} s", file=sys.stderr, flush=True)
 

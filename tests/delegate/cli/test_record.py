@@ -166,3 +166,80 @@ def test_frames_in_one_process_equal_one_process_per_frame(tmp_path, animated_us
         b, _ = read_exr(tmp_path / f"sep.{f}.exr")
         for name in a:
             np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-6)
+
+
+# --- usdrecord parity (issue 12) ------------------------------------------------------
+def test_png_output_is_the_display_image_and_no_extension_is_an_error(tmp_path, animated_usd,
+                                                                       capsys):
+    import OpenImageIO as oiio
+    assert main(["record", str(animated_usd), str(tmp_path / "f.png"), "-w", "32",
+                 "--set", "pixelSamples=1"]) == 0
+    assert oiio.ImageInput.open(str(tmp_path / "f.png")).format_name() == "png"
+    assert main(["record", str(animated_usd), str(tmp_path / "f"), "-w", "32"]) == 1
+    assert "no file extension" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["anim.usda", "f.png"]
+
+
+def test_output_problems_are_reported_before_rendering(tmp_path, animated_usd, capsys,
+                                                       monkeypatch):
+    import delegate.api
+    rendered = []
+    monkeypatch.setattr(delegate.api.StageRenderer, "render",
+                        lambda self, *a, **k: rendered.append(a))
+    for out, message in ((tmp_path / "nope" / "f.exr", "does not exist"),
+                         (tmp_path / "f.bmp", "unknown extension"),
+                         (tmp_path / "f.png", "color AOV only")):
+        rc = main(["record", str(animated_usd), str(out), "-w", "32", "--aovs", "color,depth"])
+        assert rc == 1 and message in capsys.readouterr().err
+    assert rendered == []
+
+
+def test_empty_image_warns_and_fails_under_strict(tmp_path, animated_usd, capsys, caplog):
+    args = ["record", str(animated_usd), str(tmp_path / "f.exr"), "-w", "32", "--mask", "/Nope"]
+    with caplog.at_level("WARNING"):
+        assert main(args) == 0
+    assert [r.getMessage() for r in caplog.records] == [
+        f"{animated_usd}: empty image at earliest time: nothing drawn (no visible geometry "
+        "for the purposes and mask, or none in view of camera /__hdjade_framing_camera)"]
+    assert (tmp_path / "f.exr").exists()
+    (tmp_path / "f.exr").unlink()
+    assert main(args + ["--strict"]) == 1
+    assert "empty image" in capsys.readouterr().err and not (tmp_path / "f.exr").exists()
+
+
+def test_only_over_and_class_prims_is_an_empty_image(tmp_path, capsys):
+    path = tmp_path / "overs.usda"
+    path.write_text('#usda 1.0\nover "a" {\n  def Sphere "s" {}\n}\nclass "c" {\n'
+                    '  def Sphere "s" {}\n}\n')
+    assert main(["record", str(path), str(tmp_path / "f.exr"), "-w", "16", "--strict"]) == 1
+    assert "nothing drawn" in capsys.readouterr().err
+
+
+def test_purposes_are_validated(tmp_path, animated_usd, capsys):
+    assert main(["record", str(animated_usd), str(tmp_path / "f.exr"), "--purposes", "bogus"]) == 1
+    assert "unknown purpose 'bogus'" in capsys.readouterr().err
+
+
+def test_non_terminal_stderr_gets_a_line_per_frame_and_a_summary(tmp_path, animated_usd,
+                                                                  capsys):
+    assert main(["record", str(animated_usd), str(tmp_path / "f.#.png"), "-f", "1:3", "-w",
+                 "32", "--set", "pixelSamples=1"]) == 0
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert [line.split(" → ")[0] for line in lines[:3]] == [
+        f"hdjade: frame {i}/3 (time {i})" for i in (1, 2, 3)]
+    assert lines[3].startswith("hdjade: wrote 3 frames in ") and len(lines) == 4
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    from delegate import __version__
+    assert capsys.readouterr().out.strip() == f"hdjade {__version__}"
+
+
+def test_directory_input_and_unknown_camera_messages(tmp_path, animated_usd, capsys):
+    assert main(["record", str(tmp_path), str(tmp_path / "f.exr")]) == 1
+    assert "is a directory, not a USD file" in capsys.readouterr().err
+    assert main(["record", str(animated_usd), str(tmp_path / "f.exr"), "--camera", "x"]) == 1
+    assert "cameras on the stage: /World/main_cam" in capsys.readouterr().err

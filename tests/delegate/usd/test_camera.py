@@ -84,3 +84,29 @@ def test_framing_camera_from_stage_bounds_z_up(stage):
     cam = find_camera(stage, None, RenderSettings())
     xy, _ = project(cam, np.array([0.0, 0.0, 4.0]))
     assert abs(xy[0]) < 1e-9 and 0 < xy[1] < 1
+
+
+def test_bound_camera_from_custom_layer_data(stage):
+    """usdview saves the viewed camera in customLayerData.cameraSettings.boundCamera:
+    used when no camera is named main_cam (main_cam still wins)."""
+    quad(stage, "/geo")
+    define_camera(stage, "/cams/layout")
+    stage.GetRootLayer().customLayerData = {"cameraSettings": {"boundCamera": "/cams/layout"}}
+    settings = RenderSettings()
+    assert find_camera(stage, None, settings).prim_path == "/cams/layout"
+    stage.GetRootLayer().customLayerData = {"cameraSettings": {"boundCamera": "/geo"}}
+    assert find_camera(stage, None, settings).prim_path == FRAMING_CAMERA_PATH   # not a camera
+    stage.GetRootLayer().customLayerData = {"cameraSettings": {"boundCamera": "/cams/layout"}}
+    define_camera(stage, "/x/main_cam")
+    assert find_camera(stage, None, settings).prim_path == "/x/main_cam"
+
+
+def test_unknown_camera_lists_the_cameras(stage):
+    define_camera(stage, "/cams/a")
+    define_camera(stage, "/cams/b")
+    with pytest.raises(CameraError) as e:
+        find_camera(stage, "c", RenderSettings())
+    assert str(e.value) == "camera 'c': not found; cameras on the stage: /cams/a, /cams/b"
+    empty = type(stage).CreateInMemory()
+    with pytest.raises(CameraError, match="the stage has no cameras"):
+        find_camera(empty, "c", RenderSettings())

@@ -25,6 +25,20 @@ def test_missing_and_broken_files(tmp_path):
     assert info.value.__cause__ is not None
 
 
+def test_parse_error_and_directory_messages(tmp_path):
+    """A parse error keeps USD's own commentary (file:line:column), not the C++ origin
+    ("Error in 'pxrInternal_v0_…::Sdf_TextFileFormatParser::…' at line 48 in file …")."""
+    bad = tmp_path / "bad.usda"
+    bad.write_text('#usda 1.0\ndef Xform "a" {\n  float x = \n}\n')
+    with pytest.raises(StageOpenError) as info:
+        open_stage(str(bad))
+    message = str(info.value)
+    assert message.startswith(f"{bad}: cannot open stage: {bad}:3:")
+    assert "pxrInternal" not in message and "Error in" not in message and "\n" not in message
+    with pytest.raises(StageOpenError, match="is a directory, not a USD file"):
+        open_stage(str(tmp_path))
+
+
 def test_mask_and_session_layer(tmp_path):
     path = write_stage(tmp_path / "s.usda")
     stage = open_stage(path, mask=["/World/a"])
