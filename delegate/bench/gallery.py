@@ -1,5 +1,7 @@
 """``hdjade bench gallery --out DIR``: render every USD asset under ../shared/assets to a
-PNG preview plus one contact sheet, so anyone can look at what the delegate shows.
+PNG preview plus one contact sheet, so anyone can look at what the delegate shows; assets
+whose looks hide in variants (the shader ball's MaterialX materials) get a tile per
+variant (``GALLERY_VARIANTS``).
 
 Each asset opens with payloads loaded, strict off, its own lights (else the camera
 light) and its ``main_cam`` or a framing camera. ``render_asset`` is also what the asset
@@ -25,6 +27,15 @@ log = logging.getLogger(__name__)
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 SHEET_COLUMNS = 8
 WARNING_LOGGERS = ("hdjade", "delegate")
+SHADER_BALL = "usd-wg-assets/full_assets/StandardShaderBall/standard_shader_ball_scene.usda"
+# Extra tiles: an asset rendered again with variant selections (prim, variant set, name) —
+# the shader ball's MaterialX looks live in .mtlx files its variants reference.
+GALLERY_VARIANTS = {SHADER_BALL: tuple(
+    (("/standard_shader_ball_scene", "example_material", f"mtlx_{look}"),
+     ("/standard_shader_ball_scene/materials/examples", "material_model", model))
+    for model in ("standard_surface", "OpenPBRSurface")
+    for look in ("bubblegum", "gold", "glass", "plastic"))}
+VARIANT_CAMERAS = {SHADER_BALL: "/standard_shader_ball_scene/camera"}   # the asset's own
 
 
 def default_assets_root() -> Path:
@@ -51,8 +62,11 @@ class _Collect(logging.Handler):
             self.messages.append(record.getMessage())
 
 
-def render_asset(path: str | Path, size: int = 96, ctx=None, **overrides):
-    """(Frame or None, AssetResult) for one USD file; never raises for asset problems."""
+def render_asset(path: str | Path, size: int = 96, ctx=None, variants=(), camera=None,
+                 **overrides):
+    """(Frame or None, AssetResult) for one USD file, with ``variants`` ((prim path,
+    variant set, selection), …) selected in its session layer; never raises for asset
+    problems."""
     from ..api import StageRenderer
     settings = RenderSettings(width=size, height=size, pixel_samples=1, shadow_map_size=256,
                               cube_face_size=16, strict=False).replace(**overrides)
@@ -61,7 +75,8 @@ def render_asset(path: str | Path, size: int = 96, ctx=None, **overrides):
     result, frame = AssetResult(str(path)), None
     t0 = time.perf_counter()
     try:
-        with StageRenderer(str(path), settings=settings, ctx=ctx) as r:
+        with StageRenderer(_stage_with(path, variants), camera, settings=settings, ctx=ctx,
+                           stage_path=str(path)) as r:
             frame = r.render(None)
         result.coverage = float((frame.aovs["color"][..., 3] > 0.5).mean())
     except HdJadeError as e:
@@ -74,6 +89,36 @@ def render_asset(path: str | Path, size: int = 96, ctx=None, **overrides):
     result.seconds = round(time.perf_counter() - t0, 3)
     result.warnings = sorted(set(collect.messages))
     return frame, result
+
+
+def _stage_with(path, variants):
+    """The path itself, or the opened stage with the variant selections authored in its
+    session layer (the asset's files are never written)."""
+    if not variants:
+        return str(path)
+    from pxr import Usd
+
+    from ..usd.stage import open_stage
+    stage = open_stage(str(path))
+    with Usd.EditContext(stage, stage.GetSessionLayer()):
+        for prim_path, variant_set, selection in variants:
+            prim = stage.GetPrimAtPath(prim_path)
+            if prim:
+                prim.GetVariantSets().GetVariantSet(variant_set).SetVariantSelection(selection)
+    return stage
+
+
+def gallery_entries(root: Path) -> list[tuple[str, Path, tuple, str | None]]:
+    """(label, file, variant selections, camera) for every asset, plus GALLERY_VARIANTS
+    tiles (seen through VARIANT_CAMERAS)."""
+    out = []
+    for path in find_assets(root):
+        rel = str(path.relative_to(root))
+        out.append((rel, path, (), None))
+        for variants in GALLERY_VARIANTS.get(rel, ()):
+            label = rel + "{" + ",".join(f"{v[1]}={v[2]}" for v in variants) + "}"
+            out.append((label, path, variants, VARIANT_CAMERAS.get(rel)))
+    return out
 
 
 def find_assets(root: Path) -> list[Path]:
@@ -91,11 +136,12 @@ def run_gallery(out_dir, size: int = 256, root: Path | None = None) -> dict:
     ctx = create_context()
     results, tiles = {}, []
     try:
-        for path in find_assets(root):
-            rel = str(path.relative_to(root))
-            frame, res = render_asset(path, size, ctx=ctx)
+        for rel, path, variants, camera in gallery_entries(root):
+            frame, res = render_asset(path, size, ctx=ctx, variants=variants, camera=camera)
+            res.asset = rel
             if frame is not None:
-                png = out / (rel.replace("/", "__") + ".png")
+                png = out / (rel.replace("/", "__").replace("{", "__").replace("}", "")
+                             .replace(",", "__") + ".png")
                 write_preview(png, frame.aovs["color"][..., :3])
                 res.preview = str(png)
                 tiles.append((rel, frame.aovs["color"][..., :3]))

@@ -16,7 +16,8 @@ BenchEntry = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[arg
 BENCHES: dict[str, BenchEntry] = {}
 # Modules that may define more sub-benches (speed, service, gallery): each calls
 # register_bench at import. Missing modules are skipped.
-OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery")
+OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery",
+                          "delegate.bench.subsurface")
 
 
 def register_bench(name: str, help: str, add_arguments, run):
