@@ -17,7 +17,7 @@ BENCHES: dict[str, BenchEntry] = {}
 # Modules that may define more sub-benches (speed, service, gallery): each calls
 # register_bench at import. Missing modules are skipped.
 OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery",
-                          "delegate.bench.subsurface")
+                          "delegate.bench.subsurface", "delegate.bench.skinning")
 
 
 def register_bench(name: str, help: str, add_arguments, run):

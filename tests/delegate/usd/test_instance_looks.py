@@ -5,7 +5,7 @@ green, blue) or a displayColor-reading one with a per-instance ``primvars:displa
 
 import numpy as np
 import pytest
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
+from pxr import Gf, Sdf, UsdGeom, UsdShade, Vt
 
 from delegate.api import StageRenderer
 from delegate.render.camera_math import look_at

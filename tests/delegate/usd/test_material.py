@@ -1,13 +1,8 @@
 """Material binding and surface resolution, JadeTranslucent included."""
 
-import logging
-
-import numpy as np
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
-from delegate.settings import RenderSettings
-from delegate.usd.scene_delegate import UsdSceneDelegate
 from delegate.usd.schema import jade_defaults
 
 from .usd_helpers import bind, jade_shader, mesh_of, preview_material, quad, snapshot
