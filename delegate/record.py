@@ -116,7 +116,7 @@ class Recorder:
         if unknown:
             raise SettingsError(f"--aovs: unknown AOV {unknown[0]!r} "
                                 f"(known: {', '.join(AOV_CHANNELS)})")
-        check_output(options.output_pattern, options.aovs)    # before any frame renders
+        check_output(options.output_pattern, options.aovs, folder=False)   # before any frame
         self.options = options
         stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
         settings = resolve_settings(options, stage)

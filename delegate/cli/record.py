@@ -98,7 +98,9 @@ def options_from_args(a: argparse.Namespace) -> RecordOptions:
 
 
 def run_record(a: argparse.Namespace) -> int:
+    from ..io.images import check_output
     options = options_from_args(a)
+    check_output(options.output_pattern, options.aovs)   # the folder too, before any frame
     frames_stats = []
     t0 = time.perf_counter()
     with Recorder(options, profile=bool(a.stats)) as recorder:

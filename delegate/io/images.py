@@ -56,12 +56,13 @@ def image_format(path: str | os.PathLike) -> ImageFormat:
     raise OutputError(f"{path}: {what}; the format is chosen by extension ({known})")
 
 
-def check_output(pattern: str | os.PathLike, aovs=("color",)):
-    """Fail before rendering: a known extension, an existing folder, AOVs the format holds."""
+def check_output(pattern: str | os.PathLike, aovs=("color",), folder: bool = True):
+    """Fail before rendering: a known extension, AOVs the format holds and (``folder``)
+    an existing output folder — the CLI's rule; the service creates folders per frame."""
     fmt = image_format(pattern)
-    folder = Path(pattern).parent
-    if not folder.is_dir():
-        raise OutputError(f"{pattern}: output folder {folder} does not exist")
+    parent = Path(pattern).parent
+    if folder and not parent.is_dir():
+        raise OutputError(f"{pattern}: output folder {parent} does not exist")
     extra = [a for a in aovs if a != "color"]
     if fmt.eight_bit and extra:
         raise OutputError(f"{pattern}: {fmt.name} holds the color AOV only "
@@ -85,7 +86,7 @@ def write_image(path: str | os.PathLike, frame: Frame, exr_type: str = "half",
     if not fmt.eight_bit:
         from .exr import write_exr
         return write_exr(path, frame, exr_type, exr_compression)
-    check_output(path, tuple(frame.aovs))
+    check_output(path, tuple(frame.aovs), folder=False)
     pixels = np.ascontiguousarray(display_pixels(frame.aovs["color"], fmt.alpha))
     return atomic_write(path, lambda tmp: _write_oiio(tmp, pixels, fmt), fmt.name)
 

@@ -24,7 +24,7 @@ from .diagnostics import Diagnostics
 from .mtlx_document import find_mtlx_material, surface_node
 from .mtlx_graph import UsdNode
 from .mtlx_surface import SUPPORTED_SURFACES, read_mtlx_surface
-from .schema import JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, jade_defaults
+from .schema import JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
 from .texture_network import read_texture, source_of
 
 PREVIEW_SURFACE_ID = "UsdPreviewSurface"
@@ -33,14 +33,6 @@ PRIMVAR_READER_PREFIX = "UsdPrimvarReader"
 MM_PER_METER = 1000.0
 MATERIALX_NODE_PREFIX = "ND_"          # MaterialX node definitions (ND_standard_surface_...)
 MTLX_RENDER_CONTEXT = "mtlx"
-# UsdPreviewSurface input → (PreviewSurfaceData field, kind)
-PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),
-                  "emissiveColor": ("emissive_color", "color"),
-                  "specularColor": ("specular_color", "color"),
-                  "useSpecularWorkflow": ("use_specular_workflow", "bool"),
-                  "metallic": ("metallic", "float"), "roughness": ("roughness", "float"),
-                  "opacity": ("opacity", "float"), "ior": ("ior", "float"),
-                  "opacityThreshold": ("opacity_threshold", "float")}
 # inputs a UsdUVTexture may drive in the forward pass (normal: tangent-space normal map)
 TEXTURED_INPUTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "opacity", "normal")
 

@@ -32,6 +32,7 @@ import numpy as np
 from ..shading.subsurface import medium_from_albedo
 from ..snapshot import PreviewSurfaceData, TranslucentData
 from .mtlx_graph import Const, Primvar, Texture, UnsupportedNode, evaluate
+from .schema import PREVIEW_INPUTS
 
 STANDARD_SURFACE = "ND_standard_surface_surfaceshader"
 OPEN_PBR_SURFACE = "ND_open_pbr_surface_surfaceshader"
@@ -50,14 +51,8 @@ OPEN_PBR_NAMES = {
     "coat_color": "coat_color", "emission": "emission_luminance",
     "emission_color": "emission_color", "opacity": "geometry_opacity",
     "normal": "geometry_normal"}
-# ND_UsdPreviewSurface input → (PreviewSurfaceData field, kind)
-PREVIEW_FIELDS = {"diffuseColor": ("diffuse_color", "color"),
-                  "emissiveColor": ("emissive_color", "color"),
-                  "specularColor": ("specular_color", "color"),
-                  "useSpecularWorkflow": ("use_specular_workflow", "bool"),
-                  "metallic": ("metallic", "float"), "roughness": ("roughness", "float"),
-                  "opacity": ("opacity", "float"), "ior": ("ior", "float"),
-                  "opacityThreshold": ("opacity_threshold", "float"), "normal": (None, "normal")}
+# ND_UsdPreviewSurface input → (PreviewSurfaceData field, kind); a normal map has no field
+PREVIEW_FIELDS = {**PREVIEW_INPUTS, "normal": (None, "normal")}
 SUPPORTED_SURFACES = (STANDARD_SURFACE, OPEN_PBR_SURFACE, PREVIEW_SURFACE)
 
 

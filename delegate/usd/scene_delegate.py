@@ -39,6 +39,8 @@ from .transforms import check_instances, check_world
 SUBDIVIDED_SCHEMES = ("catmullClark", "loop")   # refined at complexity medium and up
 # bits after which a mesh's topology plan (mesh.TopologyCache) is not reused
 TOPOLOGY_BITS = REREAD & ~(Dirty.POINTS | Dirty.NORMALS)
+# bits after which a prototype mesh's per-instance looks are read again (instance_looks.py)
+LOOK_BITS = Dirty.MATERIAL_BINDING | Dirty.VISIBILITY | Dirty.PRIMVARS | Dirty.ADDED
 
 
 class UsdSceneDelegate:
@@ -110,7 +112,7 @@ class UsdSceneDelegate:
             elif not prim:
                 entry.data = None
             elif entry.kind == MESH and entry.data is not None and not bits & REREAD:
-                new = self._replace_placement(prim, entry.data, time, xcache, diag)
+                new = self._replace_placement(prim, entry.data, time, xcache, diag, bits)
                 bits = bits if new is not entry.data else Dirty.CLEAN
                 if new is not None and not same_looks(entry.data, {
                         "instance_colors": new.instance_colors,
@@ -187,22 +189,32 @@ class UsdSceneDelegate:
             return np.eye(4), np.array(mats).reshape(-1, 4, 4)
         return self._skel.world_from_object(prim, time, xcache), None   # skinned: skeleton
 
-    def _placement(self, prim, time) -> dict:
+    def _placement(self, prim, time, looks=None) -> dict:
+        """Visibility, purpose, bindings and (prototype meshes) per-instance looks;
+        ``looks`` given: those, kept from the previous read."""
         subsets = read_material_subsets(prim, time) if prim.GetTypeName() == "Mesh" else ()
-        looks = instance_looks(prim, time) if prim.IsInPrototype() else \
-            {"instance_materials": None, "instance_colors": None}
+        if looks is None:
+            looks = instance_looks(prim, time) if prim.IsInPrototype() else \
+                {"instance_materials": None, "instance_colors": None}
         return {"visible": self._visible(prim, time),
                 "purpose": str(UsdGeom.Imageable(prim).ComputePurpose()),
                 "material_path": bound_material_path(prim), "material_subsets": subsets, **looks}
 
-    def _replace_placement(self, prim, old: MeshData, time, xcache, diag) -> MeshData | None:
-        """Same arrays, new transform/visibility/binding; ``old`` itself when unchanged."""
+    def _replace_placement(self, prim, old: MeshData, time, xcache, diag,
+                           bits=Dirty.ALL) -> MeshData | None:
+        """Same arrays, new transform/visibility/binding; ``old`` itself when unchanged.
+        Per-instance looks are re-read only when bindings, primvars or visibility may have
+        changed (moving instances keep theirs: ~0.2 s per 1,000 instances)."""
         if not self._purpose_ok(prim, MESH):
             return None
         world, instances = self._mesh_transforms(prim, time, xcache, diag)
         if instances is not None and len(instances) == 0:
             return None
-        fields = self._placement(prim, time)
+        keep = not bits & LOOK_BITS and old.instance_transforms is not None and \
+            instances is not None and len(instances) == len(old.instance_transforms)
+        fields = self._placement(prim, time, {"instance_materials": old.instance_materials,
+                                              "instance_colors": old.instance_colors}
+                                 if keep else None)
         same_instances = (instances is None and old.instance_transforms is None) or (
             instances is not None and old.instance_transforms is not None
             and np.array_equal(instances, old.instance_transforms))

@@ -19,6 +19,15 @@ JADE_TRANSLUCENT_ID = "JadeTranslucent"
 JADE_RENDER_CONTEXT = "jade"
 DEFINITION_FILE = Path(__file__).resolve().parent / "schema" / "jade_translucent.usda"
 INPUT_NAMES = ("sigmaS", "sigmaA", "ior", "diffuseColor")
+# UsdPreviewSurface input → (PreviewSurfaceData field, kind): the UsdPreviewSurface reader
+# (material.py) and the ND_UsdPreviewSurface one (mtlx_surface.py)
+PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),
+                  "emissiveColor": ("emissive_color", "color"),
+                  "specularColor": ("specular_color", "color"),
+                  "useSpecularWorkflow": ("use_specular_workflow", "bool"),
+                  "metallic": ("metallic", "float"), "roughness": ("roughness", "float"),
+                  "opacity": ("opacity", "float"), "ior": ("ior", "float"),
+                  "opacityThreshold": ("opacity_threshold", "float")}
 
 
 def register_jade_translucent() -> bool:

@@ -103,3 +103,30 @@ def test_real_teapot_layout_reads_per_instance_looks(stage):
     parts = [m for m in snap.meshes if m.instance_transforms is not None]
     assert sum(len(p.instance_transforms) for p in parts) == len(expected) == 1000
     assert len({p.material_path for p in parts}) == 6
+
+
+def test_editing_an_instance_binding_or_colour_updates_its_look(stage):
+    from delegate.settings import RenderSettings
+    from delegate.usd.scene_delegate import UsdSceneDelegate
+    layout(stage)
+    delegate = UsdSceneDelegate(stage, RenderSettings(strict=True))
+    try:
+        counts = {m.material_path: len(m.instance_transforms) for m in delegate.sync(0)[0].meshes}
+        inst = stage.GetPrimAtPath("/Layout/i_0")                    # white → blue
+        UsdShade.MaterialBindingAPI(inst).Bind(UsdShade.Material.Get(stage, "/Looks/blue"))
+        snap, dirty = delegate.sync(0)
+        after = {m.material_path: len(m.instance_transforms) for m in snap.meshes}
+        assert after["/Looks/white"] == counts["/Looks/white"] - 1
+        assert after["/Looks/blue"] == counts["/Looks/blue"] + 1
+        assert any(p.endswith("[/Looks/blue]") or p.endswith("[/Looks/white]") for p in dirty)
+        UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Layout/i_5")).GetPrimvar("displayColor").Set(
+            Vt.Vec3fArray([Gf.Vec3f(0.0, 0.0, 1.0)]))
+        primvar = next(m for m in delegate.sync(0)[0].meshes
+                       if m.material_path == "/Looks/byPrimvar")
+        x = primvar.instance_transforms[:, 0, 3]
+        assert tuple(primvar.instance_colors[np.argmin(np.abs(x - (5 - COLUMNS / 2 + 0.5)) +
+                                                      np.abs(primvar.instance_transforms[:, 2, 3]
+                                                             - (0 - ROWS / 2 + 0.5)))]) == \
+            (0.0, 0.0, 1.0)
+    finally:
+        delegate.close()

@@ -41,8 +41,12 @@ def set_primvar(prim, name, type_name, values, interpolation, indices=None):
 
 
 def preview_material(stage, path, **inputs) -> UsdShade.Material:
-    material = UsdShade.Material.Define(stage, path)
-    shader = UsdShade.Shader.Define(stage, f"{path}/Preview")
+    return _with_preview(stage, UsdShade.Material.Define(stage, path), inputs)
+
+
+def _with_preview(stage, material, inputs) -> UsdShade.Material:
+    """``material`` with a UsdPreviewSurface ``Preview`` on its universal output."""
+    shader = UsdShade.Shader.Define(stage, f"{material.GetPath()}/Preview")
     shader.CreateIdAttr("UsdPreviewSurface")
     for name, (type_name, value) in inputs.items():
         shader.CreateInput(name, type_name).Set(value)
@@ -111,11 +115,4 @@ def mtlx_material(stage, path, node_id="ND_standard_surface_surfaceshader", univ
     material = UsdShade.Material.Define(stage, path)
     material.CreateSurfaceOutput("mtlx").ConnectToSource(
         mtlx_node(stage, f"{path}/surface", node_id, **inputs))
-    if universal is not None:
-        shader = UsdShade.Shader.Define(stage, f"{path}/Preview")
-        shader.CreateIdAttr("UsdPreviewSurface")
-        for name, (type_name, value) in universal.items():
-            shader.CreateInput(name, type_name).Set(value)
-        material.CreateSurfaceOutput().ConnectToSource(
-            shader.CreateOutput("surface", Sdf.ValueTypeNames.Token))
-    return material
+    return material if universal is None else _with_preview(stage, material, universal)
