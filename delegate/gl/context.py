@@ -33,6 +33,20 @@ def create_context() -> moderngl.Context:
     return ctx
 
 
+def make_current(ctx: moderngl.Context) -> moderngl.Context:
+    """Make ``ctx`` the thread's current context; call it before every batch of GL calls.
+
+    moderngl never switches contexts by itself: every call goes to whichever context was
+    made current last (a new standalone context is made current when it is created). With
+    two contexts in one process, the first one's object names then address the second
+    one's objects (a different buffer of another size: ``malloc(): invalid size``, or a
+    wrong image). glcontext's ``__exit__`` does not restore the previous context (it
+    leaves none current), so this enters and never exits.
+    """
+    ctx.__enter__()
+    return ctx
+
+
 def describe(ctx: moderngl.Context) -> str:
     return f"{ctx.info.get('GL_RENDERER')} (GL {ctx.version_code})"
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import __version__
-from ..gl.context import create_context, park_framebuffer
+from ..gl.context import create_context, make_current, park_framebuffer
 from ..passes.accumulate import AccumulatePass
 from ..passes.forward import ForwardPass, resolve
 from ..passes.sh_project import ShProjectPass
@@ -65,7 +65,7 @@ class Renderer:
         GPU sync after each pass)."""
         self.settings = (settings or RenderSettings()).validate()
         self._own_ctx = ctx is None
-        self.ctx = ctx or create_context()
+        self.ctx = make_current(ctx or create_context())
         self.param = RenderParam(self.ctx, self.settings, profile)
         self.index = RenderIndex()
         self.shadow = ShadowPass(self.param)
@@ -79,6 +79,7 @@ class Renderer:
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
                aovs=DEFAULT_AOVS) -> Frame:
         t0 = time.perf_counter()
+        make_current(self.ctx)  # another Renderer's context may be current (see make_current)
         self.param.new_frame()
         unknown = [a for a in aovs if a not in AOV_CHANNELS]
         if unknown:
@@ -161,6 +162,7 @@ class Renderer:
         }
 
     def close(self):
+        make_current(self.ctx)
         park_framebuffer(self.ctx)
         for _, buf in self._sh_cache.values():
             buf.release()
