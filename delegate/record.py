@@ -7,7 +7,9 @@ Create it inside the process that renders (never before a fork).
 
 from __future__ import annotations
 
+import itertools
 import logging
+import math
 import os
 import re
 import time
@@ -20,6 +22,7 @@ from .settings import RenderSettings, env_overrides
 log = logging.getLogger(__name__)
 
 _PLACEHOLDER = re.compile(r"(#+)(?:\.(#+))?")
+MAX_FRAMES = 100_000  # per call of parse_frames: one job, one `hdjade record`
 
 
 @dataclass(frozen=True)
@@ -29,7 +32,7 @@ class RecordOptions:
     camera: str | None = None
     frames: str | None = None
     default_time: bool = False
-    width: int = 960
+    width: int | None = None         # None: not given (the settings' default, 960)
     height: int | None = None
     purposes: tuple[str, ...] = ("default", "proxy")
     complexity: str = "low"
@@ -39,26 +42,63 @@ class RecordOptions:
     disable_camera_light: bool = False
     aovs: tuple[str, ...] = ("color",)
     settings: tuple[tuple[str, str], ...] = ()
+    # The environment layer (HDJADE_SET pairs); None: read this process's environment
+    # (hdjade record). The service stores the submitter's, so a worker's cannot matter.
+    environment: tuple[tuple[str, str], ...] | None = None
 
 
-def parse_frames(spec: str | None, default_time: bool = False) -> list[float]:
+def parse_frames(spec: str | None, default_time: bool = False,
+                 limit: int = MAX_FRAMES) -> list[float]:
     """usdrecord frame specs: ``1:10``, ``1:10x2``, ``10:1``, comma lists. Without a spec:
-    the earliest time code, or USD's default time (NaN) with ``default_time``."""
+    the earliest time code, or USD's default time (NaN) with ``default_time``.
+
+    Each part is a lazy ``UsdUtils.TimeCodeRange`` whose length is computed before any
+    list exists, so ``inf`` or ``1:100000000`` fail at once (bounds must be finite, at
+    most ``limit`` frames in all) instead of filling memory."""
     if spec is None:
         from pxr import Usd
         code = Usd.TimeCode.Default() if default_time else Usd.TimeCode.EarliestTime()
         return [code.GetValue()]
     from pxr import Tf, UsdUtils
-    times: list[float] = []
+    ranges, total = [], 0
     for part in spec.split(","):
         part = part.strip()
         try:
-            times += [t.GetValue() for t in UsdUtils.TimeCodeRange.CreateFromFrameSpec(part)]
-        except Tf.ErrorException as e:
-            raise SettingsError(f"--frames {spec!r}: invalid frame spec {part!r}") from e
+            r = UsdUtils.TimeCodeRange.CreateFromFrameSpec(part)
+        except (Tf.ErrorException, UnicodeError) as e:
+            raise SettingsError(f"--frames {_short(spec)}: invalid frame spec "
+                                f"{_short(part)}") from e
+        total += _range_length(r, spec, part, limit)
+        if total > limit:
+            raise SettingsError(f"--frames {_short(spec)}: more than {limit} frames")
+        ranges.append(r)
+    times: list[float] = []
+    for r in ranges:  # the predicted length may be off by one: cap the real iteration too
+        times += [t.GetValue() for t in itertools.islice(r, limit + 1 - len(times))]
+        if len(times) > limit:
+            raise SettingsError(f"--frames {_short(spec)}: more than {limit} frames")
     if not times:
-        raise SettingsError(f"--frames {spec!r}: no frames")
+        raise SettingsError(f"--frames {_short(spec)}: no frames")
     return times
+
+
+def _range_length(r, spec: str, part: str, limit: int) -> int:
+    """Frames in one TimeCodeRange, in O(1); more than ``limit`` answers ``limit + 1``."""
+    start, end = r.startTimeCode.GetValue(), r.endTimeCode.GetValue()
+    if not (math.isfinite(start) and math.isfinite(end)):
+        raise SettingsError(f"--frames {_short(spec)}: {_short(part)} has a bound that is "
+                            "not a finite number")
+    if not r.IsValid():
+        return 0  # an empty part: no frames
+    steps = (end - start) / r.stride
+    if not math.isfinite(steps) or steps >= limit:
+        return limit + 1
+    return int(math.floor(steps + 1e-9)) + 1
+
+
+def _short(text: str, keep: int = 60) -> str:
+    """A user's text quoted for a one-line message, cut to ``keep`` characters."""
+    return repr(text if len(text) <= keep else text[:keep] + "…")
 
 
 def output_path(pattern: str, time_code: float, has_frames: bool) -> str:
@@ -89,15 +129,37 @@ def build_parser_options(argv: list[str]) -> RecordOptions:
 
 
 def resolve_settings(options: RecordOptions, stage=None) -> RenderSettings:
-    """defaults → render settings prim → HDJADE_SET environment → --set flags."""
-    settings = RenderSettings(width=options.width, height=options.height,
-                              purposes=tuple(options.purposes), complexity=options.complexity,
-                              camera_light=not options.disable_camera_light)
+    """Once per job, lowest first: defaults → environment (``HDJADE_SET``, or the pairs
+    stored in ``options.environment``) → the file (render settings prim) → flags (``-w``,
+    ``--imageHeight``, ``--purposes``, ``--complexity``, ``--disableCameraLight``, then
+    ``--set``). Flags left at their defaults are not flags: they do not hide the layers
+    below them."""
+    environment = dict(options.environment) if options.environment is not None \
+        else env_overrides()
+    changes = RenderSettings.coerce(environment)
     if stage is not None and options.render_settings_prim:
         from .usd.render_settings import read_render_settings
-        settings = settings.with_overrides(read_render_settings(stage, options.render_settings_prim))
-    settings = settings.with_overrides(env_overrides())
-    return settings.with_overrides(dict(options.settings)).validate()
+        changes.update(RenderSettings.coerce(read_render_settings(stage,
+                                                                  options.render_settings_prim)))
+    changes.update(_record_flags(options))
+    changes.update(RenderSettings.coerce(dict(options.settings)))
+    return RenderSettings().replace(**changes)
+
+
+def _record_flags(options: RecordOptions) -> dict:
+    """The record options that were given (RecordOptions' defaults are usdrecord's)."""
+    defaults = RecordOptions(options.usd_path, options.output_pattern)
+    flags = {name: getattr(options, name) for name in ("width", "height")
+             if getattr(options, name) is not None}
+    if options.width is not None and options.height is None:
+        flags["height"] = None  # -w alone: the height follows the camera's aspect
+    if tuple(options.purposes) != defaults.purposes:
+        flags["purposes"] = tuple(options.purposes)
+    if options.complexity != defaults.complexity:
+        flags["complexity"] = options.complexity
+    if options.disable_camera_light:
+        flags["camera_light"] = False
+    return flags
 
 
 class Recorder:
@@ -162,5 +224,5 @@ def _settings_camera(options: RecordOptions, stage) -> str | None:
     return render_settings_camera(stage, options.render_settings_prim)
 
 
-__all__ = ["RecordOptions", "Recorder", "parse_frames", "output_path", "frame_is_done",
+__all__ = ["RecordOptions", "Recorder", "parse_frames", "MAX_FRAMES", "output_path", "frame_is_done",
            "build_parser_options", "resolve_settings", "HdJadeError", "CameraError"]

@@ -1,7 +1,9 @@
 """Render settings: one frozen dataclass with documented defaults and ``validate()``.
 
-Order of precedence (resolved in the CLI's ``main()``, never at import time):
-defaults → ``--renderSettingsPrimPath`` prim → ``HDJADE_SET`` environment → ``--set key=value``.
+Order of precedence, lowest first (resolved once, in ``delegate.record.resolve_settings``,
+never at import time): defaults → ``HDJADE_SET`` environment → the file
+(``--renderSettingsPrimPath`` prim) → command-line flags (``-w``, ``--imageHeight``, …,
+then ``--set key=value``).
 Keys on the command line are camelCase (``cubeFaceSize``), as in USD render settings.
 """
 
@@ -100,16 +102,22 @@ class RenderSettings:
 
     def with_overrides(self, pairs: dict[str, str]) -> "RenderSettings":
         """Apply ``{camelCaseKey: text}`` overrides (from ``--set``) with type coercion."""
-        by_key = {camel_case(f.name): f for f in fields(self)}
-        by_key.update({f.name: f for f in fields(self)})
+        return self.replace(**self.coerce(pairs))
+
+    @classmethod
+    def coerce(cls, pairs: dict[str, str]) -> dict:
+        """``{camelCaseKey: text}`` → ``{field_name: typed value}`` (not yet validated);
+        an unknown key or a value of the wrong type raises SettingsError naming it."""
+        by_key = {camel_case(f.name): f for f in fields(cls)}
+        by_key.update({f.name: f for f in fields(cls)})
         changes = {}
         for key, text in pairs.items():
             f = by_key.get(key)
             if f is None:
-                known = ", ".join(sorted(camel_case(f.name) for f in fields(self)))
+                known = ", ".join(sorted(camel_case(f.name) for f in fields(cls)))
                 raise SettingsError(f"unknown render setting {key!r} (known: {known})")
             changes[f.name] = _coerce(f, text)
-        return self.replace(**changes)
+        return changes
 
     def as_dict(self) -> dict:
         return {camel_case(k): v for k, v in dataclasses.asdict(self).items()}

@@ -26,7 +26,7 @@ def add_camera_args(p: argparse.ArgumentParser):
     g = p.add_argument_group("camera and image")
     g.add_argument("--camera", "-cam", help="camera prim path or name (default: main_cam, "
                    "else a 50 mm camera framing the stage)")
-    g.add_argument("--imageWidth", "-w", type=int, default=960, help="image width (960)")
+    g.add_argument("--imageWidth", "-w", type=int, help="image width (960)")
     g.add_argument("--imageHeight", type=int, help="image height (default: camera aspect)")
     g.add_argument("--renderSettingsPrimPath", "-rs", help="UsdRender.Settings prim "
                    "(resolution, camera, products)")
