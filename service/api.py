@@ -4,6 +4,13 @@ Who builds it: ``server.py`` for ``hdjade serve`` and tests (``create_app``). It
 through ``views.py`` and changes state only through ``jobs.Jobs``. When a token is
 configured every ``/api`` route needs ``Authorization: Bearer <token>`` (or ``?token=`` for
 ``<img>`` and ``EventSource``, which cannot set headers); ``/healthz`` stays open.
+
+No request can take it down or answer a bare 500: bodies, hosts and connections are
+bounded in ``http.py``; every field is validated (``schemas.py``, ``validation.py``) and
+answers 422 naming it; ids, indexes and event ids are checked before they reach the
+database; what was stored is made encodable before it is sent (``views.py``); a submission
+that fails in the database says whether the job exists (507 / 503), and one sent again
+with the same ``Idempotency-Key`` returns the job it created.
 """
 
 from __future__ import annotations
@@ -12,28 +19,35 @@ import asyncio
 import hmac
 import json
 import logging
+import shutil
 from pathlib import Path
+from typing import Literal
 
-from fastapi import APIRouter, Depends, FastAPI, Query, Request
+from fastapi import APIRouter, Depends, FastAPI, Header, Path as PathParam, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import text
 
 from . import views
 from .config import ServiceConfig
-from .db import Database
-from .errors import JobNotFound, ServiceError, Unauthorized
-from .jobs import Jobs
+from .db import JOB_STATES, Database
+from .errors import JobNotFound, RequestRejected, ServiceError, Unauthorized
+from .http import Guard
+from .jobs import MAX_FRAMES, Jobs
 from .queue import ChunkQueue
 from .schemas import (EventInfo, FrameInfo, Health, JobCreated, JobDetail, JobSubmit,
                       JobSummary, PriorityChange, StateChange, WorkerInfo)
 from .thumbnails import thumbnail
+from .validation import printable
 
 log = logging.getLogger(__name__)
 MONITOR_DIR = Path(__file__).with_name("monitor")
 SSE_POLL_S = 0.5
 SSE_KEEPALIVE_S = 15.0
+MAX_EVENT_ID = 2**31 - 1  # events.id is a 32-bit integer on PostgreSQL
+IDEMPOTENCY_KEY = r"^[A-Za-z0-9_.:-]{8,64}$"
 
 
 def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAPI:
@@ -42,21 +56,36 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
                   description="Batch rendering of USD shots with hdJade: jobs, chunks, "
                               "frames, workers, logs and live events.")
     app.state.config, app.state.db, app.state.jobs = config, db, jobs
+    app.add_middleware(Guard, config=config)
 
     @app.exception_handler(ServiceError)
     async def _service_error(_request: Request, exc: ServiceError):
         return JSONResponse({"detail": str(exc)}, status_code=exc.status)
 
-    @app.get("/healthz", response_model=Health, tags=["service"])
+    @app.exception_handler(RequestValidationError)
+    async def _invalid_request(_request: Request, exc: RequestValidationError):
+        return JSONResponse({"detail": _one_line(exc.errors())}, status_code=422)
+
+    @app.exception_handler(Exception)
+    async def _bug(_request: Request, exc: Exception):
+        log.error("unexpected error answering a request", exc_info=exc)
+        return JSONResponse({"detail": f"internal error ({type(exc).__name__}); see the "
+                                       "service log"}, status_code=500)
+
+    @app.get("/healthz", response_model=Health, tags=["service"],
+             responses={503: {"description": "degraded: database, queue or disk space"}})
     def healthz():
         try:
             with db.read() as s:
                 s.execute(text("SELECT 1"))
             alive = sum(w["state"] != "offline" for w in views.list_workers(db, _stale(config)))
-            return Health(ok=True, workers=alive, queue=queue.size())
+            size = queue.size()
         except Exception as e:  # not ready: the database or the queue is unreachable
             log.warning("health check failed: %s", e)
-            return JSONResponse({"ok": False, "detail": str(e)}, status_code=503)
+            return JSONResponse({"ok": False, "status": "down", "detail": str(e)},
+                                status_code=503)
+        health = _disk_health(config, alive, size)
+        return JSONResponse(health.model_dump(), status_code=200 if health.ok else 503)
 
     app.include_router(_api_router(config, db, jobs), prefix="/api",
                        dependencies=[Depends(_auth(config))])
@@ -72,16 +101,27 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
 def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
     r = APIRouter(tags=["jobs"])
 
-    @r.post("/jobs", response_model=JobCreated, status_code=201)
-    def submit(body: JobSubmit):
-        request = jobs.validate(body.record_options(), name=body.name, chunk=body.chunk,
-                                priority=body.priority)
-        job_id = jobs.submit(request)
+    @r.post("/jobs", response_model=JobCreated, status_code=201,
+            responses={200: {"description": "resubmitted: the job this Idempotency-Key made"},
+                       409: {"description": "an output file is taken"},
+                       503: {"description": "database failed mid-commit: the job may exist"},
+                       507: {"description": "database disk full: no job was created"}})
+    def submit(body: JobSubmit, response: Response, idempotency_key: str | None = Header(
+            None, pattern=IDEMPOTENCY_KEY, description="a retry with the same key returns "
+            "the job the first request created instead of a second one")):
+        job_id = jobs.find_submitted(idempotency_key)
+        if job_id is None:
+            request = jobs.validate(body.record_options(), name=body.name, chunk=body.chunk,
+                                    priority=body.priority, submit_key=idempotency_key)
+            job_id = jobs.submit(request)
+        else:
+            response.status_code = 200
         job = views.get_job(db, job_id, with_frames=False)
         return JobCreated(id=job_id, state=job["state"], frames_total=job["frames_total"])
 
     @r.get("/jobs", response_model=list[JobSummary])
-    def list_jobs(state: str | None = None, limit: int = Query(200, ge=1, le=5000)):
+    def list_jobs(state: Literal[JOB_STATES] | None = None,
+                  limit: int = Query(200, ge=1, le=5000)):
         return views.list_jobs(db, state, limit)
 
     @r.get("/jobs/{job_id}", response_model=JobDetail)
@@ -93,7 +133,7 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
         return views.get_frames(db, job_id)
 
     @r.get("/jobs/{job_id}/frames/{index}/thumbnail", response_class=FileResponse)
-    def get_thumbnail(job_id: str, index: int):
+    def get_thumbnail(job_id: str, index: int = PathParam(ge=0, lt=MAX_FRAMES)):
         frame = views.get_frame(db, job_id, index)
         if frame is None or frame["state"] != "done":
             raise JobNotFound(f"{job_id} frame {index} (not rendered)")
@@ -126,16 +166,60 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
 
     @r.get("/events", tags=["service"],
            response_description="text/event-stream of event rows (id, kind, data=JSON)")
-    async def event_stream(request: Request, job: str | None = None, after: int | None = None):
+    async def event_stream(request: Request, job: str | None = Query(None, max_length=64),
+                           after: int | None = Query(None, ge=0, le=MAX_EVENT_ID)):
         """Events after id ``after`` (default: only new ones; 0 = the whole history)."""
-        last = request.headers.get("last-event-id")
-        last = int(last) if last else after
+        if job is not None:
+            views.check_job_id(job)
+        last = _last_event_id(request.headers.get("last-event-id"))
+        last = after if last is None else last
         if last is None:
             last = await run_in_threadpool(views.last_event_id, db)
         return StreamingResponse(_sse(request, db, job, last), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-cache"})
 
     return r
+
+
+def _one_line(errors) -> str:
+    """Pydantic's errors → ``field: message; field: message`` (never the input itself,
+    which may be megabytes or not encodable)."""
+    parts = []
+    for e in errors[:5]:
+        loc = ".".join(str(x) for x in e.get("loc", ())[1:]) or "body"
+        msg = str(e.get("msg", "invalid")).removeprefix("Value error, ")
+        parts.append(f"{loc}: {msg}")
+    more = f" (and {len(errors) - 5} more)" if len(errors) > 5 else ""
+    return printable("; ".join(parts) + more)
+
+
+def _last_event_id(value: str | None) -> int | None:
+    if value is None or value == "":
+        return None
+    if not (value.isascii() and value.isdigit() and int(value) <= MAX_EVENT_ID):
+        raise RequestRejected(f"Last-Event-ID {value[:20]!r} is not an event id", 400)
+    return int(value)
+
+
+def _free_bytes(path) -> int:
+    """Free space of the disk holding ``path`` (its nearest existing folder)."""
+    path = Path(path)
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return shutil.disk_usage(path).free
+
+
+def _disk_health(config: ServiceConfig, workers: int, queue_size: int) -> Health:
+    data = _free_bytes(config.data_path)
+    outputs = min(_free_bytes(r) for r in config.roots("output"))
+    low = [f"{what} has {free / 2**20:.0f} MiB free" for what, free in
+           (("the data folder's disk", data), ("an output root's disk", outputs))
+           if free < config.min_free_bytes]
+    return Health(ok=not low, status="degraded" if low else "ok", workers=workers,
+                  queue=queue_size, data_free_bytes=data, output_free_bytes=outputs,
+                  min_free_bytes=config.min_free_bytes,
+                  detail="; ".join(low) + f" (below {config.min_free_bytes / 2**20:.0f} MiB)"
+                  if low else None)
 
 
 def _control(jobs: Jobs, verb: str):

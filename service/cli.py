@@ -26,10 +26,17 @@ def serve(args) -> int:
 
     _logging(getattr(args, "verbose", False))
     try:
+        limits = {k: getattr(args, k) for k in ("max_body_bytes", "http_header_timeout_s",
+                                                "http_max_connections")}
+        if args.http_max_connections is not None:
+            limits["http_limit_concurrency"] = max(1, args.http_max_connections // 2)
+        if args.min_free_mb is not None:
+            limits["min_free_bytes"] = int(args.min_free_mb * 2**20)
         config = _config(args, host=args.host, port=args.port, workers=args.workers,
                          token=args.token, default_chunk=args.default_chunk,
                          input_roots=tuple(args.root + args.input_root) or None,
-                         output_roots=tuple(args.root + args.output_root) or None)
+                         output_roots=tuple(args.root + args.output_root) or None,
+                         allowed_hosts=tuple(args.allow_host) or None, **limits)
         return run_server(config)
     except ServiceError as e:
         return _fail(e)
@@ -81,6 +88,7 @@ def record_options(args) -> dict:
     commands accept exactly the same options; paths are made absolute here (client side)."""
     from delegate import record
     from delegate.cli.service_commands import RECORD_SWITCHES, RECORD_VALUE_FLAGS
+    from delegate.settings import env_overrides
 
     from .recording import options_to_dict
 
@@ -96,7 +104,10 @@ def record_options(args) -> dict:
     argv += [f"--{flag}" for flag in RECORD_SWITCHES if getattr(args, flag)]
     for item in args.set:
         argv += ["--set", item]
-    return options_to_dict(record.build_parser_options(argv))
+    data = options_to_dict(record.build_parser_options(argv))
+    # The submitter's HDJADE_SET, stored with the job: the workers' never applies.
+    data["environment"] = sorted(env_overrides().items())
+    return data
 
 
 def jobs(args) -> int:

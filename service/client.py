@@ -22,9 +22,12 @@ import time
 import urllib.error
 import urllib.parse
 import urllib.request
+import uuid
 
 DEFAULT_URL = "http://127.0.0.1:8642"
 FINAL_STATES = ("done", "failed", "canceled")
+SUBMIT_TRIES = 3        # a submission lost in transit is sent again with the same key
+SUBMIT_BACKOFF_S = 0.5
 
 
 class ServiceClientError(Exception):
@@ -55,7 +58,7 @@ class Client:
         if name is not None:
             body["name"] = name
         body.update(options)
-        return self.request("POST", "/api/jobs", body)["id"]
+        return self._submit(body)
 
     def submit_options(self, options: dict, *, chunk: int | None = None, priority: int = 0,
                        name: str | None = None) -> str:
@@ -65,7 +68,20 @@ class Client:
             body["chunk"] = chunk
         if name is not None:
             body["name"] = name
-        return self.request("POST", "/api/jobs", body)["id"]
+        return self._submit(body)
+
+    def _submit(self, body: dict) -> str:
+        """POST with an Idempotency-Key: when the answer is lost (connection error) or the
+        server could not tell whether the job was stored (503), the retry returns the job
+        the first attempt created instead of making a second one."""
+        headers = {"Idempotency-Key": uuid.uuid4().hex}
+        for attempt in range(SUBMIT_TRIES):
+            try:
+                return self.request("POST", "/api/jobs", body, headers)["id"]
+            except ServiceClientError as e:
+                if e.status not in (None, 503) or attempt == SUBMIT_TRIES - 1:
+                    raise
+            time.sleep(SUBMIT_BACKOFF_S * (attempt + 1))
 
     def job(self, job_id: str, frames: bool = True) -> dict:
         q = "" if frames else "?frames=false"
@@ -121,9 +137,11 @@ class Client:
             return False
 
     # --- transport -------------------------------------------------------------
-    def request(self, method: str, path: str, body: dict | None = None):
+    def request(self, method: str, path: str, body: dict | None = None,
+                headers: dict | None = None):
         data = None if body is None else json.dumps(body).encode()
-        req = urllib.request.Request(self.url + path, data=data, method=method)
+        req = urllib.request.Request(self.url + path, data=data, method=method,
+                                     headers=headers or {})
         req.add_header("Accept", "application/json")
         if data is not None:
             req.add_header("Content-Type", "application/json")

@@ -37,6 +37,15 @@ class ServiceConfig:
     host: str = "127.0.0.1"
     port: int = DEFAULT_PORT
     token: str | None = None           # bearer token; required when host is not loopback
+    allowed_hosts: tuple[str, ...] = ()  # Host headers answered (DNS rebinding); empty:
+                                       # loopback names on a loopback bind, any host (with
+                                       # the token) on a public one
+    max_body_bytes: int = 1 << 20      # request bodies above this answer 413
+    http_header_timeout_s: float = 10.0  # a connection must send a request's headers in this
+    http_keep_alive_s: float = 5.0     # idle keep-alive connections are closed after this
+    http_max_connections: int = 512    # connections beyond this are closed at once
+    http_limit_concurrency: int = 256  # requests in flight beyond this answer 503
+    min_free_bytes: int = 512 << 20    # /healthz degrades below this free space (data, outputs)
     input_roots: tuple[str, ...] = ()  # USD files and layers must resolve inside these
     output_roots: tuple[str, ...] = () # output patterns must resolve inside these
     # --- workers and leases ----------------------------------------------------
@@ -97,7 +106,14 @@ class ServiceConfig:
         need(db_scheme in _DB_SCHEMES,
              f"db URL {self.resolved_db_url!r}: scheme not one of {', '.join(_DB_SCHEMES)}")
         need(self.is_loopback or bool(self.token),
-             f"binding to {self.host} needs a token (--token or HDJADE_TOKEN)")
+             f"binding to {self.host or 'every interface (empty host)'} needs a token "
+             f"(--token or HDJADE_TOKEN)")
+        need(self.max_body_bytes >= 1024, "max_body_bytes must be >= 1024")
+        need(self.http_header_timeout_s > 0 and self.http_keep_alive_s > 0,
+             "HTTP timeouts must be > 0")
+        need(1 <= self.http_limit_concurrency <= self.http_max_connections,
+             "need 1 <= http_limit_concurrency <= http_max_connections")
+        need(self.min_free_bytes >= 0, "min_free_bytes must be >= 0")
         return self
 
     @classmethod
@@ -115,9 +131,11 @@ class ServiceConfig:
 
 
 def is_loopback_host(host: str) -> bool:
-    if host in ("localhost", ""):
+    """True only for addresses that listen on loopback alone: ``""`` and ``0.0.0.0`` mean
+    every interface, and a host name other than ``localhost`` may resolve anywhere."""
+    if host == "localhost":
         return True
     try:
-        return ipaddress.ip_address(host).is_loopback
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
     except ValueError:
         return False

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from sqlalchemy import (Boolean, Float, ForeignKey, Integer, String, Text, create_engine,
-                        event, select)
+                        event, inspect, select, text)
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 
@@ -47,6 +47,11 @@ class Job(Base):
     created_at: Mapped[float] = mapped_column(Float)
     started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
     finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # The submitter's Idempotency-Key: a resubmission with it returns this job.
+    submit_key: Mapped[str | None] = mapped_column(String(64), nullable=True, unique=True)
+    # The roots the API confined the job to, {"input_roots": [...], "output_roots": [...]}:
+    # the render server enforces the same ones on every layer, asset and output.
+    policy_json: Mapped[str | None] = mapped_column(Text, nullable=True)
 
 
 class Chunk(Base):
@@ -83,6 +88,16 @@ class Frame(Base):
     worker_id: Mapped[str | None] = mapped_column(String(120), nullable=True)
     started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
     finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+
+
+class OutputClaim(Base):
+    """One output file of a live job (queued, running, paused): two live jobs cannot claim
+    the same file (the primary key makes the check race-free). Deleted when the job ends."""
+
+    __tablename__ = "output_claims"
+    path_hash: Mapped[str] = mapped_column(String(64), primary_key=True)  # sha256 of path
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+    path: Mapped[str] = mapped_column(Text)
 
 
 class Worker(Base):
@@ -136,6 +151,7 @@ class Database:
 
     def create_all(self) -> "Database":
         Base.metadata.create_all(self.engine)
+        _add_missing_columns(self.engine)
         return self
 
     @contextlib.contextmanager
@@ -165,6 +181,24 @@ class Database:
 
     def dispose(self) -> None:
         self.engine.dispose()
+
+
+def _add_missing_columns(engine) -> None:
+    """A state database made by an earlier version lacks the nullable columns added since
+    (``create_all`` only creates missing tables): add them, and their unique indexes."""
+    existing = {t: {c["name"] for c in inspect(engine).get_columns(t)}
+                for t in inspect(engine).get_table_names()}
+    with engine.begin() as conn:
+        for table in Base.metadata.sorted_tables:
+            for column in table.columns:
+                if table.name not in existing or column.name in existing[table.name]:
+                    continue
+                kind = column.type.compile(engine.dialect)
+                conn.execute(text(f'ALTER TABLE {table.name} ADD COLUMN "{column.name}" {kind}'))
+                if column.unique:
+                    conn.execute(text(f'CREATE UNIQUE INDEX IF NOT EXISTS '
+                                      f'ix_{table.name}_{column.name} ON {table.name} '
+                                      f'("{column.name}")'))
 
 
 def _configure_sqlite(engine) -> None:

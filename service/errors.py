@@ -9,6 +9,8 @@ lets an exception escape.
 from __future__ import annotations
 
 import enum
+import errno
+import os
 
 
 class ServiceError(Exception):
@@ -38,11 +40,39 @@ class PathNotAllowed(JobSpecError):
         self.path = path
 
 
+class OutputConflict(JobSpecError):
+    """An output file would replace a file that is not a frame of this job (another job's
+    frame, a scene, notes…), or another live job has claimed the same output file."""
+
+    status = 409
+
+
+class RequestRejected(ServiceError):
+    """A request the API refuses before reading it: bad Host header, body too large…"""
+
+    def __init__(self, message: str, status: int):
+        super().__init__(message)
+        self.status = status
+
+
+class StorageFull(ServiceError):
+    """The state database could not store a submission (disk full): nothing was created."""
+
+    status = 507
+
+
+class StateUnavailable(ServiceError):
+    """The state database failed mid-commit: the job may exist. Resubmitting with the same
+    ``Idempotency-Key`` returns it instead of creating a second one."""
+
+    status = 503
+
+
 class JobNotFound(ServiceError):
     status = 404
 
     def __init__(self, job_id: str):
-        super().__init__(f"no job {job_id!r}")
+        super().__init__(f"no job {job_id[:60]!r}")
         self.job_id = job_id
 
 
@@ -89,6 +119,40 @@ class RenderFailed(ServiceError):
         self.kind = kind
 
 
+class StorageError(ServiceError):
+    """Writing a frame failed for a reason of the storage (disk full, quota, permission,
+    read-only file system): the same outcome for every one of them — fail the job at once
+    with the reason (its finished frames stay; ``hdjade retry`` after fixing the storage)."""
+
+    def __init__(self, message: str, code: str):
+        super().__init__(message)
+        self.code = code
+
+
+# errno values that describe the storage, not the frame: StorageError, never a retry.
+STORAGE_ERRNOS = {errno.ENOSPC: "ENOSPC", errno.EDQUOT: "EDQUOT", errno.EROFS: "EROFS",
+                  errno.EACCES: "EACCES", errno.EPERM: "EPERM", errno.EFBIG: "EFBIG"}
+_STORAGE_TEXT = {code: os.strerror(n).lower() for n, code in STORAGE_ERRNOS.items()}
+
+
+def storage_code(exc: BaseException) -> str | None:
+    """The storage errno name of ``exc`` (an OSError, or a foreign error whose message
+    carries the strerror text, as OpenEXR's do), or None."""
+    if isinstance(exc, OSError) and exc.errno in STORAGE_ERRNOS:
+        return STORAGE_ERRNOS[exc.errno]
+    text = str(exc).lower()
+    return next((code for code, words in _STORAGE_TEXT.items() if words in text), None)
+
+
+def as_storage_error(exc: BaseException, what: str) -> StorageError | None:
+    """``StorageError("<what>: No space left on device (ENOSPC)")`` or None."""
+    code = storage_code(exc)
+    if code is None:
+        return None
+    number = next(n for n, c in STORAGE_ERRNOS.items() if c == code)
+    return StorageError(f"{what}: {os.strerror(number)} ({code})", code)
+
+
 class Outcome(enum.Enum):
     RETRY = "retry"          # requeue the chunk (attempts permitting), resume from valid frames
     FAIL = "fail"            # fail the job now with the error message; retrying cannot help
@@ -98,7 +162,9 @@ class Outcome(enum.Enum):
 def outcome_of(exc: BaseException) -> Outcome:
     if isinstance(exc, (LeaseLost, ChunkStopped)):
         return Outcome.STOPPED
-    if isinstance(exc, (RenderFailed, JobSpecError)):
+    if isinstance(exc, (RenderFailed, JobSpecError, StorageError)):
+        return Outcome.FAIL
+    if storage_code(exc) is not None:  # an OSError the code did not wrap: same outcome
         return Outcome.FAIL
     try:  # renderer errors raised in-process (immediate mode) are user errors too
         from delegate.errors import HdJadeError

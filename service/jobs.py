@@ -9,21 +9,26 @@ message, which ``Leases.reconcile`` re-enqueues.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
 import uuid
 from dataclasses import dataclass
 
 from sqlalchemy import select, update
+from sqlalchemy.exc import DBAPIError, IntegrityError
 
-from . import recording
+from . import claims, recording
 from .config import ServiceConfig
 from .db import FINAL_JOB_STATES, Chunk, Database, Frame, Job
-from .errors import InvalidTransition, JobNotFound, JobSpecError
+from .errors import (InvalidTransition, JobNotFound, JobSpecError, StateUnavailable,
+                     StorageFull, storage_code)
 from .paths import confine_input, confine_output_pattern
 from .queue import ChunkQueue
+from .validation import check_frame_paths, check_options
 
-MAX_FRAMES = 100_000
+log = logging.getLogger(__name__)
+MAX_FRAMES = 100_000  # delegate.record.MAX_FRAMES: parse_frames enforces it lazily
 MAX_PRIORITY = 1000
 
 
@@ -35,6 +40,7 @@ class JobRequest:
     name: str
     chunk: int
     priority: int
+    submit_key: str | None = None    # the client's Idempotency-Key
 
 
 class Jobs:
@@ -43,7 +49,7 @@ class Jobs:
 
     # --- submission ------------------------------------------------------------
     def validate(self, options: dict, *, name: str | None = None, chunk: int | None = None,
-                 priority: int = 0) -> JobRequest:
+                 priority: int = 0, submit_key: str | None = None) -> JobRequest:
         """Check a submission without touching the database; JobSpecError/PathNotAllowed
         name the offending field or path."""
         data = dict(options)
@@ -57,20 +63,48 @@ class Jobs:
         data["output_pattern"] = confine_output_pattern(data["output_pattern"],
                                                         self.config.roots("output"))
         opts = recording.options_from_dict(data)
-        recording.check_settings(opts)
+        check_options(opts, str(self.config.data_path))
         chunk = self.config.default_chunk if chunk is None else int(chunk)
         if not 1 <= chunk <= MAX_FRAMES:
             raise JobSpecError(f"chunk size {chunk} not in 1..{MAX_FRAMES}")
         if not -MAX_PRIORITY <= int(priority) <= MAX_PRIORITY:
             raise JobSpecError(f"priority {priority} not in -{MAX_PRIORITY}..{MAX_PRIORITY}")
-        title = name or f"{data['usd_path'].rsplit('/', 1)[-1]} {opts.frames or 'default'}"
-        return JobRequest(opts, title[:200], chunk, int(priority))
+        title = name or f"{data['usd_path'].rsplit('/', 1)[-1]} {(opts.frames or 'default')[:40]}"
+        return JobRequest(opts, title[:200], chunk, int(priority), submit_key)
+
+    def policy(self) -> dict:
+        """The roots a job is confined to, stored with it for the render server."""
+        return {"input_roots": list(self.config.roots("input")),
+                "output_roots": list(self.config.roots("output"))}
+
+    def find_submitted(self, submit_key: str | None) -> str | None:
+        """The job an earlier submission with this Idempotency-Key created, if any."""
+        if not submit_key:
+            return None
+        with self.db.read() as s:
+            return s.scalar(select(Job.id).where(Job.submit_key == submit_key))
 
     def submit(self, request: JobRequest) -> str:
+        """Create the job (its frames, chunks and output claims in one transaction), then
+        queue its chunks. An enqueue failure after the commit is logged, not raised: the job
+        exists and ``Leases.reconcile`` queues its chunks again."""
         frames = recording.expand_frames(request.options)
-        if len(frames) > MAX_FRAMES:
-            raise JobSpecError(f"{len(frames)} frames: at most {MAX_FRAMES} per job")
+        check_frame_paths(p for _, p in frames)
+        paths = [p for _, p in frames]
+        claims.check_free(self.db, paths, self.config.roots("output"))
         job_id = uuid.uuid4().hex[:12]
+        try:
+            self._create(job_id, request, frames, paths)
+        except IntegrityError:
+            earlier = self.find_submitted(request.submit_key)  # the same key, concurrently
+            if earlier is None:
+                raise
+            return earlier
+        except DBAPIError as e:
+            raise _database_failure(e) from e
+        return job_id
+
+    def _create(self, job_id: str, request: JobRequest, frames, paths) -> None:
         now = time.time()
         opts = request.options
         with self.db.session() as s:
@@ -78,7 +112,8 @@ class Jobs:
                       usd_path=opts.usd_path, output_pattern=opts.output_pattern,
                       frame_spec=opts.frames, chunk_size=request.chunk,
                       options_json=json.dumps(recording.options_to_dict(opts)),
-                      frame_count=len(frames), created_at=now))
+                      frame_count=len(frames), created_at=now, submit_key=request.submit_key,
+                      policy_json=json.dumps(self.policy())))
             s.flush()
             chunks = []
             for c, start in enumerate(range(0, len(frames), request.chunk)):
@@ -91,11 +126,10 @@ class Jobs:
                     s.add(Frame(job_id=job_id, chunk_id=chunk.id, index=i,
                                 time_code=None if math.isnan(t) else t,
                                 path=path, state="queued"))
+            claims.claim(s, job_id, paths)
             self.db.log(s, "submitted", f"job {job_id} submitted: {len(frames)} frames in "
                         f"{len(chunks)} chunks, priority {request.priority}", job_id, source="api")
-        for chunk_id in chunks:
-            self.queue.put(chunk_id, 1, request.priority)
-        return job_id
+        self._put([(chunk_id, 1, request.priority) for chunk_id in chunks])
 
     # --- control ---------------------------------------------------------------
     def pause(self, job_id: str) -> str:
@@ -121,12 +155,14 @@ class Jobs:
         with self.db.session() as s:
             job = self._lock(s, job_id, ("queued", "running", "paused"), "cancel")
             job.state, job.finished_at = "canceled", time.time()
-            # A leased chunk keeps its token: the frame in flight may still report done.
+            # Tokens are revoked: the frame in flight can never be renamed into place (its
+            # holder aborts it within a second), so the outputs are free at once.
             s.execute(update(Chunk).where(Chunk.job_id == job_id,
                                           Chunk.state.in_(("queued", "leased", "paused")))
-                      .values(state="canceled"))
+                      .values(state="canceled", lease_token=None, lease_expires=None))
             s.execute(update(Frame).where(Frame.job_id == job_id, Frame.state != "done")
                       .values(state="canceled"))
+            claims.release(s, job_id)
             self.db.log(s, "canceled", f"job {job_id} canceled", job_id, source="api")
         return "canceled"
 
@@ -134,6 +170,8 @@ class Jobs:
         """Re-run the failed or canceled part of a job (done frames are kept)."""
         with self.db.session() as s:
             job = self._lock(s, job_id, ("failed", "canceled"), "retry")
+            claims.claim(s, job_id, s.scalars(select(Frame.path).where(
+                Frame.job_id == job_id, Frame.state != "done")).all())
             job.state = "running" if job.started_at else "queued"
             job.error, job.finished_at = None, None
             hints = self._requeue(s, job, ("failed", "canceled"), reset_attempts=True)
@@ -181,5 +219,30 @@ class Jobs:
         return hints
 
     def _put(self, hints) -> None:
-        for chunk_id, ticket, priority in hints:
-            self.queue.put(chunk_id, ticket, priority)
+        try:
+            for chunk_id, ticket, priority in hints:
+                self.queue.put(chunk_id, ticket, priority)
+        except Exception as e:  # committed: reconcile re-enqueues queued chunks
+            log.warning("queue unavailable (%s): %d chunk hints will be re-queued by "
+                        "reconcile", e, len(hints))
+
+
+def _database_failure(e: DBAPIError) -> Exception:
+    """What a failed submission transaction means for the client. A commit that failed is
+    rolled back (SQLite and PostgreSQL), so disk full means no job; only a connection lost
+    mid-commit leaves the outcome unknown."""
+    text = str(e.orig).lower()
+    if storage_code(e.orig) == "ENOSPC" or "disk is full" in text or "disk full" in text \
+            or "could not extend file" in text or getattr(e.orig, "sqlstate", None) == "53100":
+        return StorageFull("cannot store the job: the state database's disk is full; no job "
+                           "was created (free space, then submit again)")
+    if e.connection_invalidated:
+        return StateUnavailable("the state database connection was lost while storing the "
+                                "job: it may exist; submit again with the same "
+                                "Idempotency-Key to get it rather than a second one")
+    return StateUnavailable(f"the state database refused the job ({_first_line(e.orig)}); "
+                            "no job was created")
+
+
+def _first_line(e) -> str:
+    return (str(e).strip().splitlines() or [type(e).__name__])[0][:200]

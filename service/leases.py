@@ -3,9 +3,12 @@
 Who calls it: workers (``worker.py``) and the reaper thread of ``hdjade serve``.
 A claim moves a chunk ``queued → leased`` only if the message's ticket is current and
 gives it a fresh token and expiry. Every later write by the holder is fenced by that token:
-once a reaper, a retry or a resume has changed the token, a slow or stalled holder's writes
-match no row and change nothing. Cancel and pause change the state but keep the token, so
-the frame in flight can still be recorded; the holder stops at the next frame boundary.
+once a reaper, a retry, a resume or a cancel has changed or revoked the token, a slow or
+stalled holder's writes match no row and change nothing. Files are fenced too: a frame's
+temp file is renamed into place inside ``advance``'s transaction, under the job's lock,
+right after the token compare-and-set — so a frozen worker that wakes after its lease was
+taken over never replaces the new holder's frame. Cancel revokes the token (the frame in
+flight is aborted and never published); pause keeps it (the frame in flight finishes).
 """
 
 from __future__ import annotations
@@ -18,8 +21,9 @@ from dataclasses import dataclass
 
 from sqlalchemy import func, select, update
 
+from . import claims
 from .db import Chunk, Database, Frame, Job, Worker
-from .errors import ChunkStopped, LeaseLost
+from .errors import ChunkStopped, LeaseLost, ServiceError
 from .queue import ChunkMessage, ChunkQueue
 
 log = logging.getLogger(__name__)
@@ -49,6 +53,7 @@ class ChunkPlan:
     lease: Lease
     options: dict
     frames: tuple[FramePlan, ...]
+    policy: dict  # the job's roots: {"input_roots": [...], "output_roots": [...]}
 
 
 class Leases:
@@ -82,7 +87,8 @@ class Leases:
             plan = ChunkPlan(Lease(chunk.id, job.id, token, chunk.attempts),
                              json.loads(job.options_json),
                              tuple(FramePlan(f.id, f.index, f.time_code, f.path, f.state,
-                                             f.attempts, f.started_at) for f in frames))
+                                             f.attempts, f.started_at) for f in frames),
+                             json.loads(job.policy_json or "{}"))
             self.db.log(s, "claimed", f"chunk {chunk.index} claimed (attempt {chunk.attempts})",
                         job.id, source=self.worker_id)
         return plan
@@ -97,44 +103,51 @@ class Leases:
 
     def check(self, lease: Lease) -> None:
         """Raise LeaseLost or ChunkStopped unless the chunk is still leased to us."""
+        error = self.interrupted(lease, allow=("leased",))
+        if error is not None:
+            raise error
+
+    def interrupted(self, lease: Lease, allow=("leased", "paused")) -> ServiceError | None:
+        """Why the holder must abandon the frame in flight — its token was revoked or
+        taken over, or the chunk was canceled or failed — or None (a pause lets the frame
+        finish). A read, cheap enough to poll while a frame renders."""
         with self.db.read() as s:
             row = s.execute(select(Chunk.state, Chunk.lease_token)
                             .where(Chunk.id == lease.chunk_id)).first()
-        if row is None or row.lease_token != lease.token:
-            raise LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
-        if row.state != "leased":
-            raise ChunkStopped(f"chunk {lease.chunk_id} is {row.state}")
+        return _fence_error(row, lease, allow)
 
     def advance(self, lease: Lease, done: FramePlan | None = None, stats: dict | None = None,
-                start: FramePlan | None = None, skipped: bool = False) -> None:
-        """One transaction per frame on the worker's critical path: record ``done`` (with
-        its stats) and mark ``start`` as rendering. ``done`` is fenced by the token only, so
-        a frame finished just after a cancel still counts; ``start`` also needs the chunk to
-        be ``leased``. Raises LeaseLost / ChunkStopped after committing what was allowed."""
-        now, error = time.time(), None
+                start: FramePlan | None = None, skipped: bool = False, publish=None) -> None:
+        """One transaction per frame on the worker's critical path: publish and record
+        ``done``, mark ``start`` as rendering. Under the job's lock (every token change
+        takes it first) the token is compared; only if it is still ours and the chunk is
+        leased or paused does ``publish()`` (the temp file's rename) run and the frame count
+        as done. ``start`` needs the chunk to be ``leased``. Raises LeaseLost / ChunkStopped;
+        when ``done`` is refused nothing of this call is committed."""
+        now = time.time()
         with self.db.session() as s:
+            self.db.lock_job(s, lease.job_id)
+            row = s.execute(select(Chunk.state, Chunk.lease_token)
+                            .where(Chunk.id == lease.chunk_id)).first()
             if done is not None:
+                refused = _fence_error(row, lease, ("leased", "paused"))
+                if refused is not None:
+                    raise refused
+                if publish is not None:
+                    publish()
                 wall = (stats or {}).get("wall_ms")
-                n = s.execute(update(Frame).where(Frame.id == done.frame_id, self._fence(lease))
-                              .values(state="done", wall_ms=wall, skipped=skipped,
-                                      worker_id=self.worker_id, finished_at=now)).rowcount
-                if n != 1:
-                    raise LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
+                s.execute(update(Frame).where(Frame.id == done.frame_id)
+                          .values(state="done", wall_ms=wall, skipped=skipped,
+                                  worker_id=self.worker_id, finished_at=now))
                 what = "found valid, kept" if skipped else f"rendered in {wall or 0:.0f} ms"
                 self.db.log(s, "frame", f"frame {done.index} (t={_t(done.time_code)}) {what}",
                             lease.job_id, source=self.worker_id)
-            if start is not None:
-                row = s.execute(select(Chunk.state, Chunk.lease_token)
-                                .where(Chunk.id == lease.chunk_id)).first()
-                if row is None or row.lease_token != lease.token:
-                    error = LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
-                elif row.state != "leased":
-                    error = ChunkStopped(f"chunk {lease.chunk_id} is {row.state}")
-                else:
-                    s.execute(update(Frame).where(Frame.id == start.frame_id)
-                              .values(state="rendering", attempts=Frame.attempts + 1,
-                                      worker_id=self.worker_id,
-                                      started_at=func.coalesce(Frame.started_at, now)))
+            error = _fence_error(row, lease, ("leased",)) if start is not None else None
+            if start is not None and error is None:
+                s.execute(update(Frame).where(Frame.id == start.frame_id)
+                          .values(state="rendering", attempts=Frame.attempts + 1,
+                                  worker_id=self.worker_id,
+                                  started_at=func.coalesce(Frame.started_at, now)))
         if error is not None:
             raise error
 
@@ -142,8 +155,8 @@ class Leases:
         self.advance(lease, start=frame)
 
     def frame_done(self, lease: Lease, frame: FramePlan, stats: dict | None,
-                   skipped: bool = False) -> None:
-        self.advance(lease, done=frame, stats=stats, skipped=skipped)
+                   skipped: bool = False, publish=None) -> None:
+        self.advance(lease, done=frame, stats=stats, skipped=skipped, publish=publish)
 
     def complete(self, lease: Lease) -> None:
         with self.db.session() as s:
@@ -157,6 +170,7 @@ class Leases:
                             .where(Chunk.job_id == job.id, Chunk.state != "done"))
             if left == 0 and job.state in ("queued", "running"):
                 job.state, job.finished_at = "done", time.time()
+                claims.release(s, job.id)
                 self.db.log(s, "done", f"job {job.id} done", job.id, source=self.worker_id)
 
     def retry(self, lease: Lease, reason: str, delay: float = 0.0) -> bool:
@@ -205,6 +219,22 @@ class Leases:
                 return
         self.queue.put(lease.chunk_id, ticket, priority)
 
+    def worker_lost(self, worker_id: str, reason: str) -> int:
+        """A worker known to be dead (its supervisor saw the process exit): its chunks come
+        back now instead of when their leases expire. Returns how many."""
+        with self.db.session() as s:
+            rows = s.execute(select(Chunk.id, Chunk.job_id, Chunk.lease_token, Chunk.attempts)
+                             .where(Chunk.worker_id == worker_id,
+                                    Chunk.state.in_(("leased", "paused")),
+                                    Chunk.lease_token.is_not(None))).all()
+            s.execute(update(Worker).where(Worker.id == worker_id)
+                      .values(state="offline", chunk_id=None))
+        for row in rows:
+            lease = Lease(row.id, row.job_id, row.lease_token, row.attempts)
+            if not self.retry(lease, reason):
+                self.stop(lease, shutdown=False)  # paused: its frames go back to queued
+        return len(rows)
+
     # --- reaper side -----------------------------------------------------------
     def reap(self, now: float | None = None) -> int:
         """Expired leases → retry (or fail when attempts are used up). Safe to run anywhere,
@@ -249,11 +279,6 @@ class Leases:
 
     # --- helpers ---------------------------------------------------------------
     @staticmethod
-    def _fence(lease: Lease):
-        return (select(Chunk.id).where(Chunk.id == lease.chunk_id,
-                                       Chunk.lease_token == lease.token).exists())
-
-    @staticmethod
     def _owned(lease: Lease):
         return (Chunk.lease_token == lease.token) & (Chunk.state == "leased")
 
@@ -274,10 +299,19 @@ class Leases:
         job.state, job.error, job.finished_at = "failed", reason, time.time()
         s.execute(update(Chunk).where(Chunk.job_id == job_id, Chunk.state != "done")
                   .values(state="failed", error=reason))
+        claims.release(s, job_id)
         s.execute(update(Frame).where(Frame.job_id == job_id, Frame.state != "done")
                   .values(state="failed"))
         self.db.log(s, "failed", f"job {job_id} failed: {reason}", job_id, level="error",
                     source=self.worker_id)
+
+
+def _fence_error(row, lease: Lease, allow) -> ServiceError | None:
+    if row is None or row.lease_token != lease.token:
+        return LeaseLost(f"chunk {lease.chunk_id}: lease taken over or revoked")
+    if row.state not in allow:
+        return ChunkStopped(f"chunk {lease.chunk_id} is {row.state}")
+    return None
 
 
 def _t(time_code: float | None) -> str:

@@ -9,9 +9,20 @@ multiprocessing's spawn it does not re-import the caller's ``__main__``) talking
 socketpair wrapped in ``multiprocessing.connection.Connection``. It asks the kernel to kill
 it when its parent dies (``PR_SET_PDEATHSIG``), so an orphan never writes a stale frame.
 
-Protocol (pickled tuples): ``("prepare", key, options)`` → ``("ok", (w, h))``;
-``("render", key, time_code)`` → ``("ok", stats)``; ``("close",)``. Failures answer
-``("user_error", kind, message)`` for ``HdJadeError`` (outcome: fail the job) and
+Per-job isolation: a Recorder belongs to one job (its key is the job id plus its options).
+Preparing another job first closes the warm one; a failed prepare leaves no Recorder and no
+key on either side, so the next job — on this very server — starts clean. Before the
+Recorder opens the stage every layer it composes is checked against the job's input roots
+(``paths.confine_layers``: none outside is even opened), and after it, every layer and
+asset the stage uses (``paths.confine_assets``): textures, clips, payloads.
+
+Frames are written to a per-attempt temp file in a verified folder handle
+(``outputs.OutputFolder``); the worker renames them into place only while it holds the
+lease. Protocol (pickled tuples): ``("prepare", key, options, policy)`` → ``("ok", (w,
+h))``; ``("render", key, time_code, target)`` → ``("ok", stats)`` (``stats["temp"]``: the
+temp file's name); ``("close",)``. Failures answer ``("user_error", kind, message)`` for
+``HdJadeError`` and job-spec errors (outcome: fail the job), ``("storage_error", code,
+message)`` for disk full and permission errors (fail the job, the reason named) and
 ``("error", kind, traceback)`` for anything else (outcome: retry).
 """
 
@@ -30,12 +41,15 @@ import time
 import traceback
 from multiprocessing.connection import Connection
 
-from .errors import RenderError, RenderFailed, RenderServerCrashed, RenderTimeout
+from .errors import (ChunkStopped, JobSpecError, RenderError, RenderFailed,
+                     RenderServerCrashed, RenderTimeout, StorageError, as_storage_error)
 from .recording import options_key
 
 log = logging.getLogger(__name__)
 DEFAULT_FACTORY = "delegate.record:Recorder"
 _PR_SET_PDEATHSIG = 1
+REPLY_POLL_S = 0.25   # how often a wait for the server checks that it still lives
+ABORT_POLL_S = 0.5    # how often a frame in flight asks whether it should be abandoned
 
 
 class RenderServer:
@@ -62,27 +76,33 @@ class RenderServer:
         so the first chunk does not pay for interpreter start and imports."""
         self._ensure_started()
 
-    def prepare(self, options: dict) -> tuple[int, int]:
-        """Make the Recorder for ``options`` warm (reused when the options match);
-        returns the image size."""
-        key = options_key(options)
+    def prepare(self, options: dict, job_id: str = "", policy: dict | None = None
+                ) -> tuple[int, int]:
+        """Make the Recorder of this job warm (reused for its next chunks); returns the
+        image size. ``policy`` holds the job's input roots."""
+        key = options_key(options, job_id)
         if self._proc is not None and not self._alive():
             self._reset()
         if self._proc is not None and key == self._key:
             return self._size
         self._ensure_started()
-        self._conn.send(("prepare", key, options))
+        self._key = self._size = None  # until the server says this job is loaded
+        self._conn.send(("prepare", key, options, policy or {}))
         size = self._reply(self.start_timeout_s, "opening the stage")
         self._key, self._size = key, tuple(size)
         return self._size
 
-    def render(self, time_code: float | None, timeout_s: float) -> dict:
-        """Render one frame (None: USD's default time) and wait for its stats."""
+    def render(self, time_code: float | None, timeout_s: float, target: dict,
+               interrupted=None) -> dict:
+        """Render one frame (None: USD's default time) to ``target``'s temp file and wait
+        for its stats. ``interrupted()`` is polled meanwhile: when it returns an error
+        (the job was canceled, the lease taken over) the server is killed at once — the
+        frame in flight is abandoned — and that error is raised."""
         time_code = math.nan if time_code is None else float(time_code)
         if self._key is None:
             raise RuntimeError("render() before prepare()")
-        self._conn.send(("render", self._key, time_code))
-        return self._reply(timeout_s, f"rendering t={time_code:g}")
+        self._conn.send(("render", self._key, time_code, target))
+        return self._reply(timeout_s, f"rendering t={time_code:g}", interrupted)
 
     def close(self) -> None:
         if self._proc is None:
@@ -112,9 +132,10 @@ class RenderServer:
         self._conn = Connection(parent.detach())
         log.info("render server started, pid %s", self._proc.pid)
 
-    def _reply(self, timeout_s: float, doing: str):
+    def _reply(self, timeout_s: float, doing: str, interrupted=None):
         deadline = time.monotonic() + timeout_s
-        while not self._conn.poll(0.25):
+        next_check = time.monotonic() + ABORT_POLL_S
+        while not self._conn.poll(REPLY_POLL_S):
             if not self._alive() and not self._conn.poll(0):
                 self._crashed(doing)
             if time.monotonic() > deadline:
@@ -122,6 +143,12 @@ class RenderServer:
                 self.kill()
                 raise RenderTimeout(f"render server (pid {pid}) timed out after "
                                     f"{timeout_s:g} s {doing}; killed")
+            if interrupted is not None and time.monotonic() >= next_check:
+                next_check = time.monotonic() + ABORT_POLL_S
+                reason = interrupted()
+                if reason is not None:
+                    self.kill()
+                    raise reason if isinstance(reason, Exception) else ChunkStopped(str(reason))
         try:
             reply = self._conn.recv()
         except (EOFError, OSError):
@@ -131,6 +158,8 @@ class RenderServer:
             return reply[1]
         if status == "user_error":
             raise RenderFailed(reply[1], reply[2])
+        if status == "storage_error":
+            raise StorageError(reply[2], reply[1])
         log.error("render server error while %s:\n%s", doing, reply[2])
         last = reply[2].strip().splitlines()[-1] if reply[2].strip() else reply[1]
         raise RenderError(f"renderer error while {doing}: {last}")
@@ -155,7 +184,7 @@ class RenderServer:
 
 
 def serve(conn, factory: str, parent_pid: int) -> None:
-    """Child main loop. Holds one warm Recorder (the last options prepared): a second GL
+    """Child main loop. Holds one warm Recorder (the last job prepared): a second GL
     context per process buys little and costs memory, and a job switch is rare in a chunk."""
     _die_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C goes to the worker; it closes us
@@ -164,7 +193,7 @@ def serve(conn, factory: str, parent_pid: int) -> None:
     recorder_cls = getattr(record, name)
     from delegate.errors import HdJadeError
     _warm_imports()
-    key, recorder = None, None
+    job = _Job(record, recorder_cls)
     while True:
         try:
             msg = conn.recv()
@@ -174,23 +203,77 @@ def serve(conn, factory: str, parent_pid: int) -> None:
             break
         try:
             if msg[0] == "prepare":
-                if msg[1] != key:
-                    if recorder is not None:
-                        recorder.close()
-                    key, recorder = None, None
-                    recorder = recorder_cls(_options(record, msg[2]))
-                    key = msg[1]
-                conn.send(("ok", tuple(recorder.image_size())))
+                conn.send(("ok", job.prepare(msg[1], msg[2], msg[3])))
             elif msg[0] == "render":
-                conn.send(("ok", _plain(recorder.render_frame(msg[2]))))
+                conn.send(("ok", job.render(msg[1], msg[2], msg[3])))
             else:
                 conn.send(("error", "ProtocolError", f"unknown request {msg[0]!r}"))
-        except HdJadeError as e:
+        except (HdJadeError, JobSpecError) as e:
             conn.send(("user_error", type(e).__name__, str(e)))
+        except StorageError as e:
+            conn.send(("storage_error", e.code, str(e)))
         except Exception as e:
             conn.send(("error", type(e).__name__, traceback.format_exc(limit=8)))
-    if recorder is not None:
-        recorder.close()
+    job.close()
+
+
+class _Job:
+    """The render server's one warm job: its key, its Recorder, its input roots."""
+
+    def __init__(self, record, recorder_cls):
+        self.record, self.recorder_cls = record, recorder_cls
+        self.key, self.recorder = None, None
+
+    def prepare(self, key: str, options: dict, policy: dict) -> tuple[int, int]:
+        from .paths import confine_assets, confine_layers
+        if key == self.key:
+            return tuple(self.recorder.image_size())
+        self.close()  # nothing of the previous job survives a switch or a failed load
+        opts = _options(self.record, options)
+        roots = policy.get("input_roots")
+        held = confine_layers(opts.usd_path, opts.session_layer, roots) if roots else []
+        recorder = self.recorder_cls(opts)
+        try:
+            if roots:
+                confine_assets(recorder.stage, roots)
+            size = tuple(recorder.image_size())
+        except BaseException:
+            recorder.close()
+            raise
+        del held  # the stage holds its layers now
+        self.key, self.recorder = key, recorder
+        return size
+
+    def render(self, key: str, time_code: float, target: dict) -> dict:
+        """Render and write the frame's temp file; the worker publishes it."""
+        from delegate.io.exr import exr_file
+
+        from .outputs import OutputFolder
+        if key != self.key or self.recorder is None:
+            raise RuntimeError("render request for a job that is not prepared")
+        t0 = time.perf_counter()
+        frame = self.recorder.render(time_code)
+        frame.metadata["hdjade:job"] = target["job"]  # whose frame this file is
+        settings = self.recorder.settings
+        try:
+            with OutputFolder.open(target["folder"], target["roots"]) as out:
+                out.write_temp(target["temp"], exr_file(frame, settings.exr_type,
+                                                        settings.exr_compression))
+        except (OSError, RuntimeError) as e:  # OpenEXR reports a failed write as RuntimeError
+            storage = as_storage_error(e, f"output folder {target['folder']}")
+            if storage is not None:
+                raise storage from e
+            raise
+        stats = _plain(frame.stats)
+        finite = time_code == time_code and abs(time_code) < 1e300
+        stats.update(temp=target["temp"], time=time_code if finite else None,
+                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
+        return stats
+
+    def close(self) -> None:
+        recorder, self.key, self.recorder = self.recorder, None, None
+        if recorder is not None:
+            recorder.close()
 
 
 # What Recorder.__init__ imports (delegate/record.py): loaded before the first request.

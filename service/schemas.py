@@ -7,6 +7,10 @@ import dataclasses
 from pydantic import BaseModel, ConfigDict, Field
 
 from delegate.record import RecordOptions
+from delegate.settings import RenderSettings
+
+from .validation import (MAX_LIST, MAX_SETTINGS, KeyText, NameText, PathText, PrimText,
+                         ShortText, SpecText, ValueText)
 
 # The renderer's defaults, shown in the schema (unset fields are left to RecordOptions).
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(RecordOptions)
@@ -15,42 +19,52 @@ _DEFAULTS = {f.name: f.default for f in dataclasses.fields(RecordOptions)
 
 class JobSubmit(BaseModel):
     """A job: every option of ``hdjade record`` plus scheduling. Paths are resolved on the
-    server and must lie inside its input/output roots."""
+    server and must lie inside its input/output roots. Text is bounded and must be valid
+    Unicode without control characters; values are then checked by the renderer's rules."""
 
     model_config = ConfigDict(extra="forbid")
 
-    usd_path: str = Field(description="USD file to render (the root layer)")
-    output_pattern: str = Field(description="e.g. /shots/out/shot.####.exr")
-    frames: str | None = Field(None, description="USD frame spec: 1:8, 1:10x2, 1,3,5")
+    usd_path: PathText = Field(description="USD file to render (the root layer)")
+    output_pattern: PathText = Field(description="e.g. /shots/out/shot.####.exr")
+    frames: SpecText | None = Field(None, description="USD frame spec: 1:8, 1:10x2, 1,3,5 "
+                                    "(at most 100,000 frames)")
     default_time: bool = False
-    camera: str | None = None
-    width: int = _DEFAULTS["width"]
+    camera: PrimText | None = Field(None, description="prim path or name")
+    width: int | None = Field(None, description=f"pixels (default {RenderSettings.width})")
     height: int | None = None
-    purposes: list[str] = list(_DEFAULTS["purposes"])
-    complexity: str = _DEFAULTS["complexity"]
-    render_settings_prim: str | None = None
-    mask: list[str] = []
-    session_layer: str | None = Field(None, description="layer stacked over the root layer")
+    purposes: list[ShortText] = Field(list(_DEFAULTS["purposes"]), max_length=MAX_LIST)
+    complexity: ShortText = _DEFAULTS["complexity"]
+    render_settings_prim: PrimText | None = None
+    mask: list[PrimText] = Field([], max_length=MAX_LIST)
+    session_layer: PathText | None = Field(None, description="layer stacked over the root layer")
     disable_camera_light: bool = False
-    aovs: list[str] = list(_DEFAULTS["aovs"])
-    settings: dict[str, str] | list[tuple[str, str]] = Field(
-        {}, description="render settings as --set key=value: {key: value} or [[key, value]]")
-    name: str | None = None
-    chunk: int | None = Field(None, description="frames per chunk (default: server's)")
-    priority: int = Field(0, description="higher runs first; -1000..1000")
+    aovs: list[ShortText] = Field(list(_DEFAULTS["aovs"]), max_length=MAX_LIST)
+    settings: dict[KeyText, ValueText] | list[tuple[KeyText, ValueText]] = Field(
+        {}, max_length=MAX_SETTINGS,
+        description="render settings as --set key=value: {key: value} or [[key, value]]")
+    environment: dict[KeyText, ValueText] | list[tuple[KeyText, ValueText]] = Field(
+        {}, max_length=MAX_SETTINGS,
+        description="the submitter's HDJADE_SET pairs (below the file and the flags); the "
+                    "workers' environment never changes a job's frames")
+    name: NameText | None = None
+    chunk: int | None = Field(None, ge=1, le=100_000,
+                              description="frames per chunk (default: server's)")
+    priority: int = Field(0, ge=-1000, le=1000, description="higher runs first")
 
     def record_options(self) -> dict:
         """Only the fields the client set: the renderer's RecordOptions keeps its defaults."""
         data = self.model_dump(exclude_unset=True, exclude={"name", "chunk", "priority"})
-        if "settings" in data:
-            pairs = data["settings"]
-            pairs = dict(pairs.items() if isinstance(pairs, dict) else pairs)  # last one wins
-            data["settings"] = sorted(pairs.items())
+        for key in ("settings", "environment"):
+            if key in data:
+                pairs = data[key]
+                pairs = dict(pairs.items() if isinstance(pairs, dict) else pairs)  # last wins
+                data[key] = sorted(pairs.items())
+        data["environment"] = data.get("environment", [])  # never the worker's
         return data
 
 
 class PriorityChange(BaseModel):
-    priority: int
+    priority: int = Field(ge=-1000, le=1000)
 
 
 class JobCreated(BaseModel):
@@ -127,5 +141,10 @@ class StateChange(BaseModel):
 
 class Health(BaseModel):
     ok: bool
+    status: str = Field(description="ok | degraded (low disk space)")
     workers: int
     queue: int
+    data_free_bytes: int = Field(description="free space of the data folder's disk")
+    output_free_bytes: int = Field(description="least free space among the output roots")
+    min_free_bytes: int = Field(description="below this the service reports degraded")
+    detail: str | None = None

@@ -7,12 +7,24 @@ at once cannot make a counter drift.
 from __future__ import annotations
 
 import json
+import re
 import time
 
 from sqlalchemy import func, select
 
 from .db import Chunk, Database, Event, Frame, Job, Worker
 from .errors import JobNotFound
+from .validation import printable
+
+# Job ids are 12 hex digits (jobs.py): anything else cannot name a job, and is never sent
+# to the database (PostgreSQL refuses NUL bytes; an id is not a place for a surrogate).
+JOB_ID = re.compile(r"[0-9a-f]{12}")
+
+
+def check_job_id(job_id: str) -> str:
+    if not JOB_ID.fullmatch(job_id or ""):
+        raise JobNotFound(job_id)
+    return job_id
 
 
 def list_jobs(db: Database, state: str | None = None, limit: int = 200) -> list[dict]:
@@ -22,10 +34,11 @@ def list_jobs(db: Database, state: str | None = None, limit: int = 200) -> list[
             q = q.where(Job.state == state)
         jobs = s.scalars(q).all()
         counts = _frame_counts(s, [j.id for j in jobs])
-        return [_summary(j, counts.get(j.id, {})) for j in jobs]
+        return printable([_summary(j, counts.get(j.id, {})) for j in jobs])
 
 
 def get_job(db: Database, job_id: str, with_frames: bool = True) -> dict:
+    check_job_id(job_id)
     with db.read() as s:
         job = s.get(Job, job_id)
         if job is None:
@@ -35,17 +48,19 @@ def get_job(db: Database, job_id: str, with_frames: bool = True) -> dict:
         out["chunks"] = _chunk_counts(s, job_id)
         if with_frames:
             out["frames"] = _frames(s, job_id)
-        return out
+        return printable(out)
 
 
 def get_frames(db: Database, job_id: str) -> list[dict]:
+    check_job_id(job_id)
     with db.read() as s:
         if s.get(Job, job_id) is None:
             raise JobNotFound(job_id)
-        return _frames(s, job_id)
+        return printable(_frames(s, job_id))
 
 
 def get_frame(db: Database, job_id: str, index: int) -> dict | None:
+    check_job_id(job_id)
     with db.read() as s:
         f = s.scalars(select(Frame).where(Frame.job_id == job_id, Frame.index == index)).first()
         return _frame(f) if f is not None else None
@@ -62,7 +77,7 @@ def list_workers(db: Database, stale_after_s: float = 30.0) -> list[dict]:
                         "state": state, "chunk_id": w.chunk_id,
                         "frames_rendered": w.frames_rendered, "last_seen": w.last_seen,
                         "started_at": w.started_at})
-        return out
+        return printable(out)
 
 
 def events(db: Database, job_id: str | None = None, after_id: int = 0,
@@ -76,8 +91,9 @@ def events(db: Database, job_id: str | None = None, after_id: int = 0,
             rows = list(reversed(s.scalars(q.order_by(Event.id.desc()).limit(tail)).all()))
         else:
             rows = s.scalars(q.order_by(Event.id).limit(1000)).all()
-        return [{"id": e.id, "ts": e.ts, "job_id": e.job_id, "kind": e.kind, "level": e.level,
-                 "source": e.source, "message": e.message} for e in rows]
+        return printable([{"id": e.id, "ts": e.ts, "job_id": e.job_id, "kind": e.kind,
+                           "level": e.level, "source": e.source, "message": e.message}
+                          for e in rows])
 
 
 def last_event_id(db: Database) -> int:

@@ -10,6 +10,7 @@ unexpected error is logged and the loop backs off and continues.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import socket
@@ -19,11 +20,12 @@ import uuid
 
 from sqlalchemy import update
 
-from . import recording
 from .config import ServiceConfig
 from .db import Database, Worker as WorkerRow
-from .errors import ChunkStopped, Outcome, RenderServerCrashed, outcome_of
+from .errors import (ChunkStopped, OutputConflict, Outcome, RenderServerCrashed,
+                     as_storage_error, outcome_of)
 from .leases import ChunkPlan, FramePlan, Lease, Leases
+from .outputs import OutputFolder, open_existing
 from .queue import ChunkMessage, ChunkQueue
 from .render_server import DEFAULT_FACTORY, RenderServer
 
@@ -103,55 +105,83 @@ class Worker:
 
     # --- one chunk -------------------------------------------------------------
     def _render_chunk(self, plan: ChunkPlan) -> None:
-        lease, opts = plan.lease, plan.options
-        recording.remove_stale_temp_files([f.path for f in plan.frames])
-        size = self.server.prepare(opts)
-        if self.server.pid != self._render_pid:  # a new render server: show its pid
-            self._render_pid = self.server.pid
-            self._publish("busy")
-        finished = None  # (frame, stats): rendered, recorded with the next frame's start
+        with _storage(f"output folder {_folder(plan)}"):
+            out = OutputFolder.open(_folder(plan), _output_roots(plan))
+        with out:
+            out.remove_temps([os.path.basename(f.path) for f in plan.frames])
+            size = self.server.prepare(plan.options, plan.lease.job_id, plan.policy)
+            if self.server.pid != self._render_pid:  # a new render server: show its pid
+                self._render_pid = self.server.pid
+                self._publish("busy")
+            self._render_frames(plan, out, size)
+
+    def _render_frames(self, plan: ChunkPlan, out: OutputFolder, size) -> None:
+        lease = plan.lease
+        finished = None  # (frame, stats): rendered, published with the next frame's start
         try:
             for frame in plan.frames:
                 if self.stop_event.is_set():
                     raise ChunkStopped(f"worker {self.id} shutting down")
-                if self._already_done(frame, size, opts["aovs"]):
+                if self._already_done(out, frame, lease.job_id, size, plan.options["aovs"]):
                     if frame.state != "done":
                         self.leases.frame_done(lease, frame, None, skipped=True)
                     continue
-                os.makedirs(os.path.dirname(frame.path) or ".", exist_ok=True)
                 done, finished = finished, None  # advance() commits it even if it raises
-                self.leases.advance(lease, *(done or (None, None)), start=frame)
-                finished = (frame, self.server.render(frame.time_code,
-                                                      self.config.frame_timeout_s))
+                self._advance(lease, out, done, start=frame)
+                finished = (frame, self.server.render(
+                    frame.time_code, self.config.frame_timeout_s, self._target(plan, frame),
+                    interrupted=lambda: self.leases.interrupted(lease)))
                 self._rendered += 1
         except Exception:
             if finished is not None:  # keep the frame that was written before the error
-                self._record_quietly(lease, *finished)
+                self._record_quietly(lease, out, finished)
             raise
         if finished is not None:
-            self.leases.frame_done(lease, *finished)
+            self._advance(lease, out, finished)
 
-    def _record_quietly(self, lease: Lease, frame: FramePlan, stats: dict) -> None:
+    def _target(self, plan: ChunkPlan, frame: FramePlan) -> dict:
+        """Where the render server writes the frame: a temp name of this attempt."""
+        folder, name = os.path.split(frame.path)
+        return {"folder": folder, "roots": _output_roots(plan), "job": plan.lease.job_id,
+                "temp": OutputFolder.temp_name(name, plan.lease.token)}
+
+    def _advance(self, lease: Lease, out: OutputFolder, done, start: FramePlan | None = None):
+        """Publish ``done`` (its temp file renamed into place only if the lease is still
+        ours: ``Leases.advance``) and start ``start``; a refused temp file is removed."""
+        if done is None:
+            self.leases.advance(lease, start=start)
+            return
+        frame, stats = done
+        temp, name = stats["temp"], os.path.basename(frame.path)
         try:
-            self.leases.frame_done(lease, frame, stats)
-        except Exception as e:  # fenced out or database down: a resume will find the file
-            log.info("frame %s not recorded: %s", frame.index, e)
+            with _storage(f"output {frame.path}"):
+                self.leases.advance(lease, frame, stats, start=start,
+                                    publish=lambda: out.replace(temp, name))
+        finally:
+            out.unlink(temp)  # gone when published; never left behind when refused
 
-    def _already_done(self, frame: FramePlan, size, aovs) -> bool:
-        """Resume rule: only a frame this job already tried (or finished) may be kept, and
-        only if its EXR is valid and newer than the job's first attempt at it."""
-        if frame.state != "done" and frame.attempts == 0:
+    def _record_quietly(self, lease: Lease, out: OutputFolder, finished) -> None:
+        try:
+            self._advance(lease, out, finished)
+        except Exception as e:  # fenced out or database down: a resume will find the file
+            log.info("frame %s not recorded: %s", finished[0].index, e)
+
+    @staticmethod
+    def _already_done(out: OutputFolder, frame: FramePlan, job_id: str, size, aovs) -> bool:
+        """Resume rule: a file at the frame's name is kept only if it is a frame of this
+        job (its header says so) and complete; any other file there is not ours to
+        replace, so the frame fails with the reason."""
+        owner = out.owner(os.path.basename(frame.path))
+        if owner.kind == "absent":
             return False
-        return recording.frame_is_done(frame.path, size, aovs, frame.started_at)
+        if owner.kind != "frame" or owner.job_id != job_id:
+            raise OutputConflict(owner.describe(frame.path) + "; not replacing it")
+        return out.is_complete(os.path.basename(frame.path), size, aovs)
 
     def _settle(self, plan: ChunkPlan, exc: Exception) -> None:
         lease, outcome = plan.lease, outcome_of(exc)
         message = str(exc) or type(exc).__name__
         try:
-            if isinstance(exc, RenderServerCrashed):
-                recording.remove_stale_temp_files([f.path for f in plan.frames])
-                self.server.start()  # a fresh one imports while the chunk waits in the queue
-                self._render_pid = self.server.pid
             if outcome is Outcome.STOPPED:
                 log.info("chunk %s stopped: %s", lease.chunk_id, message)
                 self.leases.stop(lease, shutdown=self.stop_event.is_set())
@@ -167,6 +197,23 @@ class Worker:
                 self.leases.retry(lease, message, delay=delay)
         except Exception:  # the lease will expire and the reaper will requeue the chunk
             log.exception("chunk %s: cannot record outcome %s", lease.chunk_id, outcome.value)
+        if self.server.pid is None:  # crashed, timed out, killed to abandon a frame
+            self._remove_temps(plan)
+            try:
+                self.server.start()  # a fresh one imports while the next chunk waits
+            except OSError:
+                log.exception("worker %s: cannot restart its render server", self.id)
+            self._render_pid = self.server.pid
+
+    @staticmethod
+    def _remove_temps(plan: ChunkPlan) -> None:
+        try:
+            out = open_existing(_folder(plan), _output_roots(plan))
+            if out is not None:
+                with out:
+                    out.remove_temps([os.path.basename(f.path) for f in plan.frames])
+        except Exception as e:  # the next attempt removes them too
+            log.info("temp files of chunk %s not removed: %s", plan.lease.chunk_id, e)
 
     # --- housekeeping ----------------------------------------------------------
     def _housekeeping(self) -> None:
@@ -203,3 +250,24 @@ class Worker:
                                     started_at=now, **values))
         except Exception:
             log.exception("worker %s: cannot publish its state", self.id)
+
+
+def _folder(plan: ChunkPlan) -> str:
+    return os.path.dirname(plan.frames[0].path)
+
+
+def _output_roots(plan: ChunkPlan) -> list[str]:
+    """The job's output roots (a job stored before roots were: its own folder)."""
+    return list(plan.policy.get("output_roots") or [_folder(plan)])
+
+
+@contextlib.contextmanager
+def _storage(what: str):
+    """OSErrors of the storage (disk full, permission…) → StorageError naming ``what``."""
+    try:
+        yield
+    except OSError as e:
+        storage = as_storage_error(e, what)
+        if storage is None:
+            raise
+        raise storage from e

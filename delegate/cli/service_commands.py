@@ -98,6 +98,19 @@ def _serve(p: argparse.ArgumentParser) -> None:
                    help="allow outputs under DIR (repeatable)")
     p.add_argument("--chunk", dest="default_chunk", type=int, default=None,
                    help="frames per chunk when a job gives none (default 4)")
+    g = p.add_argument_group("HTTP limits")
+    g.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="answer requests for this Host name too (repeatable; default: the "
+                        "loopback names on a loopback bind, any name on a public one)")
+    g.add_argument("--max-body", dest="max_body_bytes", type=int, default=None, metavar="BYTES",
+                   help="largest request body (default 1 MiB)")
+    g.add_argument("--http-timeout", dest="http_header_timeout_s", type=float, default=None,
+                   metavar="S", help="seconds a connection may take to send a request's "
+                                     "headers (default 10)")
+    g.add_argument("--max-connections", dest="http_max_connections", type=int, default=None,
+                   help="open connections beyond this are closed at once (default 512)")
+    g.add_argument("--min-free-mb", type=float, default=None, metavar="MB",
+                   help="/healthz reports degraded below this free space (default 512)")
     _engine_args(p)
     p.set_defaults(func=_run("serve"))
 

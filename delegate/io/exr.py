@@ -59,18 +59,25 @@ def _header_value(v):
     return str(v)
 
 
+def exr_file(frame: Frame, pixel_type: str = "half", compression: str = "zip") -> OpenEXR.File:
+    """The frame as an ``OpenEXR.File`` (header with provenance + channels), not yet
+    written: ``write_exr`` writes it atomically; the service writes it to a file it opened
+    itself (``service/outputs.py``)."""
+    header = {"compression": _COMPRESSION[compression], "type": OpenEXR.scanlineimage}
+    header.update({k: _header_value(v) for k, v in frame.metadata.items()})
+    return OpenEXR.File(header, exr_channels(frame, pixel_type))
+
+
 def write_exr(path: str | os.PathLike, frame: Frame, pixel_type: str = "half",
               compression: str = "zip") -> Path:
     """Write atomically; on any failure no file (partial or temp) is left at ``path``."""
     path = Path(path)
     if not path.parent.is_dir():
         raise OutputError(f"{path}: output folder {path.parent} does not exist")
-    header = {"compression": _COMPRESSION[compression], "type": OpenEXR.scanlineimage}
-    header.update({k: _header_value(v) for k, v in frame.metadata.items()})
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.exr", dir=path.parent)
     os.close(fd)
     try:
-        with OpenEXR.File(header, exr_channels(frame, pixel_type)) as f:
+        with exr_file(frame, pixel_type, compression) as f:
             f.write(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())

@@ -33,7 +33,8 @@ def api(tmp_path):
         queue = ChunkQueue(cfg.resolved_queue_url, cfg.queue_name)
         from service.api import create_app
         made.append((db, queue))
-        return TestClient(create_app(cfg, db, queue))
+        # The loopback name: any other Host header is refused (DNS rebinding).
+        return TestClient(create_app(cfg, db, queue), base_url="http://127.0.0.1")
     made = []
     yield make
     for db, queue in made:
@@ -81,7 +82,7 @@ def test_cli_refuses_a_public_bind_without_a_token(tmp_path):
     ({"frames": "1:x"}, 422, "invalid frame spec '1:x'"),
     ({"output_pattern": "renders/f.exr"}, 422, "exactly one frame placeholder"),
     ({"settings": {"cubeFaceSize": "huge"}}, 422, "cubeFaceSize: bad value 'huge'"),
-    ({"priority": 5000}, 422, "priority 5000"),
+    ({"priority": 5000}, 422, "priority: Input should be less than or equal to 1000"),
     ({"session_layer": "/etc/passwd"}, 403, "'/etc/passwd' is outside"),
 ])
 def test_bad_submissions_name_the_problem(api, tmp_path, changes, status, needle):

@@ -93,7 +93,7 @@ def test_kill_render_server_mid_frame_resumes(embedded, shot_dir):
     assert all(f["state"] == "done" for f in frames)
 
 
-def test_kill_worker_mid_chunk_is_reaped_within_lease(embedded, shot_dir):
+def test_kill_worker_mid_chunk_is_requeued_by_its_supervisor(embedded, shot_dir):
     embedded.wait_healthy(2)
     folder = shot_dir / "crash-worker"
     folder.mkdir()
@@ -113,10 +113,12 @@ def test_kill_worker_mid_chunk_is_reaped_within_lease(embedded, shot_dir):
     seen = watch.stop()
     assert job["state"] == "done", embedded.log()
     _assert_written_once(seen, folder, 16)
-    expired = [e for e in _events(embedded.client, job_id, "retry")
-               if "lease expired" in e["message"]]
-    assert expired, _events(embedded.client, job_id)
-    assert expired[0]["ts"] - killed_at <= LEASE_S + 2 * REAPER_S + 1.0
+    # `serve` saw its local worker exit and re-queued the chunk at once (no lease wait;
+    # tests/service/test_hostile.py shows it with a 60 s lease).
+    requeued = [e for e in _events(embedded.client, job_id, "retry")
+                if "exited with signal SIGKILL" in e["message"]]
+    assert requeued, _events(embedded.client, job_id)
+    assert requeued[0]["ts"] - killed_at <= 2.0 < LEASE_S + REAPER_S
     # Its render server died with it (PR_SET_PDEATHSIG), so no orphan writes frames.
     wait_for(lambda: _gone(worker["render_pid"]), 5, "the orphaned render server to die")
 

@@ -32,10 +32,13 @@ def farm(tmp_path):
 
         def __init__(self):
             self.db, self.queue, self.taken = db, queue, taken
+            self.made = 0
 
-        def submit(self, frames="1:4", chunk=2, priority=0):
+        def submit(self, frames="1:4", chunk=2, priority=0, output=None):
+            self.made += 1  # each job its own files: two live jobs cannot claim the same
+            output = output or f"o/j{self.made}.####.exr"
             request = self.jobs.validate({"usd_path": str(tmp_path / "shot.usda"),
-                                          "output_pattern": str(tmp_path / "o/f.####.exr"),
+                                          "output_pattern": str(tmp_path / output),
                                           "frames": frames}, chunk=chunk, priority=priority)
             return self.jobs.submit(request)
 
@@ -76,8 +79,11 @@ def test_writes_are_fenced_by_the_lease_token(farm):
     assert farm.leases("reaper").reap(now=time.time() + 60) == 1
     fresh = farm.leases("fresh").claim(farm.next_message())
     assert fresh.lease.chunk_id == plan.lease.chunk_id and fresh.lease.attempt == 2
+    published = []
     with pytest.raises(LeaseLost):
-        slow.frame_done(plan.lease, frame, {"wall_ms": 1.0})
+        slow.frame_done(plan.lease, frame, {"wall_ms": 1.0},
+                        publish=lambda: published.append("renamed"))
+    assert published == []  # a stale holder never renames its file into place
     with pytest.raises(LeaseLost):
         slow.check(plan.lease)
     assert not slow.heartbeat(plan.lease)
@@ -88,19 +94,40 @@ def test_writes_are_fenced_by_the_lease_token(farm):
     assert job["frames"][0]["attempts"] == 1
 
 
-def test_cancel_keeps_the_frame_in_flight_and_stops_the_holder(farm):
+def test_cancel_revokes_the_lease_so_the_frame_in_flight_is_never_published(farm):
     job_id = farm.submit()
     leases = farm.leases()
     plan = leases.claim(farm.next_message())
     leases.frame_started(plan.lease, plan.frames[0])
+    assert leases.interrupted(plan.lease) is None
     farm.jobs.cancel(job_id)
-    leases.frame_done(plan.lease, plan.frames[0], {"wall_ms": 5.0})  # still fenced in
-    with pytest.raises(ChunkStopped):
-        leases.check(plan.lease)
+    assert isinstance(leases.interrupted(plan.lease), LeaseLost)  # the holder aborts
+    published = []
+    with pytest.raises(LeaseLost):
+        leases.frame_done(plan.lease, plan.frames[0], {"wall_ms": 5.0},
+                          publish=lambda: published.append("renamed"))
+    assert published == []                      # the rename never ran
     leases.stop(plan.lease, shutdown=False)
     assert farm.leases("w2").claim(farm.next_message()) is None  # other chunk: canceled
     states = [f["state"] for f in views.get_job(farm.db, job_id)["frames"]]
-    assert states == ["done", "canceled", "canceled", "canceled"]
+    assert states == ["canceled"] * 4
+    # The outputs are free at once: a new job may claim the same (still absent) files.
+    assert farm.submit(output="o/j1.####.exr")
+
+
+def test_pause_lets_the_frame_in_flight_finish(farm):
+    job_id = farm.submit(frames="1:2", chunk=2)
+    leases = farm.leases()
+    plan = leases.claim(farm.next_message())
+    leases.frame_started(plan.lease, plan.frames[0])
+    farm.jobs.pause(job_id)
+    assert leases.interrupted(plan.lease) is None
+    published = []
+    leases.frame_done(plan.lease, plan.frames[0], {"wall_ms": 5.0},
+                      publish=lambda: published.append("renamed"))
+    assert published == ["renamed"]
+    with pytest.raises(ChunkStopped):
+        leases.frame_started(plan.lease, plan.frames[1])
 
 
 def test_retries_are_bounded_then_the_job_fails_with_the_reason(farm):
