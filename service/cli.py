@@ -28,8 +28,6 @@ def serve(args) -> int:
     try:
         limits = {k: getattr(args, k) for k in ("max_body_bytes", "http_header_timeout_s",
                                                 "http_max_connections")}
-        if args.http_max_connections is not None:
-            limits["http_limit_concurrency"] = max(1, args.http_max_connections // 2)
         if args.min_free_mb is not None:
             limits["min_free_bytes"] = int(args.min_free_mb * 2**20)
         config = _config(args, host=args.host, port=args.port, workers=args.workers,

@@ -43,8 +43,7 @@ class ServiceConfig:
     max_body_bytes: int = 1 << 20      # request bodies above this answer 413
     http_header_timeout_s: float = 10.0  # a connection must send a request's headers in this
     http_keep_alive_s: float = 5.0     # idle keep-alive connections are closed after this
-    http_max_connections: int = 512    # connections beyond this are closed at once
-    http_limit_concurrency: int = 256  # requests in flight beyond this answer 503
+    http_max_connections: int = 512    # at the cap a new connection replaces the idlest
     min_free_bytes: int = 512 << 20    # /healthz degrades below this free space (data, outputs)
     input_roots: tuple[str, ...] = ()  # USD files and layers must resolve inside these
     output_roots: tuple[str, ...] = () # output patterns must resolve inside these
@@ -111,8 +110,7 @@ class ServiceConfig:
         need(self.max_body_bytes >= 1024, "max_body_bytes must be >= 1024")
         need(self.http_header_timeout_s > 0 and self.http_keep_alive_s > 0,
              "HTTP timeouts must be > 0")
-        need(1 <= self.http_limit_concurrency <= self.http_max_connections,
-             "need 1 <= http_limit_concurrency <= http_max_connections")
+        need(self.http_max_connections >= 1, "http_max_connections must be >= 1")
         need(self.min_free_bytes >= 0, "min_free_bytes must be >= 0")
         return self
 

@@ -15,9 +15,11 @@ server-sent events still stream); ``server.serve`` runs uvicorn with
   read; a body without a length (chunked) answers 411.
 - **Connections**: a connection must send a request's headers within
   ``http_header_timeout_s`` (idle or slow sockets are closed, never kept: 1,224 idle
-  sockets once exhausted the file descriptors); beyond ``http_max_connections`` a new one
-  is closed at once; uvicorn's own ``limit_concurrency`` answers 503 above the request
-  limit and ``timeout_keep_alive`` closes idle keep-alive connections.
+  sockets once exhausted the file descriptors); at ``http_max_connections`` a new one
+  replaces the connection that has idled longest (or is closed when all are busy), so a
+  flood of idle sockets cannot lock others out (and, one request per h11 connection,
+  requests in flight are bounded too); uvicorn's ``timeout_keep_alive`` closes idle
+  keep-alive connections.
 """
 
 from __future__ import annotations
@@ -115,10 +117,19 @@ def guarded_protocol(config: ServiceConfig) -> type:
 
         def connection_made(self, transport):
             super().connection_made(transport)
-            if len(self.connections) > self.max_connections:
-                transport.close()  # connection_lost removes it from the set
+            if len(self.connections) > self.max_connections and not self._evict_idlest():
+                transport.close()  # all busy: connection_lost removes it from the set
                 return
             self._arm_header_deadline()
+
+        def _evict_idlest(self) -> bool:
+            idle = [c for c in self.connections if c is not self
+                    and getattr(c, "_header_deadline", None) is not None
+                    and not c.transport.is_closing()]
+            if not idle:
+                return False
+            min(idle, key=lambda c: c._idle_since).transport.close()
+            return True
 
         def data_received(self, data: bytes) -> None:
             super().data_received(data)
@@ -135,6 +146,7 @@ def guarded_protocol(config: ServiceConfig) -> type:
 
         def _arm_header_deadline(self) -> None:
             self._disarm_header_deadline()
+            self._idle_since = self.loop.time()
             self._header_deadline = self.loop.call_later(self.header_timeout_s,
                                                          self._header_timeout)
 
@@ -154,6 +166,7 @@ def guarded_protocol(config: ServiceConfig) -> type:
 
 def uvicorn_limits(config: ServiceConfig) -> dict:
     """Keyword arguments for ``uvicorn.Config``."""
+    # uvicorn's limit_concurrency counts connections: only a safety net above our cap.
     return {"http": guarded_protocol(config), "timeout_keep_alive": config.http_keep_alive_s,
-            "limit_concurrency": config.http_limit_concurrency,
+            "limit_concurrency": config.http_max_connections + 1,
             "h11_max_incomplete_event_size": 64 * 1024, "backlog": 256}

@@ -58,6 +58,8 @@ class OutputFolder:
         """Walk from the root holding ``folder`` (a real path) down to it; ``create``
         makes missing folders. None of its components may be a symbolic link."""
         root = _root_of(folder, roots)
+        if create:
+            os.makedirs(root, exist_ok=True)  # a configured root: trusted, made on demand
         fd = os.open(root, _DIR_FLAGS)
         rel = os.path.relpath(folder, root)
         for part in ([] if rel == "." else rel.split(os.sep)):

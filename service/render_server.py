@@ -49,7 +49,7 @@ log = logging.getLogger(__name__)
 DEFAULT_FACTORY = "delegate.record:Recorder"
 _PR_SET_PDEATHSIG = 1
 REPLY_POLL_S = 0.25   # how often a wait for the server checks that it still lives
-ABORT_POLL_S = 0.5    # how often a frame in flight asks whether it should be abandoned
+ABORT_POLL_S = 0.25   # how often a frame in flight asks whether it should be abandoned
 
 
 class RenderServer:

@@ -120,8 +120,8 @@ def check_output_name(pattern: str, data_dir: str | None) -> None:
         data = os.path.realpath(data_dir)
         own = [os.path.join(data, sub) for sub in SERVICE_FOLDERS]
         if any(folder == d or folder.startswith(d + os.sep) for d in own):
-            raise JobSpecError(f"output_pattern: {pattern[:200]!r} is inside the service's "
-                               "data folder")
+            raise JobSpecError(f"output_pattern: {pattern[:200]!r} is inside one of the "
+                               "service's own folders (thumbs, logs)")
 
 
 def check_frame_paths(paths) -> None:

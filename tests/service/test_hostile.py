@@ -48,6 +48,7 @@ with warnings.catch_warnings():
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(240)]
 SLOW_FRAME = {"width": 96, "height": 96, "settings": {"pixelSamples": "3"}}
+LONG_FRAME = {"width": 384, "height": 384, "settings": {"pixelSamples": "5"}}  # ~2 s
 MiB = 2**20
 
 
@@ -59,8 +60,8 @@ def api(request, tmp_path):
     def make(db_url=None, **config):
         (tmp_path / "shot.usda").write_text("#usda 1.0\n")
         (tmp_path / "renders").mkdir(exist_ok=True)
-        cfg = ServiceConfig(data_dir=str(tmp_path / "data"), db_url=db_url,
-                            input_roots=(str(tmp_path),),
+        config.setdefault("data_dir", str(tmp_path / "data"))
+        cfg = ServiceConfig(db_url=db_url, input_roots=(str(tmp_path),),
                             output_roots=(str(tmp_path / "renders"),), **config).validate()
         db = Database(cfg.resolved_db_url).create_all()
         queue = ChunkQueue(cfg.resolved_queue_url, cfg.queue_name)
@@ -94,9 +95,10 @@ class Farm:
     """``inside`` is an input root (with the shot), ``outside`` is not a root of anything,
     ``renders`` is the output root."""
 
-    def __init__(self, tmp_path: Path, shot_dir: Path, stepped: bool = False):
-        self.inside, self.outside, self.renders = (tmp_path / n for n in
-                                                    ("in", "out", "renders"))
+    def __init__(self, tmp_path: Path, shot_dir: Path, stepped: bool = False,
+                 renders: Path | None = None):
+        self.inside, self.outside = tmp_path / "in", tmp_path / "out"
+        self.renders = renders or tmp_path / "renders"
         for d in (self.inside, self.outside, self.renders):
             d.mkdir(exist_ok=True)
         queue = f"sqlite:///{tmp_path / 'queue.db'}" if stepped else "memory://"
@@ -300,3 +302,544 @@ def test_12_disk_full_and_permission_errors_have_one_outcome():
     assert isinstance(wrapped, StorageError) and wrapped.code == "ENOSPC"
     assert str(wrapped) == "output folder /shots/out: No space left on device (ENOSPC)"
     assert outcome_of(wrapped) is Outcome.FAIL
+
+
+# === 3. a job marked done could hold another job's pixels =============================
+def _frame(job: str, value: float, size: int = 16) -> Frame:
+    color = np.full((size, size, 4), value, np.float32)
+    return Frame(size, size, {"color": color}, {"hdjade:job": job}, {})
+
+
+def test_3_a_stale_holder_never_renames_its_file_over_the_new_holders(tmp_path):
+    (tmp_path / "shot.usda").write_text("#usda 1.0\n")
+    config = ServiceConfig(data_dir=str(tmp_path / "data"), input_roots=(str(tmp_path),),
+                           output_roots=(str(tmp_path / "renders"),), lease_s=30,
+                           heartbeat_s=1).validate()
+    db = Database(config.resolved_db_url).create_all()
+    queue = ChunkQueue(config.resolved_queue_url)
+    taken = []
+    queue.bind(taken.append)
+    try:
+        jobs = Jobs(config, db, queue)
+        job_id = jobs.submit(jobs.validate({"usd_path": str(tmp_path / "shot.usda"),
+                                            "output_pattern": str(tmp_path / "renders/fence/f.####.exr"),
+                                            "frames": "1"}))
+        assert queue.run_next(timeout=0)
+        stale = Leases(db, queue, "frozen", 30, 3)
+        plan = stale.claim(taken.pop())
+        stale.frame_started(plan.lease, plan.frames[0])
+        folder = tmp_path / "renders/fence"
+        out = OutputFolder.open(str(folder), config.roots("output"))
+        old_temp = out.temp_name("f.0001.exr", plan.lease.token)
+        out.write_temp(old_temp, exr_file(_frame(job_id, 0.25)))   # rendered, then frozen
+        # The lease expires; the reaper re-queues the chunk; another worker renders it.
+        assert Leases(db, queue, "reaper", 30, 3).reap(now=time.time() + 60) == 1
+        assert queue.run_next(timeout=0)
+        fresh = Leases(db, queue, "fresh", 30, 3)
+        new = fresh.claim(taken.pop())
+        fresh.frame_started(new.lease, new.frames[0])
+        new_temp = out.temp_name("f.0001.exr", new.lease.token)
+        assert new_temp != old_temp                                # per-attempt names
+        out.write_temp(new_temp, exr_file(_frame(job_id, 0.75)))
+        fresh.frame_done(new.lease, new.frames[0], {"wall_ms": 1},
+                         publish=lambda: out.replace(new_temp, "f.0001.exr"))
+        published = (folder / "f.0001.exr").read_bytes()
+        inode = (folder / "f.0001.exr").stat().st_ino
+        # The frozen worker wakes up and tries to publish its frame.
+        with pytest.raises(LeaseLost):
+            stale.frame_done(plan.lease, plan.frames[0], {"wall_ms": 1},
+                             publish=lambda: out.replace(old_temp, "f.0001.exr"))
+        assert (folder / "f.0001.exr").read_bytes() == published
+        assert (folder / "f.0001.exr").stat().st_ino == inode
+        out.close()
+        assert views.get_job(db, job_id)["frames"][0]["worker"] == "fresh"
+    finally:
+        queue.close()
+        db.dispose()
+
+
+def _rendering(svc, job_id):
+    """(worker row, frame) of a frame of ``job_id`` in flight right now, or None."""
+    busy = {f["worker"]: f for f in svc.client.frames(job_id) if f["state"] == "rendering"}
+    for w in svc.client.workers():
+        if w["id"] in busy and w["render_pid"]:
+            return w, busy[w["id"]]
+    return None
+
+
+def test_3_cancel_abandons_the_frame_in_flight_and_a_resubmit_cannot_take_other_frames(
+        embedded, shot_dir):
+    embedded.wait_healthy(2)
+    c = embedded.client
+    done = submit(c, shot_dir, "shot.usda", "fence-b/f.####.exr", "1:4", chunk=4)
+    assert c.wait(done, timeout=60, poll_s=0.1)["state"] == "done"
+    b_folder = shot_dir / "fence-b"
+    b_files = {p.name: (p.read_bytes(), p.stat().st_ino) for p in b_folder.glob("*.exr")}
+    a_folder = shot_dir / "fence-a"
+    watch = FileWatch(a_folder)
+    job = submit(c, shot_dir, "long.usda", "fence-a/f.####.exr", "1:48", chunk=48, **LONG_FRAME)
+    wait_for(lambda: c.job(job, frames=False)["frames_done"] >= 1, 60, "a frame done")
+    _worker, in_flight = wait_for(lambda: _rendering(embedded, job), 30, "a frame in flight")
+    started = time.time()
+    assert c.cancel(job) == "canceled"
+    # 12: cancel no longer waits for the frame in flight: the worker drops it.
+    wait_for(lambda: not any(w["chunk_id"] for w in c.workers()), 5, "workers free")
+    stopped_in = time.time() - started
+    time.sleep(1.0)
+    seen = watch.stop()
+    frames = c.frames(job)
+    done_names = {Path(f["path"]).name for f in frames if f["state"] == "done"}
+    assert set(seen) == done_names, "only recorded frames exist"
+    assert Path(in_flight["path"]).name not in seen, "the abandoned frame was published"
+    assert all(len(h) == 1 for h in seen.values())
+    assert temp_files(a_folder) == []
+    wall = [f["wall_ms"] for f in frames if f["wall_ms"]]
+    print(f"cancel stopped in {stopped_in:.2f} s; frames {np.median(wall):.0f} ms")
+    assert stopped_in < min(1.5, 0.8 * np.median(wall) / 1e3), \
+        f"cancel took {stopped_in:.2f} s; a frame takes {np.median(wall):.0f} ms"
+    # Resubmitting the canceled job's options to the other job's output is refused.
+    with pytest.raises(Exception) as refused:
+        submit(c, shot_dir, "long.usda", "fence-b/f.####.exr", "1:4", chunk=4, **SLOW_FRAME)
+    assert refused.value.status == 409 and f"a frame of job {done}" in str(refused.value)
+    assert {p.name: (p.read_bytes(), p.stat().st_ino) for p in b_folder.glob("*.exr")} == b_files
+    assert c.job(done, frames=False)["state"] == "done"
+
+
+def test_3_a_frozen_worker_past_its_lease_never_replaces_the_new_frame(shot_dir, tmp_path):
+    svc = ServiceProcess(shot_dir, workers=2, data_dir=tmp_path / "data")
+    try:
+        for attempt in range(3):  # a freeze inside a database write blocks the takeover:
+            if _freeze_and_take_over(svc, shot_dir, f"frozen-{attempt}"):  # freeze again
+                return
+        pytest.fail("no takeover after three freezes:\n" + svc.log())
+    finally:
+        svc.stop()
+
+
+def _freeze_and_take_over(svc, shot_dir: Path, name: str) -> bool:
+    c = svc.client
+    svc.wait_healthy(2)
+    folder = shot_dir / name
+    watch = FileWatch(folder)
+    job = submit(c, shot_dir, "long.usda", f"{name}/f.####.exr", "1:6", chunk=6, **SLOW_FRAME)
+    wait_for(lambda: c.job(job, frames=False)["frames_done"] >= 1, 60, "a frame done")
+    frozen, frame = wait_for(lambda: _rendering(svc, job), 30, "a frame in flight")
+    os.kill(frozen["pid"], signal.SIGSTOP)
+    try:
+        target = Path(frame["path"])
+
+        def taken_over():
+            f = [x for x in c.frames(job) if x["index"] == frame["index"]][0]
+            return f["state"] == "done" and f["worker"] != frozen["id"]
+        try:
+            wait_for(taken_over, 30, "another worker to render the frozen worker's frame")
+        except AssertionError:
+            return False
+        published = (target.read_bytes(), target.stat().st_ino)
+    finally:
+        os.kill(frozen["pid"], signal.SIGCONT)
+    assert c.wait(job, timeout=90, poll_s=0.1)["state"] == "done", svc.log()
+    # The frozen worker wakes with its frame rendered: its publish is refused.
+    wait_for(lambda: any(w["id"] == frozen["id"] and w["state"] == "idle"
+                         and time.time() - w["last_seen"] < 2 for w in c.workers()),
+             30, "the frozen worker back and idle")
+    time.sleep(1.0)
+    seen = watch.stop()
+    assert (target.read_bytes(), target.stat().st_ino) == published
+    assert len(seen[target.name]) == 1, seen[target.name]
+    assert temp_files(folder) == []
+    retries = [e for e in c.log(job, 200) if e["kind"] == "retry"]
+    assert any("lease expired" in e["message"] for e in retries), retries
+    return True
+
+
+# === 4. reads outside the input roots =================================================
+def _scene_depending_on(folder: Path, target: Path, kind: str, shot: Path) -> Path:
+    """A copy of the shot that also depends on ``target``'s layer or asset by ``kind``."""
+    from pxr import Sdf
+    extra = target / "extra.usda"
+    if not extra.exists():
+        layer = Sdf.Layer.CreateNew(str(extra))
+        prim = Sdf.CreatePrimInLayer(layer, "/Extra")
+        prim.specifier, prim.typeName = Sdf.SpecifierDef, "Sphere"
+        layer.Save()
+        (target / "tex.png").write_bytes(b"\x89PNG not read")
+    path = folder / f"{kind}-{target.name}.usda"
+    layer = Sdf.Layer.CreateNew(str(path))
+    layer.subLayerPaths.append(str(shot))
+    rel = os.path.relpath(extra, folder)
+    if kind == "sublayer":
+        layer.subLayerPaths.append(rel)
+    prim = Sdf.CreatePrimInLayer(layer, "/World/dep")
+    prim.specifier = Sdf.SpecifierOver if kind in ("texture", "clip") else Sdf.SpecifierDef
+    if kind == "reference":
+        prim.referenceList.Prepend(Sdf.Reference(rel, "/Extra"))
+    elif kind == "payload":
+        prim.payloadList.Prepend(Sdf.Payload(rel, "/Extra"))
+    elif kind == "texture":
+        prim.typeName = "Shader"
+        Sdf.AttributeSpec(prim, "inputs:file", Sdf.ValueTypeNames.Asset).default = \
+            Sdf.AssetPath(os.path.relpath(target / "tex.png", folder))
+    elif kind == "clip":
+        prim.SetInfo("clips", {"default": {"assetPaths": Sdf.AssetPathArray([Sdf.AssetPath(rel)]),
+                                           "primPath": "/Extra"}})
+    layer.Save()
+    return path
+
+
+@pytest.mark.parametrize("kind", ["sublayer", "reference", "payload", "texture", "clip"])
+def test_4_every_layer_and_asset_a_stage_resolves_is_confined(farm, kind):
+    outside = _scene_depending_on(farm.inside, farm.outside, kind, farm.shot)
+    job = farm.job(farm.submit(outside, f"read-{kind}/f.####.exr"))
+    assert job["state"] == "failed"
+    named = "tex.png" if kind == "texture" else "extra.usda"
+    assert f"{farm.outside / named}" in job["error"] and "outside the allowed roots" in job["error"]
+    assert not (farm.renders / f"read-{kind}").exists() or \
+        not list((farm.renders / f"read-{kind}").iterdir())
+    assert farm.events(job["id"], "retry") == []           # a user error: no retry
+    # The same scene depending on a file inside the roots renders.
+    inside_dir = farm.inside / "deps"
+    inside_dir.mkdir(exist_ok=True)
+    ok = _scene_depending_on(farm.inside, inside_dir, kind, farm.shot)
+    assert farm.job(farm.submit(ok, f"read-{kind}-ok/f.####.exr"))["state"] == "done"
+
+
+# === 5. writes outside the root after submit ==========================================
+def test_5_a_folder_swapped_for_a_symlink_after_submit_is_never_followed(stepped):
+    (stepped.renders / "swap").mkdir()
+    (stepped.renders / "deep/a/b").mkdir(parents=True)
+    last = stepped.submit(stepped.shot, "swap/f.####.exr", "1:2")
+    deep = stepped.submit(stepped.shot, "deep/a/b/f.####.exr", "1:2")
+    # Accepted (real folders inside the root); then swapped for links to the outside.
+    os.rename(stepped.renders / "swap", stepped.renders / "swap-was")
+    os.symlink(stepped.outside, stepped.renders / "swap")
+    os.rename(stepped.renders / "deep/a", stepped.renders / "deep/a-was")
+    (stepped.outside / "b").mkdir()
+    os.symlink(stepped.outside, stepped.renders / "deep/a")
+    while stepped.step():
+        pass
+    for job_id, link in ((last, "'swap'"), (deep, "'a'")):
+        job = stepped.job(job_id)
+        assert job["state"] == "failed", job
+        assert f"{link} is a symbolic link" in job["error"]
+    assert [p for p in stepped.outside.rglob("*") if p.is_file()] == []
+
+
+# === 6. any file inside the output root could be overwritten with an EXR ==============
+def test_6_outputs_never_replace_a_file_that_is_not_this_jobs_frame(api, tmp_path):
+    client = api()
+    renders = tmp_path / "renders"
+    (renders / "scene.usda").write_text("#usda 1.0\n")
+    (renders / "notes.txt").write_text("do not overwrite")
+    write_exr(renders / "plate.exr", _frame("", 0.5))          # an EXR, not our frame
+    (renders / "seq").mkdir()
+    write_exr(renders / "seq/f.0002.exr", _frame("", 0.5))     # one frame name taken
+    (renders / "other").mkdir()
+    write_exr(renders / "other/f.0001.exr", _frame("0123456789ab", 0.5))  # another job's
+    os.symlink(tmp_path / "shot.usda", renders / "link.exr")
+    before = {p: p.read_bytes() for p in renders.rglob("*") if p.is_file()}
+    (tmp_path / "data/thumbs").mkdir(parents=True, exist_ok=True)
+    cases = [("renders/notes.txt", None, 422, "must be a file name ending in .exr"),
+             ("renders/scene.usda", None, 422, "ending in .exr"),
+             ("data/f.exr", None, 403, "outside the allowed roots"),
+             ("renders/plate.exr", None, 409, "not a frame written by this service"),
+             ("renders/link.exr", None, 409, "not a frame written by this service"),
+             ("renders/seq/f.####.exr", "1:3", 409, "seq/f.0002.exr exists and is not a frame"),
+             ("renders/other/f.####.exr", "1:2", 409, "a frame of job 0123456789ab")]
+    for output, frames, status, needle in cases:
+        r = _post(client, _job(tmp_path, output_pattern=str(tmp_path / output), frames=frames))
+        assert r.status_code == status and needle in r.json()["detail"], (output, r.text)
+    assert client.get("/api/jobs").json() == []
+    assert {p: p.read_bytes() for p in renders.rglob("*") if p.is_file()} == before
+    # Two live jobs cannot claim the same file, whatever the padding of their patterns.
+    assert _post(client, _job(tmp_path, output_pattern=str(renders / "new/f.####.exr"),
+                              frames="1:4")).status_code == 201
+    r = _post(client, _job(tmp_path, output_pattern=str(renders / "new/f.####.exr"),
+                           frames="4:6"))
+    assert r.status_code == 409 and "f.0004.exr is claimed by live job" in r.json()["detail"]
+    # A data folder inside the output root: its database and folders are not outputs.
+    inner = api(data_dir=str(renders / "svc"))
+    assert (renders / "svc/state.db").is_file()
+    state = (renders / "svc/state.db").stat().st_size
+    for output, needle in (("svc/state.db", "ending in .exr"),
+                           ("svc/thumbs/t.####.exr", "service's own folders")):
+        r = _post(inner, _job(tmp_path, output_pattern=str(renders / output)))
+        assert r.status_code == 422 and needle in r.json()["detail"], r.text
+    assert (renders / "svc/state.db").stat().st_size >= state
+
+
+def test_6_a_file_appearing_after_submit_is_not_replaced(stepped):
+    job_id = stepped.submit(stepped.shot, "late/f.####.exr", "1:3", chunk=3)
+    late = stepped.renders / "late"
+    late.mkdir()
+    (late / "f.0002.exr").write_text("notes saved under a frame's name")
+    (stepped.outside / "target.txt").write_text("outside")
+    os.symlink(stepped.outside / "target.txt", late / "f.0003.exr")
+    while stepped.step():
+        pass
+    job = stepped.job(job_id)
+    assert job["state"] == "failed"
+    assert "f.0002.exr exists and is not a frame written by this service; not replacing it" \
+        in job["error"]
+    assert [f["state"] for f in job["frames"]] == ["done", "failed", "failed"]
+    assert (late / "f.0002.exr").read_text() == "notes saved under a frame's name"
+    assert (stepped.outside / "target.txt").read_text() == "outside"
+    assert os.path.islink(late / "f.0003.exr")
+    with OutputFolder.open(str(late), stepped.config.roots("output")) as out:
+        assert out.owner("f.0001.exr").job_id == job_id        # the frame names its job
+
+
+# === 7. public binds, Host headers, frame and content policies ========================
+def test_7_an_empty_host_binds_every_interface_and_needs_a_token(tmp_path):
+    with pytest.raises(ConfigError, match="every interface"):
+        ServiceConfig(host="").validate()
+    assert ServiceConfig(host="", token="t").validate().is_loopback is False
+    run = subprocess.run([sys.executable, "-m", "service", "serve", "--host", "",
+                          "--data-dir", str(tmp_path)], capture_output=True, text=True,
+                         env=service_env(), timeout=60)
+    assert run.returncode == 1
+    assert run.stderr.strip().splitlines()[-1].endswith(
+        "binding to every interface (empty host) needs a token (--token or HDJADE_TOKEN)")
+
+
+def test_7_host_allow_list_and_security_headers(api, tmp_path):
+    client = api()
+    for host, status in (("127.0.0.1:8642", 200), ("localhost", 200), ("[::1]:8642", 200),
+                         ("evil.example", 400), ("evil.example:8642", 400), ("", 400)):
+        r = client.get("/api/jobs", headers={"host": host})
+        assert r.status_code == status, (host, r.text)
+    assert "Host header not allowed" in client.get(
+        "/", headers={"host": "rebound.example"}).json()["detail"]
+    named = api(allowed_hosts=("farm.example",), host="0.0.0.0", token="t")
+    assert named.get("/healthz", headers={"host": "farm.example"}).status_code == 200
+    assert named.get("/healthz", headers={"host": "evil.example"}).status_code == 400
+    for path in ("/", "/api/jobs", "/healthz", "/monitor/monitor.js"):
+        h = client.get(path).headers
+        assert h["x-frame-options"] == "DENY" and h["x-content-type-options"] == "nosniff"
+        assert "frame-ancestors 'none'" in h["content-security-policy"]
+        assert "script-src 'self'" in h["content-security-policy"]
+    assert client.get("/docs").headers["content-security-policy"] == "frame-ancestors 'none'"
+
+
+# === 8. idle connections were never closed; bodies were unlimited ====================
+def _open_fds(pid: int) -> int:
+    return len(os.listdir(f"/proc/{pid}/fd"))
+
+
+def _closed_by_server(sock: socket.socket) -> bool:
+    sock.setblocking(False)
+    try:
+        return sock.recv(1) == b""
+    except BlockingIOError:
+        return False
+    except ConnectionError:
+        return True
+
+
+def test_8_idle_connections_are_closed_and_bodies_are_bounded(shot_dir, tmp_path):
+    svc = ServiceProcess(shot_dir, workers=0, data_dir=tmp_path / "data",
+                         extra=["--http-timeout", "1", "--max-connections", "64"])
+    idle = []
+    try:
+        pid = svc.proc.pid
+        baseline = _open_fds(pid)
+        for _ in range(300):  # 1,224 of these once exhausted 1,024 descriptors
+            idle.append(socket.create_connection(("127.0.0.1", svc.port)))
+        time.sleep(0.3)
+        assert _open_fds(pid) < baseline + 64 + 8, "connections beyond the cap are closed"
+        t0 = time.monotonic()
+        assert svc.client.healthy()                            # answered meanwhile
+        assert time.monotonic() - t0 < 1.0
+        slow = socket.create_connection(("127.0.0.1", svc.port))
+        slow.sendall(b"GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n")
+        for _ in range(8):  # slowloris: a header byte every 0.3 s never completes
+            time.sleep(0.3)
+            try:
+                slow.sendall(b"X")
+            except OSError:
+                break
+        wait_for(lambda: all(_closed_by_server(s) for s in idle + [slow]), 5,
+                 "the server to close idle and slow connections")
+        assert _open_fds(pid) <= baseline + 2
+        # Bodies: over the limit → 413 before reading; no length → 411; 1 MB camera → 413.
+        import http.client
+        conn = http.client.HTTPConnection("127.0.0.1", svc.port, timeout=10)
+        conn.request("POST", "/api/jobs", body=b"{" + b" " * (2 * MiB) + b"}",
+                     headers={"Content-Type": "application/json"})
+        assert conn.getresponse().status == 413
+        conn.close()
+        conn = http.client.HTTPConnection("127.0.0.1", svc.port, timeout=10)
+        conn.putrequest("POST", "/api/jobs")
+        conn.putheader("Transfer-Encoding", "chunked")
+        conn.endheaders()
+        assert conn.getresponse().status == 411
+        conn.close()
+        with pytest.raises(Exception) as big:
+            submit(svc.client, shot_dir, "shot.usda", "big/f.####.exr", "1", camera="c" * MiB)
+        assert big.value.status == 413
+        assert svc.client.healthy()
+        assert svc.log_path.stat().st_size < 20_000, svc.log()[-2000:]
+    finally:
+        for s in idle:
+            s.close()
+        svc.stop()
+
+
+# === 9. a dead worker was noticed only when its lease expired =========================
+def test_9_serve_requeues_a_dead_workers_chunk_in_seconds_not_a_lease(shot_dir, tmp_path):
+    svc = ServiceProcess(shot_dir, workers=1, data_dir=tmp_path / "data",
+                         extra=["--lease", "60"])
+    try:
+        c = svc.client
+        job = submit(c, shot_dir, "long.usda", "dead/f.####.exr", "1:12", chunk=12, **SLOW_FRAME)
+        wait_for(lambda: c.job(job, frames=False)["frames_done"] >= 1, 60, "a frame done")
+        worker, _frame = wait_for(lambda: _rendering(svc, job), 30, "a frame in flight")
+        os.kill(worker["pid"], signal.SIGKILL)
+        killed = time.time()
+        retry = wait_for(lambda: [e for e in c.log(job, 100) if e["kind"] == "retry"], 10,
+                         "the chunk re-queued")[0]
+        recovered_in = retry["ts"] - killed
+        assert "exited with signal SIGKILL" in retry["message"], retry
+        assert recovered_in < 3.0, f"{recovered_in:.1f} s (lease: 60 s)"
+        assert c.wait(job, timeout=120, poll_s=0.2)["state"] == "done", svc.log()
+        assert temp_files(shot_dir / "dead") == []
+        assert sorted(p.name for p in (shot_dir / "dead").glob("*.exr")) == \
+            [f"f.{i:04d}.exr" for i in range(1, 13)]
+    finally:
+        svc.stop()
+
+
+# === 11. disk full ====================================================================
+def test_11_healthz_reports_free_space_and_degrades_when_low(api):
+    client = api()
+    health = client.get("/healthz").json()
+    assert health["ok"] and health["status"] == "ok"
+    assert health["data_free_bytes"] > 0 and health["output_free_bytes"] > 0
+    low = api(min_free_bytes=2**62)
+    r = low.get("/healthz")
+    assert r.status_code == 503
+    assert r.json()["status"] == "degraded" and "MiB free" in r.json()["detail"]
+
+
+def test_11_submit_on_a_full_database_disk_says_no_job_was_created(api, tmp_path, monkeypatch):
+    import sqlite3
+
+    from sqlalchemy import event
+    client = api()
+    engine, writes = client.db.engine, []
+    commit = engine.dialect.do_commit
+
+    def note(_conn, _cursor, statement, *_args):
+        writes.append(statement.startswith("INSERT INTO jobs"))
+
+    def full(dbapi_conn):  # what SQLite raises when the disk fills while committing a job
+        if any(writes):
+            writes.clear()
+            raise sqlite3.OperationalError("database or disk is full")
+        writes.clear()
+        commit(dbapi_conn)
+    event.listen(engine, "before_cursor_execute", note)
+    monkeypatch.setattr(engine.dialect, "do_commit", full)
+    r = _post(client, _job(tmp_path), **{"Idempotency-Key": "k" * 16})
+    assert r.status_code == 507, r.text
+    assert "no job was created" in r.json()["detail"]
+    monkeypatch.undo()
+    event.remove(engine, "before_cursor_execute", note)
+    assert client.get("/api/jobs").json() == []
+    # The client retries with the same key: one job, whatever number of tries.
+    first = _post(client, _job(tmp_path), **{"Idempotency-Key": "k" * 16})
+    again = _post(client, _job(tmp_path), **{"Idempotency-Key": "k" * 16})
+    assert (first.status_code, again.status_code) == (201, 200)
+    assert first.json()["id"] == again.json()["id"]
+    assert len(client.get("/api/jobs").json()) == 1
+
+
+def test_11_a_queue_failure_after_the_commit_still_answers_the_created_job(api, tmp_path,
+                                                                          monkeypatch):
+    client = api()
+
+    def down(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(client.queue, "put", down)
+    r = _post(client, _job(tmp_path))
+    assert r.status_code == 201, r.text
+    monkeypatch.undo()
+    assert client.queue.size() == 0
+    leases = Leases(client.db, client.queue, "reaper", 30, 3)
+    assert leases.reconcile(grace_s=0.0) == 2 and client.queue.size() == 2  # 2 chunks back
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 4 MiB tmpfs (real ENOSPC), where this machine lets us mount one."""
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    made = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)],
+                          capture_output=True)
+    if made.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({made.stderr.decode().strip()}); the "
+                    "injected disk-full tests cover the same paths")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def _fill(folder: Path, keep: int = 0) -> None:
+    with open(folder / "filler", "wb") as f:
+        try:
+            while True:
+                f.write(b"\0" * 65536)
+        except OSError:
+            pass
+    if keep:
+        os.truncate(folder / "filler", max(0, (folder / "filler").stat().st_size - keep))
+
+
+def test_11_a_full_output_disk_fails_the_job_at_once_with_the_reason(small_disk, shot_dir,
+                                                                     tmp_path):
+    farm = Farm(tmp_path, shot_dir, renders=small_disk)
+    try:
+        _fill(small_disk, keep=2048)  # room for the folder, not for a frame
+        job = farm.job(farm.submit(farm.shot, "full/f.####.exr", "1:4", chunk=4,
+                                   width=128, height=128))
+        assert job["state"] == "failed", job
+        assert "No space left on device (ENOSPC)" in job["error"]
+        assert farm.events(job["id"], "retry") == []        # not retried: the same outcome
+        assert temp_files(farm.renders / "full") == []      # as EACCES, EROFS, EDQUOT
+    finally:
+        farm.close()
+
+
+def test_11_a_full_database_disk_answers_507_and_healthz_degrades(small_disk, api, tmp_path):
+    client = api(data_dir=str(small_disk / "data"), min_free_bytes=MiB)
+    assert client.get("/healthz").json()["ok"]
+    _fill(small_disk)
+    r = _post(client, _job(tmp_path))
+    assert r.status_code == 507 and "no job was created" in r.json()["detail"], r.text
+    health = client.get("/healthz")
+    assert health.status_code == 503 and health.json()["data_free_bytes"] < MiB
+    (small_disk / "filler").unlink()
+    assert client.get("/api/jobs").json() == []
+    assert _post(client, _job(tmp_path)).status_code == 201
+
+
+# === settings precedence: a worker's environment never changes a job's frames =========
+def test_a_workers_environment_never_changes_a_jobs_frames(farm, monkeypatch):
+    from delegate.record import frame_is_done
+    monkeypatch.setenv("HDJADE_SET", "width=40;height=40;pixelSamples=3")
+    farm.worker.server.close()  # the render server inherits the environment when started
+    job = farm.job(farm.submit(farm.shot, "env/f.####.exr", "1"))
+    assert job["state"] == "done"
+    path = job["frames"][0]["path"]
+    assert frame_is_done(path, 32, 32, ("color",))          # the job's 32², not 40²
+    from delegate.io.exr import read_exr
+    settings = json.loads(read_exr(path)[1]["hdjade:settings"])
+    assert settings["pixelSamples"] == 1 and settings["width"] == 32
+    # The submitter's environment is part of the job, below its flags.
+    job = farm.job(farm.submit(farm.shot, "env2/f.####.exr", "1",
+                               environment=[("pixelSamples", "2"), ("width", "48")]))
+    settings = json.loads(read_exr(job["frames"][0]["path"])[1]["hdjade:settings"])
+    assert (settings["pixelSamples"], settings["width"]) == (1, 32)  # flags win
+    job = farm.job(farm.submit(farm.shot, "env3/f.####.exr", "1", environment=[
+        ("cubeFaceSize", "4")]))
+    assert json.loads(read_exr(job["frames"][0]["path"])[1]["hdjade:settings"])[
+        "cubeFaceSize"] == 8                                  # FAST_OPTIONS sets 8 by --set
