@@ -185,8 +185,9 @@ def _one_line(errors) -> str:
     """Pydantic's errors → ``field: message; field: message`` (never the input itself,
     which may be megabytes or not encodable)."""
     parts = []
-    for e in errors[:5]:
-        loc = ".".join(str(x) for x in e.get("loc", ())[1:]) or "body"
+    for e in errors[:5]:  # loc: ("body", field, …); union members add tags like "dict[…]"
+        loc = ".".join(str(x) for x in e.get("loc", ())[1:]
+                       if isinstance(x, int) or "[" not in str(x)) or "body"
         msg = str(e.get("msg", "invalid")).removeprefix("Value error, ")
         parts.append(f"{loc}: {msg}")
     more = f" (and {len(errors) - 5} more)" if len(errors) > 5 else ""
