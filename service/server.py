@@ -115,8 +115,11 @@ class LocalWorkers:
     def _release(self, i: int, proc: subprocess.Popen) -> None:
         if self.leases is None or self.ids[i] is None:
             return
-        how = f"signal {signal.Signals(-proc.returncode).name}" if proc.returncode < 0 \
-            else f"status {proc.returncode}"
+        try:
+            how = f"signal {signal.Signals(-proc.returncode).name}" if proc.returncode < 0 \
+                else f"status {proc.returncode}"
+        except ValueError:
+            how = f"status {proc.returncode}"
         try:
             n = self.leases.worker_lost(self.ids[i], f"worker {self.ids[i]} (pid {proc.pid}) "
                                                      f"exited with {how}")

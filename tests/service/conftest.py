@@ -184,6 +184,70 @@ class FileWatch:
         return self.seen
 
 
+def rendering_worker(svc, job_id):
+    """(worker row, frame) of a frame of ``job_id`` being rendered right now, or None."""
+    busy = {f["worker"]: f for f in svc.client.frames(job_id) if f["state"] == "rendering"}
+    for w in svc.client.workers():
+        if w["id"] in busy and w["render_pid"]:
+            return w, busy[w["id"]]
+    return None
+
+
+@pytest.fixture
+def api(tmp_path):
+    """``api(**config)``: the HTTP API in-process (FastAPI TestClient on the loopback name),
+    real SQLite state (or ``db_url``) and queue, no workers; ``tmp_path`` is the input
+    root, ``tmp_path/renders`` the output root. The client carries ``db``, ``queue`` and
+    ``config``."""
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # starlette's httpx deprecation notice
+        from fastapi.testclient import TestClient
+
+    from service.api import create_app
+    from service.config import ServiceConfig
+    from service.db import Database
+    from service.queue import ChunkQueue
+    made = []
+
+    def make(db_url=None, **config):
+        (tmp_path / "shot.usda").write_text("#usda 1.0\n")
+        (tmp_path / "renders").mkdir(exist_ok=True)
+        config.setdefault("data_dir", str(tmp_path / "data"))
+        cfg = ServiceConfig(db_url=db_url, input_roots=(str(tmp_path),),
+                            output_roots=(str(tmp_path / "renders"),), **config).validate()
+        db = Database(cfg.resolved_db_url).create_all()
+        queue = ChunkQueue(cfg.resolved_queue_url, cfg.queue_name)
+        made.append((db, queue))
+        # The loopback name: any other Host header is refused (DNS rebinding).
+        client = TestClient(create_app(cfg, db, queue), base_url="http://127.0.0.1")
+        client.db, client.queue, client.config = db, queue, cfg
+        return client
+    yield make
+    for db, queue in made:
+        queue.close()
+        db.dispose()
+
+
+def refused_bind(data_dir: Path, host: str) -> str:
+    """``hdjade serve --host HOST`` without a token: its exit status must be 1; returns the
+    last line it printed."""
+    run = subprocess.run([sys.executable, "-m", "service", "serve", "--host", host,
+                          "--data-dir", str(data_dir)], capture_output=True, text=True,
+                         env=service_env(), timeout=60)
+    assert run.returncode == 1, run.stderr
+    return run.stderr.strip().splitlines()[-1]
+
+
+def job_body(tmp_path: Path, **changes) -> dict:
+    """A valid submission for the ``api`` fixture's roots, with ``changes``."""
+    body = {"usd_path": str(tmp_path / "shot.usda"),
+            "output_pattern": str(tmp_path / "renders/f.####.exr"), "frames": "1:4",
+            "width": 32, "height": 32, "chunk": 2}
+    body.update(changes)
+    return body
+
+
 def temp_files(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.glob(".*.tmp.exr")) if folder.is_dir() else []
 

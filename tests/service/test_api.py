@@ -3,51 +3,14 @@ token, path confinement, validation messages, OpenAPI, control transitions."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-import warnings
-
 import pytest
 
 from service.config import ServiceConfig
-from service.db import Database
 from service.errors import ConfigError
-from service.queue import ChunkQueue
 
-from .conftest import service_env
-
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")  # starlette's httpx deprecation notice
-    from fastapi.testclient import TestClient
+from .conftest import job_body, refused_bind
 
 TOKEN = "s3cret-token"
-
-
-@pytest.fixture
-def api(tmp_path):
-    def make(**config):
-        (tmp_path / "shot.usda").write_text("#usda 1.0\n")
-        cfg = ServiceConfig(data_dir=str(tmp_path / "data"), input_roots=(str(tmp_path),),
-                            output_roots=(str(tmp_path / "renders"),), **config).validate()
-        db = Database(cfg.resolved_db_url).create_all()
-        queue = ChunkQueue(cfg.resolved_queue_url, cfg.queue_name)
-        from service.api import create_app
-        made.append((db, queue))
-        # The loopback name: any other Host header is refused (DNS rebinding).
-        return TestClient(create_app(cfg, db, queue), base_url="http://127.0.0.1")
-    made = []
-    yield make
-    for db, queue in made:
-        queue.close()
-        db.dispose()
-
-
-def _job(tmp_path, **changes):
-    body = {"usd_path": str(tmp_path / "shot.usda"),
-            "output_pattern": str(tmp_path / "renders/f.####.exr"), "frames": "1:4",
-            "width": 32, "height": 32, "chunk": 2}
-    body.update(changes)
-    return body
 
 
 def test_public_bind_needs_a_token_and_every_api_route_checks_it(api, tmp_path):
@@ -60,16 +23,12 @@ def test_public_bind_needs_a_token_and_every_api_route_checks_it(api, tmp_path):
     good = {"Authorization": f"Bearer {TOKEN}"}
     assert client.get("/api/jobs", headers=good).json() == []
     assert client.get(f"/api/workers?token={TOKEN}").status_code == 200
-    created = client.post("/api/jobs", json=_job(tmp_path), headers=good)
+    created = client.post("/api/jobs", json=job_body(tmp_path), headers=good)
     assert created.status_code == 201 and created.json()["frames_total"] == 4
 
 
 def test_cli_refuses_a_public_bind_without_a_token(tmp_path):
-    run = subprocess.run([sys.executable, "-m", "service", "serve", "--host", "0.0.0.0",
-                          "--data-dir", str(tmp_path)], capture_output=True, text=True,
-                         env=service_env(), timeout=60)
-    assert run.returncode == 1
-    assert run.stderr.strip().splitlines()[-1].endswith(
+    assert refused_bind(tmp_path, "0.0.0.0").endswith(
         "binding to 0.0.0.0 needs a token (--token or HDJADE_TOKEN)")
 
 
@@ -87,7 +46,7 @@ def test_cli_refuses_a_public_bind_without_a_token(tmp_path):
 ])
 def test_bad_submissions_name_the_problem(api, tmp_path, changes, status, needle):
     client = api()
-    r = client.post("/api/jobs", json=_job(tmp_path, **changes))
+    r = client.post("/api/jobs", json=job_body(tmp_path, **changes))
     assert r.status_code == status, r.text
     assert needle in r.json()["detail"]
     assert client.get("/api/jobs").json() == []  # nothing was created
@@ -95,7 +54,7 @@ def test_bad_submissions_name_the_problem(api, tmp_path, changes, status, needle
 
 def test_job_views_controls_and_openapi(api, tmp_path):
     client = api()
-    job_id = client.post("/api/jobs", json=_job(tmp_path, name="hero")).json()["id"]
+    job_id = client.post("/api/jobs", json=job_body(tmp_path, name="hero")).json()["id"]
     job = client.get(f"/api/jobs/{job_id}").json()
     assert job["name"] == "hero" and job["state"] == "queued" and job["chunks"] == {"queued": 2}
     assert [f["path"].rsplit("/", 1)[1] for f in job["frames"]] == [

@@ -17,8 +17,8 @@ from delegate.io.exr import read_exr
 from delegate.record import frame_is_done
 from service.client import ServiceClientError
 
-from .conftest import (LEASE_S, REAPER_S, FileWatch, record_reference, submit, temp_files,
-                       wait_for)
+from .conftest import (LEASE_S, REAPER_S, FileWatch, record_reference, rendering_worker,
+                       submit, temp_files, wait_for)
 
 pytestmark = [pytest.mark.service, pytest.mark.slow, pytest.mark.timeout(180)]
 # Bigger frames where a test must hit a frame in flight (~0.1 s each on llvmpipe).
@@ -34,15 +34,6 @@ def _assert_written_once(seen: dict, folder: Path, count: int):
     rewritten = {name: h for name, h in seen.items() if len(h) != 1}
     assert not rewritten, f"frames written more than once: {rewritten}"
     assert temp_files(folder) == []
-
-
-def _rendering_worker(svc, job_id):
-    """(worker row, frame) of a frame of ``job_id`` being rendered right now, or None."""
-    busy = {f["worker"]: f for f in svc.client.frames(job_id) if f["state"] == "rendering"}
-    for w in svc.client.workers():
-        if w["id"] in busy and w["render_pid"]:
-            return w, busy[w["id"]]
-    return None
 
 
 def test_eight_frames_on_two_workers_equal_record(embedded, shot_dir, tmp_path):
@@ -77,7 +68,7 @@ def test_kill_render_server_mid_frame_resumes(embedded, shot_dir):
                     chunk=8, **SLOW_FRAME)
     wait_for(lambda: embedded.client.job(job_id, frames=False)["frames_done"] >= 2, 60,
              "two frames done")
-    worker, frame = wait_for(lambda: _rendering_worker(embedded, job_id), 30, "a frame in flight")
+    worker, frame = wait_for(lambda: rendering_worker(embedded, job_id), 30, "a frame in flight")
     os.kill(worker["render_pid"], signal.SIGKILL)
     killed_at = time.time()
 
@@ -104,7 +95,7 @@ def test_kill_worker_mid_chunk_is_requeued_by_its_supervisor(embedded, shot_dir)
                     chunk=8, **SLOW_FRAME)
     wait_for(lambda: embedded.client.job(job_id, frames=False)["frames_done"] >= 1, 60,
              "a frame done")
-    worker, _frame = wait_for(lambda: _rendering_worker(embedded, job_id), 30,
+    worker, _frame = wait_for(lambda: rendering_worker(embedded, job_id), 30,
                               "a frame in flight")
     os.kill(worker["pid"], signal.SIGKILL)
     killed_at = time.time()

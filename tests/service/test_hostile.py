@@ -17,10 +17,8 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 import time
 import tracemalloc
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -39,49 +37,13 @@ from service.outputs import OutputFolder
 from service.queue import ChunkQueue
 from service.worker import Worker
 
-from .conftest import (FAST_OPTIONS, FileWatch, ServiceProcess, service_env, submit,
-                       temp_files, wait_for)
-
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")  # starlette's httpx deprecation notice
-    from fastapi.testclient import TestClient
+from .conftest import (FAST_OPTIONS, FileWatch, ServiceProcess, job_body, refused_bind,
+                       rendering_worker, submit, temp_files, wait_for)
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(240)]
 SLOW_FRAME = {"width": 96, "height": 96, "settings": {"pixelSamples": "3"}}
 LONG_FRAME = {"width": 384, "height": 384, "settings": {"pixelSamples": "5"}}  # ~2 s
 MiB = 2**20
-
-
-# --- in-process API on real SQLite / PostgreSQL --------------------------------------
-@pytest.fixture(params=["sqlite"])
-def api(request, tmp_path):
-    made = []
-
-    def make(db_url=None, **config):
-        (tmp_path / "shot.usda").write_text("#usda 1.0\n")
-        (tmp_path / "renders").mkdir(exist_ok=True)
-        config.setdefault("data_dir", str(tmp_path / "data"))
-        cfg = ServiceConfig(db_url=db_url, input_roots=(str(tmp_path),),
-                            output_roots=(str(tmp_path / "renders"),), **config).validate()
-        db = Database(cfg.resolved_db_url).create_all()
-        queue = ChunkQueue(cfg.resolved_queue_url, cfg.queue_name)
-        from service.api import create_app
-        made.append((db, queue))
-        client = TestClient(create_app(cfg, db, queue), base_url="http://127.0.0.1")
-        client.db, client.queue, client.config = db, queue, cfg
-        return client
-    yield make
-    for db, queue in made:
-        queue.close()
-        db.dispose()
-
-
-def _job(tmp_path, **changes):
-    body = {"usd_path": str(tmp_path / "shot.usda"),
-            "output_pattern": str(tmp_path / "renders/f.####.exr"), "frames": "1:4",
-            "width": 32, "height": 32, "chunk": 2}
-    body.update(changes)
-    return body
 
 
 def _post(client, body, **headers):
@@ -154,11 +116,11 @@ def _bytes(folder: Path) -> dict[str, bytes]:
                                   "1:50000,1:50001", "0:1x0.0000001"])
 def test_1_unbounded_frame_specs_answer_422_in_constant_memory(api, tmp_path, spec):
     client = api()
-    assert _post(client, _job(tmp_path, frames="1:2")).status_code == 201  # warm imports
+    assert _post(client, job_body(tmp_path, frames="1:2")).status_code == 201  # warm imports
     tracemalloc.start()
     t0 = time.perf_counter()
     try:
-        r = _post(client, _job(tmp_path, frames=spec, output_pattern=str(
+        r = _post(client, job_body(tmp_path, frames=spec, output_pattern=str(
             tmp_path / "renders/g.####.exr")))
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -203,7 +165,7 @@ def test_10_surrogates_and_nul_bytes_answer_422_naming_the_field(api, tmp_path, 
     value = {"usd_path": str(tmp_path / "shot.usda") + bad,
              "output_pattern": str(tmp_path / "renders/f.####.exr") + bad,
              "frames": "1:2" + bad}.get(field, "x" + bad)
-    r = _post(client, _job(tmp_path, **{field: value}))
+    r = _post(client, job_body(tmp_path, **{field: value}))
     assert r.status_code == 422, r.text
     detail = r.json()["detail"]
     assert detail.startswith(f"{field}: ")
@@ -216,7 +178,7 @@ def test_10_surrogates_and_nul_bytes_answer_422_naming_the_field(api, tmp_path, 
 
 def test_10_ids_indexes_and_event_ids_answer_4xx(api, tmp_path):
     client = api()
-    job_id = _post(client, _job(tmp_path)).json()["id"]
+    job_id = _post(client, job_body(tmp_path)).json()["id"]
     for index in (10**30, 2**31, -1):
         r = client.get(f"/api/jobs/{job_id}/frames/{index}/thumbnail")
         assert r.status_code == 422, (index, r.text)
@@ -231,7 +193,7 @@ def test_10_ids_indexes_and_event_ids_answer_4xx(api, tmp_path):
 
 def test_10_a_surrogate_stored_by_an_earlier_version_never_breaks_a_page(api, tmp_path):
     client = api()
-    job_id = _post(client, _job(tmp_path)).json()["id"]
+    job_id = _post(client, job_body(tmp_path)).json()["id"]
     with client.db.session() as s:  # what a camera with a surrogate used to store: the
         job = s.get(Job, job_id)      # options JSON keeps it as an escape, read back raw
         options = json.loads(job.options_json)
@@ -244,10 +206,10 @@ def test_10_a_surrogate_stored_by_an_earlier_version_never_breaks_a_page(api, tm
 
 def test_10_postgres_refuses_nothing_the_api_accepted(api, tmp_path, pg_database):
     client = api(db_url=pg_database)
-    assert _post(client, _job(tmp_path, name="a\x00b")).status_code == 422
-    assert _post(client, _job(tmp_path, output_pattern=str(tmp_path / "renders/\ud800.####.exr"))
+    assert _post(client, job_body(tmp_path, name="a\x00b")).status_code == 422
+    assert _post(client, job_body(tmp_path, output_pattern=str(tmp_path / "renders/\ud800.####.exr"))
                  ).status_code == 422
-    job_id = _post(client, _job(tmp_path)).json()["id"]
+    job_id = _post(client, job_body(tmp_path)).json()["id"]
     assert client.get(f"/api/jobs/{job_id}/frames/{2**31}/thumbnail").status_code == 422
     assert client.get(f"/api/jobs/{job_id}/frames/3/thumbnail").status_code == 404
     assert client.get(f"/api/events?job={job_id}&after={2**31}").status_code == 422
@@ -281,7 +243,7 @@ def test_10_postgres_refuses_nothing_the_api_accepted(api, tmp_path, pg_database
 def test_12_what_the_renderer_rejects_answers_422_at_submit(api, tmp_path, changes, field,
                                                             needle):
     client = api()
-    r = _post(client, _job(tmp_path, **changes))
+    r = _post(client, job_body(tmp_path, **changes))
     assert r.status_code == 422, r.text
     detail = r.json()["detail"]
     assert field in detail and needle in detail, detail
@@ -358,15 +320,6 @@ def test_3_a_stale_holder_never_renames_its_file_over_the_new_holders(tmp_path):
         db.dispose()
 
 
-def _rendering(svc, job_id):
-    """(worker row, frame) of a frame of ``job_id`` in flight right now, or None."""
-    busy = {f["worker"]: f for f in svc.client.frames(job_id) if f["state"] == "rendering"}
-    for w in svc.client.workers():
-        if w["id"] in busy and w["render_pid"]:
-            return w, busy[w["id"]]
-    return None
-
-
 def test_3_cancel_abandons_the_frame_in_flight_and_a_resubmit_cannot_take_other_frames(
         embedded, shot_dir):
     embedded.wait_healthy(2)
@@ -379,7 +332,7 @@ def test_3_cancel_abandons_the_frame_in_flight_and_a_resubmit_cannot_take_other_
     watch = FileWatch(a_folder)
     job = submit(c, shot_dir, "long.usda", "fence-a/f.####.exr", "1:48", chunk=48, **LONG_FRAME)
     wait_for(lambda: c.job(job, frames=False)["frames_done"] >= 1, 60, "a frame done")
-    _worker, in_flight = wait_for(lambda: _rendering(embedded, job), 30, "a frame in flight")
+    _worker, in_flight = wait_for(lambda: rendering_worker(embedded, job), 30, "a frame in flight")
     started = time.time()
     assert c.cancel(job) == "canceled"
     # 12: cancel no longer waits for the frame in flight: the worker drops it.
@@ -423,7 +376,7 @@ def _freeze_and_take_over(svc, shot_dir: Path, name: str) -> bool:
     watch = FileWatch(folder)
     job = submit(c, shot_dir, "long.usda", f"{name}/f.####.exr", "1:6", chunk=6, **SLOW_FRAME)
     wait_for(lambda: c.job(job, frames=False)["frames_done"] >= 1, 60, "a frame done")
-    frozen, frame = wait_for(lambda: _rendering(svc, job), 30, "a frame in flight")
+    frozen, frame = wait_for(lambda: rendering_worker(svc, job), 30, "a frame in flight")
     os.kill(frozen["pid"], signal.SIGSTOP)
     try:
         target = Path(frame["path"])
@@ -547,14 +500,14 @@ def test_6_outputs_never_replace_a_file_that_is_not_this_jobs_frame(api, tmp_pat
              ("renders/seq/f.####.exr", "1:3", 409, "seq/f.0002.exr exists and is not a frame"),
              ("renders/other/f.####.exr", "1:2", 409, "a frame of job 0123456789ab")]
     for output, frames, status, needle in cases:
-        r = _post(client, _job(tmp_path, output_pattern=str(tmp_path / output), frames=frames))
+        r = _post(client, job_body(tmp_path, output_pattern=str(tmp_path / output), frames=frames))
         assert r.status_code == status and needle in r.json()["detail"], (output, r.text)
     assert client.get("/api/jobs").json() == []
     assert {p: p.read_bytes() for p in renders.rglob("*") if p.is_file()} == before
     # Two live jobs cannot claim the same file, whatever the padding of their patterns.
-    assert _post(client, _job(tmp_path, output_pattern=str(renders / "new/f.####.exr"),
+    assert _post(client, job_body(tmp_path, output_pattern=str(renders / "new/f.####.exr"),
                               frames="1:4")).status_code == 201
-    r = _post(client, _job(tmp_path, output_pattern=str(renders / "new/f.####.exr"),
+    r = _post(client, job_body(tmp_path, output_pattern=str(renders / "new/f.####.exr"),
                            frames="4:6"))
     assert r.status_code == 409 and "f.0004.exr is claimed by live job" in r.json()["detail"]
     # A data folder inside the output root: its database and folders are not outputs.
@@ -563,7 +516,7 @@ def test_6_outputs_never_replace_a_file_that_is_not_this_jobs_frame(api, tmp_pat
     state = (renders / "svc/state.db").stat().st_size
     for output, needle in (("svc/state.db", "ending in .exr"),
                            ("svc/thumbs/t.####.exr", "service's own folders")):
-        r = _post(inner, _job(tmp_path, output_pattern=str(renders / output)))
+        r = _post(inner, job_body(tmp_path, output_pattern=str(renders / output)))
         assert r.status_code == 422 and needle in r.json()["detail"], r.text
     assert (renders / "svc/state.db").stat().st_size >= state
 
@@ -594,11 +547,7 @@ def test_7_an_empty_host_binds_every_interface_and_needs_a_token(tmp_path):
     with pytest.raises(ConfigError, match="every interface"):
         ServiceConfig(host="").validate()
     assert ServiceConfig(host="", token="t").validate().is_loopback is False
-    run = subprocess.run([sys.executable, "-m", "service", "serve", "--host", "",
-                          "--data-dir", str(tmp_path)], capture_output=True, text=True,
-                         env=service_env(), timeout=60)
-    assert run.returncode == 1
-    assert run.stderr.strip().splitlines()[-1].endswith(
+    assert refused_bind(tmp_path, "").endswith(
         "binding to every interface (empty host) needs a token (--token or HDJADE_TOKEN)")
 
 
@@ -693,13 +642,14 @@ def test_9_serve_requeues_a_dead_workers_chunk_in_seconds_not_a_lease(shot_dir, 
         c = svc.client
         job = submit(c, shot_dir, "long.usda", "dead/f.####.exr", "1:12", chunk=12, **SLOW_FRAME)
         wait_for(lambda: c.job(job, frames=False)["frames_done"] >= 1, 60, "a frame done")
-        worker, _frame = wait_for(lambda: _rendering(svc, job), 30, "a frame in flight")
+        worker, _frame = wait_for(lambda: rendering_worker(svc, job), 30, "a frame in flight")
         os.kill(worker["pid"], signal.SIGKILL)
         killed = time.time()
         retry = wait_for(lambda: [e for e in c.log(job, 100) if e["kind"] == "retry"], 10,
                          "the chunk re-queued")[0]
         recovered_in = retry["ts"] - killed
         assert "exited with signal SIGKILL" in retry["message"], retry
+        print(f"dead worker: chunk re-queued {recovered_in:.2f} s after the kill (lease 60 s)")
         assert recovered_in < 3.0, f"{recovered_in:.1f} s (lease: 60 s)"
         assert c.wait(job, timeout=120, poll_s=0.2)["state"] == "done", svc.log()
         assert temp_files(shot_dir / "dead") == []
@@ -740,15 +690,15 @@ def test_11_submit_on_a_full_database_disk_says_no_job_was_created(api, tmp_path
         commit(dbapi_conn)
     event.listen(engine, "before_cursor_execute", note)
     monkeypatch.setattr(engine.dialect, "do_commit", full)
-    r = _post(client, _job(tmp_path), **{"Idempotency-Key": "k" * 16})
+    r = _post(client, job_body(tmp_path), **{"Idempotency-Key": "k" * 16})
     assert r.status_code == 507, r.text
     assert "no job was created" in r.json()["detail"]
     monkeypatch.undo()
     event.remove(engine, "before_cursor_execute", note)
     assert client.get("/api/jobs").json() == []
     # The client retries with the same key: one job, whatever number of tries.
-    first = _post(client, _job(tmp_path), **{"Idempotency-Key": "k" * 16})
-    again = _post(client, _job(tmp_path), **{"Idempotency-Key": "k" * 16})
+    first = _post(client, job_body(tmp_path), **{"Idempotency-Key": "k" * 16})
+    again = _post(client, job_body(tmp_path), **{"Idempotency-Key": "k" * 16})
     assert (first.status_code, again.status_code) == (201, 200)
     assert first.json()["id"] == again.json()["id"]
     assert len(client.get("/api/jobs").json()) == 1
@@ -761,7 +711,7 @@ def test_11_a_queue_failure_after_the_commit_still_answers_the_created_job(api, 
     def down(*_a, **_k):
         raise OSError(errno.ENOSPC, "No space left on device")
     monkeypatch.setattr(client.queue, "put", down)
-    r = _post(client, _job(tmp_path))
+    r = _post(client, job_body(tmp_path))
     assert r.status_code == 201, r.text
     monkeypatch.undo()
     assert client.queue.size() == 0
@@ -813,13 +763,13 @@ def test_11_a_full_database_disk_answers_507_and_healthz_degrades(small_disk, ap
     client = api(data_dir=str(small_disk / "data"), min_free_bytes=MiB)
     assert client.get("/healthz").json()["ok"]
     _fill(small_disk)
-    r = _post(client, _job(tmp_path))
+    r = _post(client, job_body(tmp_path))
     assert r.status_code == 507 and "no job was created" in r.json()["detail"], r.text
     health = client.get("/healthz")
     assert health.status_code == 503 and health.json()["data_free_bytes"] < MiB
     (small_disk / "filler").unlink()
     assert client.get("/api/jobs").json() == []
-    assert _post(client, _job(tmp_path)).status_code == 201
+    assert _post(client, job_body(tmp_path)).status_code == 201
 
 
 # === settings precedence: a worker's environment never changes a job's frames =========
