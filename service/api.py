@@ -19,6 +19,7 @@ import asyncio
 import hmac
 import json
 import logging
+import os
 import shutil
 from pathlib import Path
 from typing import Literal
@@ -36,6 +37,7 @@ from .db import JOB_STATES, Database
 from .errors import JobNotFound, RequestRejected, ServiceError, Unauthorized
 from .http import Guard
 from .jobs import MAX_FRAMES, Jobs
+from .paths import inside
 from .queue import ChunkQueue
 from .schemas import (EventInfo, FrameInfo, Health, JobCreated, JobDetail, JobSubmit,
                       JobSummary, PriorityChange, StateChange, WorkerInfo)
@@ -137,6 +139,8 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
         frame = views.get_frame(db, job_id, index)
         if frame is None or frame["state"] != "done":
             raise JobNotFound(f"{job_id} frame {index} (not rendered)")
+        if os.path.islink(frame["path"]) or not inside(frame["path"], config.roots("output")):
+            raise JobNotFound(f"{job_id} frame {index} (moved out of the output roots)")
         png = thumbnail(frame["path"], config.data_path / "thumbs")
         if png is None:
             raise JobNotFound(f"{job_id} frame {index} (unreadable EXR)")

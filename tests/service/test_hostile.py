@@ -189,6 +189,14 @@ def test_10_ids_indexes_and_event_ids_answer_4xx(api, tmp_path):
         assert client.get(f"/api/jobs/{bad}").status_code in (404, 422)
     assert client.get("/api/jobs?state=bogus").status_code == 422
     assert client.put(f"/api/jobs/{job_id}/priority", json={"priority": 10**30}).status_code == 422
+    from sqlalchemy import update
+
+    from service.db import Frame
+    with client.db.session() as s:  # a done frame whose file is now a link out of the root
+        s.execute(update(Frame).where(Frame.job_id == job_id, Frame.index == 0)
+                  .values(state="done", path="/etc/passwd"))
+    r = client.get(f"/api/jobs/{job_id}/frames/0/thumbnail")
+    assert r.status_code == 404 and "moved out of the output roots" in r.json()["detail"]
 
 
 def test_10_a_surrogate_stored_by_an_earlier_version_never_breaks_a_page(api, tmp_path):
