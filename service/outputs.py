@@ -130,14 +130,15 @@ class OutputFolder:
 
     def is_complete(self, name: str, size: tuple[int, int], aovs) -> bool:
         """The renderer's rule (the EXR parses with the expected size and channels), read
-        through this handle."""
-        from delegate.record import frame_is_done
+        through this handle (service outputs are EXR: validation.py)."""
+        from delegate.io.exr import exr_is_complete, expected_channels
         try:
             fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=self.fd)
         except OSError:
             return False
         try:
-            return bool(frame_is_done(_fd_path(fd), size[0], size[1], tuple(aovs)))
+            return bool(exr_is_complete(_fd_path(fd), size[0], size[1],
+                                        expected_channels(tuple(aovs))))
         finally:
             os.close(fd)
 
