@@ -620,9 +620,13 @@ def test_8_idle_connections_are_closed_and_bodies_are_bounded(shot_dir, tmp_path
         assert _open_fds(pid) <= baseline + 2
         # Bodies: over the limit → 413 before reading; no length → 411; 1 MB camera → 413.
         import http.client
+        # the server answers 413 from the headers alone and may close before a client
+        # finishes sending 2 MiB, so only the headers are sent
         conn = http.client.HTTPConnection("127.0.0.1", svc.port, timeout=10)
-        conn.request("POST", "/api/jobs", body=b"{" + b" " * (2 * MiB) + b"}",
-                     headers={"Content-Type": "application/json"})
+        conn.putrequest("POST", "/api/jobs")
+        conn.putheader("Content-Type", "application/json")
+        conn.putheader("Content-Length", str(2 * MiB))
+        conn.endheaders()
         assert conn.getresponse().status == 413
         conn.close()
         conn = http.client.HTTPConnection("127.0.0.1", svc.port, timeout=10)
