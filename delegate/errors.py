@@ -53,3 +53,8 @@ class ShaderCompileError(HdJadeError):
 
 class OutputError(HdJadeError):
     """An output path is invalid or an image could not be written."""
+
+
+class FrameTooLargeError(HdJadeError):
+    """A frame whose smallest working set (two image bands and one tile's targets) needs
+    more memory than the machine has; the message says how much."""

@@ -24,6 +24,11 @@ CUBE_TEXEL_MODES = ("irradiance", "radiance")
 # or the centroid weighted by each face's unshadowed irradiance Σ E·max(n·L, 0).
 ACCUMULATION_POINTS = ("bbox_centre", "centroid", "centroid_inside", "lit_centroid")
 EXR_TYPES = ("half", "float")
+# The output format's limit: OpenEXR data windows are 32-bit. Frames beyond one render
+# target render in tiles, and beyond delegate/render/tiling.py's FRAME_BUDGET_BYTES stream
+# to the file in bands, so memory is not what bounds the size (render/memory.py says
+# what a frame needs when it is).
+MAX_IMAGE_SIDE = 2**31 - 1
 EXR_COMPRESSIONS = ("zip", "piz", "none", "zips", "rle", "dwaa")
 
 
@@ -33,6 +38,8 @@ class RenderSettings:
     width: int = 960                 # pixels
     height: int | None = None        # pixels; None = from the camera's aperture aspect
     pixel_samples: int = 2           # supersampling per axis (2 → 4 samples per pixel)
+    tile_size: int = 0               # image pixels per tile side; 0 = the largest whose
+                                     # supersampled targets fit 256 MiB (render/tiling.py)
     camera_light: bool = True        # headlight when the stage has no lights (usdrecord)
     purposes: tuple[str, ...] = ("default", "proxy")  # usdrecord: default + --purposes
     complexity: str = "low"          # low | medium | high | veryhigh (subdivision level)
@@ -71,9 +78,11 @@ class RenderSettings:
             if not cond:
                 raise SettingsError(f"render setting {camel_case(key)}: {msg}")
 
-        need(16 <= self.width <= 16384, "width", f"{self.width} not in [16, 16384]")
-        need(self.height is None or 16 <= self.height <= 16384, "height",
-             f"{self.height} not in [16, 16384]")
+        need(16 <= self.width <= MAX_IMAGE_SIDE, "width",
+             f"{self.width} not in [16, {MAX_IMAGE_SIDE}] (the EXR limit)")
+        need(self.height is None or 16 <= self.height <= MAX_IMAGE_SIDE, "height",
+             f"{self.height} not in [16, {MAX_IMAGE_SIDE}] (the EXR limit)")
+        need(self.tile_size >= 0, "tile_size", "must be >= 0 (0 = automatic)")
         need(1 <= self.pixel_samples <= 8, "pixel_samples", "must be 1..8")
         need(32 <= self.shadow_map_size <= 8192, "shadow_map_size", "must be 32..8192")
         need(2 <= self.cube_face_size <= 512, "cube_face_size", "must be 2..512")

@@ -7,14 +7,21 @@ import numpy as np
 
 
 def set_uniforms(program: moderngl.Program, values: dict[str, object]):
+    """Arrays are lists (or bytes): the driver may keep only a prefix of an array whose
+    later elements the shader never reads at a constant index (an unrolled loop), so the
+    value is cut to the program's array length."""
     for name, value in values.items():
         if name not in program:
             continue
         member = program[name]
+        n = getattr(member, "array_length", 1) or 1
         if isinstance(value, (bytes, bytearray)):
-            member.write(value)
+            member.write(value[: n * member.element_size] if n * member.element_size < len(value)
+                         else value)
         elif isinstance(value, np.ndarray):
             member.write(np.ascontiguousarray(value, dtype="f4").tobytes())
+        elif isinstance(value, list):
+            member.value = value[0] if n == 1 else value[:n]
         else:
             member.value = value
 

@@ -1,10 +1,12 @@
-"""Forward pass: the camera view into five float attachments (color, direct,
-translucency, normal, aux = thickness/depth/primId/coverage) at ``pixel_samples``²
-supersampling, then box-filtered down to the image on readback.
+"""Forward pass: the camera view (or one tile of it) into the attachments the requested
+AOVs need (``delegate/render/aovs.py``: colour always; direct, translucency, normal and
+aux = thickness/depth/primId/coverage on request) at ``pixel_samples``² supersampling.
+The resolve pass (``passes/resolve.py``) filters them down to pixels on the GPU.
 
-Filtering: colour-like AOVs are box-averaged (premultiplied colour stays consistent at
-silhouettes); ``depth`` is the nearest sample, ``primId`` the sample nearest the pixel
-centre's top-left (ids are never averaged), ``thickness`` the coverage-weighted mean.
+Colour-like attachments are half floats when the output is half (``half``), float
+otherwise; aux is always float. Every light is shaded in one pass
+(``glsl/include/light_loop.glsl``); the per-light translucency term is chosen from the
+registry in ``passes/translucency_terms.py``.
 """
 
 from __future__ import annotations
@@ -14,36 +16,49 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..render.aovs import attachments_for, glsl_defines
+from ..render.light_layout import MAX_LIGHTS
 from ..render.textures import TextureCache, fit_arrays
-from ..render.frame import AOV_CHANNELS
 from ..shading.attenuation import mode_id as attenuation_mode_id
-from .thickness_peel import THICKNESS_ATLAS_UNIT
 from ..shading.optics import mode_id as refraction_mode_id
+from ..shading.sh import SH_COEFFICIENT_COUNT
 from ..snapshot import Projection
+from .thickness_peel import THICKNESS_ATLAS_UNIT
+from .translucency_terms import term_defines, term_for
 
-ATTACHMENTS = ("color", "direct", "translucency", "normal", "aux")
-NO_PRIM = -1.0
-FAR_DEPTH = 1.0
+SH_COEFFICIENTS_BINDING = 1     # uniform block of the drawn prim's SH coefficients
+SH_BLOCK_BYTES = MAX_LIGHTS * SH_COEFFICIENT_COUNT * 16   # std140 vec4 per coefficient
 
 
 class ForwardPass:
     def __init__(self, param):
         self.param = param
-        self._target = RenderTarget(param.ctx, (4,) * len(ATTACHMENTS))
+        self.target = RenderTarget(param.ctx, (4,))
+        self.attachments: tuple[str, ...] = ("color",)
         self._empty_sh = None
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
-    def run(self, draws, view, layout, shadow_atlas, width: int, height: int, aovs) -> dict:
-        """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None). Returns the
-        supersampled attachments as float32 arrays (row 0 = top)."""
+    def layout(self, aovs, half: bool) -> tuple[str, ...]:
+        """Set the attachments for these AOVs (colour-like ones half when ``half``)."""
+        self.attachments = attachments_for(aovs)
+        self.target.set_layout((4,) * len(self.attachments),
+                               tuple("f2" if half and a != "aux" else "f4"
+                                     for a in self.attachments))
+        return self.attachments
+
+    def bytes_per_sample(self) -> int:
+        return self.target.bytes_per_texel()
+
+    def run(self, draws, view, layout, shadow_atlas, width: int, height: int):
+        """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None); ``view`` the
+        (tile) view of ``width`` × ``height`` pixels. Leaves ``target`` filled."""
         s = self.param.settings.pixel_samples
-        self._target.ensure(width * s, height * s)
+        self.target.ensure(width * s, height * s)
         ctx = self.param.ctx
-        prog = self.param.programs.program("forward.vert", "forward.frag",
-                                           {"SH_ORDER": self.param.settings.sh_order})
+        prog = self.param.programs.program("forward.vert", "forward.frag", self._defines(layout))
         set_uniforms(prog, {**layout.uniforms(), **self._frame_uniforms(view, layout)})
         with self.param.timed_pass("forward"):
-            self._target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
+            self.target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
             shadow_atlas.use(0)
@@ -53,9 +68,13 @@ class ForwardPass:
             ctx.disable(moderngl.BLEND)
             ctx.depth_mask = True
             self._textures.unbind()
-        wanted = attachments_for(aovs)
-        return {name: self._read(tex, width * s, height * s)
-                for name, tex in zip(ATTACHMENTS, self._target.textures) if name in wanted}
+
+    def _defines(self, layout) -> dict:
+        d = {"SH_ORDER": self.param.settings.sh_order, "LIGHT_COUNT": len(layout.lights),
+             "SH_COEFFICIENTS_BINDING": SH_COEFFICIENTS_BINDING, "MAX_LIGHTS": MAX_LIGHTS,
+             **glsl_defines(), **term_defines(term_for(self.param.settings))}
+        d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
+        return d
 
     def _frame_uniforms(self, view, layout) -> dict:
         st = self.param.settings
@@ -107,7 +126,7 @@ class ForwardPass:
         u.update(fit_arrays(prog, self._textures.bind(surf)), u_blended=blended,
                  u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0)
         set_uniforms(prog, u)
-        (sh_buffer or self._empty_sh_buffer()).bind_to_storage_buffer(1)
+        (sh_buffer or self._empty_sh_buffer()).bind_to_uniform_block(SH_COEFFICIENTS_BINDING)
         ctx = self.param.ctx
         if blended:
             ctx.enable(moderngl.BLEND)
@@ -126,16 +145,11 @@ class ForwardPass:
 
     def _empty_sh_buffer(self):
         if self._empty_sh is None:
-            self._empty_sh = self.param.ctx.buffer(reserve=16 * 9)
+            self._empty_sh = self.param.ctx.buffer(reserve=SH_BLOCK_BYTES)
         return self._empty_sh
 
-    @staticmethod
-    def _read(tex, width, height) -> np.ndarray:
-        arr = np.frombuffer(tex.read(), dtype=np.float32).reshape(height, width, 4)
-        return arr[::-1]
-
     def release(self):
-        self._target.release()
+        self.target.release()
         self._textures.release()
         if self._empty_sh is not None:
             self._empty_sh.release()
@@ -151,39 +165,3 @@ def _blended_last(draws, view):
     blended = [d for d in draws if d[1] is not None and d[1].surface.blended]
     return [d for d in draws if not (d[1] is not None and d[1].surface.blended)] + \
         sorted(blended, key=distance)
-
-
-def attachments_for(aovs) -> set[str]:
-    """Attachments to read back for these AOVs (aux carries coverage for the scalar ones)."""
-    wanted = {a for a in aovs if a in ATTACHMENTS}
-    if any(a in ("depth", "primId", "thickness") for a in aovs):
-        wanted.add("aux")
-    return wanted
-
-
-def resolve(samples: dict, pixel_samples: int, aovs) -> dict[str, np.ndarray]:
-    """Supersampled attachments → requested AOVs at image resolution."""
-    s = pixel_samples
-    def blocks(a):
-        h, w, c = a.shape
-        return a.reshape(h // s, s, w // s, s, c)
-    aux = blocks(samples["aux"]) if "aux" in samples else None  # coverage 0 where empty
-    out = {}
-    for name in aovs:
-        if name in ("color", "direct", "translucency", "normal"):
-            arr = blocks(samples[name]).mean(axis=(1, 3))
-            out[name] = arr[..., : AOV_CHANNELS[name]]
-        elif name == "depth":
-            depth = np.where(aux[..., 3] > 0, aux[..., 1], FAR_DEPTH)
-            out[name] = depth.min(axis=(1, 3))[..., None]
-        elif name == "primId":
-            ids = np.where(aux[..., 3] > 0, aux[..., 2], NO_PRIM)
-            out[name] = ids[:, 0, :, 0][..., None]
-        elif name == "thickness":
-            t = (aux[..., 0] * aux[..., 3]).sum(axis=(1, 3))
-            out[name] = (t / np.maximum(aux[..., 3].sum(axis=(1, 3)), 1e-12))[..., None]
-    if "normal" in out:
-        n = out["normal"]
-        norm = np.linalg.norm(n, axis=2, keepdims=True)
-        out["normal"] = np.where(norm > 0, n / np.maximum(norm, 1e-12), 0.0)
-    return {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in out.items()}

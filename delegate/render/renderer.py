@@ -1,7 +1,11 @@
 """The Renderer orders passes; it owns no scene parsing and no shading.
 
-    sync → shadow (cached) → accumulate + SH per translucent prim (cached) → forward → resolve
+    sync → shadow (cached) → accumulate + SH per translucent prim (cached)
+         → per tile: forward → resolve (GPU) → readback (pixel-buffer object, asynchronous)
 
+``render`` returns a Frame; ``submit`` returns a PendingFrame whose last readback is
+still in flight, so a caller can queue frame N+1 before fetching and writing frame N;
+``render_bands`` streams a frame too big to hold whole, one tile row at a time.
 A Renderer kept alive across frames keeps its context, programs, GPU prims and caches;
 ``close()`` finalizes every GPU prim and releases GL objects (the context too when it
 created it).
@@ -17,7 +21,9 @@ import numpy as np
 from .. import __version__
 from ..gl.context import create_context, park_framebuffer
 from ..passes.accumulate import AccumulatePass
-from ..passes.forward import ForwardPass, resolve
+from ..gl.readback import Readback
+from ..passes.forward import SH_BLOCK_BYTES, ForwardPass
+from ..passes.resolve import ResolvePass
 from ..passes.sh_project import ShProjectPass
 from ..passes.shadow import ShadowPass
 from ..passes.thickness_peel import THICKNESS_ATLAS_UNIT, ThicknessPeelPass
@@ -25,9 +31,13 @@ from ..settings import RenderSettings
 from ..snapshot import CameraData, LightData, LightType, SceneSnapshot
 from .camera_math import camera_from_world, clip_from_camera, image_size
 from .frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
+from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
+                             store_tile)
 from .light_layout import layout_lights
 from .param import RenderParam
 from .render_index import RenderIndex
+from .tiling import Tile, plan_tiles, tile_from_frame_ndc, tile_rows
+from . import memory
 
 # The camera light (usdrecord's default when a stage has no lights): a distant light
 # along the view whose irradiance makes a white Lambert surface facing it read 1.0.
@@ -46,6 +56,11 @@ class View:
     def of(cls, camera: CameraData, width: int, height: int) -> "View":
         cfw = camera_from_world(camera)
         return cls(camera, width, height, cfw, clip_from_camera(camera, width / height) @ cfw)
+
+    def tile(self, tile: Tile) -> "View":
+        """The camera sub-frustum of ``tile`` (its pixels keep their full-frame samples)."""
+        clip = tile_from_frame_ndc(self.width, self.height, tile) @ self.clip_from_world
+        return View(self.camera, tile.width, tile.height, self.camera_from_world, clip)
 
     def sees(self, lo: np.ndarray, hi: np.ndarray) -> bool:
         """Conservative frustum test of a world box (False only when fully outside)."""
@@ -72,20 +87,69 @@ class Renderer:
         self.accumulate = AccumulatePass(self.param)
         self.sh_project = ShProjectPass(self.ctx, self.param.programs)
         self.forward = ForwardPass(self.param)
+        self.resolve = ResolvePass(self.param)
+        self.readback = Readback(self.ctx)
         self.thickness_peel = ThicknessPeelPass(self.param)
         self._shadow_key = None
         self._sh_cache: dict[str, tuple[tuple, object]] = {}
 
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
-               aovs=DEFAULT_AOVS) -> Frame:
+               aovs=DEFAULT_AOVS, half: bool = False) -> Frame:
+        """One frame as arrays; ``half``: colour-like AOVs as float16 (for a half output)."""
+        return self.submit(snapshot, camera, dirty, aovs, half).result()
+
+    def submit(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
+               aovs=DEFAULT_AOVS, half: bool = False) -> PendingFrame:
+        """Render a frame and queue its readback; fetch it with ``result()`` (after queueing
+        the next frame, to overlap the two)."""
+        job, scene = self._prepare(snapshot, camera, dirty, aovs, half)
+        job.arrays = frame_arrays(job.width, job.height, job.aovs, half)
+        last = None
+        for tile in scene.tiles:
+            ticket = self._draw_tile(scene, job, tile)
+            if last is not None:
+                store_tile(last, job.arrays)      # tile k's copy overlaps tile k+1's drawing
+            last = ticket
+        job.submit_ms = (time.perf_counter() - job.started) * 1e3
+        return PendingFrame(job, last)
+
+    def render_bands(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
+                     aovs=DEFAULT_AOVS, half: bool = False) -> BandedFrame:
+        """A frame streamed one tile row at a time (memory: one band, not the frame)."""
+        job, scene = self._prepare(snapshot, camera, dirty, aovs, half, banded=True)
+        job.submit_ms = (time.perf_counter() - job.started) * 1e3
+        return BandedFrame(job, self._bands(scene, job))
+
+    def streams(self, camera: CameraData, aovs=DEFAULT_AOVS, half: bool = False) -> bool:
+        """True when this camera's frame is too big to hold whole (use ``render_bands``)."""
+        width, height = image_size(camera, self.settings.width, self.settings.height)
+        return memory.frame_streams(width, height, aovs, half)
+
+    def _bands(self, scene, job):
+        for row in tile_rows(scene.tiles):
+            y0, y1 = row[0].y0, row[0].y1
+            arrays = frame_arrays(job.width, y1 - y0, job.aovs, job.half)
+            pending = None
+            for tile in row:
+                ticket = self._draw_tile(scene, job, tile)
+                if pending is not None:
+                    store_tile(pending, arrays, (0, y0))
+                pending = ticket
+            store_tile(pending, arrays, (0, y0))
+            yield Band(y0, y1, arrays)
+
+    def _prepare(self, snapshot, camera, dirty, aovs, half, banded=False):
         t0 = time.perf_counter()
         self.param.new_frame()
+        aovs = tuple(aovs)
         unknown = [a for a in aovs if a not in AOV_CHANNELS]
         if unknown:
             from ..errors import SettingsError
             raise SettingsError(f"unknown AOV {unknown[0]!r} (known: {', '.join(AOV_CHANNELS)})")
-        self.index.sync(snapshot, dirty, self.param)
         width, height = image_size(camera, self.settings.width, self.settings.height)
+        self.forward.layout(aovs, half)
+        tiles = self._plan(width, height, aovs, half, banded)
+        self.index.sync(snapshot, dirty, self.param)
         view = View.of(camera, width, height)
         drawn = [g for g in self.index.meshes.values() if g.data.visible]
         layout = layout_lights(self._lights(snapshot, camera), _bounds(drawn),
@@ -96,11 +160,27 @@ class Renderer:
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
         if self.settings.peeled_thickness and self.thickness_peel.atlas is not None:
             self.thickness_peel.atlas.use(THICKNESS_ATLAS_UNIT)
-        samples = self.forward.run(draws, view, layout, shadow_atlas, width, height, aovs)
-        frame_aovs = resolve(samples, self.settings.pixel_samples, aovs)
-        wall_ms = (time.perf_counter() - t0) * 1e3
-        stats = {"time": snapshot.time_code, "wall_ms": round(wall_ms, 3), **self.param.stats.as_dict()}
-        return Frame(width, height, frame_aovs, self._metadata(snapshot, view, wall_ms), stats)
+        job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
+                       self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
+        return job, _Scene(view, layout, shadow_atlas, draws, tiles)
+
+    def _plan(self, width, height, aovs, half, banded) -> list[Tile]:
+        s = self.settings.pixel_samples
+        side_w, side_h = memory.tile_shape(width, height, s, self.forward.bytes_per_sample(),
+                                           aovs, half, self.settings.tile_size,
+                                           memory.max_target_side(self.ctx), banded)
+        return plan_tiles(width, height, side_w, side_h)
+
+    def _draw_tile(self, scene, job, tile: Tile):
+        view = scene.view if len(scene.tiles) == 1 else scene.view.tile(tile)
+        draws = [d for d in scene.draws if len(scene.tiles) == 1 or
+                 view.sees(*d[0].data.world_bounds())]
+        self.forward.run(draws, view, scene.layout, scene.shadow_atlas, tile.width,
+                         tile.height)
+        target, planes = self.resolve.run(self.forward.target, self.forward.attachments,
+                                          job.aovs, tile.width, tile.height, job.half)
+        with self.param.timed_pass("readback"):
+            return self.readback.issue(target.fbo, planes, (tile.width, tile.height), tile)
 
     # --- passes ------------------------------------------------------------------
     def _shadows(self, layout, casters):
@@ -132,11 +212,11 @@ class Renderer:
             cached = self._sh_cache.get(g.prim_path)
             if cached is None or cached[0] != key:
                 self.accumulate.run(g, layout, shadow_atlas, material.translucent.ior)
+                buf = cached[1] if cached is not None else \
+                    self.ctx.buffer(reserve=SH_BLOCK_BYTES)   # bound as a uniform block
                 with self.param.timed_pass("sh_project"):
-                    buf = self.sh_project.run(self.accumulate.atlas, st.cube_face_size,
-                                              max(len(layout.lights), 1))
-                if cached is not None and cached[1] is not buf:
-                    cached[1].release()
+                    self.sh_project.run(self.accumulate.atlas, st.cube_face_size,
+                                        max(len(layout.lights), 1), out=buf)
                 cached = self._sh_cache[g.prim_path] = (key, buf)
             out[g.prim_path] = cached[1]
         for path in [p for p in self._sh_cache if p not in self.index.meshes]:
@@ -152,6 +232,7 @@ class Renderer:
                           (1.0, 1.0, 1.0), (0.0, 0.0, 0.0), irradiance=e, shadow=False)]
 
     def _metadata(self, snapshot: SceneSnapshot, view: View, wall_ms: float) -> dict:
+        """EXR provenance; ``hdjade:renderTimeMs`` is set when the frame is fetched."""
         return {
             "worldToCamera": view.camera_from_world, "worldToNDC": view.clip_from_world,
             "timeCode": _finite_time(snapshot.time_code), "hdjade:stage": snapshot.stage_path,
@@ -167,7 +248,7 @@ class Renderer:
         self._sh_cache.clear()
         self.index.finalize(self.param)
         for p in (self.shadow, self.thickness_peel, self.accumulate, self.sh_project,
-                  self.forward):
+                  self.forward, self.resolve, self.readback):
             p.release()
         self.param.release()
         if self._own_ctx:
@@ -178,6 +259,16 @@ class Renderer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+@dataclass(frozen=True)
+class _Scene:
+    """What every tile of a frame draws."""
+    view: View
+    layout: object
+    shadow_atlas: object
+    draws: list
+    tiles: list
 
 
 def _bounds(meshes):

@@ -1,0 +1,43 @@
+"""Registry of the forward pass's per-light translucency terms.
+
+A term is one GLSL function in one include file,
+``vec3 f(int light, SurfacePoint sp, vec3 to_light, float thickness)`` (outgoing radiance
+of light ``light``'s translucency at ``sp``), listed in ``glsl/include/translucency_terms.glsl``
+and here; the forward pass ``#define``s ``TRANSLUCENCY_TERM`` to the selected function.
+Adding a model is one include, one line in that file and one entry below (with the numpy
+twins of its math).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import SettingsError
+
+
+@dataclass(frozen=True)
+class TranslucencyTerm:
+    name: str
+    include: str          # under glsl/
+    function: str         # GLSL function name
+    twins: tuple[str, ...]  # numpy twins of its math (GL-free modules)
+
+
+TERMS: dict[str, TranslucencyTerm] = {t.name: t for t in (
+    TranslucencyTerm("banterle", "include/translucency_banterle.glsl", "translucency_banterle",
+                     ("delegate.shading.sh", "delegate.shading.optics",
+                      "delegate.shading.attenuation")),
+)}
+DEFAULT_TERM = "banterle"
+
+
+def term_for(settings) -> str:
+    """The term these settings select (one model today)."""
+    return DEFAULT_TERM
+
+
+def term_defines(name: str) -> dict[str, str]:
+    term = TERMS.get(name)
+    if term is None:
+        raise SettingsError(f"unknown translucency term {name!r} (known: {', '.join(TERMS)})")
+    return {"TRANSLUCENCY_TERM": term.function}

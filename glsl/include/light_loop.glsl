@@ -1,0 +1,69 @@
+// The forward pass's light loop: every light in one pass. LIGHT_COUNT (a define, 0..
+// MAX_LIGHTS) unrolls it, so each light's uniforms are read at a constant index (a
+// dynamic index costs a gather per SIMD lane on software rasterizers).
+#ifndef HDJADE_LIGHT_LOOP_GLSL
+#define HDJADE_LIGHT_LOOP_GLSL
+#include "include/lights.glsl"
+#include "include/surface.glsl"
+#include "include/direct_term.glsl"
+#include "include/translucent_material.glsl"
+#include "include/translucency_terms.glsl"
+
+#ifndef LIGHT_COUNT
+#define LIGHT_COUNT MAX_LIGHTS
+#endif
+
+struct LightTotals {
+    vec3 direct;          // outgoing radiance of the direct term
+    vec3 trans;           // outgoing radiance of the translucency term
+    float thickness;      // d of the first shadowed light (the thickness AOV)
+    bool thickness_set;
+};
+
+void shade_light(int i, SurfacePoint sp, inout LightTotals t) {
+    if (i >= u_light_count) return;
+    LightSample s = light_sample(i, sp.x);
+    vec2 vis_d = shadow_lookup(i, sp.x, sp.n, s.to_light);
+    bool shadowed = u_light_shadow_tile[i] >= 0;
+    if (shadowed && !t.thickness_set) {
+        t.thickness = vis_d.y;
+        t.thickness_set = true;
+    }
+    add_direct_term(i, sp, s, vis_d.x, t.direct);
+    if (u_translucent && shadowed)
+        t.trans += TRANSLUCENCY_TERM(i, sp, s.to_light, vis_d.y) * u_light_weights[i].x;
+}
+
+LightTotals shade_lights(SurfacePoint sp, vec3 direct_start) {
+    LightTotals t = LightTotals(direct_start, vec3(0.0), 0.0, false);
+#if LIGHT_COUNT > 0
+    shade_light(0, sp, t);
+#endif
+#if LIGHT_COUNT > 1
+    shade_light(1, sp, t);
+#endif
+#if LIGHT_COUNT > 2
+    shade_light(2, sp, t);
+#endif
+#if LIGHT_COUNT > 3
+    shade_light(3, sp, t);
+#endif
+#if LIGHT_COUNT > 4
+    shade_light(4, sp, t);
+#endif
+#if LIGHT_COUNT > 5
+    shade_light(5, sp, t);
+#endif
+#if LIGHT_COUNT > 6
+    shade_light(6, sp, t);
+#endif
+#if LIGHT_COUNT > 7
+    shade_light(7, sp, t);
+#endif
+#if LIGHT_COUNT > 8
+#error "LIGHT_COUNT above 8: extend the unrolled loop with MAX_LIGHTS"
+#endif
+    return t;
+}
+
+#endif

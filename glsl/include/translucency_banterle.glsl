@@ -1,0 +1,34 @@
+// Banterle & Chalmers' translucency of one light (SCCG 2006), the `banterle` term:
+//   L_t = (1/π) · E_SH(R) · d·σ1·exp(−d·σ2) · scale
+// E_SH the SH irradiance of the prim's accumulation cube along the refracted light
+// vector R, d the thickness from the light's shadow map (world units), σ in 1/world unit.
+// Numpy twins: delegate/shading/sh.py, optics.py, attenuation.py.
+#ifndef HDJADE_TRANSLUCENCY_BANTERLE_GLSL
+#define HDJADE_TRANSLUCENCY_BANTERLE_GLSL
+#include "include/common.glsl"
+#include "include/sh.glsl"
+#include "include/optics.glsl"
+#include "include/attenuation.glsl"
+#include "include/surface.glsl"
+#include "include/translucent_material.glsl"
+
+// The prim's SH coefficients, light-major: vec4 sh_coeffs[light·9 + k] (rgb). A uniform
+// block: every fragment reads the same coefficients, which a constant buffer serves
+// without the per-lane gathers of a storage buffer.
+layout(std140, binding = SH_COEFFICIENTS_BINDING) uniform ShCoefficients {
+    vec4 sh_coeffs[MAX_LIGHTS * SH_COEFFICIENT_COUNT];
+};
+
+vec3 translucency_banterle(int i, SurfacePoint sp, vec3 to_light, float d) {
+    vec3 L[9];
+    for (int k = 0; k < 9; ++k) L[k] = sh_coeffs[i * 9 + k].rgb;
+    vec3 R = refract_light(to_light, sp.n, u_ior, u_refraction_mode);
+    vec3 E = sh_irradiance(L, R);
+    vec3 T = thickness_attenuation(d, u_sigma_s, u_sigma_a, u_attenuation_mode);
+    // a sphere's chord and a slab meet both surfaces at the same angle, so the exit
+    // cosine stands in for the entry irradiance's cosine (no normal in the shadow map)
+    float entry_cos = u_exit_cosine ? max(-dot(sp.n, to_light), 0.0) : 1.0;
+    return E * T * (INV_PI * u_translucency_scale * entry_cos);
+}
+
+#endif

@@ -1,0 +1,14 @@
+// JadeTranslucent inputs of the drawn prim, shared by every translucency term.
+#ifndef HDJADE_TRANSLUCENT_MATERIAL_GLSL
+#define HDJADE_TRANSLUCENT_MATERIAL_GLSL
+
+uniform bool u_translucent;
+uniform float u_ior;                // relative index of refraction (also UsdPreviewSurface's)
+uniform vec3 u_sigma_s;             // 1/world unit
+uniform vec3 u_sigma_a;             // 1/world unit
+uniform int u_attenuation_mode;
+uniform int u_refraction_mode;
+uniform float u_translucency_scale;
+uniform bool u_exit_cosine;         // weight by max(−n·L, 0): the entry cosine of a chord
+
+#endif
