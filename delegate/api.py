@@ -58,11 +58,29 @@ class StageRenderer:
         self._camera = camera
         return camera
 
-    def render(self, time_code: float | None = None, aovs=("color",)) -> Frame:
-        from pxr import Usd
-        t = Usd.TimeCode.Default().GetValue() if time_code is None else float(time_code)
+    def render(self, time_code: float | None = None, aovs=("color",), half: bool = False) -> Frame:
+        """One frame; ``half``: colour-like AOVs as float16 (what a half EXR stores)."""
+        return self.submit(time_code, aovs, half).result()
+
+    def submit(self, time_code: float | None = None, aovs=("color",), half: bool = False):
+        """Render and queue the readback: a PendingFrame (``result()`` → Frame). Submit
+        the next frame before fetching this one to overlap them."""
+        snapshot, dirty, camera = self._sync(time_code)
+        return self.renderer.submit(snapshot, camera, dirty, aovs, half)
+
+    def render_bands(self, time_code: float | None = None, aovs=("color",), half: bool = False):
+        """A frame too big to hold whole, as a BandedFrame (iterate: bands, top first)."""
+        snapshot, dirty, camera = self._sync(time_code)
+        return self.renderer.render_bands(snapshot, camera, dirty, aovs, half)
+
+    def streams(self, time_code: float | None = None, aovs=("color",), half: bool = False) -> bool:
+        """True when the frame at this time must be streamed (``render_bands``)."""
+        return self.renderer.streams(self.camera_at(_time(time_code)), aovs, half)
+
+    def _sync(self, time_code):
+        t = _time(time_code)
         snapshot, dirty = self.delegate.sync(t)
-        return self.renderer.render(snapshot, self.camera_at(t), dirty, aovs)
+        return snapshot, dirty, self.camera_at(t)
 
     def close(self):
         self.renderer.close()
@@ -73,6 +91,11 @@ class StageRenderer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _time(time_code: float | None) -> float:
+    from pxr import Usd
+    return Usd.TimeCode.Default().GetValue() if time_code is None else float(time_code)
 
 
 def render(stage, time_code: float | None = None, camera: str | None = None, aovs=("color",),

@@ -3,6 +3,11 @@
 A ``Recorder`` holds one warm pipeline (stage, scene delegate, Renderer, GL context)
 for one ``RecordOptions`` and writes each requested time code to an EXR atomically.
 Create it inside the process that renders (never before a fork).
+
+Frames overlap: told the next time code (``render_frame(t, next_time)``, or ``record``
+over a list), the Recorder queues the next frame's rendering while this frame's EXR is
+written by its writer thread (EXR compression runs outside the GIL), and returns once
+this frame's file is complete. Frames too big to hold whole stream band by band.
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ import logging
 import os
 import re
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from .errors import CameraError, HdJadeError, OutputError, SettingsError
@@ -118,6 +124,8 @@ class Recorder:
         self.pipeline = StageRenderer(stage, options.camera or _settings_camera(options, stage),
                                       settings, profile=profile, stage_path=options.usd_path)
         self.stage, self.settings = stage, self.pipeline.settings
+        self._prefetch = None      # (time code, PendingFrame) rendered ahead
+        self._pool: ThreadPoolExecutor | None = None
 
     def times(self) -> list[float]:
         return parse_frames(self.options.frames, self.options.default_time)
@@ -127,26 +135,96 @@ class Recorder:
         camera = self.pipeline.camera_at(self.times()[0])
         return image_size(camera, self.settings.width, self.settings.height)
 
+    @property
+    def half(self) -> bool:
+        """Colour-like AOVs are rendered and read back as half when the EXR stores half."""
+        return self.settings.exr_type == "half"
+
     def render(self, time_code: float):
         """Render one time code to a Frame (no file written)."""
-        return self.pipeline.render(time_code, self.options.aovs)
+        return self.pipeline.render(time_code, self.options.aovs, self.half)
 
-    def render_frame(self, time_code: float) -> dict:
-        """Render and write one frame atomically; returns its stats (with ``path``)."""
-        from .io.exr import write_exr
-        has_frames = self.options.frames is not None
-        path = output_path(self.options.output_pattern, time_code, has_frames)
+    def render_frame(self, time_code: float, next_time: float | None = None) -> dict:
+        """Render and write one frame atomically; returns its stats (with ``path``) once
+        the file is complete. With ``next_time``, that frame is rendered while this one
+        is written (the next call for ``next_time`` only fetches and writes it)."""
         t0 = time.perf_counter()
-        frame = self.render(time_code)
-        write_exr(path, frame, self.settings.exr_type, self.settings.exr_compression)
-        stats = dict(frame.stats)
+        path = output_path(self.options.output_pattern, time_code, self.options.frames is not None)
+        pending = self._take_prefetched(time_code)
+        if pending is None and self.pipeline.streams(time_code, self.options.aovs, self.half):
+            stats = self._write_banded(path, time_code)
+        else:
+            frame = (pending or self._submit(time_code)).result()
+            writing = self._writer().submit(self._write, path, frame)
+            if next_time is not None:
+                self._prefetch = (next_time, self._render_ahead(next_time))
+            stats = writing.result()
         finite = time_code == time_code and abs(time_code) < 1e300
         stats.update(path=os.fspath(path), time=time_code if finite else None,
                      wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
         return stats
 
+    def record(self, times=None):
+        """Render and write ``times`` (default: the options' frames) in order, each
+        frame's write overlapping the next one's rendering; yields each frame's stats."""
+        times = list(self.times() if times is None else times)
+        for i, t in enumerate(times):
+            yield self.render_frame(t, times[i + 1] if i + 1 < len(times) else None)
+
+    def _submit(self, time_code: float):
+        return self.pipeline.submit(time_code, self.options.aovs, self.half)
+
+    def _render_ahead(self, time_code: float):
+        """The next frame's PendingFrame; None when it streams (it renders when asked);
+        the exception when it fails (raised when that frame is asked for)."""
+        try:
+            if self.pipeline.streams(time_code, self.options.aovs, self.half):
+                return None
+            return self._submit(time_code)
+        except Exception as e:
+            return e
+
+    def _take_prefetched(self, time_code: float):
+        prefetch, self._prefetch = self._prefetch, None
+        if prefetch is None or prefetch[1] is None:
+            return None
+        same = prefetch[0] == time_code or (prefetch[0] != prefetch[0] and time_code != time_code)
+        if isinstance(prefetch[1], Exception):
+            if same:
+                raise prefetch[1]
+            return None
+        if same:
+            return prefetch[1]
+        prefetch[1].result()   # another frame was asked for: drop it (frees its readback)
+        return None
+
+    def _write(self, path: str, frame) -> dict:
+        from .io.exr import write_exr
+        write_exr(path, frame, self.settings.exr_type, self.settings.exr_compression)
+        return dict(frame.stats)
+
+    def _write_banded(self, path: str, time_code: float) -> dict:
+        from .io.exr_stream import write_exr_bands
+        banded = self.pipeline.render_bands(time_code, self.options.aovs, self.half)
+        write_exr_bands(path, banded, {a: AOV_CHANNELS[a] for a in self.options.aovs},
+                        self.settings.exr_type, self.settings.exr_compression)
+        return dict(banded.stats)
+
+    def _writer(self) -> ThreadPoolExecutor:
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hdjade-exr")
+        return self._pool
+
     def close(self):
-        self.pipeline.close()
+        try:
+            prefetch, self._prefetch = self._prefetch, None
+            if prefetch is not None and hasattr(prefetch[1], "result"):
+                prefetch[1].result()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
+            self.pipeline.close()
 
     def __enter__(self):
         return self

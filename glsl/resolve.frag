@@ -7,7 +7,15 @@
 // The resolved target is written top row first (texel row y = image row y from the
 // top), so a plain readback yields the image in Frame order. Defines: HAS_<ATTACHMENT>
 // for the forward attachments bound, LOC_<AOV> for the output location of each AOV;
-// AUX_* (aux channel indices), FAR_DEPTH and NO_PRIM come from delegate/render/aovs.py.
+// AUX_* (aux channel indices), FAR_DEPTH and NO_PRIM come from delegate/render/aovs.py;
+// HALF_OUTPUT: colour-like AOVs go to half targets, rounded to nearest first.
+#include "include/half_rounding.glsl"
+
+#ifdef HALF_OUTPUT
+#define STORE(v) round_to_half(v)
+#else
+#define STORE(v) (v)
+#endif
 
 uniform int u_samples;              // S: supersamples per pixel side
 uniform int u_rows;                 // resolved height in pixels (for the vertical flip)
@@ -64,18 +72,18 @@ void main() {
     // the forward target is bottom-up: image row p.y's top sample row is this one
     ivec2 top_left = ivec2(p.x * u_samples, (u_rows - p.y) * u_samples - 1);
 #ifdef LOC_COLOR
-    r_color = box_mean(u_color, top_left);
+    r_color = STORE(box_mean(u_color, top_left));
 #endif
 #ifdef LOC_DIRECT
-    r_direct = box_mean(u_direct, top_left);
+    r_direct = STORE(box_mean(u_direct, top_left));
 #endif
 #ifdef LOC_TRANSLUCENCY
-    r_translucency = box_mean(u_translucency, top_left);
+    r_translucency = STORE(box_mean(u_translucency, top_left));
 #endif
 #ifdef LOC_NORMAL
     vec3 n = box_mean(u_normal, top_left).xyz;
     float len = length(n);
-    r_normal = vec4(len > 0.0 ? n / max(len, 1e-12) : vec3(0.0), 0.0);
+    r_normal = STORE(vec4(len > 0.0 ? n / max(len, 1e-12) : vec3(0.0), 0.0));
 #endif
 #ifdef HAS_AUX
     float depth = FAR_DEPTH, weighted = 0.0, coverage = 0.0;

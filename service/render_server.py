@@ -10,7 +10,9 @@ socketpair wrapped in ``multiprocessing.connection.Connection``. It asks the ker
 it when its parent dies (``PR_SET_PDEATHSIG``), so an orphan never writes a stale frame.
 
 Protocol (pickled tuples): ``("prepare", key, options)`` → ``("ok", (w, h))``;
-``("render", key, time_code)`` → ``("ok", stats)``; ``("close",)``. Failures answer
+``("render", key, time_code[, next_time_code])`` → ``("ok", stats)`` once the frame's
+file is complete (with a next time code, that frame renders while this one is written);
+``("close",)``. Failures answer
 ``("user_error", kind, message)`` for ``HdJadeError`` (outcome: fail the job) and
 ``("error", kind, traceback)`` for anything else (outcome: retry).
 """
@@ -76,12 +78,17 @@ class RenderServer:
         self._key, self._size = key, tuple(size)
         return self._size
 
-    def render(self, time_code: float | None, timeout_s: float) -> dict:
-        """Render one frame (None: USD's default time) and wait for its stats."""
+    def render(self, time_code: float | None, timeout_s: float,
+               next_time_code: float | None = None) -> dict:
+        """Render one frame (None: USD's default time) and wait for its stats; with
+        ``next_time_code`` the server renders that frame while this one is written."""
         time_code = math.nan if time_code is None else float(time_code)
         if self._key is None:
             raise RuntimeError("render() before prepare()")
-        self._conn.send(("render", self._key, time_code))
+        msg = ("render", self._key, time_code)
+        if next_time_code is not None:
+            msg += (float(next_time_code),)
+        self._conn.send(msg)
         return self._reply(timeout_s, f"rendering t={time_code:g}")
 
     def close(self) -> None:
@@ -182,7 +189,7 @@ def serve(conn, factory: str, parent_pid: int) -> None:
                     key = msg[1]
                 conn.send(("ok", tuple(recorder.image_size())))
             elif msg[0] == "render":
-                conn.send(("ok", _plain(recorder.render_frame(msg[2]))))
+                conn.send(("ok", _plain(recorder.render_frame(*msg[2:4]))))
             else:
                 conn.send(("error", "ProtocolError", f"unknown request {msg[0]!r}"))
         except HdJadeError as e:

@@ -111,7 +111,7 @@ class Worker:
             self._publish("busy")
         finished = None  # (frame, stats): rendered, recorded with the next frame's start
         try:
-            for frame in plan.frames:
+            for k, frame in enumerate(plan.frames):
                 if self.stop_event.is_set():
                     raise ChunkStopped(f"worker {self.id} shutting down")
                 if self._already_done(frame, size, opts["aovs"]):
@@ -121,8 +121,9 @@ class Worker:
                 os.makedirs(os.path.dirname(frame.path) or ".", exist_ok=True)
                 done, finished = finished, None  # advance() commits it even if it raises
                 self.leases.advance(lease, *(done or (None, None)), start=frame)
+                ahead = plan.frames[k + 1].time_code if k + 1 < len(plan.frames) else None
                 finished = (frame, self.server.render(frame.time_code,
-                                                      self.config.frame_timeout_s))
+                                                      self.config.frame_timeout_s, ahead))
                 self._rendered += 1
         except Exception:
             if finished is not None:  # keep the frame that was written before the error

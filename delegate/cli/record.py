@@ -83,18 +83,18 @@ def run_record(a: argparse.Namespace) -> int:
     frames_stats = []
     with Recorder(options, profile=bool(a.stats)) as recorder:
         times = recorder.times()
-        for t in _progress(times):
-            frames_stats.append(recorder.render_frame(t))
+        for stats in _progress(recorder.record(times), len(times)):
+            frames_stats.append(stats)
             if a.stats:
                 _write_stats(a.stats, frames_stats)
     return 0
 
 
-def _progress(times):
-    if len(times) < 2:
-        return times
+def _progress(frames, count: int):
+    if count < 2:
+        return frames
     from tqdm import tqdm
-    return tqdm(times, unit="frame", file=sys.stderr, disable=None)
+    return tqdm(frames, total=count, unit="frame", file=sys.stderr, disable=None)
 
 
 def _write_stats(path: str, frames: list[dict]):

@@ -62,16 +62,30 @@ def _header_value(v):
 def write_exr(path: str | os.PathLike, frame: Frame, pixel_type: str = "half",
               compression: str = "zip") -> Path:
     """Write atomically; on any failure no file (partial or temp) is left at ``path``."""
+    header = {"compression": _COMPRESSION[compression], "type": OpenEXR.scanlineimage}
+    header.update(exr_header(frame.metadata))
+
+    def write(tmp: str):
+        with OpenEXR.File(header, exr_channels(frame, pixel_type)) as f:
+            f.write(tmp)
+    return write_atomically(path, write)
+
+
+def exr_header(metadata: dict) -> dict:
+    """Frame metadata → EXR header attribute values (matrices Imath row-vector)."""
+    return {k: _header_value(v) for k, v in metadata.items()}
+
+
+def write_atomically(path: str | os.PathLike, write) -> Path:
+    """``write(tmp)`` a file beside ``path``, fsync it, give it ordinary permissions and
+    rename it over ``path``; on any failure nothing (partial or temp) is left behind."""
     path = Path(path)
     if not path.parent.is_dir():
         raise OutputError(f"{path}: output folder {path.parent} does not exist")
-    header = {"compression": _COMPRESSION[compression], "type": OpenEXR.scanlineimage}
-    header.update({k: _header_value(v) for k, v in frame.metadata.items()})
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.exr", dir=path.parent)
     os.close(fd)
     try:
-        with OpenEXR.File(header, exr_channels(frame, pixel_type)) as f:
-            f.write(tmp)
+        write(tmp)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; frames are ordinary files

@@ -3,8 +3,10 @@ AOVs need (``delegate/render/aovs.py``: colour always; direct, translucency, nor
 aux = thickness/depth/primId/coverage on request) at ``pixel_samples``² supersampling.
 The resolve pass (``passes/resolve.py``) filters them down to pixels on the GPU.
 
-Colour-like attachments are half floats when the output is half (``half``), float
-otherwise; aux is always float. Every light is shaded in one pass
+Supersampled attachments are float32 whatever the output: averaging half samples would
+round before the box filter, and RGBA16F targets measured slower on llvmpipe (404 vs
+362 ms for a 512² default bunny frame: the conversion on every write). The resolved
+targets, the readback and the Frame are half for a half output (``passes/resolve.py``). Every light is shaded in one pass
 (``glsl/include/light_loop.glsl``); the per-light translucency term is chosen from the
 registry in ``passes/translucency_terms.py``.
 """
@@ -38,12 +40,10 @@ class ForwardPass:
         self._empty_sh = None
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
-    def layout(self, aovs, half: bool) -> tuple[str, ...]:
-        """Set the attachments for these AOVs (colour-like ones half when ``half``)."""
+    def layout(self, aovs) -> tuple[str, ...]:
+        """Set the attachments for these AOVs (RGBA32F each, plus the depth buffer)."""
         self.attachments = attachments_for(aovs)
-        self.target.set_layout((4,) * len(self.attachments),
-                               tuple("f2" if half and a != "aux" else "f4"
-                                     for a in self.attachments))
+        self.target.set_layout((4,) * len(self.attachments))
         return self.attachments
 
     def bytes_per_sample(self) -> int:

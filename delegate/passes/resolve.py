@@ -34,6 +34,8 @@ class ResolvePass:
         self._target.ensure(width, height)
         defines = {**glsl_defines(), **{f"HAS_{a.upper()}": 1 for a in attachments},
                    **{f"LOC_{a.upper()}": i for i, a in enumerate(aovs)}}
+        if half:
+            defines["HALF_OUTPUT"] = 1
         prog = self.param.programs.program("fullscreen.vert", "resolve.frag", defines)
         ctx = self.param.ctx
         with self.param.timed_pass("resolve"):

@@ -98,7 +98,8 @@ class BandedFrame:
 
     def __init__(self, job: FrameJob, bands_iter):
         self.job = job
-        self.width, self.height, self.metadata = job.width, job.height, job.metadata
+        self.width, self.height = job.width, job.height
+        self.metadata = dict(job.metadata, **{"hdjade:renderTimeMs": round(job.submit_ms, 3)})
         self._bands = bands_iter
         self.stats: dict = {}
 

@@ -147,7 +147,7 @@ class Renderer:
             from ..errors import SettingsError
             raise SettingsError(f"unknown AOV {unknown[0]!r} (known: {', '.join(AOV_CHANNELS)})")
         width, height = image_size(camera, self.settings.width, self.settings.height)
-        self.forward.layout(aovs, half)
+        self.forward.layout(aovs)
         tiles = self._plan(width, height, aovs, half, banded)
         self.index.sync(snapshot, dirty, self.param)
         view = View.of(camera, width, height)

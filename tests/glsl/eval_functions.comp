@@ -7,6 +7,7 @@
 #include "include/sh.glsl"
 #include "include/optics.glsl"
 #include "include/attenuation.glsl"
+#include "include/half_rounding.glsl"
 
 #define FUNC_CUBE_FACE_DIRECTION 0   // in (face, s, t, -)             out (dir, 0)
 #define FUNC_SH_BASIS 1              // in (dir, -)                    out 3 × 3 basis values
@@ -15,6 +16,7 @@
 #define FUNC_REFRACT_LIGHT 4         // in (L, ior), (n, mode)         out (R, 0)
 #define FUNC_FRESNEL 5               // in (cos_i, eta, -, -)          out (F, schlick, 0, 0)
 #define FUNC_ATTENUATION 6           // in (d, mode), σ_s, σ_a         out (value, 0)
+#define FUNC_ROUND_TO_HALF 7         // in (x, y, z, w)                out (4 × nearest half)
 
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Inputs { vec4 inputs[]; };
@@ -55,5 +57,7 @@ void main()
     vec4 a = inputs[i];
     outputs[o] = vec4(thickness_attenuation(a.x, inputs[i + 1].xyz, inputs[i + 2].xyz,
                                             int(round(a.y))), 0.0);
+#elif FUNC == FUNC_ROUND_TO_HALF
+    outputs[o] = round_to_half(inputs[i]);
 #endif
 }

@@ -47,17 +47,16 @@ def test_gpu_resolve_equals_numpy_twin(renderer_factory, samples):
 
 
 def test_half_output_rounds_the_float_resolve_once(renderer_factory):
-    """Half targets: colour-like AOVs come back float16, within half rounding of the float
-    frame; depth/primId/thickness stay float32 and identical."""
+    """Half output: colour-like AOVs come back float16, exactly numpy's round-to-nearest of
+    the float frame (what the CPU conversion of the EXR writer gave); depth/primId stay
+    float32 and identical."""
     cam = perspective_camera([0, 0, 5], [0, 0, 0], focal=4.0)
     aovs = ("color", "normal", "depth", "primId")
     full = renderer_factory(width=40, height=32).render(two_spheres(), cam, aovs=aovs)
     half = renderer_factory(width=40, height=32).render(two_spheres(), cam, aovs=aovs, half=True)
     assert half["color"].dtype == np.float16 and half["depth"].dtype == np.float32
     for name in ("color", "normal"):
-        err = np.abs(half[name].astype(np.float32) - full[name])
-        assert err.max() <= 2.0 ** -9 * max(1.0, float(np.abs(full[name]).max())), name
-        assert err.max() > 0.0                                # it is half, not float
+        np.testing.assert_array_equal(half[name], full[name].astype(np.float16), err_msg=name)
     assert np.array_equal(half["depth"], full["depth"])
     assert np.array_equal(half["primId"], full["primId"])
 
@@ -69,6 +68,7 @@ def test_attachments_follow_the_aovs(renderer_factory):
     assert r.forward.attachments == ("color",)
     assert r.forward.bytes_per_sample() == 16 + 4          # RGBA32F + depth
     r.render(two_spheres(), cam, aovs=("color",), half=True)
-    assert r.forward.bytes_per_sample() == 8 + 4            # RGBA16F + depth
+    assert r.forward.bytes_per_sample() == 16 + 4           # samples stay float for a half output
+    assert [t.dtype for t in r.resolve._target.textures] == ["f2"]   # the resolved pixels do not
     r.render(two_spheres(), cam, aovs=("depth", "translucency"))
     assert r.forward.attachments == ("color", "translucency", "aux")

@@ -12,7 +12,8 @@ import pytest
 HARNESS = "../tests/glsl/eval_functions.comp"  # relative to glsl/, so its includes resolve
 HARNESS_FUNCS = {"cube_face_direction": (0, 1, 1), "sh_basis": (1, 1, 3),
                  "sh_irradiance": (2, 1, 1), "texel_solid_angle": (3, 1, 1),
-                 "refract_light": (4, 2, 1), "fresnel": (5, 1, 1), "attenuation": (6, 3, 1)}
+                 "refract_light": (4, 2, 1), "fresnel": (5, 1, 1), "attenuation": (6, 3, 1),
+                 "round_to_half": (7, 1, 1)}
 HARNESS_GROUP_SIZE = 64
 
 
