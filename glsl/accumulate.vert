@@ -1,7 +1,8 @@
 #version 430
 // Accumulation pass (Banterle & Chalmers 2006, step 1): the translucent prim seen from
 // the accumulation point x_a through the 6 faces of a cube, once per light band.
-// Instance k: mesh instance k / (6·L), face (k % 6), light band (k / 6) % L.
+// Instance k: mesh instance k / (6·D), face (k % 6), light band u_first_band + (k / 6) % D
+// for the D = u_drawn_bands bands being redrawn (all L of them, or one light's).
 #include "include/common.glsl"
 #include "include/tiles.glsl"
 
@@ -12,15 +13,17 @@ layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[
 
 uniform mat4 u_face_clip_from_world[6];   // 90° cameras at x_a, GL cube-face order
 uniform int u_band_count;                 // L: light bands in the atlas
+uniform int u_first_band;                 // first band drawn
+uniform int u_drawn_bands;                // D: bands drawn
 
 out vec3 v_world;
 out vec3 v_normal;
 flat out int v_band;
 
 void main() {
-    int per_mesh = 6 * u_band_count;
+    int per_mesh = 6 * u_drawn_bands;
     int face = gl_InstanceID % 6;
-    v_band = (gl_InstanceID / 6) % u_band_count;
+    v_band = u_first_band + (gl_InstanceID / 6) % u_drawn_bands;
     InstanceXform inst = instances[gl_InstanceID / per_mesh];
     vec4 world = inst.world_from_object * vec4(in_position, 1.0);
     v_world = world.xyz;

@@ -24,12 +24,13 @@ layout(std430, binding = SH_COEFFICIENT_BINDING) writeonly buffer ShCoefficients
 
 uniform sampler2D u_atlas;
 uniform int u_face_size;  // N, texels per face side
+uniform int u_first_band; // work group g projects band u_first_band + g
 
 shared vec3 s_partial[SH_PROJECT_GROUP_SIZE];
 
 void main()
 {
-    int light = int(gl_WorkGroupID.x);
+    int light = u_first_band + int(gl_WorkGroupID.x);
     int lane = int(gl_LocalInvocationID.x);
     int n = u_face_size;
     int face_texels = n * n;

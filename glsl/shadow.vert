@@ -1,6 +1,7 @@
 #version 430
-// Shadow pass: one instanced draw fills every shadow tile. Instance k draws mesh
-// instance k / u_tile_count into tile (u_first_tile + k % u_tile_count).
+// Shadow pass: one instanced draw fills the shadow tiles being redrawn (all of them, or
+// those of the lights that changed). Instance k draws mesh instance k / u_tile_count into
+// tile u_draw_tiles[k % u_tile_count].
 #include "include/common.glsl"
 #include "include/tiles.glsl"
 #include "include/lights.glsl"
@@ -9,14 +10,15 @@ layout(location = 0) in vec3 in_position;
 
 layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[]; };
 
-uniform int u_tile_count;
-uniform int u_tile_light[MAX_SHADOW_TILES];   // light index of each tile
+uniform int u_tile_count;                     // tiles drawn
+uniform int u_draw_tiles[MAX_SHADOW_TILES];   // atlas tile of each drawn tile
+uniform int u_tile_light[MAX_SHADOW_TILES];   // light index of each atlas tile
 
 out vec3 v_world;
 flat out int v_light;
 
 void main() {
-    int tile = gl_InstanceID % u_tile_count;
+    int tile = u_draw_tiles[gl_InstanceID % u_tile_count];
     InstanceXform inst = instances[gl_InstanceID / u_tile_count];
     vec4 world = inst.world_from_object * vec4(in_position, 1.0);
     v_world = world.xyz;

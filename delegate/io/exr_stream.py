@@ -16,6 +16,7 @@ from ..errors import OutputError
 from .exr import _ALWAYS_FLOAT, _RGBA, exr_header, write_atomically
 
 _RENAMED = {"timeCode": "hdjade:timeCode"}
+CHUNK_VALUES = 4 * 2**20      # float32 values interleaved per write_scanlines call (16 MiB)
 _OIIO_COMPRESSION = {"none": "none", "zip": "zip", "zips": "zips", "piz": "piz",
                      "rle": "rle", "dwaa": "dwaa"}
 
@@ -52,12 +53,15 @@ def write_exr_bands(path: str | os.PathLike, banded, aovs: dict[str, int],
         if out is None or not out.open(tmp, spec):
             raise OutputError(f"{path}: {oiio.geterror() or 'cannot open for writing'}")
         try:
+            rows = max(1, CHUNK_VALUES // (banded.width * len(layout)))
             for band in banded:
-                pixels = np.empty((band.y1 - band.y0, banded.width, len(layout)), np.float32)
-                for k, (_, aov, i) in enumerate(layout):
-                    pixels[:, :, k] = band.aovs[aov][:, :, i]
-                if not out.write_scanlines(band.y0, band.y1, 0, pixels):
-                    raise OutputError(f"{path}: {out.geterror()}")
+                for y in range(band.y0, band.y1, rows):
+                    y1 = min(y + rows, band.y1)
+                    pixels = np.empty((y1 - y, banded.width, len(layout)), np.float32)
+                    for k, (_, aov, i) in enumerate(layout):
+                        pixels[:, :, k] = band.aovs[aov][y - band.y0:y1 - band.y0, :, i]
+                    if not out.write_scanlines(y, y1, 0, pixels):
+                        raise OutputError(f"{path}: {out.geterror()}")
         finally:
             out.close()
     return write_atomically(path, write)

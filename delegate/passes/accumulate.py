@@ -152,33 +152,44 @@ class AccumulatePass:
     def atlas(self) -> moderngl.Texture | None:
         return self._target.textures[0] if self._target.textures else None
 
-    def run(self, mesh, layout, shadow_atlas: moderngl.Texture, ior: float):
+    def centre(self, mesh, layout) -> np.ndarray:
+        """x_a of this prim for these lights (setting ``accumulationPoint``)."""
+        return accumulation_point(mesh.data, self.param.settings.accumulation_point,
+                                  layout.lights)
+
+    def run(self, mesh, layout, shadow_atlas: moderngl.Texture, ior: float, centre,
+            bands: range | None = None):
+        """Fill the atlas bands of ``bands`` (contiguous light indices; None = all)."""
         n = self.param.settings.cube_face_size
-        bands = max(len(layout.lights), 1)
-        self._target.ensure(6 * n, n * bands)
+        band_count = max(len(layout.lights), 1)
+        bands = bands if bands is not None else range(band_count)
+        self._target.ensure(6 * n, n * band_count)
         lo, hi = mesh.data.world_bounds()
         # x_a lies in the box, so every surface point is within its diagonal 2·radius
         radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6)
-        centre = accumulation_point(mesh.data, self.param.settings.accumulation_point,
-                                    layout.lights)
         ctx = self.param.ctx
         prog = self.param.programs.program("accumulate.vert", "accumulate.frag")
         uniforms = layout.uniforms()
         uniforms.update({
             "u_face_clip_from_world": np.stack([m.T for m in face_clip_matrices(centre, radius)]
                                                ).astype("f4").tobytes(),
-            "u_band_count": bands, "u_ior": float(ior), "u_shadow_atlas": 0,
+            "u_band_count": band_count, "u_first_band": bands.start,
+            "u_drawn_bands": len(bands), "u_ior": float(ior), "u_shadow_atlas": 0,
             "u_shadow_bias_texels": self.param.settings.shadow_bias_texels,
             "u_shadow_pcf": self.param.settings.shadow_pcf})
         set_uniforms(prog, uniforms)
         use_proxy = mesh.ensure_proxy(self.param, self.param.settings.proxy_triangles)
         with self.param.timed_pass("accumulate"), tile_clipping(ctx):
-            self._target.begin((0.0, 0.0, 0.0, 0.0), 0.0)  # depth 0: GREATER keeps outermost
+            self._target.fbo.use()
+            self._target.fbo.viewport = (0, 0, 6 * n, n * band_count)
+            # depth 0: GREATER keeps the outermost surface; only the drawn bands' rows
+            self._target.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.0,
+                                   viewport=(0, bands.start * n, 6 * n, len(bands) * n))
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = ">"
             shadow_atlas.use(0)
-            mesh.draw(prog, instances=6 * bands, proxy=use_proxy)
+            mesh.draw(prog, instances=6 * len(bands), proxy=use_proxy)
         ctx.depth_func = "<"
         return centre
 

@@ -43,8 +43,9 @@ class ShProjectPass:
                                    repeat_x=False, repeat_y=False)
 
     def run(self, atlas_texture: moderngl.Texture, face_size: int, light_count: int,
-            out: moderngl.Buffer | None = None) -> moderngl.Buffer:
-        """Project ``light_count`` bands of ``atlas_texture`` (6N × N·L, float colour).
+            out: moderngl.Buffer | None = None, bands: range | None = None) -> moderngl.Buffer:
+        """Project ``light_count`` bands of ``atlas_texture`` (6N × N·L, float colour), or
+        only the contiguous ``bands`` (the others' coefficients in ``out`` are kept).
 
         Returns ``out`` (which must hold ``coefficient_buffer_size(light_count)`` bytes)
         or a new buffer the caller releases. Issues a memory barrier, so the result can
@@ -64,8 +65,11 @@ class ShProjectPass:
         self.sampler.use(location=ATLAS_TEXTURE_UNIT)
         self.program["u_atlas"] = ATLAS_TEXTURE_UNIT
         self.program["u_face_size"] = face_size
+        bands = bands if bands is not None else range(light_count)
+        if "u_first_band" in self.program:
+            self.program["u_first_band"] = bands.start
         out.bind_to_storage_buffer(COEFFICIENT_BINDING)
-        self.program.run(group_x=light_count)
+        self.program.run(group_x=len(bands))
         self.sampler.clear(location=ATLAS_TEXTURE_UNIT)
         self.ctx.memory_barrier()
         return out

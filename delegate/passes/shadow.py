@@ -33,20 +33,32 @@ class ShadowPass:
                                                  dtype="f4")
         return self._dummy
 
-    def run(self, layout: LightLayout, casters):
+    def run(self, layout: LightLayout, casters, tiles: list[int] | None = None):
+        """Draw ``tiles`` (atlas tile indices; None = all, clearing the whole atlas)."""
         cols, rows = layout.grid
         s = layout.tile_size
         self._target.ensure(cols * s, rows * s)
         ctx = self.param.ctx
         prog = self.param.programs.program("shadow.vert", "shadow.frag")
-        set_uniforms(prog, layout.tile_uniforms())
+        u = layout.tile_uniforms()
+        if tiles is not None:
+            u.update(u_tile_count=len(tiles), u_draw_tiles=list(tiles))
+        set_uniforms(prog, u)
         with self.param.timed_pass("shadow"), tile_clipping(ctx):
-            self._target.begin((SHADOW_FAR_METRIC, 0.0, 0.0, 0.0), 1.0)
+            if tiles is None:
+                self._target.begin((SHADOW_FAR_METRIC, 0.0, 0.0, 0.0), 1.0)
+            else:
+                self._target.fbo.use()
+                self._target.fbo.viewport = (0, 0, *self._target.size)
+                for t in tiles:   # scissored clears: the other tiles keep their maps
+                    self._target.fbo.clear(SHADOW_FAR_METRIC, 0.0, 0.0, 0.0, depth=1.0,
+                                           viewport=layout.tile_rect(t))
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = "<"
+            count = len(layout.tiles) if tiles is None else len(tiles)
             for mesh in casters:
-                mesh.draw(prog, instances=len(layout.tiles))
+                mesh.draw(prog, instances=count)
 
     def release(self):
         self._target.release()

@@ -81,7 +81,29 @@ class LightLayout:
         u["u_tile_count"] = len(self.tiles)
         u["u_tile_light"] = [light for light, _ in self.tiles] + \
             [0] * (MAX_LIGHTS * 6 - len(self.tiles))
+        u["u_draw_tiles"] = list(range(MAX_LIGHTS * 6))
         return u
+
+    def tile_rect(self, tile: int) -> tuple[int, int, int, int]:
+        """(x, y, width, height) of an atlas tile in texels."""
+        cols = self.grid[0]
+        return (tile % cols) * self.tile_size, (tile // cols) * self.tile_size, \
+            self.tile_size, self.tile_size
+
+    def tile_keys(self, casters_key) -> list[tuple]:
+        """Per atlas tile: what its shadow map depends on (light, matrix, casters)."""
+        lights = self.key()
+        return [(self.tile_size, self.grid, i, lights[light], m.tobytes(), casters_key)
+                for i, (light, m) in enumerate(self.tiles)]
+
+    def band_keys(self, tile_keys) -> list[tuple]:
+        """Per light: what its accumulation band depends on (the light, its shadow tiles)."""
+        lights = self.key()
+        out = []
+        for index, first in enumerate(self.first_tile):
+            tiles = [tile_keys[i] for i, (light, _) in enumerate(self.tiles) if light == index]
+            out.append((lights[index], first, tuple(tiles)))
+        return out
 
     def key(self) -> tuple:
         """Changes whenever anything the shadow/accumulation passes depend on changes."""

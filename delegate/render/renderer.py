@@ -1,6 +1,7 @@
 """The Renderer orders passes; it owns no scene parsing and no shading.
 
-    sync → shadow (cached) → accumulate + SH per translucent prim (cached)
+    sync → shadow → accumulate + SH per translucent prim (both only for changed lights:
+         render/light_cache.py)
          → per tile: forward → resolve (GPU) → readback (pixel-buffer object, asynchronous)
 
 ``render`` returns a Frame; ``submit`` returns a PendingFrame whose last readback is
@@ -22,17 +23,18 @@ from .. import __version__
 from ..gl.context import create_context, park_framebuffer
 from ..passes.accumulate import AccumulatePass
 from ..gl.readback import Readback
-from ..passes.forward import SH_BLOCK_BYTES, ForwardPass
+from ..passes.forward import ForwardPass
 from ..passes.resolve import ResolvePass
 from ..passes.sh_project import ShProjectPass
 from ..passes.shadow import ShadowPass
-from ..passes.thickness_peel import THICKNESS_ATLAS_UNIT, ThicknessPeelPass
+from ..passes.thickness_peel import ThicknessPeelPass
 from ..settings import RenderSettings
 from ..snapshot import CameraData, LightData, LightType, SceneSnapshot
 from .camera_math import camera_from_world, clip_from_camera, image_size
 from .frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
 from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
                              store_tile)
+from .light_cache import LightPassCache
 from .light_layout import layout_lights
 from .param import RenderParam
 from .render_index import RenderIndex
@@ -90,8 +92,7 @@ class Renderer:
         self.resolve = ResolvePass(self.param)
         self.readback = Readback(self.ctx)
         self.thickness_peel = ThicknessPeelPass(self.param)
-        self._shadow_key = None
-        self._sh_cache: dict[str, tuple[tuple, object]] = {}
+        self.lights = LightPassCache(self)
 
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
                aovs=DEFAULT_AOVS, half: bool = False) -> Frame:
@@ -154,12 +155,10 @@ class Renderer:
         drawn = [g for g in self.index.meshes.values() if g.data.visible]
         layout = layout_lights(self._lights(snapshot, camera), _bounds(drawn),
                                self.settings.shadow_map_size)
-        shadow_atlas = self._shadows(layout, drawn)
+        shadow_atlas = self.lights.shadows(layout, drawn)
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
-        sh = self._translucency(snapshot, layout, in_view, shadow_atlas)
+        sh = self.lights.translucency(snapshot, layout, in_view, shadow_atlas)
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
-        if self.settings.peeled_thickness and self.thickness_peel.atlas is not None:
-            self.thickness_peel.atlas.use(THICKNESS_ATLAS_UNIT)
         job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
         return job, _Scene(view, layout, shadow_atlas, draws, tiles)
@@ -182,47 +181,6 @@ class Renderer:
         with self.param.timed_pass("readback"):
             return self.readback.issue(target.fbo, planes, (tile.width, tile.height), tile)
 
-    # --- passes ------------------------------------------------------------------
-    def _shadows(self, layout, casters):
-        if not layout.tiles or not casters:
-            self._shadow_key = None
-            return self.shadow.dummy_atlas()
-        key = (layout.key(), layout.tile_size,
-               tuple((g.prim_path, g.geometry_version, g.transform_version) for g in casters))
-        if key != self._shadow_key:
-            self.shadow.run(layout, casters)
-            if self.settings.peeled_thickness:
-                self.thickness_peel.run(layout, casters)
-            self._shadow_key = key  # part of every SH cache key: stale entries are redone
-        return self.shadow.atlas
-
-    def _translucency(self, snapshot, layout, in_view, shadow_atlas) -> dict:
-        st = self.settings
-        lit = any(t >= 0 for t in layout.first_tile)
-        if not (st.translucency and lit):
-            return {}
-        out = {}
-        for g in in_view:
-            material = snapshot.material_of(g.data)
-            if material is None or material.translucent is None:
-                continue
-            key = (self._shadow_key, g.geometry_version, g.transform_version,
-                   self.index.material_versions.get(material.prim_path),
-                   st.cube_face_size, st.proxy_triangles, st.accumulation_point)
-            cached = self._sh_cache.get(g.prim_path)
-            if cached is None or cached[0] != key:
-                self.accumulate.run(g, layout, shadow_atlas, material.translucent.ior)
-                buf = cached[1] if cached is not None else \
-                    self.ctx.buffer(reserve=SH_BLOCK_BYTES)   # bound as a uniform block
-                with self.param.timed_pass("sh_project"):
-                    self.sh_project.run(self.accumulate.atlas, st.cube_face_size,
-                                        max(len(layout.lights), 1), out=buf)
-                cached = self._sh_cache[g.prim_path] = (key, buf)
-            out[g.prim_path] = cached[1]
-        for path in [p for p in self._sh_cache if p not in self.index.meshes]:
-            self._sh_cache.pop(path)[1].release()  # the prim left the stage
-        return out
-
     # --- scene helpers -------------------------------------------------------------
     def _lights(self, snapshot: SceneSnapshot, camera: CameraData) -> list[LightData]:
         if snapshot.lights or not self.settings.camera_light:
@@ -243,9 +201,7 @@ class Renderer:
 
     def close(self):
         park_framebuffer(self.ctx)
-        for _, buf in self._sh_cache.values():
-            buf.release()
-        self._sh_cache.clear()
+        self.lights.release()
         self.index.finalize(self.param)
         for p in (self.shadow, self.thickness_peel, self.accumulate, self.sh_project,
                   self.forward, self.resolve, self.readback):

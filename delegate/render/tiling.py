@@ -22,7 +22,7 @@ import numpy as np
 # Bytes of supersampled attachments (colour + AOVs + depth) one tile may allocate.
 TARGET_BUDGET_BYTES = 256 * 2**20
 # Largest resolved frame kept whole in memory; bigger frames stream band by band.
-FRAME_BUDGET_BYTES = 512 * 2**20
+FRAME_BUDGET_BYTES = 256 * 2**20
 # Largest tile side in image pixels (keeps a tile row's band small for huge frames).
 MAX_TILE_SIDE = 4096
 

@@ -139,7 +139,7 @@ def rotating_sphere_flicker(renderer_factory, frames=8, **settings):
         mesh = dataclasses.replace(scene.mesh, world_from_object=m)
         snap = S.suite_snapshot(dataclasses.replace(scene, mesh=mesh), S.light_towards(120.0), mat)
         means.append(object_mean(r.render(snap, scene.camera, aovs=("color", "translucency"))))
-        buf = r._sh_cache[mesh.prim_path][1]       # the prim's SH coefficients (L × 9 vec4)
+        buf = r.lights.sh[mesh.prim_path].buffer   # the prim's SH coefficients (L × 9 vec4)
         dc.append(np.frombuffer(buf.read(), np.float32).reshape(-1, 4)[0, :3])
     rel = lambda x: float((np.std(x, axis=0) / np.mean(x, axis=0)).max())
     return rel(np.array(means)), rel(np.array(dc))
