@@ -14,7 +14,7 @@ uniform bool u_has_specular;        // false for the unbound fallback and transl
 void add_direct_term(int i, SurfacePoint sp, LightSample s, float visibility,
                      inout vec3 direct) {
     float cos_l = dot(sp.n, s.to_light);
-    if (cos_l <= 0.0) return;
+    if (!(cos_l > 0.0)) return;                       // also skips a NaN (zero normal)
     vec3 e = s.irradiance * (cos_l * visibility);
     direct += sp.diffuse_albedo * INV_PI * e * u_light_weights[i].x;
     if (u_has_specular)
