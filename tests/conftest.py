@@ -30,6 +30,18 @@ def shared_asset(relative: str) -> Path:
     return path
 
 
+@pytest.fixture(scope="session", autouse=True)
+def private_cache_dir(tmp_path_factory):
+    """Decimated-proxy cache (render/proxy_cache.py) in a session folder, not ~/.cache."""
+    previous = os.environ.get("HDJADE_CACHE_DIR")
+    os.environ["HDJADE_CACHE_DIR"] = str(tmp_path_factory.mktemp("hdjade-cache"))
+    yield
+    if previous is None:
+        os.environ.pop("HDJADE_CACHE_DIR", None)
+    else:
+        os.environ["HDJADE_CACHE_DIR"] = previous
+
+
 @pytest.fixture(scope="session")
 def gl_context():
     from delegate.gl.context import create_context

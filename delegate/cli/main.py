@@ -13,7 +13,9 @@ import sys
 from ..errors import HdJadeError
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The full parser; for a ``record`` command line only ``record`` is registered, so
+    rendering never imports the bench, service or scene modules (start-up time)."""
     p = argparse.ArgumentParser(prog="hdjade", description="hdJade: USD translucency renderer")
     p.add_argument("--verbose", "-v", action="store_true", help="debug logging and tracebacks")
     sub = p.add_subparsers(dest="command", required=True)
@@ -21,8 +23,14 @@ def build_parser() -> argparse.ArgumentParser:
     rec = sub.add_parser("record", help="render a USD file to EXR frames (usdrecord-style)")
     record.record_parser(rec)
     rec.set_defaults(func=record.run_record)
-    _register_optional(sub)
+    if _command(argv) != "record":
+        _register_optional(sub)
     return p
+
+
+def _command(argv: list[str] | None) -> str | None:
+    """The subcommand named on the command line (the first word not an option)."""
+    return next((a for a in (argv or []) if not a.startswith("-")), None)
 
 
 def _register_optional(sub):
@@ -43,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     verbose = "--verbose" in argv or "-v" in argv
     logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING,
                         format="hdjade: %(levelname)s: %(message)s")
-    args = build_parser().parse_args(argv)
+    args = build_parser(argv).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except HdJadeError as e:

@@ -47,6 +47,7 @@ class GpuMesh:
         self._proxy_topology = -1
         self._proxy_map = None
         self._proxy_faces = None
+        self._instance0 = b""
 
     # --- lifecycle -----------------------------------------------------------------
     def sync(self, data: MeshData, dirty: Dirty, param: RenderParam):
@@ -72,6 +73,7 @@ class GpuMesh:
                 self.geometry_version += 1
         if topology or dirty & (Dirty.TRANSFORM | Dirty.INSTANCER):
             block = instance_block(data.world_from_object, data.instance_transforms)
+            self._instance0 = block[:128]        # the first instance's two mat4s
             old = self._buffers.get("instances")
             if old is not None and old.size == len(block):
                 param.upload(old, block)
@@ -103,6 +105,13 @@ class GpuMesh:
             vao = program.ctx.vertex_array(program, content, index_buffer=idx,
                                            index_element_size=4)
             self._vaos[key] = vao
+        single = self.data.instance_count == 1
+        if "u_single_instance" in program:       # glsl/include/instances.glsl
+            program["u_single_instance"] = single
+            for name, part in (("u_world_from_object", self._instance0[:64]),
+                               ("u_normal_from_object", self._instance0[64:128])):
+                if single and name in program:   # the shadow pass needs no normals
+                    program[name].write(part)
         self._buffers["instances"].bind_to_storage_buffer(0)
         vao.render(moderngl.TRIANGLES, instances=instances * self.data.instance_count)
 
@@ -126,13 +135,21 @@ class GpuMesh:
         return True
 
     def _build_proxy(self, param: RenderParam, max_triangles: int):
-        import fast_simplification
-        from scipy.spatial import cKDTree
+        from . import proxy_cache
         tris = len(self.data.indices)
-        pts, faces = fast_simplification.simplify(
-            self.data.points, self.data.indices.astype(np.int64),
-            target_reduction=1.0 - max_triangles / tris)
-        self._proxy_map = cKDTree(self.data.points).query(pts)[1]
+        cached = proxy_cache.load(self.data.points, self.data.indices, max_triangles)
+        if cached is None:
+            import fast_simplification
+            from scipy.spatial import cKDTree
+            pts, faces = fast_simplification.simplify(
+                self.data.points, self.data.indices.astype(np.int64),
+                target_reduction=1.0 - max_triangles / tris)
+            vertex_map = cKDTree(self.data.points).query(pts)[1]
+            proxy_cache.store(self.data.points, self.data.indices, max_triangles, vertex_map,
+                              faces)
+        else:
+            vertex_map, faces = cached
+        self._proxy_map = vertex_map
         self._proxy_faces = faces
         pts = self.data.points[self._proxy_map]
         colors = np.ones((len(pts), 4), dtype=np.float32)

@@ -1,0 +1,39 @@
+"""The decimated-proxy disk cache: a second process (here: a second GpuMesh) gets the same
+proxy without decimating."""
+
+import numpy as np
+import pytest
+
+from delegate.dirty import Dirty
+from delegate.render import proxy_cache
+from delegate.render.gpu_mesh import GpuMesh
+from delegate.render.param import RenderParam
+from delegate.settings import RenderSettings
+
+from .snapshots import sphere
+
+
+def proxy_of(ctx, data, budget):
+    param = RenderParam(ctx, RenderSettings())
+    g = GpuMesh(data.prim_path, 0)
+    g.sync(data, Dirty.ADDED, param)
+    try:
+        assert g.ensure_proxy(param, budget)
+        return g._proxy_map.copy(), np.asarray(g._proxy_faces).copy()
+    finally:
+        g.finalize(param)
+        param.release()
+
+
+def test_second_build_reads_the_cache(ctx, tmp_path, monkeypatch):
+    monkeypatch.setenv("HDJADE_CACHE_DIR", str(tmp_path))
+    data = sphere(subdivisions=4)                         # 5120 triangles
+    first = proxy_of(ctx, data, 1000)
+    assert len(list((tmp_path / "proxies").glob("*.npz"))) == 1
+    import fast_simplification
+    monkeypatch.setattr(fast_simplification, "simplify",
+                        lambda *a, **k: pytest.fail("decimated although cached"))
+    second = proxy_of(ctx, data, 1000)
+    assert np.array_equal(first[0], second[0]) and np.array_equal(first[1], second[1])
+    assert len(first[1]) <= 1000
+    assert proxy_cache.load(data.points, data.indices, 2000) is None   # budget is in the key
