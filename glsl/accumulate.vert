@@ -4,12 +4,12 @@
 // Instance k: mesh instance k / (6·D), face (k % 6), light band u_first_band + (k / 6) % D
 // for the D = u_drawn_bands bands being redrawn (all L of them, or one light's).
 #include "include/common.glsl"
+#include "include/instances.glsl"
 #include "include/tiles.glsl"
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
 
-layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[]; };
 
 uniform mat4 u_face_clip_from_world[6];   // 90° cameras at x_a, GL cube-face order
 uniform int u_band_count;                 // L: light bands in the atlas
@@ -24,7 +24,7 @@ void main() {
     int per_mesh = 6 * u_drawn_bands;
     int face = gl_InstanceID % 6;
     v_band = u_first_band + (gl_InstanceID / 6) % u_drawn_bands;
-    InstanceXform inst = instances[gl_InstanceID / per_mesh];
+    InstanceXform inst = instance_xform(gl_InstanceID / per_mesh);
     vec4 world = inst.world_from_object * vec4(in_position, 1.0);
     v_world = world.xyz;
     v_normal = mat3(inst.normal_from_object) * in_normal;

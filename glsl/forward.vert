@@ -1,13 +1,13 @@
 #version 430
 // Forward pass: camera view, one draw per mesh, instanced over its instance transforms.
 #include "include/common.glsl"
+#include "include/instances.glsl"
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_color;      // displayColor.rgb, displayOpacity
 layout(location = 3) in vec2 in_uv;         // texture primvar (st), 0 when absent
 
-layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[]; };
 
 uniform mat4 u_clip_from_world;
 
@@ -17,7 +17,7 @@ out vec4 v_color;
 out vec2 v_uv;
 
 void main() {
-    InstanceXform inst = instances[gl_InstanceID];
+    InstanceXform inst = instance_xform(gl_InstanceID);
     vec4 world = inst.world_from_object * vec4(in_position, 1.0);
     v_world = world.xyz;
     v_normal = mat3(inst.normal_from_object) * in_normal;

@@ -3,12 +3,12 @@
 // those of the lights that changed). Instance k draws mesh instance k / u_tile_count into
 // tile u_draw_tiles[k % u_tile_count].
 #include "include/common.glsl"
+#include "include/instances.glsl"
 #include "include/tiles.glsl"
 #include "include/lights.glsl"
 
 layout(location = 0) in vec3 in_position;
 
-layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[]; };
 
 uniform int u_tile_count;                     // tiles drawn
 uniform int u_draw_tiles[MAX_SHADOW_TILES];   // atlas tile of each drawn tile
@@ -19,7 +19,7 @@ flat out int v_light;
 
 void main() {
     int tile = u_draw_tiles[gl_InstanceID % u_tile_count];
-    InstanceXform inst = instances[gl_InstanceID / u_tile_count];
+    InstanceXform inst = instance_xform(gl_InstanceID / u_tile_count);
     vec4 world = inst.world_from_object * vec4(in_position, 1.0);
     v_world = world.xyz;
     v_light = u_tile_light[tile];

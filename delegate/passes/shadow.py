@@ -42,7 +42,8 @@ class ShadowPass:
         prog = self.param.programs.program("shadow.vert", "shadow.frag")
         u = layout.tile_uniforms()
         if tiles is not None:
-            u.update(u_tile_count=len(tiles), u_draw_tiles=list(tiles))
+            u.update(u_tile_count=len(tiles),
+                     u_draw_tiles=list(tiles) + [0] * (len(u["u_draw_tiles"]) - len(tiles)))
         set_uniforms(prog, u)
         with self.param.timed_pass("shadow"), tile_clipping(ctx):
             if tiles is None:
