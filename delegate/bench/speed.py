@@ -35,15 +35,9 @@ def shared_assets_dir() -> Path:
     return Path(__file__).resolve().parents[2].parent / "shared" / "assets"
 
 
-def asset_stage(asset: str, preset: str = "marble", size_cm: float = 8.0):
-    """An in-memory stage: the asset scaled to ``size_cm``, a translucent material, a
-    distant back-light and a framing camera. The mesh is only read, never deformed."""
+def asset_mesh(asset: str, size_cm: float = 8.0):
+    """The asset as a trimesh centred at the origin, its largest side ``size_cm``."""
     import trimesh
-    from pxr import Usd, UsdGeom
-
-    from .. import scenes
-    from ..shading.presets import author_translucent_material
-    from ..usd.framing import framing_camera
     path = shared_assets_dir() / ASSETS[asset]
     if not path.is_file():
         raise FileNotFoundError(f"{path}: benchmark asset not found (../shared/assets)")
@@ -51,6 +45,18 @@ def asset_stage(asset: str, preset: str = "marble", size_cm: float = 8.0):
     scale = size_cm / float(np.max(tm.extents))
     tm.apply_translation(-tm.bounds.mean(axis=0))
     tm.apply_scale(scale)
+    return tm
+
+
+def asset_stage(asset: str, preset: str = "marble", size_cm: float = 8.0):
+    """An in-memory stage: the asset scaled to ``size_cm``, a translucent material, a
+    distant back-light and a framing camera. The mesh is only read, never deformed."""
+    from pxr import Usd, UsdGeom
+
+    from .. import scenes
+    from ..shading.presets import author_translucent_material
+    from ..usd.framing import framing_camera
+    tm = asset_mesh(asset, size_cm)
     stage = Usd.Stage.CreateInMemory()
     UsdGeom.SetStageMetersPerUnit(stage, 0.01)
     UsdGeom.Xform.Define(stage, "/World")
