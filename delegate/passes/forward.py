@@ -72,6 +72,7 @@ class ForwardPass:
     def _defines(self, layout) -> dict:
         d = {"SH_ORDER": self.param.settings.sh_order, "LIGHT_COUNT": len(layout.lights),
              "SH_COEFFICIENTS_BINDING": SH_COEFFICIENTS_BINDING, "MAX_LIGHTS": MAX_LIGHTS,
+             "SH_BLOCK_VEC4S": MAX_LIGHTS * SH_COEFFICIENT_COUNT,
              **glsl_defines(), **term_defines(term_for(self.param.settings))}
         d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
         return d

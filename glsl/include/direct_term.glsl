@@ -7,8 +7,6 @@
 #include "include/brdf.glsl"
 #include "include/surface.glsl"
 
-uniform bool u_has_specular;        // false for the unbound fallback and translucent prims
-
 // Adds light i's diffuse, then specular, radiance to ``direct`` (in that order, so the
 // sum rounds as one expression per light).
 void add_direct_term(int i, SurfacePoint sp, LightSample s, float visibility,
@@ -17,7 +15,7 @@ void add_direct_term(int i, SurfacePoint sp, LightSample s, float visibility,
     if (!(cos_l > 0.0)) return;                       // also skips a NaN (zero normal)
     vec3 e = s.irradiance * (cos_l * visibility);
     direct += sp.diffuse_albedo * INV_PI * e * u_light_weights[i].x;
-    if (u_has_specular)
+    if (sp.has_specular)
         direct += ggx_specular(sp.n, sp.v, s.to_light, sp.f0, sp.roughness) * e
                   * u_light_weights[i].y;
 }

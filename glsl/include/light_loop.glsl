@@ -6,7 +6,6 @@
 #include "include/lights.glsl"
 #include "include/surface.glsl"
 #include "include/direct_term.glsl"
-#include "include/translucent_material.glsl"
 #include "include/translucency_terms.glsl"
 
 #ifndef LIGHT_COUNT
@@ -20,18 +19,22 @@ struct LightTotals {
     bool thickness_set;
 };
 
+// Per light: the thickness always (one shadow tap), the filtered visibility only on faces
+// the light reaches (where the direct term uses it), the translucency term only where
+// light travelled through matter (d > 0: the term vanishes at d = 0 in every mode).
 void shade_light(int i, SurfacePoint sp, inout LightTotals t) {
     if (i >= u_light_count) return;
     LightSample s = light_sample(i, sp.x);
-    vec2 vis_d = shadow_lookup(i, sp.x, sp.n, s.to_light);
-    bool shadowed = u_light_shadow_tile[i] >= 0;
-    if (shadowed && !t.thickness_set) {
-        t.thickness = vis_d.y;
+    ShadowTexel st = shadow_texel(i, sp.x, sp.n, s.to_light);
+    float d = shadow_thickness(st);
+    if (st.shadowed && !t.thickness_set) {
+        t.thickness = d;
         t.thickness_set = true;
     }
-    add_direct_term(i, sp, s, vis_d.x, t.direct);
-    if (u_translucent && shadowed)
-        t.trans += TRANSLUCENCY_TERM(i, sp, s.to_light, vis_d.y) * u_light_weights[i].x;
+    if (dot(sp.n, s.to_light) > 0.0)
+        add_direct_term(i, sp, s, shadow_visibility(st), t.direct);
+    if (sp.translucent && st.shadowed && d > 0.0)
+        t.trans += TRANSLUCENCY_TERM(i, sp, s.to_light, d) * u_light_weights[i].x;
 }
 
 LightTotals shade_lights(SurfacePoint sp, vec3 direct_start) {

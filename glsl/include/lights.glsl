@@ -81,10 +81,25 @@ float shadow_metric(int i, vec3 x) {
     return length(x - u_light_pos[i]);
 }
 
-// (visibility in [0,1], thickness d in world units) of point x with normal n for light i.
-vec2 shadow_lookup(int i, vec3 x, vec3 n, vec3 to_light) {
+// Where point x (normal n) falls in light i's shadow map: its tile, texel, metric and the
+// bias of its visibility test. ``shadowed`` is false for an unshadowed light.
+struct ShadowTexel {
+    bool shadowed;
+    ivec2 origin;      // the tile's first texel in the atlas
+    ivec2 centre;      // x's texel in the tile (unclamped)
+    float metric;      // x's distance metric (world units)
+    float bias;        // world units
+};
+
+ShadowTexel shadow_texel(int i, vec3 x, vec3 n, vec3 to_light) {
+    ShadowTexel st;
     int first = u_light_shadow_tile[i];
-    if (first < 0) return vec2(1.0, 0.0);
+    st.shadowed = first >= 0;
+    st.origin = ivec2(0);
+    st.centre = ivec2(0);
+    st.metric = 0.0;
+    st.bias = 0.0;
+    if (!st.shadowed) return st;
     int tile = first;
     float texel = u_light_texel_world[i];
     if (u_light_type[i] != LIGHT_DISTANT) {
@@ -93,30 +108,51 @@ vec2 shadow_lookup(int i, vec3 x, vec3 n, vec3 to_light) {
     }
     vec4 clip = u_shadow_clip_from_world[tile] * vec4(x, 1.0);
     vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
-    ivec2 origin = ivec2(tile % u_shadow_grid.x, tile / u_shadow_grid.x) * u_shadow_tile_size;
-    ivec2 centre = ivec2(floor(uv * float(u_shadow_tile_size)));
-    float metric = shadow_metric(i, x);
+    st.origin = ivec2(tile % u_shadow_grid.x, tile / u_shadow_grid.x) * u_shadow_tile_size;
+    st.centre = ivec2(floor(uv * float(u_shadow_tile_size)));
+    st.metric = shadow_metric(i, x);
     float cos_t = clamp(abs(dot(n, to_light)), 1e-3, 1.0);
     float slope = min(sqrt(1.0 - cos_t * cos_t) / cos_t, MAX_BIAS_SLOPE);
     // constant + slope-scaled bias; PCF taps k texels away see the slope k times more
-    float bias = texel * (u_shadow_bias_texels * (1.0 + slope) + float(u_shadow_pcf) * slope);
+    st.bias = texel * (u_shadow_bias_texels * (1.0 + slope) + float(u_shadow_pcf) * slope);
+    return st;
+}
+
+float shadow_stored(ShadowTexel st, ivec2 offset) {
+    ivec2 p = clamp(st.centre + offset, ivec2(0), ivec2(u_shadow_tile_size - 1));
+    return texelFetch(u_shadow_atlas, st.origin + p, 0).r;
+}
+
+// Visibility in [0, 1]: the (2·pcf+1)² percentage-closer filter. Only lit faces need it.
+float shadow_visibility(ShadowTexel st) {
+    if (!st.shadowed) return 1.0;
     float lit = 0.0;
     float taps = 0.0;
-    float stored_centre = SHADOW_FAR_METRIC;
     for (int dy = -u_shadow_pcf; dy <= u_shadow_pcf; ++dy)
         for (int dx = -u_shadow_pcf; dx <= u_shadow_pcf; ++dx) {
-            ivec2 p = clamp(centre + ivec2(dx, dy), ivec2(0), ivec2(u_shadow_tile_size - 1));
-            float stored = texelFetch(u_shadow_atlas, origin + p, 0).r;
-            if (dx == 0 && dy == 0) stored_centre = stored;
-            lit += (metric - stored <= bias) ? 1.0 : 0.0;
+            lit += (st.metric - shadow_stored(st, ivec2(dx, dy)) <= st.bias) ? 1.0 : 0.0;
             taps += 1.0;
         }
+    return lit / taps;
+}
+
+// Thickness d (world units) from the light's entry point to x: one tap.
+float shadow_thickness(ShadowTexel st) {
+    if (!st.shadowed) return 0.0;
+    float stored = shadow_stored(st, ivec2(0));
     // the bias that hides acne in the visibility test hides it in the thickness too
-    float d = stored_centre >= SHADOW_FAR_METRIC ? 0.0 : max(metric - stored_centre - bias, 0.0);
+    float d = stored >= SHADOW_FAR_METRIC ? 0.0 : max(st.metric - stored - st.bias, 0.0);
     // passes/thickness_peel.py: the air gaps left out; exact for the last exit on the ray
     if (u_peeled_thickness && d > 0.0)
-        d = min(d, max(texelFetch(u_thickness_atlas, origin + centre, 0).r - bias, 0.0));
-    return vec2(lit / taps, d);
+        d = min(d, max(texelFetch(u_thickness_atlas, st.origin + st.centre, 0).r - st.bias, 0.0));
+    return d;
+}
+
+// (visibility in [0,1], thickness d in world units) of point x with normal n for light i.
+vec2 shadow_lookup(int i, vec3 x, vec3 n, vec3 to_light) {
+    ShadowTexel st = shadow_texel(i, x, n, to_light);
+    if (!st.shadowed) return vec2(1.0, 0.0);
+    return vec2(shadow_visibility(st), shadow_thickness(st));
 }
 
 #endif

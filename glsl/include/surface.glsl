@@ -1,4 +1,6 @@
-// The shaded point of the forward pass: what every per-light term reads.
+// The shaded point: what every per-light term reads. The forward pass fills it from the
+// drawn prim's uniforms (include/surface_eval.glsl); the deferred lighting pass from the
+// G-buffer and the frame's prim table (deferred.frag).
 #ifndef HDJADE_SURFACE_GLSL
 #define HDJADE_SURFACE_GLSL
 
@@ -9,6 +11,12 @@ struct SurfacePoint {
     vec3 diffuse_albedo;  // Lambert albedo of the direct term
     vec3 f0;              // specular reflectance at normal incidence
     float roughness;
+    bool has_specular;    // false for the unbound fallback and translucent prims
+    bool translucent;     // a JadeTranslucent prim with SH coefficients
+    vec3 sigma_s;         // JadeTranslucent, 1/world unit
+    vec3 sigma_a;         // 1/world unit
+    float ior;            // relative index of refraction
+    int sh_base;          // first SH coefficient of this prim (light-major, 9 per light)
 };
 
 #endif

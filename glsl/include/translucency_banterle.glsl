@@ -12,19 +12,19 @@
 #include "include/surface.glsl"
 #include "include/translucent_material.glsl"
 
-// The prim's SH coefficients, light-major: vec4 sh_coeffs[light·9 + k] (rgb). A uniform
-// block: every fragment reads the same coefficients, which a constant buffer serves
-// without the per-lane gathers of a storage buffer.
+// SH coefficients, light-major from each prim's sp.sh_base: vec4 sh_coeffs[base + light·9
+// + k] (rgb). A uniform block: the forward pass binds the drawn prim's (base 0), the
+// deferred pass every translucent prim's in one block. SH_BLOCK_VEC4S sizes it.
 layout(std140, binding = SH_COEFFICIENTS_BINDING) uniform ShCoefficients {
-    vec4 sh_coeffs[MAX_LIGHTS * SH_COEFFICIENT_COUNT];
+    vec4 sh_coeffs[SH_BLOCK_VEC4S];
 };
 
 vec3 translucency_banterle(int i, SurfacePoint sp, vec3 to_light, float d) {
     vec3 L[9];
-    for (int k = 0; k < 9; ++k) L[k] = sh_coeffs[i * 9 + k].rgb;
-    vec3 R = refract_light(to_light, sp.n, u_ior, u_refraction_mode);
+    for (int k = 0; k < 9; ++k) L[k] = sh_coeffs[sp.sh_base + i * 9 + k].rgb;
+    vec3 R = refract_light(to_light, sp.n, sp.ior, u_refraction_mode);
     vec3 E = sh_irradiance(L, R);
-    vec3 T = thickness_attenuation(d, u_sigma_s, u_sigma_a, u_attenuation_mode);
+    vec3 T = thickness_attenuation(d, sp.sigma_s, sp.sigma_a, u_attenuation_mode);
     // a sphere's chord and a slab meet both surfaces at the same angle, so the exit
     // cosine stands in for the entry irradiance's cosine (no normal in the shadow map)
     float entry_cos = u_exit_cosine ? max(-dot(sp.n, to_light), 0.0) : 1.0;

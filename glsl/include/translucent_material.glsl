@@ -1,4 +1,5 @@
-// JadeTranslucent inputs of the drawn prim, shared by every translucency term.
+// JadeTranslucent inputs of the drawn prim (forward pass and G-buffer pass) and the
+// frame-wide translucency settings every translucency term reads.
 #ifndef HDJADE_TRANSLUCENT_MATERIAL_GLSL
 #define HDJADE_TRANSLUCENT_MATERIAL_GLSL
 
