@@ -24,6 +24,9 @@ CUBE_TEXEL_MODES = ("irradiance", "radiance")
 # or the centroid weighted by each face's unshadowed irradiance Σ E·max(n·L, 0).
 ACCUMULATION_POINTS = ("bbox_centre", "centroid", "centroid_inside", "lit_centroid")
 EXR_TYPES = ("half", "float")
+# How opaque prims are lit (passes/deferred.py): auto picks deferred when it fits the
+# frame; both give the same pixels up to float rounding.
+SHADING_MODES = ("auto", "forward", "deferred")
 # The output format's limit: OpenEXR data windows are 32-bit. Frames beyond one render
 # target render in tiles, and beyond delegate/render/tiling.py's FRAME_BUDGET_BYTES stream
 # to the file in bands, so memory is not what bounds the size (render/memory.py says
@@ -38,6 +41,8 @@ class RenderSettings:
     width: int = 960                 # pixels
     height: int | None = None        # pixels; None = from the camera's aperture aspect
     pixel_samples: int = 2           # supersampling per axis (2 → 4 samples per pixel)
+    shading: str = "auto"            # auto | forward | deferred (opaque prims; blended ones
+                                     # are always forward): passes/deferred.py
     tile_size: int = 0               # image pixels per tile side; 0 = the largest whose
                                      # supersampled targets fit 256 MiB (render/tiling.py)
     camera_light: bool = True        # headlight when the stage has no lights (usdrecord)
@@ -83,6 +88,8 @@ class RenderSettings:
         need(self.height is None or 16 <= self.height <= MAX_IMAGE_SIDE, "height",
              f"{self.height} not in [16, {MAX_IMAGE_SIDE}] (the EXR limit)")
         need(self.tile_size >= 0, "tile_size", "must be >= 0 (0 = automatic)")
+        need(self.shading in SHADING_MODES, "shading",
+             f"{self.shading!r} not one of {', '.join(SHADING_MODES)}")
         need(1 <= self.pixel_samples <= 8, "pixel_samples", "must be 1..8")
         need(32 <= self.shadow_map_size <= 8192, "shadow_map_size", "must be 32..8192")
         need(2 <= self.cube_face_size <= 512, "cube_face_size", "must be 2..512")

@@ -47,6 +47,11 @@ class RenderTarget:
         self._allocated = layout
         return self
 
+    @property
+    def depth_buffer(self):
+        """The depth renderbuffer (None without one); another framebuffer may share it."""
+        return self._depth
+
     def begin(self, clear_color: tuple[float, float, float, float], clear_depth: float):
         """Bind, set the full viewport and clear."""
         self.fbo.use()

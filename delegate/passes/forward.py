@@ -25,6 +25,7 @@ from ..shading.attenuation import mode_id as attenuation_mode_id
 from ..shading.optics import mode_id as refraction_mode_id
 from ..shading.sh import SH_COEFFICIENT_COUNT
 from ..snapshot import Projection
+from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
 from .thickness_peel import THICKNESS_ATLAS_UNIT
 from .translucency_terms import term_defines, term_for
 
@@ -36,6 +37,8 @@ class ForwardPass:
     def __init__(self, param):
         self.param = param
         self.target = RenderTarget(param.ctx, (4,))
+        self.deferred = DeferredShading(param)
+        self.last_shading = "forward"
         self.attachments: tuple[str, ...] = ("color",)
         self._empty_sh = None
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
@@ -47,30 +50,56 @@ class ForwardPass:
         return self.attachments
 
     def bytes_per_sample(self) -> int:
-        return self.target.bytes_per_texel()
+        """Supersampled bytes per sample: the attachments, depth and (unless shading is
+        forward) the G-buffer."""
+        gbuffer = 0 if self.param.settings.shading == "forward" else GBUFFER_BYTES_PER_SAMPLE
+        return self.target.bytes_per_texel() + gbuffer
 
     def run(self, draws, view, layout, shadow_atlas, width: int, height: int):
         """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None); ``view`` the
-        (tile) view of ``width`` × ``height`` pixels. Leaves ``target`` filled."""
+        (tile) view of ``width`` × ``height`` pixels. Leaves ``target`` filled: opaque
+        prims lit forward or deferred (``shading``), blended ones forward on top."""
         s = self.param.settings.pixel_samples
         self.target.ensure(width * s, height * s)
         ctx = self.param.ctx
-        prog = self.param.programs.program("forward.vert", "forward.frag", self._defines(layout))
-        set_uniforms(prog, {**layout.uniforms(), **self._frame_uniforms(view, layout)})
+        defines = self._defines(layout)
+        prog = self.param.programs.program("forward.vert", "forward.frag", defines)
+        uniforms = {**layout.uniforms(), **self._frame_uniforms(view, layout)}
+        set_uniforms(prog, uniforms)
+        ordered = _blended_last(draws, view)
+        opaque = [d for d in ordered if not _blended(d)]
+        deferred = self._deferred_for(opaque, layout)
         with self.param.timed_pass("forward"):
-            self.target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
+            shadow_atlas.use(0)
+            if deferred:
+                self.deferred.run(self, opaque, uniforms, defines, layout)
+                ordered = ordered[len(opaque):]
+            else:
+                self.target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
-            shadow_atlas.use(0)
-            for mesh, material, sh_buffer in _blended_last(draws, view):
-                self._draw_one(prog, mesh, material, sh_buffer)
+            for mesh, material, sh_buffer in ordered:
+                self.draw_mesh(prog, mesh, material, sh_buffer)
             ctx.disable(moderngl.CULL_FACE)
             ctx.disable(moderngl.BLEND)
             ctx.depth_mask = True
             self._textures.unbind()
+        self.last_shading = "deferred" if deferred else "forward"
+
+    def _deferred_for(self, opaque, layout) -> bool:
+        mode = self.param.settings.shading
+        if mode == "forward" or not opaque:
+            return False
+        return DeferredShading.fits(opaque, len(layout.lights))
+
+    material_uniforms = staticmethod(lambda mesh, material, sh: material_uniforms(mesh, material, sh))
 
     def _defines(self, layout) -> dict:
-        d = {"SH_ORDER": self.param.settings.sh_order, "LIGHT_COUNT": len(layout.lights),
+        st = self.param.settings
+        d = {"SH_ORDER": st.sh_order, **layout.light_defines(),
+             "SHADOW_PCF_RADIUS": st.shadow_pcf, "PEELED_THICKNESS": int(st.peeled_thickness),
+             "ATTENUATION_MODE": attenuation_mode_id(st.attenuation),
+             "REFRACTION_MODE": refraction_mode_id(st.refraction), "EXIT_COSINE": int(st.exit_cosine),
              "SH_COEFFICIENTS_BINDING": SH_COEFFICIENTS_BINDING, "MAX_LIGHTS": MAX_LIGHTS,
              "SH_BLOCK_VEC4S": MAX_LIGHTS * SH_COEFFICIENT_COUNT,
              **glsl_defines(), **term_defines(term_for(self.param.settings))}
@@ -98,34 +127,16 @@ class ForwardPass:
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
         }
 
-    def _draw_one(self, prog, mesh, material, sh_buffer):
-        data = mesh.data
+    def draw_mesh(self, prog, mesh, material, sh_buffer, extra=None):
+        """Bind the prim's uniforms, textures and raster state and draw it with ``prog``."""
+        u = material_uniforms(mesh, material, sh_buffer)
         surf = material.surface if material is not None else None
-        trans = material.translucent if material is not None else None
-        u = {"u_prim_id": float(mesh.prim_id), "u_double_sided": data.double_sided}
-        if surf is None:
-            u.update({"u_use_vertex_color": True, "u_diffuse": (1.0, 1.0, 1.0),
-                      "u_emissive": (0.0, 0.0, 0.0), "u_opacity": 1.0, "u_has_specular": False,
-                      "u_metallic": 0.0, "u_specular_workflow": False, "u_ior": 1.5,
-                      "u_roughness": 1.0, "u_specular": (0.0, 0.0, 0.0)})
-        else:
-            u.update({"u_use_vertex_color": surf.diffuse_from_display_color,
-                      "u_diffuse": tuple(surf.diffuse_color), "u_emissive": tuple(surf.emissive_color),
-                      "u_specular": tuple(surf.specular_color),
-                      "u_specular_workflow": surf.use_specular_workflow,
-                      "u_metallic": surf.metallic, "u_roughness": surf.roughness,
-                      "u_opacity": surf.opacity, "u_ior": surf.ior, "u_has_specular": trans is None})
-        use_trans = trans is not None and sh_buffer is not None
-        u["u_translucent"] = use_trans
-        if trans is not None:
-            u.update({"u_diffuse": tuple(trans.diffuse_color) if surf is None else u["u_diffuse"],
-                      "u_use_vertex_color": False, "u_ior": trans.ior,
-                      "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
-                      "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
+        data = mesh.data
         # textures, masked and blended opacity (blended: premultiplied over, no depth write)
         blended = surf is not None and surf.blended
         u.update(fit_arrays(prog, self._textures.bind(surf)), u_blended=blended,
-                 u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0)
+                 u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0,
+                 **(extra or {}))
         set_uniforms(prog, u)
         (sh_buffer or self._empty_sh_buffer()).bind_to_uniform_block(SH_COEFFICIENTS_BINDING)
         ctx = self.param.ctx
@@ -144,17 +155,53 @@ class ForwardPass:
         mesh.draw(prog)
         ctx.front_face = "ccw"
 
+    def unbind_textures(self):
+        self._textures.unbind()
+
     def _empty_sh_buffer(self):
         if self._empty_sh is None:
             self._empty_sh = self.param.ctx.buffer(reserve=SH_BLOCK_BYTES)
         return self._empty_sh
 
     def release(self):
+        self.deferred.release()
         self.target.release()
         self._textures.release()
         if self._empty_sh is not None:
             self._empty_sh.release()
             self._empty_sh = None
+
+
+def material_uniforms(mesh, material, sh_buffer) -> dict:
+    """The drawn prim's surface and JadeTranslucent uniforms (``include/surface_eval.glsl``,
+    ``translucent_material.glsl``); the deferred prim table is built from the same values."""
+    data = mesh.data
+    surf = material.surface if material is not None else None
+    trans = material.translucent if material is not None else None
+    u = {"u_prim_id": float(mesh.prim_id), "u_double_sided": data.double_sided}
+    if surf is None:
+        u.update({"u_use_vertex_color": True, "u_diffuse": (1.0, 1.0, 1.0),
+                  "u_emissive": (0.0, 0.0, 0.0), "u_opacity": 1.0, "u_has_specular": False,
+                  "u_metallic": 0.0, "u_specular_workflow": False, "u_ior": 1.5,
+                  "u_roughness": 1.0, "u_specular": (0.0, 0.0, 0.0)})
+    else:
+        u.update({"u_use_vertex_color": surf.diffuse_from_display_color,
+                  "u_diffuse": tuple(surf.diffuse_color), "u_emissive": tuple(surf.emissive_color),
+                  "u_specular": tuple(surf.specular_color),
+                  "u_specular_workflow": surf.use_specular_workflow,
+                  "u_metallic": surf.metallic, "u_roughness": surf.roughness,
+                  "u_opacity": surf.opacity, "u_ior": surf.ior, "u_has_specular": trans is None})
+    u["u_translucent"] = trans is not None and sh_buffer is not None
+    if trans is not None:
+        u.update({"u_diffuse": tuple(trans.diffuse_color) if surf is None else u["u_diffuse"],
+                  "u_use_vertex_color": False, "u_ior": trans.ior,
+                  "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
+                  "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
+    return u
+
+
+def _blended(draw) -> bool:
+    return draw[1] is not None and draw[1].surface.blended
 
 
 def _blended_last(draws, view):

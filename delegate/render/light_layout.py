@@ -74,6 +74,16 @@ class LightLayout:
             "u_shadow_tile_size": self.tile_size,
         }
 
+    def light_defines(self) -> dict[str, int]:
+        """The light loop's compile-time description (``glsl/include/light_loop.glsl``):
+        count, each light's GLSL type and shadowed flag, the first shadowed light."""
+        d = {"LIGHT_COUNT": len(self.lights)}
+        for k, light in enumerate(self.lights):
+            d[f"LIGHT{k}_TYPE"] = GLSL_TYPE[light.light_type]
+            d[f"LIGHT{k}_SHADOWED"] = int(self.first_tile[k] >= 0)
+        d["FIRST_SHADOWED_LIGHT"] = next((k for k, t in enumerate(self.first_tile) if t >= 0), -1)
+        return d
+
     def tile_uniforms(self) -> dict[str, object]:
         """``uniforms()`` plus the tile → light table of the passes that draw every tile
         in one instanced draw (shadow, thickness peel)."""

@@ -35,21 +35,4 @@ void write_outputs(LightTotals t, vec3 n, float alpha, float depth, float prim_i
 #endif
 }
 
-// An empty sample (nothing drawn): the cleared values.
-void write_empty() {
-    out_color = vec4(0.0);
-#ifdef LOC_DIRECT
-    out_direct = vec4(0.0);
-#endif
-#ifdef LOC_TRANSLUCENCY
-    out_translucency = vec4(0.0);
-#endif
-#ifdef LOC_NORMAL
-    out_normal = vec4(0.0);
-#endif
-#ifdef LOC_AUX
-    out_aux = vec4(0.0);
-#endif
-}
-
 #endif

@@ -1,6 +1,8 @@
-// The forward pass's light loop: every light in one pass. LIGHT_COUNT (a define, 0..
-// MAX_LIGHTS) unrolls it, so each light's uniforms are read at a constant index (a
-// dynamic index costs a gather per SIMD lane on software rasterizers).
+// The forward pass's light loop: every light in one pass, unrolled over LIGHT_COUNT (a
+// define, 0..MAX_LIGHTS) with each light's type and shadowed flag as constants
+// (LIGHT<k>_TYPE, LIGHT<k>_SHADOWED; FIRST_SHADOWED_LIGHT gives the thickness AOV), so
+// the compiler keeps only the code each light needs: a software rasterizer executes both
+// sides of every branch, and reads uniforms at a dynamic index per SIMD lane.
 #ifndef HDJADE_LIGHT_LOOP_GLSL
 #define HDJADE_LIGHT_LOOP_GLSL
 #include "include/lights.glsl"
@@ -22,12 +24,11 @@ struct LightTotals {
 // Per light: the thickness always (one shadow tap), the filtered visibility only on faces
 // the light reaches (where the direct term uses it), the translucency term only where
 // light travelled through matter (d > 0: the term vanishes at d = 0 in every mode).
-void shade_light(int i, SurfacePoint sp, inout LightTotals t) {
-    if (i >= u_light_count) return;
-    LightSample s = light_sample(i, sp.x);
-    ShadowTexel st = shadow_texel(i, sp.x, sp.n, s.to_light);
+void shade_light(int i, int type, bool shadowed, SurfacePoint sp, inout LightTotals t) {
+    LightSample s = light_sample_of_type(i, type, sp.x);
+    ShadowTexel st = shadow_texel_of(i, type, shadowed, sp.x, sp.n, s.to_light);
     float d = shadow_thickness(st);
-    if (st.shadowed && !t.thickness_set) {
+    if (i == FIRST_SHADOWED_LIGHT) {
         t.thickness = d;
         t.thickness_set = true;
     }
@@ -40,28 +41,28 @@ void shade_light(int i, SurfacePoint sp, inout LightTotals t) {
 LightTotals shade_lights(SurfacePoint sp, vec3 direct_start) {
     LightTotals t = LightTotals(direct_start, vec3(0.0), 0.0, false);
 #if LIGHT_COUNT > 0
-    shade_light(0, sp, t);
+    shade_light(0, LIGHT0_TYPE, LIGHT0_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 1
-    shade_light(1, sp, t);
+    shade_light(1, LIGHT1_TYPE, LIGHT1_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 2
-    shade_light(2, sp, t);
+    shade_light(2, LIGHT2_TYPE, LIGHT2_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 3
-    shade_light(3, sp, t);
+    shade_light(3, LIGHT3_TYPE, LIGHT3_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 4
-    shade_light(4, sp, t);
+    shade_light(4, LIGHT4_TYPE, LIGHT4_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 5
-    shade_light(5, sp, t);
+    shade_light(5, LIGHT5_TYPE, LIGHT5_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 6
-    shade_light(6, sp, t);
+    shade_light(6, LIGHT6_TYPE, LIGHT6_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 7
-    shade_light(7, sp, t);
+    shade_light(7, LIGHT7_TYPE, LIGHT7_SHADOWED != 0, sp, t);
 #endif
 #if LIGHT_COUNT > 8
 #error "LIGHT_COUNT above 8: extend the unrolled loop with MAX_LIGHTS"

@@ -44,14 +44,29 @@ uniform int u_shadow_pcf;                     // kernel radius in texels
 uniform bool u_peeled_thickness;              // d = min(d, inside length without air gaps)
 uniform sampler2D u_thickness_atlas;          // R32F: Σ exit − Σ entry metrics (world units)
 
+// Compile-time choices where the pass knows them (a software rasterizer runs both sides
+// of every branch, uniform or not, so only code the compiler removes is saved):
+// SHADOW_PCF_RADIUS and PEELED_THICKNESS replace their uniforms; the light loop passes
+// each light's type and shadowed flag as constants (light_loop.glsl).
+#ifdef SHADOW_PCF_RADIUS
+#define PCF_RADIUS SHADOW_PCF_RADIUS
+#else
+#define PCF_RADIUS u_shadow_pcf
+#endif
+#ifdef PEELED_THICKNESS
+#define USE_PEELED_THICKNESS (PEELED_THICKNESS != 0)
+#else
+#define USE_PEELED_THICKNESS u_peeled_thickness
+#endif
+
 struct LightSample {
     vec3 to_light;     // unit vector from the shaded point towards the light
     vec3 irradiance;   // at normal incidence (before the cosine), W/m²
 };
 
-LightSample light_sample(int i, vec3 x) {
+LightSample light_sample_of_type(int i, int type, vec3 x) {
     LightSample s;
-    if (u_light_type[i] == LIGHT_DISTANT) {
+    if (type == LIGHT_DISTANT) {
         s.to_light = u_light_axis[i];
         s.irradiance = u_light_power[i];
         return s;
@@ -61,13 +76,15 @@ LightSample light_sample(int i, vec3 x) {
     s.to_light = v * inversesqrt(r2);
     float emit = 1.0;
     float cos_emit = dot(-s.to_light, u_light_axis[i]);
-    if (u_light_type[i] == LIGHT_RECT || u_light_type[i] == LIGHT_DISK)
+    if (type == LIGHT_RECT || type == LIGHT_DISK)
         emit = max(cos_emit, 0.0);                     // Lambertian emitter along its -Z
     if (u_light_cone[i].z > 0.5)
         emit *= smoothstep(u_light_cone[i].x, u_light_cone[i].y, cos_emit);
     s.irradiance = u_light_power[i] * emit / r2;
     return s;
 }
+
+LightSample light_sample(int i, vec3 x) { return light_sample_of_type(i, u_light_type[i], x); }
 
 int shadow_face(vec3 v) {  // GL cube-face order +X −X +Y −Y +Z −Z by major axis
     vec3 a = abs(v);
@@ -76,10 +93,12 @@ int shadow_face(vec3 v) {  // GL cube-face order +X −X +Y −Y +Z −Z by majo
     return v.z > 0.0 ? 4 : 5;
 }
 
-float shadow_metric(int i, vec3 x) {
-    if (u_light_type[i] == LIGHT_DISTANT) return dot(x, -u_light_axis[i]);
+float shadow_metric_of_type(int i, int type, vec3 x) {
+    if (type == LIGHT_DISTANT) return dot(x, -u_light_axis[i]);
     return length(x - u_light_pos[i]);
 }
+
+float shadow_metric(int i, vec3 x) { return shadow_metric_of_type(i, u_light_type[i], x); }
 
 // Where point x (normal n) falls in light i's shadow map: its tile, texel, metric and the
 // bias of its visibility test. ``shadowed`` is false for an unshadowed light.
@@ -91,10 +110,11 @@ struct ShadowTexel {
     float bias;        // world units
 };
 
-ShadowTexel shadow_texel(int i, vec3 x, vec3 n, vec3 to_light) {
+// ``type`` and ``shadowed`` as the pass knows them (constants in the light loop).
+ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3 to_light) {
     ShadowTexel st;
     int first = u_light_shadow_tile[i];
-    st.shadowed = first >= 0;
+    st.shadowed = shadowed;
     st.origin = ivec2(0);
     st.centre = ivec2(0);
     st.metric = 0.0;
@@ -102,7 +122,7 @@ ShadowTexel shadow_texel(int i, vec3 x, vec3 n, vec3 to_light) {
     if (!st.shadowed) return st;
     int tile = first;
     float texel = u_light_texel_world[i];
-    if (u_light_type[i] != LIGHT_DISTANT) {
+    if (type != LIGHT_DISTANT) {
         tile += shadow_face(x - u_light_pos[i]);
         texel *= length(x - u_light_pos[i]);
     }
@@ -110,12 +130,16 @@ ShadowTexel shadow_texel(int i, vec3 x, vec3 n, vec3 to_light) {
     vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
     st.origin = ivec2(tile % u_shadow_grid.x, tile / u_shadow_grid.x) * u_shadow_tile_size;
     st.centre = ivec2(floor(uv * float(u_shadow_tile_size)));
-    st.metric = shadow_metric(i, x);
+    st.metric = shadow_metric_of_type(i, type, x);
     float cos_t = clamp(abs(dot(n, to_light)), 1e-3, 1.0);
     float slope = min(sqrt(1.0 - cos_t * cos_t) / cos_t, MAX_BIAS_SLOPE);
     // constant + slope-scaled bias; PCF taps k texels away see the slope k times more
-    st.bias = texel * (u_shadow_bias_texels * (1.0 + slope) + float(u_shadow_pcf) * slope);
+    st.bias = texel * (u_shadow_bias_texels * (1.0 + slope) + float(PCF_RADIUS) * slope);
     return st;
+}
+
+ShadowTexel shadow_texel(int i, vec3 x, vec3 n, vec3 to_light) {
+    return shadow_texel_of(i, u_light_type[i], u_light_shadow_tile[i] >= 0, x, n, to_light);
 }
 
 float shadow_stored(ShadowTexel st, ivec2 offset) {
@@ -128,8 +152,8 @@ float shadow_visibility(ShadowTexel st) {
     if (!st.shadowed) return 1.0;
     float lit = 0.0;
     float taps = 0.0;
-    for (int dy = -u_shadow_pcf; dy <= u_shadow_pcf; ++dy)
-        for (int dx = -u_shadow_pcf; dx <= u_shadow_pcf; ++dx) {
+    for (int dy = -PCF_RADIUS; dy <= PCF_RADIUS; ++dy)
+        for (int dx = -PCF_RADIUS; dx <= PCF_RADIUS; ++dx) {
             lit += (st.metric - shadow_stored(st, ivec2(dx, dy)) <= st.bias) ? 1.0 : 0.0;
             taps += 1.0;
         }
@@ -143,7 +167,7 @@ float shadow_thickness(ShadowTexel st) {
     // the bias that hides acne in the visibility test hides it in the thickness too
     float d = stored >= SHADOW_FAR_METRIC ? 0.0 : max(st.metric - stored - st.bias, 0.0);
     // passes/thickness_peel.py: the air gaps left out; exact for the last exit on the ray
-    if (u_peeled_thickness && d > 0.0)
+    if (USE_PEELED_THICKNESS && d > 0.0)
         d = min(d, max(texelFetch(u_thickness_atlas, st.origin + st.centre, 0).r - st.bias, 0.0));
     return d;
 }

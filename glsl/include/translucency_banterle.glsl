@@ -22,12 +22,12 @@ layout(std140, binding = SH_COEFFICIENTS_BINDING) uniform ShCoefficients {
 vec3 translucency_banterle(int i, SurfacePoint sp, vec3 to_light, float d) {
     vec3 L[9];
     for (int k = 0; k < 9; ++k) L[k] = sh_coeffs[sp.sh_base + i * 9 + k].rgb;
-    vec3 R = refract_light(to_light, sp.n, sp.ior, u_refraction_mode);
+    vec3 R = refract_light(to_light, sp.n, sp.ior, REFRACTION_MODE);
     vec3 E = sh_irradiance(L, R);
-    vec3 T = thickness_attenuation(d, sp.sigma_s, sp.sigma_a, u_attenuation_mode);
+    vec3 T = thickness_attenuation(d, sp.sigma_s, sp.sigma_a, ATTENUATION_MODE);
     // a sphere's chord and a slab meet both surfaces at the same angle, so the exit
     // cosine stands in for the entry irradiance's cosine (no normal in the shadow map)
-    float entry_cos = u_exit_cosine ? max(-dot(sp.n, to_light), 0.0) : 1.0;
+    float entry_cos = bool(EXIT_COSINE) ? max(-dot(sp.n, to_light), 0.0) : 1.0;
     return E * T * (INV_PI * u_translucency_scale * entry_cos);
 }
 

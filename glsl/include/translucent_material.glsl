@@ -12,4 +12,16 @@ uniform int u_refraction_mode;
 uniform float u_translucency_scale;
 uniform bool u_exit_cosine;         // weight by max(−n·L, 0): the entry cosine of a chord
 
+// The pass defines these from the settings (the functions fold to the chosen mode);
+// without them the uniforms choose at run time.
+#ifndef ATTENUATION_MODE
+#define ATTENUATION_MODE u_attenuation_mode
+#endif
+#ifndef REFRACTION_MODE
+#define REFRACTION_MODE u_refraction_mode
+#endif
+#ifndef EXIT_COSINE
+#define EXIT_COSINE u_exit_cosine
+#endif
+
 #endif

@@ -66,9 +66,9 @@ def test_attachments_follow_the_aovs(renderer_factory):
     r = renderer_factory(width=32, height=32)
     r.render(two_spheres(), cam, aovs=("color",))
     assert r.forward.attachments == ("color",)
-    assert r.forward.bytes_per_sample() == 16 + 4          # RGBA32F + depth
+    assert r.forward.target.bytes_per_texel() == 16 + 4    # RGBA32F + depth
     r.render(two_spheres(), cam, aovs=("color",), half=True)
-    assert r.forward.bytes_per_sample() == 16 + 4           # samples stay float for a half output
+    assert r.forward.target.bytes_per_texel() == 16 + 4    # samples stay float for a half output
     assert [t.dtype for t in r.resolve._target.textures] == ["f2"]   # the resolved pixels do not
     r.render(two_spheres(), cam, aovs=("depth", "translucency"))
     assert r.forward.attachments == ("color", "translucency", "aux")
