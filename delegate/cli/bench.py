@@ -76,6 +76,15 @@ def _speed_args(p: argparse.ArgumentParser):
     p.add_argument("--frames", type=int, default=7, help="timed frames per mode")
     p.add_argument("--pixel-samples", type=int, default=1, help="supersampling per axis")
     p.add_argument("--skip-animation", action="store_true", help="only the per-pass table")
+    p.add_argument("--skip-frame-cost", action="store_true",
+                   help="skip the frame-cost rows (plain pass vs pyrender, outside-GL share, "
+                        "8 lights vs 1)")
+    p.add_argument("--big", action="store_true",
+                   help="add big frames: 4×2048², 4096², 8192² (one process each, minutes)")
+    p.add_argument("--huge", action="store_true", help="with --big: also 16384² (~10 min)")
+    p.add_argument("--startup-baseline", metavar="CHECKOUT", default=None,
+                   help="add the record start-up row against this checkout "
+                        "(git worktree add /tmp/old <commit>)")
     p.add_argument("--out", default=None, help="folder for speed_*.json")
 
 
@@ -90,12 +99,30 @@ def _speed_run(args) -> int:
     except FileNotFoundError as e:
         raise HdJadeError(str(e)) from e
     print(format_speed(results))
+    extra = {}
     if not args.skip_animation:
-        anim = run_animation_bench(args.size, args.frames)
+        extra["animation"] = anim = run_animation_bench(args.size, args.frames)
         print()
         print(format_animation(anim))
-        if args.out:
-            (Path(args.out) / "speed_animation.json").write_text(json.dumps(anim, indent=1))
+    if not args.skip_frame_cost:
+        from ..bench.frame_cost import format_frame_cost, run_frame_cost_bench
+        extra["frame_cost"] = cost = run_frame_cost_bench(args.asset, args.size, args.frames,
+                                                          args.pixel_samples)
+        print()
+        print(format_frame_cost(cost))
+    if args.big:
+        from ..bench.bigframe import format_big_frames, run_big_frames
+        extra["big"] = big = run_big_frames(args.asset, args.huge)
+        print()
+        print(format_big_frames(big))
+    if args.startup_baseline:
+        from ..bench.startup import format_startup, run_startup_bench
+        extra["startup"] = start = run_startup_bench(args.startup_baseline)
+        print()
+        print(format_startup(start))
+    if args.out:
+        for name, data in extra.items():
+            (Path(args.out) / f"speed_{name}.json").write_text(json.dumps(data, indent=1))
     return 0
 
 
