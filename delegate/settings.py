@@ -52,6 +52,9 @@ class RenderSettings:
     shadow_map_size: int = 1024      # texels per side of each shadow-map face
     shadow_bias_texels: float = 1.5  # depth bias in shadow texels (slope added in shader)
     shadow_pcf: int = 1              # PCF kernel radius in texels (0 = hard)
+    shadow_proxy_triangles: int = 20000  # casters above this draw a decimated proxy into the
+                                     # shadow tiles whose texel footprint hides its error
+                                     # (passes/shadow.py; 0 = never)
     # --- translucency (Banterle & Chalmers 2006) ---------------------------------
     translucency: bool = True        # False = direct light only
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
@@ -104,6 +107,7 @@ class RenderSettings:
         need(self.complexity in ("low", "medium", "high", "veryhigh"), "complexity",
              "must be low, medium, high or veryhigh")
         need(self.proxy_triangles >= 0, "proxy_triangles", "must be >= 0")
+        need(self.shadow_proxy_triangles >= 0, "shadow_proxy_triangles", "must be >= 0")
         need(self.shadow_pcf >= 0, "shadow_pcf", "must be >= 0")
         need(self.accumulation_point in ACCUMULATION_POINTS, "accumulation_point",
              f"{self.accumulation_point!r} not one of {', '.join(ACCUMULATION_POINTS)}")

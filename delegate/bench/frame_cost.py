@@ -133,6 +133,7 @@ def run_frame_cost_bench(asset: str = "bunny", size: int = 512, frames: int = 7,
             "8 lights, all moving": (_renderer_mode(all_r, lambda i: _moving(eight, i, 8),
                                                     camera), {}),
         }, frames)
+        results["shadow_proxy"] = _shadow_proxy_rows(renderer, bench, snapshot, camera, frames)
     finally:
         for r in reversed(made[1:]):
             with owner.ctx:
@@ -142,6 +143,32 @@ def run_frame_cost_bench(asset: str = "bunny", size: int = 512, frames: int = 7,
         if baseline is not None:
             baseline.close()
     return _ratios(results)
+
+
+def _shadow_proxy_rows(renderer, settings, snapshot, camera, frames: int) -> dict:
+    """The decimated shadow proxy where a 512² shadow map's footprint allows it, against
+    full-resolution casters: time (moving light) and the error it adds to the frame."""
+    st = replace(settings, shadow_map_size=512)
+    with_proxy, without = renderer(st), renderer(replace(st, shadow_proxy_triangles=0))
+    rows = _measure({
+        "shadow proxy": (_renderer_mode(with_proxy, lambda i: _moving(snapshot, i, 1), camera), {}),
+        "full-resolution casters": (_renderer_mode(without, lambda i: _moving(snapshot, i, 1),
+                                                   camera), {})}, frames)
+    aovs = ("color", "thickness")
+    with with_proxy.ctx:
+        a = with_proxy.render(snapshot, camera, aovs=aovs)
+        b = without.render(snapshot, camera, aovs=aovs)
+    ref, got = b["color"][..., :3], a["color"][..., :3]
+    covered = b["color"][..., 3] > 0
+    rows["error"] = {
+        "proxy_tiles": a.stats["shadow_proxy_tiles"],
+        "relmse": float(np.mean(((got - ref) ** 2 / (ref ** 2 + 0.01))[covered])),
+        "mean_abs": float(np.abs(got - ref)[covered].mean()),
+        "max_abs": float(np.abs(got - ref).max()),
+        "thickness_max_abs": float(np.abs(a["thickness"] - b["thickness"]).max()),
+        "thickness_p99": float(np.percentile(np.abs(a["thickness"] - b["thickness"])[covered], 99)),
+        "proxy_triangles": st.shadow_proxy_triangles}
+    return rows
 
 
 def _add_pyrender(modes: dict, asset, camera, snapshot, size):
@@ -192,4 +219,15 @@ def format_frame_cost(r: dict) -> str:
         lines.append(f"| {name} ({r['pixel_samples']}² samples) | {row['wall_ms']:.1f} | "
                      f"{row['ratio_vs_one_light']:.2f} × 1 light | "
                      f"{row['outside_gl_share'] * 100:.0f}% |")
+    sp = r.get("shadow_proxy")
+    if sp:
+        e = sp["error"]
+        for name in ("shadow proxy", "full-resolution casters"):
+            row = sp[name]
+            lines.append(f"| {name} ({e['proxy_triangles']} tri proxy, 512² shadow map, moving light) | "
+                         f"{row['wall_ms']:.1f} | shadow {row['gpu_ms'].get('shadow', 0):.1f} ms | "
+                         f"{row['outside_gl_share'] * 100:.0f}% |")
+        lines.append(f"shadow proxy error vs full casters: colour relMSE {e['relmse']:.2e}, mean |Δ| "
+                     f"{e['mean_abs']:.2e}, max |Δ| {e['max_abs']:.3f}; thickness p99 |Δ| "
+                     f"{e['thickness_p99']:.4f}, max {e['thickness_max_abs']:.3f} (scene units)")
     return "\n".join(lines)

@@ -178,7 +178,7 @@ class AccumulatePass:
             "u_shadow_bias_texels": self.param.settings.shadow_bias_texels,
             "u_shadow_pcf": self.param.settings.shadow_pcf})
         set_uniforms(prog, uniforms)
-        use_proxy = mesh.ensure_proxy(self.param, self.param.settings.proxy_triangles)
+        proxy = mesh.ensure_proxy(self.param, self.param.settings.proxy_triangles)
         with self.param.timed_pass("accumulate"), tile_clipping(ctx):
             self._target.fbo.use()
             self._target.fbo.viewport = (0, 0, 6 * n, n * band_count)
@@ -189,7 +189,7 @@ class AccumulatePass:
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = ">"
             shadow_atlas.use(0)
-            mesh.draw(prog, instances=6 * len(bands), proxy=use_proxy)
+            mesh.draw(prog, instances=6 * len(bands), proxy=proxy.budget if proxy else 0)
         ctx.depth_func = "<"
         return centre
 

@@ -1,16 +1,25 @@
 """Shadow pass: every shadow tile of every light in one R32F atlas, one instanced draw
-per caster mesh (instances = tiles × mesh instances). Texels store the light's distance
-metric (lights.glsl); cleared texels hold SHADOW_FAR_METRIC."""
+per caster mesh (instances = tiles × mesh instances: the six faces of a point light are
+six instances). Texels store the light's distance metric (lights.glsl); cleared texels
+hold SHADOW_FAR_METRIC.
+
+Casters above ``shadowProxyTriangles`` draw their decimated proxy (render/proxy.py) into
+the tiles whose texel footprint hides it: where the proxy's error (99th percentile of the
+distance from the mesh, world units) is at most SHADOW_PROXY_MAX_TEXELS of the tile's
+texel at the caster (a second instanced draw for the other tiles)."""
 
 from __future__ import annotations
 
 import moderngl
+import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
 from ..render.light_layout import LightLayout
+from ..snapshot import LightType
 
 SHADOW_FAR_METRIC = 1.0e30  # must equal lights.glsl
+SHADOW_PROXY_MAX_TEXELS = 0.5   # proxy error allowed, in shadow texels at the caster
 
 
 class ShadowPass:
@@ -28,7 +37,6 @@ class ShadowPass:
     def dummy_atlas(self) -> moderngl.Texture:
         """A 1×1 far-metric atlas bound when nothing is shadowed."""
         if self._dummy is None:
-            import numpy as np
             self._dummy = self.param.ctx.texture((1, 1), 1, np.array([SHADOW_FAR_METRIC], "f4").tobytes(),
                                                  dtype="f4")
         return self._dummy
@@ -41,9 +49,7 @@ class ShadowPass:
         ctx = self.param.ctx
         prog = self.param.programs.program("shadow.vert", "shadow.frag")
         u = layout.tile_uniforms()
-        if tiles is not None:
-            u.update(u_tile_count=len(tiles),
-                     u_draw_tiles=list(tiles) + [0] * (len(u["u_draw_tiles"]) - len(tiles)))
+        slots = len(u["u_draw_tiles"])
         set_uniforms(prog, u)
         with self.param.timed_pass("shadow"), tile_clipping(ctx):
             if tiles is None:
@@ -57,12 +63,46 @@ class ShadowPass:
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = "<"
-            count = len(layout.tiles) if tiles is None else len(tiles)
+            drawn = list(range(len(layout.tiles))) if tiles is None else list(tiles)
             for mesh in casters:
-                mesh.draw(prog, instances=count)
+                proxy, proxied = self._proxy_tiles(mesh, layout, drawn)
+                groups = ((proxy.budget if proxy else 0, proxied),
+                          (0, [t for t in drawn if t not in proxied]))
+                for budget, group in groups:
+                    if group:
+                        set_uniforms(prog, {"u_tile_count": len(group),
+                                            "u_draw_tiles": group + [0] * (slots - len(group))})
+                        mesh.draw(prog, instances=len(group), proxy=budget)
+                self.param.stats.shadow_proxy_tiles += len(proxied)
+
+    def _proxy_tiles(self, mesh, layout: LightLayout, tiles: list[int]):
+        """(the caster's shadow proxy or None, the tiles whose footprint allows it)."""
+        proxy = mesh.ensure_proxy(self.param, self.param.settings.shadow_proxy_triangles)
+        if proxy is None:
+            return None, []
+        error = proxy.error * _max_scale(mesh.data)
+        lo, hi = mesh.data.world_bounds()
+        centre, radius = (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0
+        allowed = []
+        for t in tiles:
+            index = layout.tiles[t][0]
+            light, texel = layout.lights[index], layout.texel_world[index]
+            if light.light_type != LightType.DISTANT:     # world units per unit distance
+                texel *= max(float(np.linalg.norm(light.position - centre)) - radius,
+                             radius * 1e-3)
+            if error <= SHADOW_PROXY_MAX_TEXELS * texel:
+                allowed.append(t)
+        return proxy, allowed
 
     def release(self):
         self._target.release()
         if self._dummy is not None:
             self._dummy.release()
             self._dummy = None
+
+
+def _max_scale(data) -> float:
+    """Largest linear scale of the mesh's world transforms (the proxy error is in object units)."""
+    mats = [data.world_from_object] if data.instance_transforms is None else \
+        [data.world_from_object @ m for m in data.instance_transforms]
+    return max(float(np.linalg.norm(m[:3, :3], axis=0).max()) for m in mats)

@@ -15,6 +15,7 @@ import numpy as np
 from ..dirty import Dirty
 from ..snapshot import MeshData
 from .param import RenderParam
+from .proxy import MeshProxy
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +32,8 @@ def instance_block(world_from_object: np.ndarray, instances: np.ndarray | None) 
 
 
 class GpuMesh:
-    """Buffers for one drawable mesh plus a lazily built decimated proxy for the cube pass."""
+    """Buffers for one drawable mesh plus lazily built decimated proxies (cube and shadow
+    passes, render/proxy.py)."""
 
     def __init__(self, prim_path: str, prim_id: int):
         self.prim_path = prim_path
@@ -42,11 +44,7 @@ class GpuMesh:
         self.transform_version = 0
         self._buffers: dict[str, moderngl.Buffer] = {}
         self._vaos: dict[tuple, moderngl.VertexArray] = {}
-        self._proxy: tuple[moderngl.Buffer, ...] | None = None
-        self._proxy_version = -1
-        self._proxy_topology = -1
-        self._proxy_map = None
-        self._proxy_faces = None
+        self._proxies: dict[int, MeshProxy] = {}   # triangle budget → decimated level
         self._instance0 = b""
 
     # --- lifecycle -----------------------------------------------------------------
@@ -89,15 +87,16 @@ class GpuMesh:
         self._release_buffers()
 
     # --- drawing -------------------------------------------------------------------
-    def draw(self, program: moderngl.Program, instances: int = 1, proxy: bool = False):
-        """Draw ``instances`` × this mesh's instance count with ``program``."""
+    def draw(self, program: moderngl.Program, instances: int = 1, proxy: int = 0):
+        """Draw ``instances`` × this mesh's instance count with ``program``; ``proxy``: the
+        triangle budget of a decimated level (``ensure_proxy`` first), 0 = the mesh."""
         key = (id(program), proxy)
         vao = self._vaos.get(key)
         if vao is None:
-            pos, nrm, col, idx = self._proxy if proxy else (
+            pos, nrm, col, idx = self._proxies[proxy].buffers if proxy else (
                 self._buffers["position"], self._buffers["normal"], self._buffers["color"],
                 self._buffers["indices"])
-            uv = None if proxy else self._buffers["uv"]          # the proxy has no uvs
+            uv = None if proxy else self._buffers["uv"]          # proxies have no uvs
             content = [(buf, fmt, name) for buf, fmt, name in
                        ((pos, "3f", "in_position"), (nrm, "3f", "in_normal"), (col, "4f", "in_color"),
                         (uv, "2f", "in_uv"))
@@ -115,50 +114,17 @@ class GpuMesh:
         self._buffers["instances"].bind_to_storage_buffer(0)
         vao.render(moderngl.TRIANGLES, instances=instances * self.data.instance_count)
 
-    def ensure_proxy(self, param: RenderParam, max_triangles: int) -> bool:
-        """A decimated proxy for the cube pass; True if one is used.
-
-        Decimation (fast-simplification) runs once per *topology*; each proxy vertex is
-        tied to its nearest original vertex, so a deforming mesh only gathers its new
-        points through that map (no re-decimation per frame)."""
-        tris = len(self.data.indices)
-        if max_triangles <= 0 or tris <= max_triangles:
-            return False
-        if self._proxy is None or self._proxy_topology != self.topology_version:
-            self._build_proxy(param, max_triangles)
-        elif self._proxy_version != self.geometry_version:
-            points = self.data.points[self._proxy_map]
-            param.upload(self._proxy[0], np.ascontiguousarray(points, np.float32).tobytes())
-            normals = _vertex_normals(points, self._proxy_faces)
-            param.upload(self._proxy[1], np.ascontiguousarray(normals, np.float32).tobytes())
-        self._proxy_version = self.geometry_version
-        return True
-
-    def _build_proxy(self, param: RenderParam, max_triangles: int):
-        from . import proxy_cache
-        tris = len(self.data.indices)
-        cached = proxy_cache.load(self.data.points, self.data.indices, max_triangles)
-        if cached is None:
-            import fast_simplification
-            from scipy.spatial import cKDTree
-            pts, faces = fast_simplification.simplify(
-                self.data.points, self.data.indices.astype(np.int64),
-                target_reduction=1.0 - max_triangles / tris)
-            vertex_map = cKDTree(self.data.points).query(pts)[1]
-            proxy_cache.store(self.data.points, self.data.indices, max_triangles, vertex_map,
-                              faces)
-        else:
-            vertex_map, faces = cached
-        self._proxy_map = vertex_map
-        self._proxy_faces = faces
-        pts = self.data.points[self._proxy_map]
-        colors = np.ones((len(pts), 4), dtype=np.float32)
-        self._release_proxy()
-        self._proxy = tuple(param.buffer(np.ascontiguousarray(a, dtype=dt).tobytes()) for a, dt in (
-            (pts, np.float32), (_vertex_normals(pts, faces), np.float32), (colors, np.float32),
-            (faces, np.uint32)))
-        self._proxy_topology = self.topology_version
-        log.debug("%s: cube-pass proxy %d → %d triangles", self.prim_path, tris, len(faces))
+    def ensure_proxy(self, param: RenderParam, max_triangles: int) -> MeshProxy | None:
+        """The decimated level of ``max_triangles`` (render/proxy.py), up to date with the
+        points; None when the mesh is not above the budget (or the budget is 0)."""
+        if max_triangles <= 0 or len(self.data.indices) <= max_triangles:
+            return None
+        level = self._proxies.get(max_triangles)
+        if level is None:
+            level = self._proxies[max_triangles] = MeshProxy(max_triangles)
+        if level.buffers is None or level.topology != self.topology_version:
+            self._drop_vaos()
+        return level.ensure(self, param)
 
     # --- internals -----------------------------------------------------------------
     @staticmethod
@@ -175,10 +141,9 @@ class GpuMesh:
         self._vaos.clear()
 
     def _release_proxy(self):
-        if self._proxy is not None:
-            for b in self._proxy:
-                b.release()
-            self._proxy = None
+        for level in self._proxies.values():
+            level.release()
+        self._proxies.clear()
         self._drop_vaos()
 
     def _release_buffers(self):
@@ -187,14 +152,3 @@ class GpuMesh:
             b.release()
         self._buffers.clear()
 
-
-def _vertex_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted vertex normals (the proxy only needs them for N·L in the cube pass)."""
-    p = np.asarray(points, dtype=np.float64)
-    f = np.asarray(faces, dtype=np.int64)
-    fn = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
-    vn = np.zeros_like(p)
-    for k in range(3):
-        np.add.at(vn, f[:, k], fn)
-    norm = np.linalg.norm(vn, axis=1, keepdims=True)
-    return vn / np.where(norm > 0, norm, 1.0)

@@ -22,11 +22,12 @@ class FrameStats:
     synced_prims: int = 0
     uploads: int = 0
     uploaded_bytes: int = 0
+    shadow_proxy_tiles: int = 0     # shadow tiles a caster drew as its decimated proxy
 
     def as_dict(self) -> dict:
         return {"passes": dict(self.passes), "gpu_ms": {k: round(v, 3) for k, v in self.gpu_ms.items()},
                 "synced_prims": self.synced_prims, "uploads": self.uploads,
-                "uploaded_bytes": self.uploaded_bytes}
+                "uploaded_bytes": self.uploaded_bytes, "shadow_proxy_tiles": self.shadow_proxy_tiles}
 
 
 class RenderParam:

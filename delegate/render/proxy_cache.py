@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 log = logging.getLogger(__name__)
-FORMAT = 1   # bump when the proxy construction changes
+FORMAT = 2   # bump when the proxy construction changes
 
 
 def cache_dir() -> Path:
@@ -37,24 +37,24 @@ def _key(points: np.ndarray, indices: np.ndarray, max_triangles: int) -> str:
     return h.hexdigest()
 
 
-def load(points, indices, max_triangles) -> tuple[np.ndarray, np.ndarray] | None:
-    """(nearest-vertex map, proxy faces) or None."""
+def load(points, indices, max_triangles) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """(nearest-vertex map, proxy faces, proxy error) or None."""
     path = cache_dir() / f"{_key(points, indices, max_triangles)}.npz"
     try:
         with np.load(path) as z:
-            return z["vertex_map"], z["faces"]
+            return z["vertex_map"], z["faces"], float(z["error"])
     except (OSError, KeyError, ValueError):
         return None
 
 
-def store(points, indices, max_triangles, vertex_map, faces):
+def store(points, indices, max_triangles, vertex_map, faces, error: float):
     folder = cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp.npz")
         with os.fdopen(fd, "wb") as f:
             np.savez(f, vertex_map=np.asarray(vertex_map, np.int64),
-                     faces=np.asarray(faces, np.int64))
+                     faces=np.asarray(faces, np.int64), error=np.float64(error))
         os.replace(tmp, folder / f"{_key(points, indices, max_triangles)}.npz")
     except OSError as e:
         log.debug("proxy cache not written (%s)", e)

@@ -18,8 +18,8 @@ def proxy_of(ctx, data, budget):
     g = GpuMesh(data.prim_path, 0)
     g.sync(data, Dirty.ADDED, param)
     try:
-        assert g.ensure_proxy(param, budget)
-        return g._proxy_map.copy(), np.asarray(g._proxy_faces).copy()
+        level = g.ensure_proxy(param, budget)
+        return level.vertex_map.copy(), np.asarray(level.faces).copy(), level.error
     finally:
         g.finalize(param)
         param.release()
@@ -35,5 +35,6 @@ def test_second_build_reads_the_cache(ctx, tmp_path, monkeypatch):
                         lambda *a, **k: pytest.fail("decimated although cached"))
     second = proxy_of(ctx, data, 1000)
     assert np.array_equal(first[0], second[0]) and np.array_equal(first[1], second[1])
+    assert first[2] == second[2] and 0.0 < first[2] < 0.05    # unit sphere, 1000 triangles
     assert len(first[1]) <= 1000
     assert proxy_cache.load(data.points, data.indices, 2000) is None   # budget is in the key
