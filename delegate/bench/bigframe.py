@@ -46,7 +46,20 @@ def measure(size: int, count: int, asset: str) -> dict:
             path.unlink()
     out.rmdir()
     return {"size": size, "frames": count, "seconds": round(sum(walls), 3), "tiles": tiles,
-            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
+            "peak_rss_mb": round(peak_rss_bytes() / 2**20, 1)}
+
+
+def peak_rss_bytes() -> int:
+    """This process's peak resident set (VmHWM). Not ru_maxrss: Linux carries that across
+    fork and exec, so a child would report its parent's peak."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
 def run_in_process(size: int, count: int, asset: str, timeout_s: float = 1800) -> dict:

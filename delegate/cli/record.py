@@ -9,7 +9,7 @@ import os
 import sys
 
 from ..record import RecordOptions, Recorder
-from ..settings import parse_set_args
+from ..settings import MAX_IMAGE_SIDE, parse_set_args
 
 log = logging.getLogger(__name__)
 
@@ -26,8 +26,14 @@ def add_camera_args(p: argparse.ArgumentParser):
     g = p.add_argument_group("camera and image")
     g.add_argument("--camera", "-cam", help="camera prim path or name (default: main_cam, "
                    "else a 50 mm camera framing the stage)")
-    g.add_argument("--imageWidth", "-w", type=int, default=960, help="image width (960)")
-    g.add_argument("--imageHeight", type=int, help="image height (default: camera aspect)")
+    g.add_argument("--imageWidth", "-w", type=int, default=960,
+                   help="image width (960). Any size up to the EXR format's limit, "
+                   f"{MAX_IMAGE_SIDE:,} px a side: frames beyond one render target render in "
+                   "tiles, frames beyond 256 MiB stream to the file band by band (16384² "
+                   "renders in < 1.5 GB); a frame that still needs more memory than the "
+                   "machine has stops with the figure it would need")
+    g.add_argument("--imageHeight", type=int, help="image height (default: camera aspect; "
+                   "the same limit)")
     g.add_argument("--renderSettingsPrimPath", "-rs", help="UsdRender.Settings prim "
                    "(resolution, camera, products)")
 

@@ -30,6 +30,8 @@ from .thickness_peel import THICKNESS_ATLAS_UNIT
 from .translucency_terms import term_defines, term_for
 
 SH_COEFFICIENTS_BINDING = 1     # uniform block of the drawn prim's SH coefficients
+# shading=auto lights one-light frames deferred from this many samples per tile up
+AUTO_DEFERRED_SAMPLES = 512 * 512
 SH_BLOCK_BYTES = MAX_LIGHTS * SH_COEFFICIENT_COUNT * 16   # std140 vec4 per coefficient
 
 
@@ -87,10 +89,14 @@ class ForwardPass:
         self.last_shading = "deferred" if deferred else "forward"
 
     def _deferred_for(self, opaque, layout) -> bool:
+        """``shading=auto``: deferred for several lights or a large target (where lighting
+        per sample beats lighting per triangle block), forward for small one-light frames
+        (two programs fewer to load: start-up)."""
         mode = self.param.settings.shading
-        if mode == "forward" or not opaque:
+        if mode == "forward" or not opaque or not DeferredShading.fits(opaque, len(layout.lights)):
             return False
-        return DeferredShading.fits(opaque, len(layout.lights))
+        w, h = self.target.size
+        return mode == "deferred" or len(layout.lights) > 1 or w * h >= AUTO_DEFERRED_SAMPLES
 
     material_uniforms = staticmethod(lambda mesh, material, sh: material_uniforms(mesh, material, sh))
 
