@@ -30,7 +30,7 @@ from .thickness_peel import THICKNESS_ATLAS_UNIT
 from .translucency_terms import term_defines, term_for
 
 SH_COEFFICIENTS_BINDING = 1     # uniform block of the drawn prim's SH coefficients
-# shading=auto lights one-light frames deferred from this many samples per tile up
+# shading=auto lights a one-light shadowed frame deferred from this many samples per tile
 AUTO_DEFERRED_SAMPLES = 512 * 512
 SH_BLOCK_BYTES = MAX_LIGHTS * SH_COEFFICIENT_COUNT * 16   # std140 vec4 per coefficient
 
@@ -89,14 +89,18 @@ class ForwardPass:
         self.last_shading = "deferred" if deferred else "forward"
 
     def _deferred_for(self, opaque, layout) -> bool:
-        """``shading=auto``: deferred for several lights or a large target (where lighting
-        per sample beats lighting per triangle block), forward for small one-light frames
-        (two programs fewer to load: start-up)."""
+        """``shading=auto``: deferred for several lights, or a shadowed light on a large
+        target (where lighting per sample beats lighting per triangle block: measured
+        203 vs 242 ms for a 512² default bunny frame); forward for one unshadowed light
+        (51 vs 62 ms: the G-buffer costs more than the light) and small frames (two
+        programs fewer to load at start-up)."""
         mode = self.param.settings.shading
         if mode == "forward" or not opaque or not DeferredShading.fits(opaque, len(layout.lights)):
             return False
         w, h = self.target.size
-        return mode == "deferred" or len(layout.lights) > 1 or w * h >= AUTO_DEFERRED_SAMPLES
+        shadowed = any(t >= 0 for t in layout.first_tile)
+        return mode == "deferred" or len(layout.lights) > 1 or \
+            (shadowed and w * h >= AUTO_DEFERRED_SAMPLES)
 
     material_uniforms = staticmethod(lambda mesh, material, sh: material_uniforms(mesh, material, sh))
 

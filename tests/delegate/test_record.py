@@ -3,32 +3,15 @@ too big to hold stream to the file, and an error stays with the frame it belongs
 
 import numpy as np
 import pytest
-from pxr import Gf, Usd, UsdGeom
 
-from delegate import scenes
 from delegate.errors import HdJadeError
 from delegate.io.exr import read_exr
 from delegate.record import RecordOptions, Recorder
-
-
-@pytest.fixture
-def moving_ball(tmp_path):
-    path = tmp_path / "ball.usda"
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
-    ball = UsdGeom.Sphere.Define(stage, "/World/ball")
-    ball.CreateRadiusAttr(1.0)
-    op = ball.AddTranslateOp()
-    for f in (1, 2, 3, 4):
-        op.Set(Gf.Vec3d(f - 2.5, 0, 0), f)
-    scenes.distant_light(stage, "/World/sun", [0.2, 0.5, 1.0], 2.0)
-    scenes.camera(stage, [0, 0, 12], [0, 0, 0], aperture_mm=(30.0, 15.0))
-    stage.GetRootLayer().Save()
-    return path
+from tests.delegate.cli.test_record import animated_usd as moving_ball  # noqa: F401 (fixture)
 
 
 def options(usd, out, **kw):
-    return RecordOptions(str(usd), str(out), frames="1:4", width=40,
+    return RecordOptions(str(usd), str(out), frames="1:3", width=40,
                          aovs=("color", "depth"), **kw)
 
 
@@ -36,12 +19,12 @@ def test_pipelined_frames_equal_frames_rendered_one_by_one(ctx, moving_ball, tmp
     with Recorder(options(moving_ball, tmp_path / "p.#.exr")) as rec:
         stats = list(rec.record())
         alone = [rec.render(t) for t in rec.times()]
-    assert [s["time"] for s in stats] == [1.0, 2.0, 3.0, 4.0]
-    for f, frame in zip((1, 2, 3, 4), alone):
+    assert [s["time"] for s in stats] == [1.0, 2.0, 3.0]
+    for f, frame in zip((1, 2, 3), alone):
         ch, _ = read_exr(tmp_path / f"p.{f}.exr")
         np.testing.assert_array_equal(ch["R"], frame["color"][..., 0].astype(np.float32))
         np.testing.assert_array_equal(ch["depth.Z"], frame["depth"][..., 0])
-    assert len({float(read_exr(tmp_path / f"p.{f}.exr")[0]["A"].argmax()) for f in (1, 4)}) == 2
+    assert len({float(read_exr(tmp_path / f"p.{f}.exr")[0]["A"].argmax()) for f in (1, 3)}) == 2
 
 
 def test_a_frame_rendered_ahead_for_another_time_is_dropped(ctx, moving_ball, tmp_path):
