@@ -16,7 +16,8 @@ DEFAULT_AOVS = ("color",)
 
 @dataclass
 class Frame:
-    """``aovs[name]`` is a float32 array (H, W, C) with row 0 at the *top* of the image.
+    """``aovs[name]`` is a float32 array (H, W, C) with row 0 at the *top* of the image
+    (float16 for the colour-like AOVs of a frame rendered for a half output, ``half=True``).
     ``color`` is premultiplied RGBA. ``metadata`` holds the EXR header provenance."""
 
     width: int
