@@ -57,3 +57,8 @@ class OutputError(HdJadeError):
 
 class EmptyRenderError(HdJadeError):
     """A frame drew nothing (no visible geometry, or none in view) and strict mode is on."""
+
+
+class FrameTooLargeError(HdJadeError):
+    """A frame whose smallest working set (two image bands and one tile's targets) needs
+    more memory than the machine has; the message says how much."""

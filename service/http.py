@@ -11,8 +11,9 @@ server-sent events still stream); ``server.serve`` runs uvicorn with
   styles, images and connections from this origin only; ``frame-ancestors 'none'``),
   ``X-Frame-Options: DENY``, ``X-Content-Type-Options: nosniff``, no referrer.
   ``/docs`` and ``/redoc`` load FastAPI's pages from a CDN: they keep only the frame rules.
-- **Body limit**: a ``Content-Length`` above the limit answers 413 before the body is
-  read; a body without a length (chunked) answers 411.
+- **Body limit**: a ``Content-Length`` above the limit answers 413 (a body up to
+  ``DRAIN_FACTOR`` times the limit is drained first; larger ones are never read); a body
+  without a length (chunked) answers 411.
 - **Connections**: a connection must send a request's headers within
   ``http_header_timeout_s`` (idle or slow sockets are closed, never kept: 1,224 idle
   sockets once exhausted the file descriptors); at ``http_max_connections`` a new one
@@ -37,6 +38,10 @@ MONITOR_CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src
                "frame-ancestors 'none'")
 DOCS_CSP = "frame-ancestors 'none'"
 _DOCS_PATHS = ("/docs", "/redoc")
+# an over-limit body up to this many times the limit is read (and dropped) before the 413,
+# so a client that sends it whole gets the answer instead of a connection reset; larger
+# ones are refused from the headers alone and the connection closed
+DRAIN_FACTOR = 8
 
 
 def allowed_hosts(config: ServiceConfig) -> tuple[str, ...] | None:
@@ -71,6 +76,8 @@ class Guard:
         headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in scope["headers"]}
         problem = self._refuse(scope, headers)
         if problem is not None:
+            if problem[0] == 413 and int(headers["content-length"]) <= DRAIN_FACTOR * self.max_body:
+                await _drain(receive)   # a client still sending would see a reset, not the 413
             return await _plain_error(send, *problem)
         csp = DOCS_CSP if scope["path"].startswith(_DOCS_PATHS) else MONITOR_CSP
 
@@ -96,6 +103,14 @@ class Guard:
             elif int(length) > self.max_body:
                 return 413, f"request body of {length} bytes: at most {self.max_body}"
         return None
+
+
+async def _drain(receive) -> None:
+    """Read and drop a request body (bounded by the caller)."""
+    while True:
+        message = await receive()
+        if message["type"] != "http.request" or not message.get("more_body", False):
+            return
 
 
 async def _plain_error(send, status: int, detail: str) -> None:

@@ -11,7 +11,7 @@ import time
 
 from ..errors import SettingsError
 from ..record import RecordOptions, Recorder, time_label
-from ..settings import parse_set_args
+from ..settings import MAX_IMAGE_SIDE, parse_set_args
 
 PURPOSES = ("default", "render", "proxy", "guide")     # UsdGeom's purpose tokens
 
@@ -31,8 +31,14 @@ def add_camera_args(p: argparse.ArgumentParser):
     g = p.add_argument_group("camera and image")
     g.add_argument("--camera", "-cam", help="camera prim path or name (default: main_cam, "
                    "else a 50 mm camera framing the stage)")
-    g.add_argument("--imageWidth", "-w", type=int, help="image width (960)")
-    g.add_argument("--imageHeight", type=int, help="image height (default: camera aspect)")
+    g.add_argument("--imageWidth", "-w", type=int,
+                   help="image width (960). Any size up to the EXR format's limit, "
+                   f"{MAX_IMAGE_SIDE:,} px a side: frames beyond one render target render in "
+                   "tiles, frames beyond 256 MiB stream to the file band by band (16384² "
+                   "renders in < 1.5 GB); a frame that still needs more memory than the "
+                   "machine has stops with the figure it would need")
+    g.add_argument("--imageHeight", type=int, help="image height (default: camera aspect; "
+                   "the same limit)")
     g.add_argument("--renderSettingsPrimPath", "-rs", help="UsdRender.Settings prim "
                    "(resolution, camera, products)")
 
@@ -106,22 +112,22 @@ def run_record(a: argparse.Namespace) -> int:
     with Recorder(options, profile=bool(a.stats)) as recorder:
         times = recorder.times()
         terminal = sys.stderr.isatty()
-        for i, t in enumerate(_progress(times, terminal)):
-            frames_stats.append(recorder.render_frame(t))
+        for i, stats in enumerate(_progress(recorder.record(times), len(times), terminal)):
+            frames_stats.append(stats)
             if not terminal:
-                _frame_line(i, len(times), t, frames_stats[-1])
+                _frame_line(i, len(times), times[i], stats)
             if a.stats:
                 _write_stats(a.stats, frames_stats)
     _summary_line(frames_stats, time.perf_counter() - t0)
     return 0
 
 
-def _progress(times, terminal: bool):
+def _progress(frames, count: int, terminal: bool):
     """A tqdm bar on a terminal for sequences; farm logs get one line per frame instead."""
-    if len(times) < 2 or not terminal:
-        return times
+    if count < 2 or not terminal:
+        return frames
     from tqdm import tqdm
-    return tqdm(times, unit="frame", file=sys.stderr)
+    return tqdm(frames, total=count, unit="frame", file=sys.stderr)
 
 
 def _frame_line(index: int, count: int, time_code: float, stats: dict):

@@ -64,7 +64,7 @@ def exr_file(frame: Frame, pixel_type: str = "half", compression: str = "zip") -
     written: ``write_exr`` writes it atomically; the service writes it to a file it opened
     itself (``service/outputs.py``)."""
     header = {"compression": _COMPRESSION[compression], "type": OpenEXR.scanlineimage}
-    header.update({k: _header_value(v) for k, v in frame.metadata.items()})
+    header.update(exr_header(frame.metadata))
     return OpenEXR.File(header, exr_channels(frame, pixel_type))
 
 
@@ -75,6 +75,11 @@ def write_exr(path: str | os.PathLike, frame: Frame, pixel_type: str = "half",
         with exr_file(frame, pixel_type, compression) as f:
             f.write(tmp)
     return atomic_write(path, write, "EXR")
+
+
+def exr_header(metadata: dict) -> dict:
+    """Frame metadata → EXR header attribute values (matrices Imath row-vector)."""
+    return {k: _header_value(v) for k, v in metadata.items()}
 
 
 def read_exr(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict]:

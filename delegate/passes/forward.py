@@ -1,10 +1,14 @@
-"""Forward pass: the camera view into five float attachments (color, direct,
-translucency, normal, aux = thickness/depth/primId/coverage) at ``pixel_samples``²
-supersampling, then box-filtered down to the image on readback.
+"""Forward pass: the camera view (or one tile of it) into the attachments the requested
+AOVs need (``delegate/render/aovs.py``: colour always; direct, translucency, normal and
+aux = thickness/depth/primId/coverage on request) at ``pixel_samples``² supersampling.
+The resolve pass (``passes/resolve.py``) filters them down to pixels on the GPU.
 
-Filtering: colour-like AOVs are box-averaged (premultiplied colour stays consistent at
-silhouettes); ``depth`` is the nearest sample, ``primId`` the sample nearest the pixel
-centre's top-left (ids are never averaged), ``thickness`` the coverage-weighted mean.
+Supersampled attachments are float32 whatever the output: averaging half samples would
+round before the box filter, and RGBA16F targets measured slower on llvmpipe (404 vs
+362 ms for a 512² default bunny frame: the conversion on every write). The resolved
+targets, the readback and the Frame are half for a half output (``passes/resolve.py``). Every light is shaded in one pass
+(``glsl/include/light_loop.glsl``); the per-light translucency term is chosen from the
+registry in ``passes/translucency_terms.py``.
 """
 
 from __future__ import annotations
@@ -14,48 +18,103 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..render.aovs import attachments_for, glsl_defines
+from ..render.light_layout import MAX_LIGHTS
 from ..render.textures import TextureCache, fit_arrays
-from ..render.frame import AOV_CHANNELS
 from ..shading.attenuation import mode_id as attenuation_mode_id
-from .thickness_peel import THICKNESS_ATLAS_UNIT
 from ..shading.optics import mode_id as refraction_mode_id
+from ..shading.sh import SH_COEFFICIENT_COUNT
 from ..snapshot import Projection
+from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
+from .thickness_peel import THICKNESS_ATLAS_UNIT
+from .translucency_terms import term_defines, term_for
 
-ATTACHMENTS = ("color", "direct", "translucency", "normal", "aux")
-NO_PRIM = -1.0
-FAR_DEPTH = 1.0
+SH_COEFFICIENTS_BINDING = 1     # uniform block of the drawn prim's SH coefficients
+# shading=auto lights a one-light shadowed frame deferred from this many samples per tile
+AUTO_DEFERRED_SAMPLES = 512 * 512
+SH_BLOCK_BYTES = MAX_LIGHTS * SH_COEFFICIENT_COUNT * 16   # std140 vec4 per coefficient
 
 
 class ForwardPass:
     def __init__(self, param):
         self.param = param
-        self._target = RenderTarget(param.ctx, (4,) * len(ATTACHMENTS))
+        self.target = RenderTarget(param.ctx, (4,))
+        self.deferred = DeferredShading(param)
+        self.last_shading = "forward"
+        self.attachments: tuple[str, ...] = ("color",)
         self._empty_sh = None
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
-    def run(self, draws, view, layout, shadow_atlas, width: int, height: int, aovs) -> dict:
-        """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None). Returns the
-        supersampled attachments as float32 arrays (row 0 = top)."""
+    def layout(self, aovs) -> tuple[str, ...]:
+        """Set the attachments for these AOVs (RGBA32F each, plus the depth buffer)."""
+        self.attachments = attachments_for(aovs)
+        self.target.set_layout((4,) * len(self.attachments))
+        return self.attachments
+
+    def bytes_per_sample(self) -> int:
+        """Supersampled bytes per sample: the attachments, depth and (unless shading is
+        forward) the G-buffer."""
+        gbuffer = 0 if self.param.settings.shading == "forward" else GBUFFER_BYTES_PER_SAMPLE
+        return self.target.bytes_per_texel() + gbuffer
+
+    def run(self, draws, view, layout, shadow_atlas, width: int, height: int):
+        """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None); ``view`` the
+        (tile) view of ``width`` × ``height`` pixels. Leaves ``target`` filled: opaque
+        prims lit forward or deferred (``shading``), blended ones forward on top."""
         s = self.param.settings.pixel_samples
-        self._target.ensure(width * s, height * s)
+        self.target.ensure(width * s, height * s)
         ctx = self.param.ctx
-        prog = self.param.programs.program("forward.vert", "forward.frag",
-                                           {"SH_ORDER": self.param.settings.sh_order})
-        set_uniforms(prog, {**layout.uniforms(), **self._frame_uniforms(view, layout)})
+        defines = self._defines(layout)
+        prog = self.param.programs.program("forward.vert", "forward.frag", defines)
+        uniforms = {**layout.uniforms(), **self._frame_uniforms(view, layout)}
+        set_uniforms(prog, uniforms)
+        ordered = _blended_last(draws, view)
+        opaque = [d for d in ordered if not _blended(d)]
+        deferred = self._deferred_for(opaque, layout)
         with self.param.timed_pass("forward"):
-            self._target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
+            shadow_atlas.use(0)
+            if deferred:
+                self.deferred.run(self, opaque, uniforms, defines, layout)
+                ordered = ordered[len(opaque):]
+            else:
+                self.target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
-            shadow_atlas.use(0)
-            for mesh, material, sh_buffer in _blended_last(draws, view):
-                self._draw_one(prog, mesh, material, sh_buffer)
+            for mesh, material, sh_buffer in ordered:
+                self.draw_mesh(prog, mesh, material, sh_buffer)
             ctx.disable(moderngl.CULL_FACE)
             ctx.disable(moderngl.BLEND)
             ctx.depth_mask = True
             self._textures.unbind()
-        wanted = attachments_for(aovs)
-        return {name: self._read(tex, width * s, height * s)
-                for name, tex in zip(ATTACHMENTS, self._target.textures) if name in wanted}
+        self.last_shading = "deferred" if deferred else "forward"
+
+    def _deferred_for(self, opaque, layout) -> bool:
+        """``shading=auto``: deferred for several lights, or a shadowed light on a large
+        target (where lighting per sample beats lighting per triangle block: measured
+        203 vs 242 ms for a 512² default bunny frame); forward for one unshadowed light
+        (51 vs 62 ms: the G-buffer costs more than the light) and small frames (two
+        programs fewer to load at start-up)."""
+        mode = self.param.settings.shading
+        if mode == "forward" or not opaque or not DeferredShading.fits(opaque, len(layout.lights)):
+            return False
+        w, h = self.target.size
+        shadowed = any(t >= 0 for t in layout.first_tile)
+        return mode == "deferred" or len(layout.lights) > 1 or \
+            (shadowed and w * h >= AUTO_DEFERRED_SAMPLES)
+
+    material_uniforms = staticmethod(lambda mesh, material, sh: material_uniforms(mesh, material, sh))
+
+    def _defines(self, layout) -> dict:
+        st = self.param.settings
+        d = {"SH_ORDER": st.sh_order, **layout.light_defines(),
+             "SHADOW_PCF_RADIUS": st.shadow_pcf, "PEELED_THICKNESS": int(st.peeled_thickness),
+             "ATTENUATION_MODE": attenuation_mode_id(st.attenuation),
+             "REFRACTION_MODE": refraction_mode_id(st.refraction), "EXIT_COSINE": int(st.exit_cosine),
+             "SH_COEFFICIENTS_BINDING": SH_COEFFICIENTS_BINDING, "MAX_LIGHTS": MAX_LIGHTS,
+             "SH_BLOCK_VEC4S": MAX_LIGHTS * SH_COEFFICIENT_COUNT,
+             **glsl_defines(), **term_defines(term_for(self.param.settings))}
+        d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
+        return d
 
     def _frame_uniforms(self, view, layout) -> dict:
         st = self.param.settings
@@ -78,36 +137,18 @@ class ForwardPass:
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
         }
 
-    def _draw_one(self, prog, mesh, material, sh_buffer):
-        data = mesh.data
+    def draw_mesh(self, prog, mesh, material, sh_buffer, extra=None):
+        """Bind the prim's uniforms, textures and raster state and draw it with ``prog``."""
+        u = material_uniforms(mesh, material, sh_buffer)
         surf = material.surface if material is not None else None
-        trans = material.translucent if material is not None else None
-        u = {"u_prim_id": float(mesh.prim_id), "u_double_sided": data.double_sided}
-        if surf is None:
-            u.update({"u_use_vertex_color": True, "u_diffuse": (1.0, 1.0, 1.0),
-                      "u_emissive": (0.0, 0.0, 0.0), "u_opacity": 1.0, "u_has_specular": False,
-                      "u_metallic": 0.0, "u_specular_workflow": False, "u_ior": 1.5,
-                      "u_roughness": 1.0, "u_specular": (0.0, 0.0, 0.0)})
-        else:
-            u.update({"u_use_vertex_color": surf.diffuse_from_display_color,
-                      "u_diffuse": tuple(surf.diffuse_color), "u_emissive": tuple(surf.emissive_color),
-                      "u_specular": tuple(surf.specular_color),
-                      "u_specular_workflow": surf.use_specular_workflow,
-                      "u_metallic": surf.metallic, "u_roughness": surf.roughness,
-                      "u_opacity": surf.opacity, "u_ior": surf.ior, "u_has_specular": trans is None})
-        use_trans = trans is not None and sh_buffer is not None
-        u["u_translucent"] = use_trans
-        if trans is not None:
-            u.update({"u_diffuse": tuple(trans.diffuse_color) if surf is None else u["u_diffuse"],
-                      "u_use_vertex_color": False, "u_ior": trans.ior,
-                      "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
-                      "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
+        data = mesh.data
         # textures, masked and blended opacity (blended: premultiplied over, no depth write)
         blended = surf is not None and surf.blended
         u.update(fit_arrays(prog, self._textures.bind(surf)), u_blended=blended,
-                 u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0)
+                 u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0,
+                 **(extra or {}))
         set_uniforms(prog, u)
-        (sh_buffer or self._empty_sh_buffer()).bind_to_storage_buffer(1)
+        (sh_buffer or self._empty_sh_buffer()).bind_to_uniform_block(SH_COEFFICIENTS_BINDING)
         ctx = self.param.ctx
         if blended:
             ctx.enable(moderngl.BLEND)
@@ -124,22 +165,53 @@ class ForwardPass:
         mesh.draw(prog)
         ctx.front_face = "ccw"
 
+    def unbind_textures(self):
+        self._textures.unbind()
+
     def _empty_sh_buffer(self):
         if self._empty_sh is None:
-            self._empty_sh = self.param.ctx.buffer(reserve=16 * 9)
+            self._empty_sh = self.param.ctx.buffer(reserve=SH_BLOCK_BYTES)
         return self._empty_sh
 
-    @staticmethod
-    def _read(tex, width, height) -> np.ndarray:
-        arr = np.frombuffer(tex.read(), dtype=np.float32).reshape(height, width, 4)
-        return arr[::-1]
-
     def release(self):
-        self._target.release()
+        self.deferred.release()
+        self.target.release()
         self._textures.release()
         if self._empty_sh is not None:
             self._empty_sh.release()
             self._empty_sh = None
+
+
+def material_uniforms(mesh, material, sh_buffer) -> dict:
+    """The drawn prim's surface and JadeTranslucent uniforms (``include/surface_eval.glsl``,
+    ``translucent_material.glsl``); the deferred prim table is built from the same values."""
+    data = mesh.data
+    surf = material.surface if material is not None else None
+    trans = material.translucent if material is not None else None
+    u = {"u_prim_id": float(mesh.prim_id), "u_double_sided": data.double_sided}
+    if surf is None:
+        u.update({"u_use_vertex_color": True, "u_diffuse": (1.0, 1.0, 1.0),
+                  "u_emissive": (0.0, 0.0, 0.0), "u_opacity": 1.0, "u_has_specular": False,
+                  "u_metallic": 0.0, "u_specular_workflow": False, "u_ior": 1.5,
+                  "u_roughness": 1.0, "u_specular": (0.0, 0.0, 0.0)})
+    else:
+        u.update({"u_use_vertex_color": surf.diffuse_from_display_color,
+                  "u_diffuse": tuple(surf.diffuse_color), "u_emissive": tuple(surf.emissive_color),
+                  "u_specular": tuple(surf.specular_color),
+                  "u_specular_workflow": surf.use_specular_workflow,
+                  "u_metallic": surf.metallic, "u_roughness": surf.roughness,
+                  "u_opacity": surf.opacity, "u_ior": surf.ior, "u_has_specular": trans is None})
+    u["u_translucent"] = trans is not None and sh_buffer is not None
+    if trans is not None:
+        u.update({"u_diffuse": tuple(trans.diffuse_color) if surf is None else u["u_diffuse"],
+                  "u_use_vertex_color": False, "u_ior": trans.ior,
+                  "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
+                  "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
+    return u
+
+
+def _blended(draw) -> bool:
+    return draw[1] is not None and draw[1].surface.blended
 
 
 def _blended_last(draws, view):
@@ -151,39 +223,3 @@ def _blended_last(draws, view):
     blended = [d for d in draws if d[1] is not None and d[1].surface.blended]
     return [d for d in draws if not (d[1] is not None and d[1].surface.blended)] + \
         sorted(blended, key=distance)
-
-
-def attachments_for(aovs) -> set[str]:
-    """Attachments to read back for these AOVs (aux carries coverage for the scalar ones)."""
-    wanted = {a for a in aovs if a in ATTACHMENTS}
-    if any(a in ("depth", "primId", "thickness") for a in aovs):
-        wanted.add("aux")
-    return wanted
-
-
-def resolve(samples: dict, pixel_samples: int, aovs) -> dict[str, np.ndarray]:
-    """Supersampled attachments → requested AOVs at image resolution."""
-    s = pixel_samples
-    def blocks(a):
-        h, w, c = a.shape
-        return a.reshape(h // s, s, w // s, s, c)
-    aux = blocks(samples["aux"]) if "aux" in samples else None  # coverage 0 where empty
-    out = {}
-    for name in aovs:
-        if name in ("color", "direct", "translucency", "normal"):
-            arr = blocks(samples[name]).mean(axis=(1, 3))
-            out[name] = arr[..., : AOV_CHANNELS[name]]
-        elif name == "depth":
-            depth = np.where(aux[..., 3] > 0, aux[..., 1], FAR_DEPTH)
-            out[name] = depth.min(axis=(1, 3))[..., None]
-        elif name == "primId":
-            ids = np.where(aux[..., 3] > 0, aux[..., 2], NO_PRIM)
-            out[name] = ids[:, 0, :, 0][..., None]
-        elif name == "thickness":
-            t = (aux[..., 0] * aux[..., 3]).sum(axis=(1, 3))
-            out[name] = (t / np.maximum(aux[..., 3].sum(axis=(1, 3)), 1e-12))[..., None]
-    if "normal" in out:
-        n = out["normal"]
-        norm = np.linalg.norm(n, axis=2, keepdims=True)
-        out["normal"] = np.where(norm > 0, n / np.maximum(norm, 1e-12), 0.0)
-    return {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in out.items()}

@@ -74,6 +74,16 @@ class LightLayout:
             "u_shadow_tile_size": self.tile_size,
         }
 
+    def light_defines(self) -> dict[str, int]:
+        """The light loop's compile-time description (``glsl/include/light_loop.glsl``):
+        count, each light's GLSL type and shadowed flag, the first shadowed light."""
+        d = {"LIGHT_COUNT": len(self.lights)}
+        for k, light in enumerate(self.lights):
+            d[f"LIGHT{k}_TYPE"] = GLSL_TYPE[light.light_type]
+            d[f"LIGHT{k}_SHADOWED"] = int(self.first_tile[k] >= 0)
+        d["FIRST_SHADOWED_LIGHT"] = next((k for k, t in enumerate(self.first_tile) if t >= 0), -1)
+        return d
+
     def tile_uniforms(self) -> dict[str, object]:
         """``uniforms()`` plus the tile → light table of the passes that draw every tile
         in one instanced draw (shadow, thickness peel)."""
@@ -81,7 +91,29 @@ class LightLayout:
         u["u_tile_count"] = len(self.tiles)
         u["u_tile_light"] = [light for light, _ in self.tiles] + \
             [0] * (MAX_LIGHTS * 6 - len(self.tiles))
+        u["u_draw_tiles"] = list(range(MAX_LIGHTS * 6))
         return u
+
+    def tile_rect(self, tile: int) -> tuple[int, int, int, int]:
+        """(x, y, width, height) of an atlas tile in texels."""
+        cols = self.grid[0]
+        return (tile % cols) * self.tile_size, (tile // cols) * self.tile_size, \
+            self.tile_size, self.tile_size
+
+    def tile_keys(self, casters_key) -> list[tuple]:
+        """Per atlas tile: what its shadow map depends on (light, matrix, casters)."""
+        lights = self.key()
+        return [(self.tile_size, self.grid, i, lights[light], m.tobytes(), casters_key)
+                for i, (light, m) in enumerate(self.tiles)]
+
+    def band_keys(self, tile_keys) -> list[tuple]:
+        """Per light: what its accumulation band depends on (the light, its shadow tiles)."""
+        lights = self.key()
+        out = []
+        for index, first in enumerate(self.first_tile):
+            tiles = [tile_keys[i] for i, (light, _) in enumerate(self.tiles) if light == index]
+            out.append((lights[index], first, tuple(tiles)))
+        return out
 
     def key(self) -> tuple:
         """Changes whenever anything the shadow/accumulation passes depend on changes."""

@@ -77,7 +77,7 @@ def test_kill_render_server_mid_frame_resumes(embedded, shot_dir):
     assert job["state"] == "done", embedded.log()
     _assert_written_once(seen, folder, 16)
     retries = _events(embedded.client, job_id, "retry")
-    assert any("SIGKILL" in e["message"] for e in retries), retries
+    assert any("SIGKILL" in e["message"] for e in retries), [e["message"] for e in retries]
     # The worker saw the crash at once: no lease wait.
     assert min(e["ts"] for e in retries) - killed_at < 2.0
     frames = embedded.client.frames(job_id)

@@ -226,10 +226,10 @@ def test_10_postgres_refuses_nothing_the_api_accepted(api, tmp_path, pg_database
 
 # === 12. values the renderer rejects were accepted at submit ==========================
 @pytest.mark.parametrize("changes, field, needle", [
-    ({"width": 0}, "width", "0 not in [16, 16384]"),
-    ({"width": 20000}, "width", "20000 not in [16, 16384]"),
-    ({"height": 8}, "height", "8 not in [16, 16384]"),
-    ({"width": 10**30}, "width", "not in [16, 16384]"),
+    ({"width": 0}, "width", "0 not in [16, 2147483647]"),
+    ({"width": 3_000_000_000}, "width", "3000000000 not in [16, 2147483647]"),
+    ({"height": 8}, "height", "8 not in [16, 2147483647]"),
+    ({"width": 10**30}, "width", "not in [16, 2147483647]"),
     ({"aovs": ["color", "nope"]}, "aovs", "unknown 'nope'"),
     ({"aovs": []}, "aovs", "at least one"),
     ({"purposes": ["bogus"]}, "purposes", "unknown 'bogus'"),
@@ -620,12 +620,15 @@ def test_8_idle_connections_are_closed_and_bodies_are_bounded(shot_dir, tmp_path
         assert _open_fds(pid) <= baseline + 2
         # Bodies: over the limit → 413 before reading; no length → 411; 1 MB camera → 413.
         import http.client
-        # the server answers 413 from the headers alone and may close before a client
-        # finishes sending 2 MiB, so only the headers are sent
         conn = http.client.HTTPConnection("127.0.0.1", svc.port, timeout=10)
-        conn.putrequest("POST", "/api/jobs")
+        conn.request("POST", "/api/jobs", body=b"{" + b" " * (2 * MiB) + b"}",
+                     headers={"Content-Type": "application/json"})
+        assert conn.getresponse().status == 413     # drained first: the client sees the 413
+        conn.close()
+        conn = http.client.HTTPConnection("127.0.0.1", svc.port, timeout=10)
+        conn.putrequest("POST", "/api/jobs")        # far over the limit: refused unread
         conn.putheader("Content-Type", "application/json")
-        conn.putheader("Content-Length", str(2 * MiB))
+        conn.putheader("Content-Length", str(400 * MiB))
         conn.endheaders()
         assert conn.getresponse().status == 413
         conn.close()

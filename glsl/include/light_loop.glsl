@@ -1,0 +1,73 @@
+// The forward pass's light loop: every light in one pass, unrolled over LIGHT_COUNT (a
+// define, 0..MAX_LIGHTS) with each light's type and shadowed flag as constants
+// (LIGHT<k>_TYPE, LIGHT<k>_SHADOWED; FIRST_SHADOWED_LIGHT gives the thickness AOV), so
+// the compiler keeps only the code each light needs: a software rasterizer executes both
+// sides of every branch, and reads uniforms at a dynamic index per SIMD lane.
+#ifndef HDJADE_LIGHT_LOOP_GLSL
+#define HDJADE_LIGHT_LOOP_GLSL
+#include "include/lights.glsl"
+#include "include/surface.glsl"
+#include "include/direct_term.glsl"
+#include "include/translucency_terms.glsl"
+
+#ifndef LIGHT_COUNT
+#define LIGHT_COUNT MAX_LIGHTS
+#endif
+
+struct LightTotals {
+    vec3 direct;          // outgoing radiance of the direct term
+    vec3 trans;           // outgoing radiance of the translucency term
+    float thickness;      // d of the first shadowed light (the thickness AOV)
+    bool thickness_set;
+};
+
+// Per light: the thickness always (one shadow tap), the filtered visibility only on faces
+// the light reaches (where the direct term uses it), the translucency term only where
+// light travelled through matter (d > 0: the term vanishes at d = 0 in every mode).
+void shade_light(int i, int type, bool shadowed, SurfacePoint sp, inout LightTotals t) {
+    LightSample s = light_sample_of_type(i, type, sp.x);
+    ShadowTexel st = shadow_texel_of(i, type, shadowed, sp.x, sp.n, s.to_light);
+    float d = shadow_thickness(st);
+    if (i == FIRST_SHADOWED_LIGHT) {
+        t.thickness = d;
+        t.thickness_set = true;
+    }
+    if (dot(sp.n, s.to_light) > 0.0)
+        add_direct_term(i, sp, s, shadow_visibility(st), t.direct);
+    if (sp.translucent && st.shadowed && d > 0.0)
+        t.trans += TRANSLUCENCY_TERM(i, sp, s.to_light, d) * u_light_weights[i].x;
+}
+
+LightTotals shade_lights(SurfacePoint sp, vec3 direct_start) {
+    LightTotals t = LightTotals(direct_start, vec3(0.0), 0.0, false);
+#if LIGHT_COUNT > 0
+    shade_light(0, LIGHT0_TYPE, LIGHT0_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 1
+    shade_light(1, LIGHT1_TYPE, LIGHT1_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 2
+    shade_light(2, LIGHT2_TYPE, LIGHT2_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 3
+    shade_light(3, LIGHT3_TYPE, LIGHT3_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 4
+    shade_light(4, LIGHT4_TYPE, LIGHT4_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 5
+    shade_light(5, LIGHT5_TYPE, LIGHT5_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 6
+    shade_light(6, LIGHT6_TYPE, LIGHT6_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 7
+    shade_light(7, LIGHT7_TYPE, LIGHT7_SHADOWED != 0, sp, t);
+#endif
+#if LIGHT_COUNT > 8
+#error "LIGHT_COUNT above 8: extend the unrolled loop with MAX_LIGHTS"
+#endif
+    return t;
+}
+
+#endif
