@@ -20,6 +20,7 @@ ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr", "diffusion")
 REFRACTION_MODES = ("off", "enter", "paper")
 CUBE_CAPTURE_MODES = ("centre_outermost",)
 CUBE_TEXEL_MODES = ("irradiance", "radiance")
+TRANSLUCENCY_MODELS = ("tsm", "banterle")
 # Where the accumulation cube is captured from (passes/accumulate.py): the world bounding-box
 # centre; the area-weighted surface centroid; that centroid moved into the medium when it lies
 # outside (a torus's hole: the middle of the first chord along the ray towards the light);
@@ -59,6 +60,10 @@ class RenderSettings:
                                      # (passes/shadow.py; 0 = never)
     # --- translucency (Banterle & Chalmers 2006) ---------------------------------
     translucency: bool = True        # False = direct light only
+    translucency_model: str = "tsm"  # tsm: translucent shadow maps with a diffusion kernel
+                                     # (distant lights; passes/tsm_capture.py) | banterle:
+                                     # the seed's SH accumulation for every light
+    tsm_size: int = 256              # capture texels per side per distant light (tsm)
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
     attenuation: str = "diffusion"   # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr | diffusion
@@ -98,6 +103,10 @@ class RenderSettings:
         need(1 <= self.pixel_samples <= 8, "pixel_samples", "must be 1..8")
         need(32 <= self.shadow_map_size <= 8192, "shadow_map_size", "must be 32..8192")
         need(2 <= self.cube_face_size <= 512, "cube_face_size", "must be 2..512")
+        need(self.translucency_model in TRANSLUCENCY_MODELS, "translucency_model",
+             f"{self.translucency_model!r} not one of {', '.join(TRANSLUCENCY_MODELS)}")
+        need(32 <= self.tsm_size <= 2048 and self.tsm_size & (self.tsm_size - 1) == 0,
+             "tsm_size", "must be a power of two in 32..2048")
         need(self.sh_order in (1, 2), "sh_order", "must be 1 or 2")
         need(self.attenuation in ATTENUATION_MODES, "attenuation",
              f"{self.attenuation!r} not one of {', '.join(ATTENUATION_MODES)}")

@@ -264,6 +264,22 @@ class TranslucentData:
     ior: float = 1.3
     diffuse_color: tuple[float, float, float] = (0.8, 0.8, 0.8)
     mm_per_unit: float = 10.0
+    # inputs:colorSource: "medium" = the surface colour is the medium's reflectance
+    # (shading/medium.py); "diffuseColor" = diffuse_color as an opaque Lambert albedo
+    color_source: str = "medium"
+
+    @property
+    def medium_surface(self) -> bool:
+        return self.color_source != "diffuseColor"
+
+    @property
+    def surface_albedo(self) -> np.ndarray:
+        """The surface term's albedo under uniform light (the medium's total diffuse
+        reflectance, or the authored diffuseColor when colorSource says so)."""
+        if not self.medium_surface:
+            return np.asarray(self.diffuse_color, np.float64)
+        from .shading.medium import medium_albedo_cached
+        return np.asarray(medium_albedo_cached(tuple(self.sigma_s), tuple(self.sigma_a)))
 
     @property
     def sigma_s_scene(self) -> np.ndarray:

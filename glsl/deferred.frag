@@ -22,7 +22,7 @@ uniform bool u_orthographic;
 struct PrimRecord {
     vec4 sigma_s_ior;      // σs (1/world unit), ior
     vec4 sigma_a_base;     // σa (1/world unit), first SH coefficient
-    vec4 flags_id;         // has_specular, translucent, prim id, -
+    vec4 flags_id;         // has_specular, translucent, prim id, medium surface
 };
 layout(std140, binding = PRIM_TABLE_BINDING) uniform PrimTable {
     PrimRecord prims[MAX_DEFERRED_PRIMS];
@@ -41,7 +41,7 @@ void main() {
     vec3 x = g0.xyz;
     vec3 v = u_orthographic ? -u_view_dir : normalize(u_eye - x);
     SurfacePoint sp = SurfacePoint(x, g1.xyz, v, g2.rgb, g3.rgb, g2.a,
-                                   prim.flags_id.x > 0.5, prim.flags_id.y > 0.5,
+                                   prim.flags_id.x > 0.5, prim.flags_id.y > 0.5, prim.flags_id.w > 0.5,
                                    prim.sigma_s_ior.xyz, prim.sigma_a_base.xyz,
                                    prim.sigma_s_ior.w, int(prim.sigma_a_base.w));
     LightTotals t = shade_lights(sp, g4.rgb);

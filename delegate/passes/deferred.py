@@ -137,8 +137,10 @@ class DeferredShading:
 
 
 def _record(u: dict, sh_base: int) -> list[float]:
-    """A PrimRecord (deferred.frag): σs, ior; σa, SH base; has_specular, translucent, id."""
+    """A PrimRecord (deferred.frag): σs, ior; σa, SH base; has_specular, translucent, id,
+    medium surface."""
     sigma_s = u.get("u_sigma_s", (0.0, 0.0, 0.0))
     sigma_a = u.get("u_sigma_a", (0.0, 0.0, 0.0))
     return [*sigma_s, float(u["u_ior"]), *sigma_a, float(sh_base),
-            float(u["u_has_specular"]), float(u["u_translucent"]), u["u_prim_id"], 0.0]
+            float(u["u_has_specular"]), float(u["u_translucent"]), u["u_prim_id"],
+            float(u.get("u_medium_surface", False))]

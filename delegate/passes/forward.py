@@ -43,6 +43,7 @@ class ForwardPass:
         self.last_shading = "forward"
         self.attachments: tuple[str, ...] = ("color",)
         self._empty_sh = None
+        self.tsm = None                        # the frame's TsmState (Renderer sets it)
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
     def layout(self, aovs) -> tuple[str, ...]:
@@ -113,6 +114,8 @@ class ForwardPass:
              "SH_COEFFICIENTS_BINDING": SH_COEFFICIENTS_BINDING, "MAX_LIGHTS": MAX_LIGHTS,
              "SH_BLOCK_VEC4S": MAX_LIGHTS * SH_COEFFICIENT_COUNT,
              **glsl_defines(), **term_defines(term_for(self.param.settings))}
+        if self.tsm is not None:
+            d.update(self.tsm.defines(len(layout.lights)))
         d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
         return d
 
@@ -135,6 +138,7 @@ class ForwardPass:
             # cube_texel "radiance": texels hold (1−F)·E·cos/π (see settings.py)
             "u_translucency_scale": st.translucency_scale
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
+            **(self.tsm.uniforms() if self.tsm is not None else {}),
         }
 
     def draw_mesh(self, prog, mesh, material, sh_buffer, extra=None):
@@ -148,7 +152,7 @@ class ForwardPass:
                  u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0,
                  **(extra or {}))
         set_uniforms(prog, u)
-        (sh_buffer or self._empty_sh_buffer()).bind_to_uniform_block(SH_COEFFICIENTS_BINDING)
+        (sh_buffer or self.empty_sh_buffer()).bind_to_uniform_block(SH_COEFFICIENTS_BINDING)
         ctx = self.param.ctx
         if blended:
             ctx.enable(moderngl.BLEND)
@@ -168,7 +172,7 @@ class ForwardPass:
     def unbind_textures(self):
         self._textures.unbind()
 
-    def _empty_sh_buffer(self):
+    def empty_sh_buffer(self):
         if self._empty_sh is None:
             self._empty_sh = self.param.ctx.buffer(reserve=SH_BLOCK_BYTES)
         return self._empty_sh
@@ -202,8 +206,11 @@ def material_uniforms(mesh, material, sh_buffer) -> dict:
                   "u_metallic": surf.metallic, "u_roughness": surf.roughness,
                   "u_opacity": surf.opacity, "u_ior": surf.ior, "u_has_specular": trans is None})
     u["u_translucent"] = trans is not None and sh_buffer is not None
+    u["u_medium_surface"] = trans is not None and trans.medium_surface
     if trans is not None:
-        u.update({"u_diffuse": tuple(trans.diffuse_color) if surf is None else u["u_diffuse"],
+        authored = tuple(trans.diffuse_color) if surf is None else u["u_diffuse"]
+        u.update({"u_diffuse": tuple(float(x) for x in trans.surface_albedo)
+                  if trans.medium_surface else authored,
                   "u_use_vertex_color": False, "u_ior": trans.ior,
                   "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                   "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})

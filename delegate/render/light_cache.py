@@ -17,6 +17,7 @@ import numpy as np
 
 from ..passes.forward import SH_BLOCK_BYTES
 from ..passes.thickness_peel import THICKNESS_ATLAS_UNIT
+from ..passes.tsm_capture import tsm_lights
 
 
 @dataclass
@@ -58,19 +59,43 @@ class LightPassCache:
         return r.shadow.atlas
 
     def translucency(self, snapshot, layout, in_view, shadow_atlas) -> dict:
+        """Per translucent prim in view, its SH buffer (the seed's term). With the tsm
+        model and every shadowed light served by the capture, no SH is computed: the prims
+        get a zero buffer (their glow is the capture's: ``capture``)."""
         r, st = self.renderer, self.renderer.settings
         if not (st.translucency and any(t >= 0 for t in layout.first_tile)):
             return {}
+        prims = [(g, m) for g in in_view
+                 for m in [snapshot.material_of(g.data)] if m is not None and m.translucent]
+        if st.translucency_model == "tsm" and len(tsm_lights(layout)) == \
+                sum(t >= 0 for t in layout.first_tile):
+            zero = r.forward.empty_sh_buffer()
+            return {g.prim_path: zero for g, _ in prims}
         bands = layout.band_keys(self.tile_keys) if self.tile_keys else []
         out = {}
-        for g in in_view:
-            material = snapshot.material_of(g.data)
-            if material is None or material.translucent is None:
-                continue
+        for g, material in prims:
             out[g.prim_path] = self._prim_sh(g, material, layout, bands, shadow_atlas)
         for path in [p for p in self.sh if p not in r.index.meshes]:
             self.sh.pop(path).buffer.release()         # the prim left the stage
         return out
+
+    def capture(self, snapshot, layout, in_view, shadow_atlas):
+        """The tsm model's capture of the translucent prims in view (None when the model,
+        the lights or the prims give it nothing to do); redrawn only when its key changes."""
+        r, st = self.renderer, self.renderer.settings
+        if not (st.translucency and st.translucency_model == "tsm"):
+            return None
+        prims = [(g, m.translucent) for g in in_view
+                 for m in [snapshot.material_of(g.data)] if m is not None and m.translucent]
+        lights = tsm_lights(layout)
+        if not prims or not lights:
+            return r.tsm_capture.run(layout, [], shadow_atlas, None)
+        key = (st.tsm_size, tuple(layout.key()[i] for i in lights),
+               tuple(self.tile_keys[layout.first_tile[i]] for i in lights) if self.tile_keys else (),
+               tuple((g.prim_path, g.geometry_version, g.transform_version,
+                      r.index.material_versions.get(snapshot.material_of(g.data).prim_path))
+                     for g, _ in prims))
+        return r.tsm_capture.run(layout, prims, shadow_atlas, key)
 
     def _prim_sh(self, g, material, layout, bands, shadow_atlas):
         r, st = self.renderer, self.renderer.settings

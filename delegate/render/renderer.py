@@ -28,6 +28,7 @@ from ..passes.resolve import ResolvePass
 from ..passes.sh_project import ShProjectPass
 from ..passes.shadow import ShadowPass
 from ..passes.thickness_peel import ThicknessPeelPass
+from ..passes.tsm_capture import TsmCapturePass
 from ..settings import RenderSettings
 from ..snapshot import CameraData, LightData, LightType, SceneSnapshot
 from .camera_math import camera_from_world, clip_from_camera, image_size
@@ -92,6 +93,7 @@ class Renderer:
         self.resolve = ResolvePass(self.param)
         self.readback = Readback(self.ctx)
         self.thickness_peel = ThicknessPeelPass(self.param)
+        self.tsm_capture = TsmCapturePass(self.param)
         self.lights = LightPassCache(self)
 
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
@@ -159,6 +161,7 @@ class Renderer:
         shadow_atlas = self.lights.shadows(layout, drawn)
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
         sh = self.lights.translucency(snapshot, layout, in_view, shadow_atlas)
+        self.forward.tsm = self.lights.capture(snapshot, layout, in_view, shadow_atlas)
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
         job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
@@ -205,7 +208,7 @@ class Renderer:
         park_framebuffer(self.ctx)
         self.lights.release()
         self.index.finalize(self.param)
-        for p in (self.shadow, self.thickness_peel, self.accumulate, self.sh_project,
+        for p in (self.shadow, self.thickness_peel, self.tsm_capture, self.accumulate, self.sh_project,
                   self.forward, self.resolve, self.readback):
             p.release()
         self.param.release()

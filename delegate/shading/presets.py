@@ -2,10 +2,12 @@
 
 Measured presets are Jensen, Marschner, Levoy & Hanrahan 2001 ("A Practical Model for
 Subsurface Light Transport", table of reduced scattering σ_s′ and absorption σ_a in mm⁻¹,
-η = 1.3). Each preset's ``diffuse_color`` is derived, not measured: the total diffuse
-reflectance R_d of the dipole model for the reduced albedo α′ = σ_s′/(σ_s′+σ_a),
-``R_d = α′/2 · (1 + e^{−4/3·A·√(3(1−α′))}) · e^{−√(3(1−α′))}`` with A from η
-(Jensen eq. 5, F_dr by Egan & Hilgeman's fit).
+η = 1.3). Each preset's ``diffuse_color`` is derived, not measured: the medium's own total
+diffuse reflectance with the boundary the default mode assumes (index-matched, isotropic
+scattering: Chandrasekhar's H-function, ``delegate/shading/medium.py``), so the value the
+authoring helper writes agrees with the surface colour the renderer derives from σ.
+``diffuse_reflectance`` keeps the dipole's R_d at a given η (Jensen eq. 5, F_dr by Egan &
+Hilgeman's fit) for comparisons.
 
 ``jade`` is SYNTHETIC: jade has no published measurement; its values are chosen by eye
 (green: red and blue absorbed more than green) and flagged ``synthetic=True``.
@@ -47,8 +49,9 @@ class TranslucentPreset:
 
     def __post_init__(self):
         if self.diffuse_color is None:
+            from .medium import medium_albedo_cached
             object.__setattr__(self, "diffuse_color",
-                               diffuse_reflectance(self.sigma_s, self.sigma_a, self.ior))
+                               medium_albedo_cached(tuple(self.sigma_s), tuple(self.sigma_a)))
 
     def translucent_data(self, mm_per_unit: float) -> TranslucentData:
         return TranslucentData(self.sigma_s, self.sigma_a, self.ior, self.diffuse_color,

@@ -24,7 +24,7 @@ from .diagnostics import Diagnostics
 from .mtlx_document import find_mtlx_material, surface_node
 from .mtlx_graph import UsdNode
 from .mtlx_surface import SUPPORTED_SURFACES, read_mtlx_surface
-from .schema import JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
+from .schema import COLOR_SOURCES, JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
 from .texture_network import read_texture, source_of
 
 PREVIEW_SURFACE_ID = "UsdPreviewSurface"
@@ -97,11 +97,11 @@ def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics
     textured: list[str] = []
     translucent = None
     if _shader_id(jade) == JADE_TRANSLUCENT_ID:
-        translucent = _translucent(jade, time, mm_per_unit, textured)
+        translucent = _translucent(jade, time, mm_per_unit, textured, path, diag)
     elif look is not None and look[1] is not None:
         translucent = look[1]
     elif _shader_id(universal) == JADE_TRANSLUCENT_ID:
-        translucent = _translucent(universal, time, mm_per_unit, textured)
+        translucent = _translucent(universal, time, mm_per_unit, textured, path, diag)
     if look is not None:
         surface = look[0]
     elif has_preview:
@@ -232,16 +232,45 @@ def _convert(value, kind):
     return float(value)
 
 
-def _translucent(shader, time, mm_per_unit: float, textured: list[str]) -> TranslucentData:
+def _translucent(shader, time, mm_per_unit: float, textured: list[str], path: str = "",
+                 diag: Diagnostics | None = None) -> TranslucentData:
     defaults = jade_defaults()
-    values = {}
+    values, authored = {}, set()
     for name in defaults:
         value, source = _input_value(shader, name, time)
         if source is not None:
             textured.append(name)
             value = _texture_fallback(source, time)
+        if value is not None:
+            authored.add(name)
         values[name] = defaults[name] if value is None else value
     color = lambda v: tuple(float(c) for c in np.asarray(v, np.float64).ravel()[:3])  # noqa: E731
-    return TranslucentData(sigma_s=color(values["sigmaS"]), sigma_a=color(values["sigmaA"]),
+    source = str(values["colorSource"] or "medium")
+    if source not in COLOR_SOURCES:
+        if diag is not None:
+            diag.problem(path, "inputs:colorSource", f"{source!r} is not one of "
+                         f"{', '.join(COLOR_SOURCES)}", recoverable=True,
+                         consequence="the medium's colour used")
+        source = "medium"
+    data = TranslucentData(sigma_s=color(values["sigmaS"]), sigma_a=color(values["sigmaA"]),
                            ior=float(values["ior"]), diffuse_color=color(values["diffuseColor"]),
-                           mm_per_unit=float(mm_per_unit))
+                           mm_per_unit=float(mm_per_unit), color_source=source)
+    if diag is not None and source == "medium" and "diffuseColor" in authored:
+        _warn_contradicting_color(data, path, diag)
+    return data
+
+
+# an authored diffuseColor further than this (any channel, linear) from the medium's own
+# reflectance is reported: it no longer colours the surface unless colorSource says so
+COLOR_CONTRADICTION = 0.05
+
+
+def _warn_contradicting_color(data: TranslucentData, path: str, diag: Diagnostics):
+    medium = data.surface_albedo
+    authored = np.asarray(data.diffuse_color, np.float64)
+    if np.max(np.abs(medium - authored)) <= COLOR_CONTRADICTION:
+        return
+    fmt = lambda v: "(" + ", ".join(f"{x:.3g}" for x in v) + ")"  # noqa: E731
+    diag.warn(f"<{path}>: JadeTranslucent diffuseColor {fmt(authored)} contradicts the "
+              f"medium's own colour {fmt(medium)} (from sigmaS/sigmaA); the surface follows "
+              f"the medium. Author inputs:colorSource = \"diffuseColor\" to use diffuseColor")

@@ -18,7 +18,8 @@ log = logging.getLogger("hdjade.usd")
 JADE_TRANSLUCENT_ID = "JadeTranslucent"
 JADE_RENDER_CONTEXT = "jade"
 DEFINITION_FILE = Path(__file__).resolve().parent / "schema" / "jade_translucent.usda"
-INPUT_NAMES = ("sigmaS", "sigmaA", "ior", "diffuseColor")
+INPUT_NAMES = ("sigmaS", "sigmaA", "ior", "diffuseColor", "colorSource")
+COLOR_SOURCES = ("medium", "diffuseColor")   # inputs:colorSource tokens
 # UsdPreviewSurface input → (PreviewSurfaceData field, kind): the UsdPreviewSurface reader
 # (material.py) and the ND_UsdPreviewSurface one (mtlx_surface.py)
 PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),

@@ -9,9 +9,37 @@
 #include "include/surface.glsl"
 #include "include/direct_term.glsl"
 #include "include/translucency_terms.glsl"
+#ifdef TSM_ENABLED
+#include "include/translucency_tsm.glsl"
+#endif
 
 #ifndef LIGHT_COUNT
 #define LIGHT_COUNT MAX_LIGHTS
+#endif
+// the translucent-shadow-map slot of each light (-1: none; passes/tsm_capture.py)
+#ifndef LIGHT0_TSM
+#define LIGHT0_TSM -1
+#endif
+#ifndef LIGHT1_TSM
+#define LIGHT1_TSM -1
+#endif
+#ifndef LIGHT2_TSM
+#define LIGHT2_TSM -1
+#endif
+#ifndef LIGHT3_TSM
+#define LIGHT3_TSM -1
+#endif
+#ifndef LIGHT4_TSM
+#define LIGHT4_TSM -1
+#endif
+#ifndef LIGHT5_TSM
+#define LIGHT5_TSM -1
+#endif
+#ifndef LIGHT6_TSM
+#define LIGHT6_TSM -1
+#endif
+#ifndef LIGHT7_TSM
+#define LIGHT7_TSM -1
 #endif
 
 struct LightTotals {
@@ -22,9 +50,12 @@ struct LightTotals {
 };
 
 // Per light: the thickness always (one shadow tap), the filtered visibility only on faces
-// the light reaches (where the direct term uses it), the translucency term only where
-// light travelled through matter (d > 0: the term vanishes at d = 0 in every mode).
-void shade_light(int i, int type, bool shadowed, SurfacePoint sp, inout LightTotals t) {
+// the light reaches (where the direct term uses it). ``tsm_slot`` ≥ 0: the light's glow is
+// the translucent shadow map's (include/translucency_tsm.glsl, everywhere on the prim);
+// otherwise the selected term, only where light travelled through matter (d > 0: the
+// term vanishes at d = 0 in every mode).
+void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
+                 inout LightTotals t) {
     LightSample s = light_sample_of_type(i, type, sp.x);
     ShadowTexel st = shadow_texel_of(i, type, shadowed, sp.x, sp.n, s.to_light);
     float d = shadow_thickness(st);
@@ -32,8 +63,24 @@ void shade_light(int i, int type, bool shadowed, SurfacePoint sp, inout LightTot
         t.thickness = d;
         t.thickness_set = true;
     }
-    if (dot(sp.n, s.to_light) > 0.0)
-        add_direct_term(i, sp, s, shadow_visibility(st), t.direct);
+    float visibility = 0.0;
+    if (dot(sp.n, s.to_light) > 0.0) {
+        visibility = shadow_visibility(st);
+        vec3 keep = vec3(1.0);
+#ifdef TSM_ENABLED
+        if (tsm_slot >= 0 && sp.translucent && sp.medium_surface)
+            keep = tsm_surface_keep(tsm_slot, sp);
+#endif
+        add_direct_term(i, sp, s, visibility, keep, t.direct);
+    }
+#ifdef TSM_ENABLED
+    if (tsm_slot >= 0) {
+        if (sp.translucent)
+            t.trans += translucency_tsm(tsm_slot, sp, s.to_light, visibility)
+                       * u_light_weights[i].x;
+        return;
+    }
+#endif
     if (sp.translucent && st.shadowed && d > 0.0)
         t.trans += TRANSLUCENCY_TERM(i, sp, s.to_light, d) * u_light_weights[i].x;
 }
@@ -41,28 +88,28 @@ void shade_light(int i, int type, bool shadowed, SurfacePoint sp, inout LightTot
 LightTotals shade_lights(SurfacePoint sp, vec3 direct_start) {
     LightTotals t = LightTotals(direct_start, vec3(0.0), 0.0, false);
 #if LIGHT_COUNT > 0
-    shade_light(0, LIGHT0_TYPE, LIGHT0_SHADOWED != 0, sp, t);
+    shade_light(0, LIGHT0_TYPE, LIGHT0_SHADOWED != 0, LIGHT0_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 1
-    shade_light(1, LIGHT1_TYPE, LIGHT1_SHADOWED != 0, sp, t);
+    shade_light(1, LIGHT1_TYPE, LIGHT1_SHADOWED != 0, LIGHT1_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 2
-    shade_light(2, LIGHT2_TYPE, LIGHT2_SHADOWED != 0, sp, t);
+    shade_light(2, LIGHT2_TYPE, LIGHT2_SHADOWED != 0, LIGHT2_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 3
-    shade_light(3, LIGHT3_TYPE, LIGHT3_SHADOWED != 0, sp, t);
+    shade_light(3, LIGHT3_TYPE, LIGHT3_SHADOWED != 0, LIGHT3_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 4
-    shade_light(4, LIGHT4_TYPE, LIGHT4_SHADOWED != 0, sp, t);
+    shade_light(4, LIGHT4_TYPE, LIGHT4_SHADOWED != 0, LIGHT4_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 5
-    shade_light(5, LIGHT5_TYPE, LIGHT5_SHADOWED != 0, sp, t);
+    shade_light(5, LIGHT5_TYPE, LIGHT5_SHADOWED != 0, LIGHT5_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 6
-    shade_light(6, LIGHT6_TYPE, LIGHT6_SHADOWED != 0, sp, t);
+    shade_light(6, LIGHT6_TYPE, LIGHT6_SHADOWED != 0, LIGHT6_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 7
-    shade_light(7, LIGHT7_TYPE, LIGHT7_SHADOWED != 0, sp, t);
+    shade_light(7, LIGHT7_TYPE, LIGHT7_SHADOWED != 0, LIGHT7_TSM, sp, t);
 #endif
 #if LIGHT_COUNT > 8
 #error "LIGHT_COUNT above 8: extend the unrolled loop with MAX_LIGHTS"

@@ -12,7 +12,8 @@ struct SurfacePoint {
     vec3 f0;              // specular reflectance at normal incidence
     float roughness;
     bool has_specular;    // false for the unbound fallback and translucent prims
-    bool translucent;     // a JadeTranslucent prim with SH coefficients
+    bool translucent;     // a JadeTranslucent prim whose translucency term runs
+    bool medium_surface;  // its surface colour is the medium's (colorSource = medium)
     vec3 sigma_s;         // JadeTranslucent, 1/world unit
     vec3 sigma_a;         // 1/world unit
     float ior;            // relative index of refraction

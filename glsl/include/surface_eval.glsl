@@ -30,6 +30,7 @@ uniform float u_opacity;
 uniform float u_opacity_threshold;  // > 0: masked (discard below, opaque above)
 uniform bool u_blended;             // blended opacity: only the colour target accumulates
 uniform bool u_has_specular;        // false for the unbound fallback and translucent prims
+uniform bool u_medium_surface;      // JadeTranslucent with colorSource = medium
 
 vec3 view_direction(vec3 x) {
     return u_orthographic ? -u_view_dir : normalize(u_eye - x);
@@ -62,7 +63,7 @@ SurfacePoint evaluate_surface(out float alpha, out vec3 direct_start) {
     vec3 diffuse_albedo = u_specular_workflow ? base : base * (1.0 - metallic);
     direct_start = emissive + diffuse_albedo * u_ambient;
     return SurfacePoint(v_world, n, v, diffuse_albedo, f0, roughness, u_has_specular,
-                        u_translucent, u_sigma_s, u_sigma_a, u_ior, 0);
+                        u_translucent, u_medium_surface, u_sigma_s, u_sigma_a, u_ior, 0);
 }
 
 #endif

@@ -8,6 +8,8 @@
 #include "include/optics.glsl"
 #include "include/attenuation.glsl"
 #include "include/half_rounding.glsl"
+#include "include/medium.glsl"
+#include "include/translucency_tsm.glsl"
 
 #define FUNC_CUBE_FACE_DIRECTION 0   // in (face, s, t, -)             out (dir, 0)
 #define FUNC_SH_BASIS 1              // in (dir, -)                    out 3 × 3 basis values
@@ -17,6 +19,11 @@
 #define FUNC_FRESNEL 5               // in (cos_i, eta, -, -)          out (F, schlick, 0, 0)
 #define FUNC_ATTENUATION 6           // in (d, mode), σ_s, σ_a         out (value, 0)
 #define FUNC_ROUND_TO_HALF 7         // in (x, y, z, w)                out (4 × nearest half)
+#define FUNC_MEDIUM_H 8              // in (mu, -), (albedo, -)        out (H, 0)
+#define FUNC_MEDIUM_BRDF 9           // in (cos_in, cos_out, -), (albedo) out (f, 0)
+#define FUNC_SLAB_FACTOR 10          // in (chord, -), σ_s, σ_a        out (keep, 0)
+#define FUNC_TSM_KERNEL 11           // in x_o, n_o, x_i, L, σ_s, σ_a  out (K, 0)
+#define FUNC_TSM_GATHER 12           // in x_o, n_o, L, σ_s, σ_a       out (M, 0) (capture bound)
 
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Inputs { vec4 inputs[]; };
@@ -59,5 +66,17 @@ void main()
                                             int(round(a.y))), 0.0);
 #elif FUNC == FUNC_ROUND_TO_HALF
     outputs[o] = round_to_half(inputs[i]);
+#elif FUNC == FUNC_MEDIUM_H
+    outputs[o] = vec4(medium_h(inputs[i].x, inputs[i + 1].xyz), 0.0);
+#elif FUNC == FUNC_MEDIUM_BRDF
+    outputs[o] = vec4(medium_brdf(inputs[i].x, inputs[i].y, inputs[i + 1].xyz), 0.0);
+#elif FUNC == FUNC_SLAB_FACTOR
+    outputs[o] = vec4(medium_slab_factor(inputs[i].x, inputs[i + 1].xyz, inputs[i + 2].xyz), 0.0);
+#elif FUNC == FUNC_TSM_KERNEL
+    outputs[o] = vec4(tsm_kernel(inputs[i].xyz, inputs[i + 1].xyz, inputs[i + 2].xyz,
+                                 inputs[i + 3].xyz, inputs[i + 4].xyz, inputs[i + 5].xyz), 0.0);
+#elif FUNC == FUNC_TSM_GATHER
+    outputs[o] = vec4(tsm_gather(0, inputs[i].xyz, inputs[i + 1].xyz, inputs[i + 2].xyz,
+                                 inputs[i + 3].xyz, inputs[i + 4].xyz), 0.0);
 #endif
 }

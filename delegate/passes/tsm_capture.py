@@ -1,0 +1,178 @@
+"""Translucent shadow map capture (the ``tsm`` translucency model's one extra pass).
+
+Per shadowed distant light (up to MAX_TSM_LIGHTS), the frame's translucent prims are
+drawn from the light into one tile of an atlas (``tsmSize``² texels per light, tiles side
+by side so that every box mip level stays inside its tile): front faces write the flux
+entering each texel and its Φ-weighted entry position (``glsl/tsm_capture.frag``), a
+back-face draw the metric of the nearest exit; mip levels of the first two are built on
+the GPU. The forward and deferred passes then gather from it
+(``glsl/include/translucency_tsm.glsl``). Other light types keep the seed's SH term.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from ..gl.targets import RenderTarget
+from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..render.camera_math import look_at, ortho_matrix
+from ..snapshot import LightType
+
+MAX_TSM_LIGHTS = 4
+TSM_FLUX_UNIT, TSM_POSITION_UNIT, TSM_CHORD_UNIT = 8, 9, 10   # after material textures (2–7)
+TSM_BLOCK = 6                 # must equal translucency_tsm.glsl
+KERNEL_EXTENT = 7.0           # gather reach in diffusion lengths 1/σ_tr (e^-7 ≈ 1e-3)
+MARGIN = 1.02                 # capture square around the prims' bounding sphere
+CAPTURE_BIAS_TEXELS = 1.0     # shadow texels added to the capture's visibility bias
+NO_BACK_FACE = -1.0e30
+
+
+@dataclass
+class TsmState:
+    """What the gather needs: light index → slot, each slot's matrix, the levels."""
+    slots: dict
+    clip_from_world: list
+    levels: int
+    size: int
+
+    def uniforms(self) -> dict:
+        mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_LIGHTS - len(self.clip_from_world))
+        return {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
+                "u_tsm_chord": TSM_CHORD_UNIT, "u_tsm_levels": self.levels,
+                "u_tsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes()}
+
+    def defines(self, light_count: int) -> dict:
+        d = {"TSM_ENABLED": 1, "TSM_SIZE": self.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS}
+        for k in range(light_count):
+            d[f"LIGHT{k}_TSM"] = self.slots.get(k, -1)
+        return d
+
+
+def tsm_lights(layout) -> list[int]:
+    """Indices of the layout's lights the capture serves: shadowed distant lights."""
+    return [i for i, light in enumerate(layout.lights)
+            if light.light_type == LightType.DISTANT and layout.first_tile[i] >= 0][:MAX_TSM_LIGHTS]
+
+
+def gather_levels(size: int, texel: float, sigma_tr_min: float) -> int:
+    """Mip levels whose blocks reach KERNEL_EXTENT diffusion lengths (≥ 1, ≤ log2(size)−1):
+    level l's block reaches at least 2·2^l texels around the exit point."""
+    top = max(int(np.log2(size)) - 1, 1)
+    if not (sigma_tr_min > 0.0) or not np.isfinite(sigma_tr_min):
+        return top
+    reach = KERNEL_EXTENT / sigma_tr_min / max(texel, 1e-30)
+    return int(np.clip(np.ceil(np.log2(max(reach / 2.0, 1.0))) + 1, 1, top))
+
+
+def capture_clip(to_light, centre, radius) -> np.ndarray:
+    """Orthographic clip_from_world looking along −to_light at the bounding sphere."""
+    axis = np.asarray(to_light, np.float64)
+    up = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    eye = centre + axis * (2.0 * radius)
+    view = np.linalg.inv(look_at(eye, centre, up))
+    return ortho_matrix(-radius, radius, -radius, radius, radius * 0.5, radius * 3.5) @ view
+
+
+class TsmCapturePass:
+    def __init__(self, param):
+        self.param = param
+        self._front = RenderTarget(param.ctx, (4, 4))
+        self._back = RenderTarget(param.ctx, (1,))
+        self._key = None
+        self.state: TsmState | None = None
+
+    def run(self, layout, prims, shadow_atlas, key) -> TsmState | None:
+        """``prims``: (GpuMesh, TranslucentData) of the frame's translucent prims in view;
+        ``key``: what the capture depends on (skipped when unchanged)."""
+        lights = tsm_lights(layout)
+        if not lights or not prims:
+            self.state, self._key = None, None
+            return None
+        if key == self._key and self.state is not None:
+            self._bind()
+            return self.state
+        st = self.param.settings
+        size = st.tsm_size
+        ctx = self.param.ctx
+        self._front.ensure(size * len(lights), size)
+        self._back.ensure(size * len(lights), size)
+        lo = np.min([g.data.world_bounds()[0] for g, _ in prims], axis=0)
+        hi = np.max([g.data.world_bounds()[1] for g, _ in prims], axis=0)
+        centre = (lo + hi) / 2.0
+        radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-9) * MARGIN
+        texel = 2.0 * radius / size
+        front = self.param.programs.program("forward.vert", "tsm_capture.frag", {
+            **layout.light_defines(), "TSM_SHADOWED": 1,
+            "SHADOW_PCF_RADIUS": st.shadow_pcf, "MAX_LIGHTS": len(layout.uniforms()["u_light_type"])})
+        back = self.param.programs.program("forward.vert", "tsm_capture.frag",
+                                           {"TSM_BACK_FACES": 1})
+        set_uniforms(front, {**layout.uniforms(), "u_shadow_atlas": 0,
+                             "u_shadow_bias_texels": st.shadow_bias_texels,
+                             "u_shadow_pcf": st.shadow_pcf})
+        clips = []
+        with self.param.timed_pass("tsm_capture"):
+            shadow_atlas.use(0)
+            self._front.begin((0.0, 0.0, 0.0, 0.0), 1.0)
+            self._back.fbo.use()
+            self._back.fbo.clear(NO_BACK_FACE, 0.0, 0.0, 0.0, depth=1.0)
+            ctx.enable(moderngl.DEPTH_TEST)
+            ctx.depth_func = "<"
+            ctx.disable(moderngl.BLEND)
+            for slot, i in enumerate(lights):
+                light = layout.lights[i]
+                clip = capture_clip(light.to_light, centre, radius)
+                clips.append(clip)
+                viewport = (slot * size, 0, size, size)
+                shadow_texel = layout.texel_world[i]
+                common = {"u_clip_from_world": mat4_bytes(clip), "u_light": i,
+                          "u_to_light": tuple(float(x) for x in light.to_light)}
+                set_uniforms(front, {**common, "u_capture_bias": CAPTURE_BIAS_TEXELS * shadow_texel,
+                                     "u_texel_flux": tuple(float(e) * texel * texel
+                                                           for e in light.irradiance)})
+                set_uniforms(back, common)
+                for target, prog, cull in ((self._front, front, "back"), (self._back, back, "front")):
+                    target.fbo.use()
+                    target.fbo.viewport = viewport
+                    for g, _ in prims:
+                        self._draw(prog, g, cull)
+            ctx.disable(moderngl.CULL_FACE)
+            ctx.front_face = "ccw"
+            for tex in self._front.textures:
+                tex.build_mipmaps()
+                tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
+        sigma_tr = [np.sqrt(3.0 * t.sigma_a_scene * (t.sigma_s_scene + t.sigma_a_scene))
+                    for _, t in prims]
+        levels = gather_levels(size, texel, float(np.min(sigma_tr)))
+        self.state = TsmState({i: slot for slot, i in enumerate(lights)}, clips, levels, size)
+        self._key = key
+        self._bind()
+        return self.state
+
+    def _draw(self, prog, g, cull: str):
+        ctx = self.param.ctx
+        if g.data.double_sided:
+            ctx.disable(moderngl.CULL_FACE)
+            if cull == "front":
+                return                      # an open surface has no back-face chord
+        else:
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.cull_face = cull
+            ctx.front_face = "cw" if np.linalg.det(g.data.world_from_object[:3, :3]) < 0 else "ccw"
+        g.draw(prog)
+
+    def _bind(self):
+        self._front.textures[0].use(TSM_FLUX_UNIT)
+        self._front.textures[1].use(TSM_POSITION_UNIT)
+        self._back.textures[0].use(TSM_CHORD_UNIT)
+
+    def textures(self):
+        """(flux, position, back metric) textures (tests read them back)."""
+        return (*self._front.textures, *self._back.textures)
+
+    def release(self):
+        self._front.release()
+        self._back.release()
+        self.state, self._key = None, None

@@ -1,0 +1,134 @@
+"""The surface colour of a translucent medium, from its coefficients (numpy twin of
+``glsl/include/medium.glsl``).
+
+A JadeTranslucent prim's surface term is the reflectance of the semi-infinite medium its
+``sigmaS``/``sigmaA`` describe, with the boundary the default mode assumes: index-matched
+(no Fresnel; Mitsuba's ``null`` boundary, tier A), isotropic scattering. For that medium
+the reflected radiance of all scattering orders is known exactly (Chandrasekhar,
+*Radiative Transfer*, 1950, §§ 26–29):
+
+    f(μ_i, μ_o) = ϖ/(4π) · H(μ_i) H(μ_o) / (μ_i + μ_o),       ϖ = σ_s/(σ_s + σ_a)
+
+with Chandrasekhar's H-function of the single-scattering albedo ϖ, the solution of
+``1/H(μ) = √(1−ϖ) + (ϖ/2) ∫₀¹ μ′ H(μ′) / (μ + μ′) dμ′``. Its directional albedo is
+``1 − H(μ)·√(1−ϖ)``. The presets' σ_s are reduced coefficients σ_s′ (Jensen et al. 2001),
+so ϖ is the reduced albedo α′ and the isotropic result is the similarity-theory answer.
+
+``h_function`` solves the equation (the reference); ``h_hapke`` is Hapke's closed form
+(Hapke 2002, "Bidirectional Reflectance Spectroscopy 5", Icarus 157, eq. 13; < 1% from
+the exact H) which the shader evaluates. ``slab_reflectance_factor`` is how much of the
+semi-infinite multiple scattering a finite thickness keeps (1-D diffusion between
+extrapolated boundaries); the rest leaves through the far side and is the translucency
+term's to carry.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+H_NODES = 64                 # Gauss–Legendre nodes on [0, 1] of the H-function solve
+H_ITERATIONS = 20000         # fixed-point iterations (stops at 1e-13; slow only as ϖ → 1)
+MIN_COSINE = 1e-3            # μ floor where a cosine divides (grazing view or light)
+EXTRAPOLATION = 2.0 / 3.0    # z_b σ_t′: extrapolated boundary of an index-matched face (A = 1)
+SOURCE_DEPTH = 1.0           # z_r σ_t′: the diffusion source one reduced free path deep
+MAX_ALBEDO = 1.0 - 1e-7      # ϖ → 1 makes √(1−ϖ) vanish: the conservative limit
+
+
+def single_scattering_albedo(sigma_s, sigma_a) -> np.ndarray:
+    """ϖ = σ_s/(σ_s+σ_a) per channel (0 where σ_t = 0)."""
+    s = np.asarray(sigma_s, np.float64)
+    t = s + np.asarray(sigma_a, np.float64)
+    return np.clip(np.divide(s, t, out=np.zeros_like(t), where=t > 0), 0.0, MAX_ALBEDO)
+
+
+@lru_cache(maxsize=256)
+def _h_nodes(albedo: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(H_NODES)
+    mu, wt = 0.5 * (x + 1.0), 0.5 * w
+    h = np.ones_like(mu)
+    root = np.sqrt(1.0 - albedo)
+    kernel = mu[None, :] * wt[None, :] / (mu[:, None] + mu[None, :])
+    for _ in range(H_ITERATIONS):
+        h_new = 1.0 / (root + 0.5 * albedo * kernel @ h)
+        if np.max(np.abs(h_new - h)) < 1e-13:
+            h = h_new
+            break
+        h = h_new
+    return mu, wt, h
+
+
+def h_function(mu, albedo) -> np.ndarray:
+    """Chandrasekhar's H(μ) for isotropic scattering of albedo ϖ (broadcasting)."""
+    mu, albedo = np.broadcast_arrays(np.asarray(mu, np.float64),
+                                     np.clip(np.asarray(albedo, np.float64), 0.0, MAX_ALBEDO))
+    out = np.empty(mu.shape)
+    for a in np.unique(albedo):
+        sel = albedo == a
+        nodes, wt, h = _h_nodes(float(a))
+        m = mu[sel][:, None]
+        out[sel] = 1.0 / (np.sqrt(1.0 - a) + 0.5 * a * (nodes * wt * h / (m + nodes)).sum(axis=1))
+    return out
+
+
+def h_hapke(mu, albedo) -> np.ndarray:
+    """Hapke's approximation of H(μ) (the shader's): H ≈ 1/(1 − ϖμ(r₀ + (1−2r₀μ)/2 ·
+    ln((1+μ)/μ))), r₀ = (1−γ)/(1+γ), γ = √(1−ϖ)."""
+    mu = np.maximum(np.asarray(mu, np.float64), MIN_COSINE)
+    a = np.clip(np.asarray(albedo, np.float64), 0.0, MAX_ALBEDO)
+    g = np.sqrt(1.0 - a)
+    r0 = (1.0 - g) / (1.0 + g)
+    return 1.0 / (1.0 - a * mu * (r0 + 0.5 * (1.0 - 2.0 * r0 * mu) * np.log((1.0 + mu) / mu)))
+
+
+def medium_brdf(cos_in, cos_out, albedo, h=h_hapke) -> np.ndarray:
+    """f(μ_i, μ_o) in 1/sr: ϖ/(4π) H(μ_i) H(μ_o)/(μ_i+μ_o) (cosines clamped to MIN_COSINE)."""
+    mi = np.maximum(np.asarray(cos_in, np.float64), MIN_COSINE)
+    mo = np.maximum(np.asarray(cos_out, np.float64), MIN_COSINE)
+    a = np.asarray(albedo, np.float64)
+    return a / (4.0 * np.pi) * h(mi, a) * h(mo, a) / (mi + mo)
+
+
+def directional_albedo(cos_in, albedo) -> np.ndarray:
+    """Fraction of a collimated beam at μ_i that the half-space reflects: 1 − H(μ_i)√(1−ϖ)."""
+    a = np.clip(np.asarray(albedo, np.float64), 0.0, MAX_ALBEDO)
+    return 1.0 - h_function(cos_in, a) * np.sqrt(1.0 - a)
+
+
+def medium_albedo(sigma_s, sigma_a) -> np.ndarray:
+    """The medium's total diffuse reflectance (bihemispherical: uniform illumination), per
+    channel — the colour a user sees under an overcast sky, and the surface's albedo for a
+    uniform dome light."""
+    a = single_scattering_albedo(sigma_s, sigma_a)
+    x, w = np.polynomial.legendre.leggauss(32)
+    mu, wt = 0.5 * (x + 1.0), 0.5 * w
+    out = [2.0 * float((directional_albedo(mu, c) * mu * wt).sum()) for c in np.atleast_1d(a)]
+    return np.asarray(out).reshape(a.shape)
+
+
+@lru_cache(maxsize=1024)
+def medium_albedo_cached(sigma_s: tuple, sigma_a: tuple) -> tuple:
+    """:func:`medium_albedo` of hashable per-channel tuples (materials are read often)."""
+    return tuple(float(x) for x in medium_albedo(sigma_s, sigma_a))
+
+
+def slab_reflectance_factor(chord, sigma_s, sigma_a) -> np.ndarray:
+    """How much of the semi-infinite reflectance a slab of thickness ``chord`` (along the
+    light, same length unit as σ) keeps: 1-D diffusion of a source z_r deep between
+    extrapolated boundaries z_b outside each face, ``[sinh(σ_tr(L−z′))/sinh(σ_tr L)] /
+    e^(−σ_tr z′)`` with z′ = z_r + z_b, L = chord + 2z_b (→ 1 as chord → ∞; (L−z′)/L for a
+    conservative medium)."""
+    s, k = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
+    t = np.maximum(s + k, 1e-12)
+    tr = np.sqrt(3.0 * k * t)
+    zp = (SOURCE_DEPTH + EXTRAPOLATION) / t
+    length = np.maximum(np.asarray(chord, np.float64), 0.0) + 2.0 * EXTRAPOLATION / t
+    x = np.maximum(length - zp, 0.0)
+    # sinh(tr x)/sinh(tr L) · e^(tr z′) without overflow: e^(tr(x−L+z′)) (1−e^(−2tr x))/(1−e^(−2tr L))
+    small = tr * length < 1e-4
+    num = -np.expm1(-2.0 * tr * x)
+    den = -np.expm1(-2.0 * tr * length)
+    ratio = np.exp(tr * (x - length + zp)) * np.divide(num, den, out=np.ones_like(num),
+                                                       where=den > 0)
+    return np.clip(np.where(small, x / length, ratio), 0.0, 1.0)

@@ -1,0 +1,102 @@
+"""Numpy twin of ``glsl/include/translucency_tsm.glsl``: the translucent-shadow-map
+kernel, the mip chain of the capture and the hierarchical gather.
+
+The kernel is a diffusion source z_r = 1/σ_t′ beyond the entry along the light, with its
+negative image z_r + 2z_b out beyond the entry (z_b = 2/(3σ_t′), index-matched), each
+imaged across the exit point's extrapolated tangent plane (Jensen et al. 2001's dipole
+when exit and entry share a plane; the first four terms of Donner & Jensen's multipole
+for a slab's far side). The entry image counts with weight clamp(d_v/z_v, 0, 1), d_v its
+depth behind the exit plane, so that on one plane (where it is the exit's own image) it
+is not counted twice.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .medium import EXTRAPOLATION, SOURCE_DEPTH
+
+BLOCK = 6                  # texels per block side at every level (the shader's TSM_BLOCK)
+LIT_COSINE = 0.15          # the shader's TSM_LIT_COSINE
+
+
+def _pair(dp, r1s, zb2, tr):
+    r1 = np.sqrt(r1s)
+    r2s = r1s + zb2 * (2.0 * dp + zb2)
+    r2 = np.sqrt(r2s)
+    return dp * (1 + tr * r1) * np.exp(-tr * r1) / (r1s * r1) + \
+        (dp + zb2) * (1 + tr * r2) * np.exp(-tr * r2) / (r2s * r2)
+
+
+def kernel(xo, no, xi, to_light, sigma_s, sigma_a) -> np.ndarray:
+    """K (1/length²) per channel, (..., 3): exitance at x_o per unit flux entering at x_i.
+    Points (..., 3); σ (3,) per the same length unit."""
+    s, a = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
+    st = np.maximum(s + a, 1e-12)
+    zr, zb2 = SOURCE_DEPTH / st, 2.0 * EXTRAPOLATION / st
+    tr, alpha = np.sqrt(3.0 * a * st), s / st
+    L = np.asarray(to_light, np.float64)
+    no = np.asarray(no, np.float64)
+    dx = np.asarray(xo, np.float64) - np.asarray(xi, np.float64)
+    dn = (dx * no).sum(-1)[..., None]
+    dl = (dx * L).sum(-1)[..., None]
+    r2 = (dx * dx).sum(-1)[..., None]
+    c = (L * no).sum(-1)[..., None]
+    floor2 = zr * zr * 0.25
+    dp = np.maximum(dn + zr * c, 0.0)
+    k = _pair(dp, np.maximum(r2 + 2 * zr * dl + zr * zr, floor2), zb2, tr)
+    zv = zr + zb2
+    dv = dn - zv * c
+    wv = np.clip(dv / zv, 0.0, 1.0)
+    k = k - wv * _pair(np.maximum(dv, 0.0), np.maximum(r2 - 2 * zv * dl + zv * zv, floor2),
+                       zb2, tr)
+    return alpha / (4 * np.pi) * np.maximum(k, 0.0)
+
+
+def mip_chain(flux: np.ndarray, weighted_position: np.ndarray, levels: int):
+    """Box means of the capture (flux (S, S, 3+), w·x and w (S, S, 4)): level l is the
+    mean of 2^l × 2^l texels (what glGenerateMipmap builds)."""
+    chain = [(np.asarray(flux, np.float64), np.asarray(weighted_position, np.float64))]
+    for _ in range(1, levels):
+        f, p = chain[-1]
+        h, w = f.shape[0] // 2, f.shape[1] // 2
+        down = lambda x: x[:2 * h, :2 * w].reshape(h, 2, w, 2, -1).mean(axis=(1, 3))  # noqa: E731
+        chain.append((down(f), down(p)))
+    return chain
+
+
+def gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int) -> np.ndarray:
+    """Exitance M at each exit point (rows of ``xo``/``no``) whose projection is ``p``
+    (level-0 texel coordinates (x, y), one tile of the capture): the shader's walk over
+    6×6 blocks per level minus the block the finer level covered."""
+    p = np.atleast_2d(np.asarray(p, np.float64))
+    xo, no = np.atleast_2d(xo), np.atleast_2d(no)
+    out = np.zeros((len(p), 3))
+    for j in range(len(p)):
+        inner = None
+        for lev in range(levels):
+            flux, wpos = chain[lev]
+            size = flux.shape[0]
+            q = 2 * np.floor(p[j] / float(2 << lev)).astype(int)
+            for dy in range(-2, BLOCK - 2):
+                for dx in range(-2, BLOCK - 2):
+                    t = q + (dx, dy)
+                    if inner is not None and np.all(t >= inner[0]) and np.all(t < inner[1]):
+                        continue
+                    if np.any(t < 0) or np.any(t >= size):
+                        continue
+                    w = wpos[t[1], t[0]]
+                    if not w[3] > 0:
+                        continue
+                    phi = flux[t[1], t[0], :3] * float(4 ** lev)
+                    out[j] += phi * kernel(xo[j], no[j], w[:3] / w[3], to_light, sigma_s, sigma_a)
+            inner = (q // 2 - 1, q // 2 + 2)
+    return out
+
+
+def glow(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, lit) -> np.ndarray:
+    """Outgoing radiance of the glow: gather/π × (1 − lit·smoothstep(0, LIT_COSINE, n·L))."""
+    cos_l = (np.atleast_2d(no) * np.asarray(to_light)).sum(-1)
+    t = np.clip(cos_l / LIT_COSINE, 0.0, 1.0)
+    share = 1.0 - np.asarray(lit) * t * t * (3 - 2 * t)
+    return gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels) * (share / np.pi)[:, None]

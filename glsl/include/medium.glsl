@@ -1,0 +1,51 @@
+// The surface term of a translucent medium (numpy twin: delegate/shading/medium.py).
+//
+// Reflectance of a semi-infinite, index-matched, isotropically scattering medium, all
+// orders (Chandrasekhar 1950): f(μ_i, μ_o) = ϖ/(4π) · H(μ_i) H(μ_o)/(μ_i + μ_o), per channel,
+// with H from Hapke's closed form (Hapke 2002, eq. 13; < 1% from the exact H for ϖ ≤ 0.999).
+// ϖ = σ_s/(σ_s + σ_a). medium_slab_factor: the share of that reflectance a finite chord
+// along the light keeps (1-D diffusion between extrapolated boundaries).
+#ifndef HDJADE_MEDIUM_GLSL
+#define HDJADE_MEDIUM_GLSL
+#include "include/common.glsl"
+
+const float MEDIUM_MIN_COSINE = 1e-3;
+const float MEDIUM_MAX_ALBEDO = 1.0 - 1e-7;
+const float MEDIUM_EXTRAPOLATION = 2.0 / 3.0;   // z_b·σ_t (index-matched: A = 1)
+const float MEDIUM_SOURCE_DEPTH = 1.0;          // z_r·σ_t
+
+vec3 medium_albedo_of(vec3 sigma_s, vec3 sigma_a) {
+    vec3 t = sigma_s + sigma_a;
+    vec3 a = sigma_s / max(t, vec3(1e-30));
+    return clamp(mix(vec3(0.0), a, greaterThan(t, vec3(0.0))), 0.0, MEDIUM_MAX_ALBEDO);
+}
+
+vec3 medium_h(float mu, vec3 albedo) {
+    mu = max(mu, MEDIUM_MIN_COSINE);
+    vec3 g = sqrt(1.0 - albedo);
+    vec3 r0 = (1.0 - g) / (1.0 + g);
+    return 1.0 / (1.0 - albedo * mu * (r0 + 0.5 * (1.0 - 2.0 * r0 * mu) * log((1.0 + mu) / mu)));
+}
+
+// f in 1/sr (times E·cos θ_i gives radiance)
+vec3 medium_brdf(float cos_in, float cos_out, vec3 albedo) {
+    float mi = max(cos_in, MEDIUM_MIN_COSINE), mo = max(cos_out, MEDIUM_MIN_COSINE);
+    return albedo * (0.25 * INV_PI) * medium_h(mi, albedo) * medium_h(mo, albedo) / (mi + mo);
+}
+
+// share of the semi-infinite reflectance a slab of thickness ``chord`` keeps (σ in 1/unit
+// of chord); 1 for chord → ∞
+vec3 medium_slab_factor(float chord, vec3 sigma_s, vec3 sigma_a) {
+    vec3 t = max(sigma_s + sigma_a, vec3(1e-12));
+    vec3 tr = sqrt(3.0 * sigma_a * t);
+    vec3 zp = (MEDIUM_SOURCE_DEPTH + MEDIUM_EXTRAPOLATION) / t;
+    vec3 len = max(chord, 0.0) + 2.0 * MEDIUM_EXTRAPOLATION / t;
+    vec3 x = max(len - zp, vec3(0.0));
+    vec3 num = 1.0 - exp(-2.0 * tr * x);
+    vec3 den = 1.0 - exp(-2.0 * tr * len);
+    vec3 ratio = exp(tr * (x - len + zp)) * num / max(den, vec3(1e-30));
+    vec3 f = mix(ratio, x / len, lessThan(tr * len, vec3(1e-4)));
+    return clamp(f, 0.0, 1.0);
+}
+
+#endif

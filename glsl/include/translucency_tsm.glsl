@@ -1,0 +1,143 @@
+// The `tsm` translucency term: translucent shadow maps (Dachsbacher & Stamminger,
+// "Translucent Shadow Maps", EGSR 2003) filtered with a diffusion kernel whose boundary
+// is the exit point's own tangent plane. Numpy twin: delegate/shading/tsm.py.
+//
+// Capture (passes/tsm_capture.py, tsm_capture.frag): per distant light, the translucent
+// prims seen from the light into an atlas tile of TSM_SIZE² texels: flux Φ entering each
+// texel (E·texel area·visibility, rgb) and its entry metric; Φ-weighted entry position;
+// the chord to the nearest back face. Box mip levels of flux and weighted position give,
+// per coarse texel, the flux it holds (mean × 4^l) at its flux-weighted centroid.
+//
+// Gather at the exit point x_o (normal n_o): the texels of a 6×6 block around x_o's
+// projection at level 0, then at each coarser level l the 6×6 block minus the 3×3 the
+// finer level covered (27 taps), up to u_tsm_levels: each tap's flux meets the kernel
+//   K = α′/(4π) · [d⊥ (1 + σ_tr R₁) e^(−σ_tr R₁)/R₁³ + (d⊥ + 2z_b)(1 + σ_tr R₂) e^(−σ_tr R₂)/R₂³]
+// of a diffusion source z_r = 1/σ_t′ beyond the entry point along the light, imaged across
+// the exit's extrapolated tangent plane (z_b = 2/(3σ_t′), index-matched): d⊥ the source's
+// depth below that plane, R₁ its distance, R₂ its image's. On one plane this is Jensen et
+// al.'s dipole (2001); through a thick slab it is the slab's transmission (the entry-side
+// dipole evaluated at the entry-to-exit distance under-counts it by ≈ d/(z_r + z_b)).
+// The exit radiance is M/π (Lambertian exit). Lit points keep the surface term; the glow
+// fades in where the surface term fades out (TSM_LIT_COSINE), so nothing is counted twice.
+#ifndef HDJADE_TRANSLUCENCY_TSM_GLSL
+#define HDJADE_TRANSLUCENCY_TSM_GLSL
+#include "include/common.glsl"
+#include "include/medium.glsl"
+#include "include/surface.glsl"
+
+#ifndef MAX_TSM_LIGHTS
+#define MAX_TSM_LIGHTS 4
+#endif
+#ifndef TSM_SIZE
+#define TSM_SIZE 256
+#endif
+#define TSM_BLOCK 6                        // texels per block side at every level
+const float TSM_LIT_COSINE = 0.15;         // n·L over which the glow hands over to the surface term
+const float TSM_MIN_DISTANCE = 1e-6;       // world units: R floor (a source never sits on x_o)
+
+uniform sampler2D u_tsm_flux;              // atlas, mipmapped: Φ rgb, entry metric
+uniform sampler2D u_tsm_position;          // atlas, mipmapped: w·x_entry, w (w = mean Φ)
+uniform sampler2D u_tsm_chord;             // atlas: metric of the nearest back face (world)
+uniform mat4 u_tsm_clip_from_world[MAX_TSM_LIGHTS];
+uniform int u_tsm_levels;                  // mip levels the gather visits (≥ 1)
+
+// Diffusion kernel (1/world unit²) per channel: flux entering at x_i along −to_light,
+// exiting at x_o through the plane of normal n_o.
+// One source pair: the flux through the exit plane (normal n_o) from a unit source whose
+// depth below the plane is dp (≥ 0) at squared distance r1s, imaged across the plane's
+// extrapolation 2z_b away (zb2).
+vec3 tsm_pair(vec3 dp, vec3 r1s, vec3 zb2, vec3 tr) {
+    vec3 r1 = sqrt(r1s);
+    vec3 r2s = r1s + zb2 * (2.0 * dp + zb2);
+    vec3 r2 = sqrt(r2s);
+    return dp * (1.0 + tr * r1) * exp(-tr * r1) / (r1s * r1)
+         + (dp + zb2) * (1.0 + tr * r2) * exp(-tr * r2) / (r2s * r2);
+}
+
+// Diffusion kernel (1/world unit²) per channel: flux entering at x_i along −to_light,
+// exiting at x_o through the plane of normal n_o. The source z_r deep along the light and
+// its negative image beyond the entry (z_r + 2z_b out along the light), each imaged across
+// the exit plane; the entry image counts only where it lies behind the exit plane (on
+// one plane it is the exit's own image, already counted).
+vec3 tsm_kernel(vec3 xo, vec3 no, vec3 xi, vec3 to_light, vec3 sigma_s, vec3 sigma_a) {
+    vec3 st = max(sigma_s + sigma_a, vec3(1e-12));
+    vec3 zr = MEDIUM_SOURCE_DEPTH / st;
+    vec3 zb2 = 2.0 * MEDIUM_EXTRAPOLATION / st;
+    vec3 tr = sqrt(3.0 * sigma_a * st);
+    vec3 alpha = sigma_s / st;
+    vec3 dx = xo - xi;
+    float dn = dot(dx, no), dl = dot(dx, to_light), r2 = dot(dx, dx), c = dot(to_light, no);
+    vec3 floor2 = zr * zr * 0.25;
+    // real source s = x_i − L z_r: x_o − s = dx + L z_r
+    vec3 dp = max(dn + zr * c, vec3(0.0));
+    vec3 r1s = max(r2 + 2.0 * zr * dl + zr * zr, floor2);
+    vec3 k = tsm_pair(dp, r1s, zb2, tr);
+    // entry image v = x_i + L (z_r + 2z_b): x_o − v = dx − L zv
+    vec3 zv = zr + zb2;
+    vec3 dv = dn - zv * c;
+    vec3 wv = clamp(dv / zv, 0.0, 1.0);
+    vec3 rvs = max(r2 - 2.0 * zv * dl + zv * zv, floor2);
+    k -= wv * tsm_pair(max(dv, vec3(0.0)), rvs, zb2, tr);
+    return alpha * (0.25 * INV_PI) * max(k, vec3(0.0));
+}
+
+// uv of x in light slot's capture tile, in level-0 texels of the tile
+vec2 tsm_texel(int slot, vec3 x) {
+    vec4 clip = u_tsm_clip_from_world[slot] * vec4(x, 1.0);
+    return (clip.xy / clip.w * 0.5 + 0.5) * float(TSM_SIZE);
+}
+
+// Exitance M (flux per world area) at x_o from every entry of the slot's capture.
+vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 sigma_a) {
+    vec2 p = tsm_texel(slot, xo);
+    vec3 m = vec3(0.0);
+    ivec2 inner_lo = ivec2(0), inner_hi = ivec2(0);   // previous block, this level's texels
+    for (int l = 0; l < u_tsm_levels; ++l) {
+        int size = TSM_SIZE >> l;
+        float scale = float(1 << (2 * l));            // texels of level 0 per texel
+        ivec2 q = 2 * ivec2(floor(p / float(2 << l)));
+        ivec2 origin = ivec2(slot * size, 0);
+        for (int dy = -2; dy < TSM_BLOCK - 2; ++dy) {
+            for (int dx = -2; dx < TSM_BLOCK - 2; ++dx) {
+                ivec2 t = q + ivec2(dx, dy);
+                bool inner = l > 0 && all(greaterThanEqual(t, inner_lo)) && all(lessThan(t, inner_hi));
+                if (inner || any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, ivec2(size))))
+                    continue;
+                vec4 w = texelFetch(u_tsm_position, origin + t, l);
+                if (!(w.w > 0.0)) continue;
+                vec3 phi = texelFetch(u_tsm_flux, origin + t, l).rgb * scale;
+                m += phi * tsm_kernel(xo, no, w.xyz / w.w, to_light, sigma_s, sigma_a);
+            }
+        }
+        inner_lo = q / 2 - 1;
+        inner_hi = q / 2 + 2;
+    }
+    return m;
+}
+
+// The chord through matter from x's entry point along the light (world units; 0 = none)
+float tsm_chord(int slot, vec3 x) {
+    ivec2 t = ivec2(slot * TSM_SIZE, 0)
+            + clamp(ivec2(floor(tsm_texel(slot, x))), ivec2(0), ivec2(TSM_SIZE - 1));
+    vec4 front = texelFetch(u_tsm_flux, t, 0);
+    float back = texelFetch(u_tsm_chord, t, 0).r;
+    bool entered = front.r + front.g + front.b > 0.0;
+    return entered ? max(back - front.a, 0.0) : 1e30;   // unlit: no chord to shorten
+}
+
+// Share of the surface term a lit point keeps: the rest of its multiple scattering leaves
+// through the far side (the glow there carries it).
+vec3 tsm_surface_keep(int slot, SurfacePoint sp) {
+    return medium_slab_factor(tsm_chord(slot, sp.x), sp.sigma_s, sp.sigma_a);
+}
+
+// Outgoing radiance of the glow of one distant light (irradiance E along -to_light is in
+// the capture's flux); ``lit`` = the direct term's visibility × cosine ramp.
+vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit) {
+    float cos_l = dot(sp.n, to_light);
+    float share = 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
+    if (!(share > 0.0)) return vec3(0.0);
+    return tsm_gather(slot, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a) * (share * INV_PI);
+}
+
+#endif

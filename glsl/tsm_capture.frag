@@ -1,0 +1,42 @@
+#version 430
+// Translucent shadow map capture (include/translucency_tsm.glsl): the translucent prims
+// seen from one distant light. Front faces (depth-tested) write the flux entering the
+// texel and its entry position; the back-face draw (TSM_BACK_FACES) writes the metric of
+// the nearest back face, from which the gather reads the chord.
+#include "include/common.glsl"
+#include "include/lights.glsl"
+
+in vec3 v_world;
+in vec3 v_normal;
+in vec4 v_color;
+in vec2 v_uv;
+
+uniform int u_light;                // the light's index in the frame's layout
+uniform vec3 u_to_light;            // unit, world
+uniform vec3 u_texel_flux;          // E · texel area (irradiance × world units²)
+uniform float u_capture_bias;       // world units added to the shadow test's bias
+
+#ifdef TSM_BACK_FACES
+layout(location = 0) out vec4 out_back;      // metric of the nearest back face
+void main() {
+    out_back = vec4(dot(v_world, -u_to_light), 0.0, 0.0, 1.0);
+}
+#else
+layout(location = 0) out vec4 out_flux;      // Φ rgb, entry metric
+layout(location = 1) out vec4 out_position;  // w·x, w
+void main() {
+    vec3 n = normalize(v_normal);
+    float visibility = 1.0;
+#if TSM_SHADOWED
+    // other casters between the light and the entry (the prim's own first surface is
+    // the depth-tested one drawn here)
+    ShadowTexel st = shadow_texel_of(u_light, LIGHT_DISTANT, true, v_world, n, u_to_light);
+    st.bias += u_capture_bias;
+    visibility = shadow_visibility(st);
+#endif
+    vec3 phi = u_texel_flux * visibility;
+    float w = (phi.r + phi.g + phi.b) / 3.0;
+    out_flux = vec4(phi, dot(v_world, -u_to_light));
+    out_position = vec4(v_world * w, w);
+}
+#endif
