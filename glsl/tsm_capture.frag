@@ -15,6 +15,8 @@ uniform int u_light;                // the light's index in the frame's layout
 uniform vec3 u_to_light;            // unit, world
 uniform vec3 u_texel_flux;          // E · texel area (irradiance × world units²)
 uniform float u_capture_bias;       // world units added to the shadow test's bias
+uniform vec3 u_sigma_t;             // the drawn prim's σ_s′ + σ_a (1/world unit)
+uniform sampler2D u_back_metric;    // the back-face draw's result (drawn first)
 
 #ifdef TSM_BACK_FACES
 layout(location = 0) out vec4 out_back;      // metric of the nearest back face
@@ -34,7 +36,12 @@ void main() {
     st.bias += u_capture_bias;
     visibility = shadow_visibility(st);
 #endif
-    vec3 phi = u_texel_flux * visibility;
+    // only the light that interacts before it leaves again feeds the diffusion: a chord
+    // of optical depth τ stops 1 − e^(−τ) of it (the rest passes straight through)
+    float back = texelFetch(u_back_metric, ivec2(gl_FragCoord.xy), 0).r;
+    float chord = max(back - dot(v_world, -u_to_light), 0.0);
+    vec3 interacting = back > -1e29 ? 1.0 - exp(-u_sigma_t * chord) : vec3(1.0);
+    vec3 phi = u_texel_flux * visibility * interacting;
     float w = (phi.r + phi.g + phi.b) / 3.0;
     out_flux = vec4(phi, dot(v_world, -u_to_light));
     out_position = vec4(v_world * w, w);

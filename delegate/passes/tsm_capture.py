@@ -23,6 +23,7 @@ from ..snapshot import LightType
 
 MAX_TSM_LIGHTS = 4
 TSM_FLUX_UNIT, TSM_POSITION_UNIT, TSM_CHORD_UNIT = 8, 9, 10   # after material textures (2–7)
+TSM_BACK_INPUT_UNIT = 11      # the back metric while the front faces are captured
 TSM_BLOCK = 6                 # must equal translucency_tsm.glsl
 KERNEL_EXTENT = 7.0           # gather reach in diffusion lengths 1/σ_tr (e^-7 ≈ 1e-3)
 MARGIN = 1.02                 # capture square around the prims' bounding sphere
@@ -110,6 +111,7 @@ class TsmCapturePass:
         back = self.param.programs.program("forward.vert", "tsm_capture.frag",
                                            {"TSM_BACK_FACES": 1})
         set_uniforms(front, {**layout.uniforms(), "u_shadow_atlas": 0,
+                             "u_back_metric": TSM_BACK_INPUT_UNIT,
                              "u_shadow_bias_texels": st.shadow_bias_texels,
                              "u_shadow_pcf": st.shadow_pcf})
         clips = []
@@ -133,14 +135,21 @@ class TsmCapturePass:
                                      "u_texel_flux": tuple(float(e) * texel * texel
                                                            for e in light.irradiance)})
                 set_uniforms(back, common)
-                for target, prog, cull in ((self._front, front, "back"), (self._back, back, "front")):
-                    target.fbo.use()
-                    target.fbo.viewport = viewport
-                    for g, _ in prims:
-                        self._draw(prog, g, cull)
+                # back faces first: the front draw reads their metric for the chord
+                self._back.fbo.use()
+                self._back.fbo.viewport = viewport
+                for g, _ in prims:
+                    self._draw(back, g, "front")
+                self._back.textures[0].use(TSM_BACK_INPUT_UNIT)
+                self._front.fbo.use()
+                self._front.fbo.viewport = viewport
+                for g, trans in prims:
+                    set_uniforms(front, {"u_sigma_t": tuple(float(x) for x in
+                                                            trans.sigma_s_scene + trans.sigma_a_scene)})
+                    self._draw(front, g, "back")
             ctx.disable(moderngl.CULL_FACE)
             ctx.front_face = "ccw"
-            for tex in self._front.textures:
+            for tex in self._front.textures:   # (the back metric stays single-level)
                 tex.build_mipmaps()
                 tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
         sigma_tr = [np.sqrt(3.0 * t.sigma_a_scene * (t.sigma_s_scene + t.sigma_a_scene))

@@ -115,15 +115,17 @@ def medium_albedo_cached(sigma_s: tuple, sigma_a: tuple) -> tuple:
 
 def slab_reflectance_factor(chord, sigma_s, sigma_a) -> np.ndarray:
     """How much of the semi-infinite reflectance a slab of thickness ``chord`` (along the
-    light, same length unit as σ) keeps: 1-D diffusion of a source z_r deep between
-    extrapolated boundaries z_b outside each face, ``[sinh(σ_tr(L−z′))/sinh(σ_tr L)] /
-    e^(−σ_tr z′)`` with z′ = z_r + z_b, L = chord + 2z_b (→ 1 as chord → ∞; (L−z′)/L for a
-    conservative medium)."""
+    light, same length unit as σ) keeps: the share of the light that interacts inside it,
+    1 − e^(−σ_t·chord), times the share of its diffusion that returns through the lit face
+    (1-D diffusion between extrapolated boundaries z_b outside each face, the source
+    z = min(z_r, chord/2) deep): ``[sinh(σ_tr(L−z′))/sinh(σ_tr L)] / e^(−σ_tr z′)``,
+    z′ = z + z_b, L = chord + 2z_b; → 1 as chord → ∞."""
     s, k = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
     t = np.maximum(s + k, 1e-12)
     tr = np.sqrt(3.0 * k * t)
-    zp = (SOURCE_DEPTH + EXTRAPOLATION) / t
-    length = np.maximum(np.asarray(chord, np.float64), 0.0) + 2.0 * EXTRAPOLATION / t
+    c = np.maximum(np.asarray(chord, np.float64), 0.0)
+    zp = np.minimum(SOURCE_DEPTH / t, 0.5 * c) + EXTRAPOLATION / t
+    length = c + 2.0 * EXTRAPOLATION / t
     x = np.maximum(length - zp, 0.0)
     # sinh(tr x)/sinh(tr L) · e^(tr z′) without overflow: e^(tr(x−L+z′)) (1−e^(−2tr x))/(1−e^(−2tr L))
     small = tr * length < 1e-4
@@ -131,4 +133,5 @@ def slab_reflectance_factor(chord, sigma_s, sigma_a) -> np.ndarray:
     den = -np.expm1(-2.0 * tr * length)
     ratio = np.exp(tr * (x - length + zp)) * np.divide(num, den, out=np.ones_like(num),
                                                        where=den > 0)
-    return np.clip(np.where(small, x / length, ratio), 0.0, 1.0)
+    split = np.where(small, x / np.maximum(length, 1e-30), ratio)
+    return np.clip(-np.expm1(-t * c) * split, 0.0, 1.0)

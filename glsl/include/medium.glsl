@@ -34,18 +34,20 @@ vec3 medium_brdf(float cos_in, float cos_out, vec3 albedo) {
 }
 
 // share of the semi-infinite reflectance a slab of thickness ``chord`` keeps (σ in 1/unit
-// of chord); 1 for chord → ∞
+// of chord): the interacting share 1 − e^(−σ_t·chord) times the diffusion's split towards
+// the lit face (source min(z_r, chord/2) deep); 1 for chord → ∞
 vec3 medium_slab_factor(float chord, vec3 sigma_s, vec3 sigma_a) {
     vec3 t = max(sigma_s + sigma_a, vec3(1e-12));
     vec3 tr = sqrt(3.0 * sigma_a * t);
-    vec3 zp = (MEDIUM_SOURCE_DEPTH + MEDIUM_EXTRAPOLATION) / t;
-    vec3 len = max(chord, 0.0) + 2.0 * MEDIUM_EXTRAPOLATION / t;
+    float c = max(chord, 0.0);
+    vec3 zp = min(MEDIUM_SOURCE_DEPTH / t, vec3(0.5 * c)) + MEDIUM_EXTRAPOLATION / t;
+    vec3 len = c + 2.0 * MEDIUM_EXTRAPOLATION / t;
     vec3 x = max(len - zp, vec3(0.0));
     vec3 num = 1.0 - exp(-2.0 * tr * x);
     vec3 den = 1.0 - exp(-2.0 * tr * len);
     vec3 ratio = exp(tr * (x - len + zp)) * num / max(den, vec3(1e-30));
-    vec3 f = mix(ratio, x / len, lessThan(tr * len, vec3(1e-4)));
-    return clamp(f, 0.0, 1.0);
+    vec3 split = mix(ratio, x / max(len, vec3(1e-30)), lessThan(tr * len, vec3(1e-4)));
+    return clamp((1.0 - exp(-t * c)) * split, 0.0, 1.0);
 }
 
 #endif

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from delegate.bench import scenes as S
+from delegate.shading.medium import medium_brdf, single_scattering_albedo, slab_reflectance_factor
 from delegate.shading.sh import project_cubemap_atlas, sh_irradiance, fibonacci_sphere
 
 from .stability_scenes import (object_mean, point_light, slab, with_ior, with_sigma)
@@ -72,13 +73,20 @@ def test_thin_slab_goes_to_zero_smoothly(renderer_factory, thickness):
     mat = S.translucent_material("skin1")
     back = S.suite_snapshot(scene, S.light_towards(180.0), mat)
     f = r.render(back, scene.camera, aovs=("color", "translucency", "direct"))
-    bound = thickness * np.asarray(mat.translucent.sigma_s_scene) * S.IRRADIANCE / np.pi
+    trans = back.materials[mat.prim_path].translucent     # σ in the scene's units
+    sigma_s, sigma_a = np.asarray(trans.sigma_s_scene), np.asarray(trans.sigma_a_scene)
+    bound = thickness * sigma_s * S.IRRADIANCE / np.pi
     assert np.isfinite(f["color"]).all()
     assert (object_mean(f) <= bound * 1.05 + 1e-6).all()
     front = r.render(S.suite_snapshot(scene, S.light_towards(0.0), mat), scene.camera,
                      aovs=("color", "direct"))
-    lit = object_mean(front, "direct")[0]
-    assert lit >= 0.99 * mat.surface.diffuse_color[0] * S.IRRADIANCE / np.pi  # no shadow acne
+    lit = object_mean(front, "direct")
+    # the medium's reflectance at normal light and view, kept by a slab this thin
+    # (delegate/shading/medium.py); acne would darken it
+    albedo = single_scattering_albedo(sigma_s, sigma_a)
+    expect = medium_brdf(1.0, 1.0, albedo) * S.IRRADIANCE * \
+        slab_reflectance_factor(thickness, sigma_s, sigma_a)
+    assert np.allclose(lit, expect, rtol=0.03, atol=1e-4), (lit, expect)
 
 
 def test_thin_fin_is_finite(renderer_factory):
@@ -129,6 +137,7 @@ def test_backlit_slab_never_emits_more_than_it_receives(renderer_factory, preset
 
 def rotating_sphere_flicker(renderer_factory, frames=8, **settings):
     r = renderer_factory(width=32, **settings)
+    seed = r.settings.translucency_model == "banterle"
     scene = S.build_scene("sphere")
     mat = S.translucent_material("skin1")
     means, dc = [], []
@@ -139,20 +148,26 @@ def rotating_sphere_flicker(renderer_factory, frames=8, **settings):
         mesh = dataclasses.replace(scene.mesh, world_from_object=m)
         snap = S.suite_snapshot(dataclasses.replace(scene, mesh=mesh), S.light_towards(120.0), mat)
         means.append(object_mean(r.render(snap, scene.camera, aovs=("color", "translucency"))))
-        buf = r.lights.sh[mesh.prim_path].buffer   # the prim's SH coefficients (L × 9 vec4)
-        dc.append(np.frombuffer(buf.read(), np.float32).reshape(-1, 4)[0, :3])
+        if seed:
+            buf = r.lights.sh[mesh.prim_path].buffer   # the prim's SH coefficients (L × 9 vec4)
+            dc.append(np.frombuffer(buf.read(), np.float32).reshape(-1, 4)[0, :3])
+        else:
+            dc.append(np.ones(3))
     rel = lambda x: float((np.std(x, axis=0) / np.mean(x, axis=0)).max())
     return rel(np.array(means)), rel(np.array(dc))
 
 
 @pytest.mark.slow
 def test_flicker_under_one_degree_rotation(renderer_factory):
-    pix, sh = rotating_sphere_flicker(renderer_factory, pixel_samples=2, cube_face_size=32,
-                                      shadow_map_size=512)
-    pix_ss, sh_ss = rotating_sphere_flicker(renderer_factory, pixel_samples=4,
-                                            cube_face_size=128, shadow_map_size=2048)
-    assert pix <= FLICKER_MAX_REL_STD and sh <= FLICKER_MAX_REL_STD, (pix, sh)
-    assert pix <= max(FLICKER_MAX_RATIO * pix_ss, 1e-3), (pix, pix_ss)
+    for model in ("tsm", "banterle"):
+        pix, sh = rotating_sphere_flicker(renderer_factory, pixel_samples=2, cube_face_size=32,
+                                          shadow_map_size=512, tsm_size=128,
+                                          translucency_model=model)
+        pix_ss, sh_ss = rotating_sphere_flicker(renderer_factory, pixel_samples=4,
+                                                cube_face_size=128, shadow_map_size=2048,
+                                                tsm_size=512, translucency_model=model)
+        assert pix <= FLICKER_MAX_REL_STD and sh <= FLICKER_MAX_REL_STD, (model, pix, sh)
+        assert pix <= max(FLICKER_MAX_RATIO * pix_ss, 1e-3), (model, pix, pix_ss)
 
 
 @pytest.mark.parametrize("n", [4, 16, 64])

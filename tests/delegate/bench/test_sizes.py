@@ -25,7 +25,8 @@ def test_centimetre_glow_needs_the_diffusion_mapping(cached_reference, renderer_
     snap, cam, light = case_snapshot(CASE)
     out = {}
     for mode in ("sigma_t", "diffusion"):
-        f = renderer_factory(width=32, pixel_samples=3, attenuation=mode).render(
+        f = renderer_factory(width=32, pixel_samples=3, attenuation=mode,
+                             translucency_model="banterle").render(
             snap, cam, aovs=("color", "normal", "direct", "thickness"))
         mask = M.regions(f["color"][..., 3], f["normal"], light.to_light)["backlit"]
         img = f["color"][..., :3].astype(np.float64)

@@ -80,7 +80,8 @@ def test_every_accumulation_point_renders_a_finite_torus(renderer_factory):
     means = {}
     for mode in ACCUMULATION_POINTS:
         f = renderer_factory(width=32, pixel_samples=1, shadow_map_size=256,
-                             cube_face_size=16, accumulation_point=mode).render(
+                             cube_face_size=16, accumulation_point=mode,
+                             translucency_model="banterle").render(
             snap, scene.camera, aovs=("color", "translucency"))
         t = f["translucency"][f["color"][..., 3] > 0.99]
         assert np.isfinite(t).all() and (t >= 0).all()

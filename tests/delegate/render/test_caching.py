@@ -1,6 +1,7 @@
 """Do no more than a frame needs: caches and dirty tracking across frames (issue 5)."""
 
 import numpy as np
+import pytest
 from pxr import Gf, UsdGeom, UsdShade
 
 from delegate import scenes
@@ -9,8 +10,10 @@ from delegate.render.camera_math import look_at
 
 from .usd_scenes import add_sphere, add_translucent, new_stage
 
-SMALL = dict(width=24, shadow_map_size=128, cube_face_size=8, pixel_samples=1)
-EXPENSIVE = ("shadow", "accumulate", "sh_project")
+SMALL = dict(width=24, shadow_map_size=128, cube_face_size=8, pixel_samples=1, tsm_size=64)
+# the light-dependent passes of each translucency model (tsm: one capture per light)
+EXPENSIVE = {"tsm": ("shadow", "tsm_capture"), "banterle": ("shadow", "accumulate", "sh_project")}
+MODELS = pytest.mark.parametrize("model", tuple(EXPENSIVE))
 
 
 def static_scene():
@@ -33,43 +36,46 @@ def orbit_camera(stage, frames=10):
         op.Set(Gf.Matrix4d(m.T.tolist()), f)
 
 
-def test_camera_only_shot_runs_expensive_passes_once(ctx):
+@MODELS
+def test_camera_only_shot_runs_expensive_passes_once(ctx, model):
     stage = static_scene()
     orbit_camera(stage)
-    with StageRenderer(stage, "/World/main_cam", ctx=ctx, **SMALL) as r:
+    with StageRenderer(stage, "/World/main_cam", ctx=ctx, translucency_model=model, **SMALL) as r:
         stats = [r.render(t).stats for t in range(1, 11)]
-    assert all(stats[0]["passes"][p] == 1 for p in EXPENSIVE)
+    assert all(stats[0]["passes"][p] == 1 for p in EXPENSIVE[model])
     assert stats[0]["uploads"] > 0
     for s in stats[1:]:
-        assert all(s["passes"].get(p, 0) == 0 for p in EXPENSIVE), s["passes"]
+        assert all(s["passes"].get(p, 0) == 0 for p in EXPENSIVE[model]), s["passes"]
         assert s["uploads"] == 0 and s["passes"]["forward"] == 1
 
 
-def test_light_only_animation_reruns_shadow_and_accumulation_without_mesh_uploads(ctx):
+@MODELS
+def test_light_only_animation_reruns_shadow_and_accumulation_without_mesh_uploads(ctx, model):
     stage = static_scene()
     scenes.camera(stage, [0, 0, 8], [0, 0, 0], aperture_mm=(12.0, 12.0))
     rot = UsdGeom.Xformable(stage.GetPrimAtPath("/World/back")).AddRotateYOp(opSuffix="spin")
     for f in range(1, 5):
         rot.Set(3.0 * f, f)
-    with StageRenderer(stage, "/World/main_cam", ctx=ctx, **SMALL) as r:
+    with StageRenderer(stage, "/World/main_cam", ctx=ctx, translucency_model=model, **SMALL) as r:
         frames = [r.render(t, aovs=("color", "translucency")) for t in range(1, 5)]
     for f in frames[1:]:
-        assert all(f.stats["passes"][p] == 1 for p in EXPENSIVE)
+        assert all(f.stats["passes"][p] == 1 for p in EXPENSIVE[model])
         assert f.stats["uploads"] == 0
     assert not np.array_equal(frames[1]["translucency"], frames[2]["translucency"])
 
 
-def test_deforming_shot_reaccumulates_and_thickness_changes(ctx):
+@MODELS
+def test_deforming_shot_reaccumulates_and_thickness_changes(ctx, model):
     stage = static_scene()
     scenes.camera(stage, [0, 0, 8], [0, 0, 0], aperture_mm=(12.0, 12.0))
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/World/sphere"))
     base = np.array(mesh.GetPointsAttr().Get(), dtype=np.float64)
     for f in range(1, 4):  # squash along z: the back-lit thickness shrinks
         mesh.GetPointsAttr().Set((base * [1, 1, 1.0 - 0.2 * f]).astype(np.float32).tolist(), f)
-    with StageRenderer(stage, "/World/main_cam", ctx=ctx, **SMALL) as r:
+    with StageRenderer(stage, "/World/main_cam", ctx=ctx, translucency_model=model, **SMALL) as r:
         frames = [r.render(t, aovs=("color", "thickness")) for t in range(1, 4)]
     for f in frames:
-        assert f.stats["passes"]["accumulate"] == 1 and f.stats["passes"]["shadow"] == 1
+        assert all(f.stats["passes"][p] == 1 for p in EXPENSIVE[model])
     d = [f["thickness"][12, 12, 0] for f in frames]
     assert d[0] > d[1] > d[2] > 0
     # chord of the squashed sphere (semi-axis c along z) from its front pole towards the light
@@ -83,12 +89,13 @@ def test_deforming_shot_reaccumulates_and_thickness_changes(ctx):
     assert all(f.stats["uploads"] >= 1 for f in frames[1:])
 
 
-def test_editing_one_material_input_resyncs_only_that_material(ctx):
+@MODELS
+def test_editing_one_material_input_resyncs_only_that_material(ctx, model):
     stage = static_scene()
     add_sphere(stage, "/World/other", centre=(3, 0, 0), subdivisions=2)
     add_translucent(stage, "/World/other", preset="skin1")
     scenes.camera(stage, [0, 0, 12], [1.5, 0, 0], aperture_mm=(20.0, 10.0))
-    with StageRenderer(stage, "/World/main_cam", ctx=ctx, **SMALL) as r:
+    with StageRenderer(stage, "/World/main_cam", ctx=ctx, translucency_model=model, **SMALL) as r:
         first = r.render(0.0)
         shader = UsdShade.Shader(stage.GetPrimAtPath("/World/Looks/sphere/Translucent"))
         shader.GetInput("sigmaA").Set(Gf.Vec3f(0.5, 0.5, 0.5))
@@ -97,7 +104,10 @@ def test_editing_one_material_input_resyncs_only_that_material(ctx):
     assert edited.stats["synced_prims"] == 1
     assert edited.stats["uploads"] == 0
     assert edited.stats["passes"].get("shadow", 0) == 0
-    assert edited.stats["passes"]["accumulate"] == 1  # only the edited prim re-accumulates
+    if model == "banterle":
+        assert edited.stats["passes"]["accumulate"] == 1  # only the edited prim re-accumulates
+    else:
+        assert edited.stats["passes"]["tsm_capture"] == 1  # the capture holds both prims
 
 
 def test_frames_in_one_process_equal_fresh_renderers(ctx):

@@ -68,14 +68,17 @@ def test_no_nan_or_inf_over_extreme_coefficients(ctx, ior, sigma):
         assert np.all(np.isfinite(frame[name])), name
 
 
-def test_stats_show_no_translucency_passes_without_translucent_prims(ctx):
-    settings = RenderSettings(width=16, shadow_map_size=128)
+@pytest.mark.parametrize("model,passes", [("tsm", ("tsm_capture",)),
+                                          ("banterle", ("accumulate", "sh_project"))])
+def test_stats_show_no_translucency_passes_without_translucent_prims(ctx, model, passes):
+    settings = RenderSettings(width=16, shadow_map_size=128, translucency_model=model)
     opaque = render(backlit_sphere_stage("opaque"), settings, ctx=ctx)
-    assert opaque.stats["passes"].get("accumulate", 0) == 0
-    assert opaque.stats["passes"].get("sh_project", 0) == 0
+    for p in ("accumulate", "sh_project", "tsm_capture"):
+        assert opaque.stats["passes"].get(p, 0) == 0
     assert opaque.stats["passes"]["shadow"] == 1 and opaque.stats["passes"]["forward"] == 1
     jade = render(backlit_sphere_stage("translucent"), settings, ctx=ctx)
-    assert jade.stats["passes"]["accumulate"] == 1 and jade.stats["passes"]["sh_project"] == 1
+    for p in ("accumulate", "sh_project", "tsm_capture"):   # only the model's own passes
+        assert jade.stats["passes"].get(p, 0) == (1 if p in passes else 0), p
 
 
 def test_each_translucent_prim_accumulates_once_and_offscreen_prims_are_skipped(ctx):
@@ -87,9 +90,13 @@ def test_each_translucent_prim_accumulates_once_and_offscreen_prims_are_skipped(
         add_translucent(stage, p)
     scenes.distant_light(stage, "/World/back", [0, 0, -1], 3.0)
     scenes.camera(stage, [0, 0, 10], [0, 0, 0], aperture_mm=(20.0, 10.0))
-    frame = render(stage, RenderSettings(width=32, shadow_map_size=256), ctx=ctx)
+    frame = render(stage, RenderSettings(width=32, shadow_map_size=256,
+                                         translucency_model="banterle"), ctx=ctx)
     assert frame.stats["passes"]["accumulate"] == 2
     assert frame.stats["passes"]["sh_project"] == 2
+    # the tsm capture draws the prims in view once per light, all in one tile
+    frame = render(stage, RenderSettings(width=32, shadow_map_size=256), ctx=ctx)
+    assert frame.stats["passes"]["tsm_capture"] == 1
 
 
 def test_two_lights_each_contribute_translucency(ctx):

@@ -58,13 +58,15 @@ def test_medium_albedo_orders_the_presets_as_their_absorption():
 def test_slab_factor_limits():
     s, a = np.array([0.74]), np.array([0.032])
     assert M.slab_reflectance_factor(1e4, s, a)[0] == pytest.approx(1.0, abs=1e-9)
-    chords = np.array([0.5, 1.0, 2.0, 5.0, 20.0])
+    chords = np.array([0.01, 0.1, 0.5, 1.0, 2.0, 5.0, 20.0])
     f = np.array([M.slab_reflectance_factor(c, s, a)[0] for c in chords])
-    assert np.all(np.diff(f) > 0) and f[0] < 0.5
-    # conservative medium: (L − z′)/L
+    assert np.all(np.diff(f) > 0) and f[2] < 0.5
+    # optically thin: what interacts (≈ σ_t·chord), about half of it returning
+    assert 0.4 < f[0] / (0.772 * 0.01) < 0.7
+    # conservative medium, thick: (L − z′)/L of the interacting share
     t = 1.0
     L = 3.0 + 2 * M.EXTRAPOLATION / t
-    expect = (L - (M.SOURCE_DEPTH + M.EXTRAPOLATION) / t) / L
+    expect = (L - (M.SOURCE_DEPTH + M.EXTRAPOLATION) / t) / L * (1 - np.exp(-3.0))
     assert M.slab_reflectance_factor(3.0, [1.0], [0.0])[0] == pytest.approx(expect, rel=1e-6)
 
 
