@@ -5,6 +5,7 @@
 // the nearest back face, from which the gather reads the chord.
 #include "include/common.glsl"
 #include "include/lights.glsl"
+#include "include/medium.glsl"
 
 in vec3 v_world;
 in vec3 v_normal;
@@ -15,7 +16,8 @@ uniform int u_light;                // the light's index in the frame's layout
 uniform vec3 u_to_light;            // unit, world
 uniform vec3 u_texel_flux;          // E · texel area (irradiance × world units²)
 uniform float u_capture_bias;       // world units added to the shadow test's bias
-uniform vec3 u_sigma_t;             // the drawn prim's σ_s′ + σ_a (1/world unit)
+uniform vec3 u_sigma_s;             // the drawn prim's σ_s′ and σ_a (1/world unit)
+uniform vec3 u_sigma_a;
 uniform sampler2D u_back_metric;    // the back-face draw's result (drawn first)
 
 #ifdef TSM_BACK_FACES
@@ -26,6 +28,8 @@ void main() {
 #else
 layout(location = 0) out vec4 out_flux;      // Φ rgb, entry metric
 layout(location = 1) out vec4 out_position;  // w·x, w
+layout(location = 2) out vec4 out_reflected; // power the entry reflects (rgb), -
+layout(location = 3) out vec4 out_normal;    // w·n, -
 void main() {
     vec3 n = normalize(v_normal);
     float visibility = 1.0;
@@ -40,10 +44,20 @@ void main() {
     // of optical depth τ stops 1 − e^(−τ) of it (the rest passes straight through)
     float back = texelFetch(u_back_metric, ivec2(gl_FragCoord.xy), 0).r;
     float chord = max(back - dot(v_world, -u_to_light), 0.0);
-    vec3 interacting = back > -1e29 ? 1.0 - exp(-u_sigma_t * chord) : vec3(1.0);
-    vec3 phi = u_texel_flux * visibility * interacting;
+    vec3 sigma_t = u_sigma_s + u_sigma_a;
+    vec3 interacting = back > -1e29 ? 1.0 - exp(-sigma_t * chord) : vec3(1.0);
+    vec3 lit = u_texel_flux * visibility;
+    vec3 phi = lit * interacting;
+    // what the surface term sends back out (the medium's directional albedo, kept by a
+    // thin part): the emitters of the one-bounce interreflection
+    vec3 albedo = medium_albedo_of(u_sigma_s, u_sigma_a);
+    float mu0 = clamp(dot(n, u_to_light), 0.0, 1.0);
+    vec3 keep = back > -1e29 ? medium_slab_factor(chord, u_sigma_s, u_sigma_a) : vec3(1.0);
+    vec3 reflected = lit * (1.0 - medium_h(mu0, albedo) * sqrt(1.0 - albedo)) * keep;
     float w = (phi.r + phi.g + phi.b) / 3.0;
     out_flux = vec4(phi, dot(v_world, -u_to_light));
     out_position = vec4(v_world * w, w);
+    out_reflected = vec4(reflected, 0.0);
+    out_normal = vec4(n * w, 0.0);
 }
 #endif

@@ -23,8 +23,9 @@ from ..snapshot import LightType
 
 MAX_TSM_LIGHTS = 4
 TSM_FLUX_UNIT, TSM_POSITION_UNIT, TSM_CHORD_UNIT = 8, 9, 10   # after material textures (2–7)
-TSM_BACK_INPUT_UNIT = 11      # the back metric while the front faces are captured
-TSM_BLOCK = 6                 # must equal translucency_tsm.glsl
+TSM_REFLECTED_UNIT, TSM_NORMAL_UNIT = 11, 12
+TSM_BACK_INPUT_UNIT = 13      # the back metric while the front faces are captured
+TSM_HALF_BLOCK = 2            # must equal translucency_tsm.glsl
 KERNEL_EXTENT = 7.0           # gather reach in diffusion lengths 1/σ_tr (e^-7 ≈ 1e-3)
 MARGIN = 1.02                 # capture square around the prims' bounding sphere
 CAPTURE_BIAS_TEXELS = 1.0     # shadow texels added to the capture's visibility bias
@@ -38,11 +39,14 @@ class TsmState:
     clip_from_world: list
     levels: int
     size: int
+    texel: float = 0.0          # world units per level-0 texel (every slot)
 
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_LIGHTS - len(self.clip_from_world))
         return {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
-                "u_tsm_chord": TSM_CHORD_UNIT, "u_tsm_levels": self.levels,
+                "u_tsm_chord": TSM_CHORD_UNIT, "u_tsm_reflected": TSM_REFLECTED_UNIT,
+                "u_tsm_normal": TSM_NORMAL_UNIT, "u_tsm_levels": self.levels,
+                "u_tsm_texel": [float(self.texel)] * MAX_TSM_LIGHTS,
                 "u_tsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes()}
 
     def defines(self, light_count: int) -> dict:
@@ -60,12 +64,12 @@ def tsm_lights(layout) -> list[int]:
 
 def gather_levels(size: int, texel: float, sigma_tr_min: float) -> int:
     """Mip levels whose blocks reach KERNEL_EXTENT diffusion lengths (≥ 1, ≤ log2(size)−1):
-    level l's block reaches at least 2·2^l texels around the exit point."""
+    level l's block reaches at least 1.5·2^l texels around the exit point."""
     top = max(int(np.log2(size)) - 1, 1)
     if not (sigma_tr_min > 0.0) or not np.isfinite(sigma_tr_min):
         return top
     reach = KERNEL_EXTENT / sigma_tr_min / max(texel, 1e-30)
-    return int(np.clip(np.ceil(np.log2(max(reach / 2.0, 1.0))) + 1, 1, top))
+    return int(np.clip(np.ceil(np.log2(max(reach / 1.5, 1.0))) + 1, 1, top))
 
 
 def capture_clip(to_light, centre, radius) -> np.ndarray:
@@ -80,7 +84,7 @@ def capture_clip(to_light, centre, radius) -> np.ndarray:
 class TsmCapturePass:
     def __init__(self, param):
         self.param = param
-        self._front = RenderTarget(param.ctx, (4, 4))
+        self._front = RenderTarget(param.ctx, (4, 4, 4, 4))
         self._back = RenderTarget(param.ctx, (1,))
         self._key = None
         self.state: TsmState | None = None
@@ -144,8 +148,8 @@ class TsmCapturePass:
                 self._front.fbo.use()
                 self._front.fbo.viewport = viewport
                 for g, trans in prims:
-                    set_uniforms(front, {"u_sigma_t": tuple(float(x) for x in
-                                                            trans.sigma_s_scene + trans.sigma_a_scene)})
+                    set_uniforms(front, {"u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
+                                         "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
                     self._draw(front, g, "back")
             ctx.disable(moderngl.CULL_FACE)
             ctx.front_face = "ccw"
@@ -155,7 +159,8 @@ class TsmCapturePass:
         sigma_tr = [np.sqrt(3.0 * t.sigma_a_scene * (t.sigma_s_scene + t.sigma_a_scene))
                     for _, t in prims]
         levels = gather_levels(size, texel, float(np.min(sigma_tr)))
-        self.state = TsmState({i: slot for slot, i in enumerate(lights)}, clips, levels, size)
+        self.state = TsmState({i: slot for slot, i in enumerate(lights)}, clips, levels, size,
+                              texel)
         self._key = key
         self._bind()
         return self.state
@@ -173,12 +178,13 @@ class TsmCapturePass:
         g.draw(prog)
 
     def _bind(self):
-        self._front.textures[0].use(TSM_FLUX_UNIT)
-        self._front.textures[1].use(TSM_POSITION_UNIT)
+        for tex, unit in zip(self._front.textures, (TSM_FLUX_UNIT, TSM_POSITION_UNIT,
+                                                     TSM_REFLECTED_UNIT, TSM_NORMAL_UNIT)):
+            tex.use(unit)
         self._back.textures[0].use(TSM_CHORD_UNIT)
 
     def textures(self):
-        """(flux, position, back metric) textures (tests read them back)."""
+        """(flux, position, reflected, normal, back metric) textures (tests read them)."""
         return (*self._front.textures, *self._back.textures)
 
     def release(self):

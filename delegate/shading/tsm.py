@@ -16,7 +16,7 @@ import numpy as np
 
 from .medium import EXTRAPOLATION, SOURCE_DEPTH
 
-BLOCK = 6                  # texels per block side at every level (the shader's TSM_BLOCK)
+HALF_BLOCK = 2             # half the block side at every level (the shader's TSM_HALF_BLOCK)
 LIT_COSINE = 0.15          # the shader's TSM_LIT_COSINE
 
 
@@ -65,33 +65,62 @@ def mip_chain(flux: np.ndarray, weighted_position: np.ndarray, levels: int):
     return chain
 
 
-def gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int) -> np.ndarray:
+def walk(p, levels: int, size: int):
+    """The shader's visit order at level-0 texel position ``p`` (x, y): per level, the
+    4×4 texels around the nearest corner with the share of each the finer levels left:
+    yields (level, texel (x, y), weight)."""
+    p = np.asarray(p, np.float64)
+    lo = hi = None
+    for lev in range(levels):
+        n = size >> lev
+        c = np.floor(p / float(1 << lev) + 0.5).astype(int)
+        for dy in range(-HALF_BLOCK, HALF_BLOCK):
+            for dx in range(-HALF_BLOCK, HALF_BLOCK):
+                t = c + (dx, dy)
+                if np.any(t < 0) or np.any(t >= n):
+                    continue
+                keep = 1.0
+                if lo is not None:
+                    ov = np.maximum(np.minimum(t + 1.0, hi) - np.maximum(t.astype(float), lo), 0.0)
+                    keep = 1.0 - ov[0] * ov[1]
+                if keep > 0:
+                    yield lev, t, keep
+        lo, hi = (c - HALF_BLOCK) * 0.5, (c + HALF_BLOCK) * 0.5
+
+
+def bounce_irradiance(x, n, xi, ni, power, floor2) -> np.ndarray:
+    """Irradiance at x (normal n) from a Lambertian emitter of power P at x_i (normal n_i)."""
+    d = np.asarray(x, np.float64) - np.asarray(xi, np.float64)
+    d2 = max(float(d @ d), floor2)
+    c = max(float(np.asarray(ni) @ d), 0.0) * max(-float(np.asarray(n) @ d), 0.0)
+    return np.asarray(power, np.float64) * c / (np.pi * d2 * d2)
+
+
+def gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, texel0: float = 1.0,
+           reflected_chain=None):
     """Exitance M at each exit point (rows of ``xo``/``no``) whose projection is ``p``
-    (level-0 texel coordinates (x, y), one tile of the capture): the shader's walk over
-    6×6 blocks per level minus the block the finer level covered."""
+    (level-0 texel coordinates (x, y), one tile), and — with ``reflected_chain`` (mips of
+    reflected power (S, S, 3+) and w·n (S, S, 3+)) — the one-bounce irradiance."""
     p = np.atleast_2d(np.asarray(p, np.float64))
     xo, no = np.atleast_2d(xo), np.atleast_2d(no)
-    out = np.zeros((len(p), 3))
+    size = chain[0][0].shape[0]
+    out, bounce = np.zeros((len(p), 3)), np.zeros((len(p), 3))
     for j in range(len(p)):
-        inner = None
-        for lev in range(levels):
+        for lev, t, keep in walk(p[j], levels, size):
             flux, wpos = chain[lev]
-            size = flux.shape[0]
-            q = 2 * np.floor(p[j] / float(2 << lev)).astype(int)
-            for dy in range(-2, BLOCK - 2):
-                for dx in range(-2, BLOCK - 2):
-                    t = q + (dx, dy)
-                    if inner is not None and np.all(t >= inner[0]) and np.all(t < inner[1]):
-                        continue
-                    if np.any(t < 0) or np.any(t >= size):
-                        continue
-                    w = wpos[t[1], t[0]]
-                    if not w[3] > 0:
-                        continue
-                    phi = flux[t[1], t[0], :3] * float(4 ** lev)
-                    out[j] += phi * kernel(xo[j], no[j], w[:3] / w[3], to_light, sigma_s, sigma_a)
-            inner = (q // 2 - 1, q // 2 + 2)
-    return out
+            w = wpos[t[1], t[0]]
+            if not w[3] > 0:
+                continue
+            xi = w[:3] / w[3]
+            scale = float(4 ** lev) * keep
+            out[j] += flux[t[1], t[0], :3] * scale * kernel(xo[j], no[j], xi, to_light,
+                                                             sigma_s, sigma_a)
+            if reflected_chain is not None:
+                power, wn = reflected_chain[lev]
+                bounce[j] += bounce_irradiance(xo[j], no[j], xi, wn[t[1], t[0], :3] / w[3],
+                                               power[t[1], t[0], :3] * scale,
+                                               texel0 * texel0 * 4 ** lev)
+    return (out, bounce) if reflected_chain is not None else out
 
 
 def glow(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, lit) -> np.ndarray:

@@ -8,9 +8,10 @@
 // the chord to the nearest back face. Box mip levels of flux and weighted position give,
 // per coarse texel, the flux it holds (mean × 4^l) at its flux-weighted centroid.
 //
-// Gather at the exit point x_o (normal n_o): the texels of a 6×6 block around x_o's
-// projection at level 0, then at each coarser level l the 6×6 block minus the 3×3 the
-// finer level covered (27 taps), up to u_tsm_levels: each tap's flux meets the kernel
+// Gather at the exit point x_o (normal n_o): at each level l up to u_tsm_levels, the 4×4
+// texels around the texel corner nearest x_o's projection, each weighted by the share of
+// its area the finer levels did not visit (16 taps a level; the union reaches ≥ 1.5·2^l
+// texels): each tap's flux meets the kernel
 //   K = α′/(4π) · [d⊥ (1 + σ_tr R₁) e^(−σ_tr R₁)/R₁³ + (d⊥ + 2z_b)(1 + σ_tr R₂) e^(−σ_tr R₂)/R₂³]
 // of a diffusion source z_r = 1/σ_t′ beyond the entry point along the light, imaged across
 // the exit's extrapolated tangent plane (z_b = 2/(3σ_t′), index-matched): d⊥ the source's
@@ -19,6 +20,8 @@
 // dipole evaluated at the entry-to-exit distance under-counts it by ≈ d/(z_r + z_b)).
 // The exit radiance is M/π (Lambertian exit). Lit points keep the surface term; the glow
 // fades in where the surface term fades out (TSM_LIT_COSINE), so nothing is counted twice.
+// The same walk gathers the light the lit entries reflect as one-bounce interreflection
+// (Lambertian emitters at the texels' mean normals, no visibility).
 #ifndef HDJADE_TRANSLUCENCY_TSM_GLSL
 #define HDJADE_TRANSLUCENCY_TSM_GLSL
 #include "include/common.glsl"
@@ -31,14 +34,17 @@
 #ifndef TSM_SIZE
 #define TSM_SIZE 256
 #endif
-#define TSM_BLOCK 6                        // texels per block side at every level
+#define TSM_HALF_BLOCK 2                   // half the block side, in texels, at every level
 const float TSM_LIT_COSINE = 0.15;         // n·L over which the glow hands over to the surface term
 const float TSM_MIN_DISTANCE = 1e-6;       // world units: R floor (a source never sits on x_o)
 
 uniform sampler2D u_tsm_flux;              // atlas, mipmapped: Φ rgb, entry metric
 uniform sampler2D u_tsm_position;          // atlas, mipmapped: w·x_entry, w (w = mean Φ)
 uniform sampler2D u_tsm_chord;             // atlas: metric of the nearest back face (world)
+uniform sampler2D u_tsm_reflected;         // atlas, mipmapped: power the entry reflects (rgb)
+uniform sampler2D u_tsm_normal;            // atlas, mipmapped: w·n
 uniform mat4 u_tsm_clip_from_world[MAX_TSM_LIGHTS];
+uniform float u_tsm_texel[MAX_TSM_LIGHTS]; // world units per level-0 texel
 uniform int u_tsm_levels;                  // mip levels the gather visits (≥ 1)
 
 // Diffusion kernel (1/world unit²) per channel: flux entering at x_i along −to_light,
@@ -87,30 +93,55 @@ vec2 tsm_texel(int slot, vec3 x) {
     return (clip.xy / clip.w * 0.5 + 0.5) * float(TSM_SIZE);
 }
 
-// Exitance M (flux per world area) at x_o from every entry of the slot's capture.
-vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 sigma_a) {
+// Irradiance (per world area) at x (normal n) from an emitter of power P at x_i with
+// (mean) normal n_i, both Lambertian: P·cos_e·cos_r/(π d²), d² floored at ``floor2``.
+vec3 tsm_bounce(vec3 x, vec3 n, vec3 xi, vec3 ni, vec3 power, float floor2) {
+    vec3 d = x - xi;
+    float d2 = max(dot(d, d), floor2);
+    float c = max(dot(ni, d), 0.0) * max(-dot(n, d), 0.0);
+    return power * (c * INV_PI / (d2 * d2));
+}
+
+// Exitance M (flux per world area) at x_o from every entry of the slot's capture, and
+// the irradiance ``bounce`` of the light the lit surfaces reflect (one bounce, no
+// visibility: emitters behind the receiver's tangent plane or facing away give 0).
+vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 sigma_a,
+                out vec3 bounce) {
     vec2 p = tsm_texel(slot, xo);
     vec3 m = vec3(0.0);
-    ivec2 inner_lo = ivec2(0), inner_hi = ivec2(0);   // previous block, this level's texels
+    bounce = vec3(0.0);
+    float texel0 = u_tsm_texel[slot];
+    vec2 covered_lo = vec2(0.0), covered_hi = vec2(0.0);  // finer levels' square, this level's texels
     for (int l = 0; l < u_tsm_levels; ++l) {
         int size = TSM_SIZE >> l;
         float scale = float(1 << (2 * l));            // texels of level 0 per texel
-        ivec2 q = 2 * ivec2(floor(p / float(2 << l)));
+        float floor2 = texel0 * texel0 * scale;
+        vec2 pl = p / float(1 << l);
+        ivec2 c = ivec2(floor(pl + 0.5));             // nearest texel corner
         ivec2 origin = ivec2(slot * size, 0);
-        for (int dy = -2; dy < TSM_BLOCK - 2; ++dy) {
-            for (int dx = -2; dx < TSM_BLOCK - 2; ++dx) {
-                ivec2 t = q + ivec2(dx, dy);
-                bool inner = l > 0 && all(greaterThanEqual(t, inner_lo)) && all(lessThan(t, inner_hi));
-                if (inner || any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, ivec2(size))))
+        for (int dy = -TSM_HALF_BLOCK; dy < TSM_HALF_BLOCK; ++dy) {
+            for (int dx = -TSM_HALF_BLOCK; dx < TSM_HALF_BLOCK; ++dx) {
+                ivec2 t = c + ivec2(dx, dy);
+                if (any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, ivec2(size))))
                     continue;
+                // the share of this texel the finer levels did not visit
+                vec2 lo = max(vec2(t), covered_lo), hi = min(vec2(t + 1), covered_hi);
+                vec2 overlap = max(hi - lo, vec2(0.0));
+                float keep = l > 0 ? 1.0 - overlap.x * overlap.y : 1.0;
                 vec4 w = texelFetch(u_tsm_position, origin + t, l);
-                if (!(w.w > 0.0)) continue;
-                vec3 phi = texelFetch(u_tsm_flux, origin + t, l).rgb * scale;
-                m += phi * tsm_kernel(xo, no, w.xyz / w.w, to_light, sigma_s, sigma_a);
+                if (!(w.w > 0.0) || !(keep > 0.0)) continue;
+                vec3 xi = w.xyz / w.w;
+                vec3 phi = texelFetch(u_tsm_flux, origin + t, l).rgb * (scale * keep);
+                m += phi * tsm_kernel(xo, no, xi, to_light, sigma_s, sigma_a);
+#ifndef TSM_NO_BOUNCE
+                vec3 ni = texelFetch(u_tsm_normal, origin + t, l).xyz / w.w;
+                vec3 power = texelFetch(u_tsm_reflected, origin + t, l).rgb * (scale * keep);
+                bounce += tsm_bounce(xo, no, xi, ni, power, floor2);
+#endif
             }
         }
-        inner_lo = q / 2 - 1;
-        inner_hi = q / 2 + 2;
+        covered_lo = vec2(c - TSM_HALF_BLOCK) * 0.5;
+        covered_hi = vec2(c + TSM_HALF_BLOCK) * 0.5;
     }
     return m;
 }
@@ -131,13 +162,20 @@ vec3 tsm_surface_keep(int slot, SurfacePoint sp) {
     return medium_slab_factor(tsm_chord(slot, sp.x), sp.sigma_s, sp.sigma_a);
 }
 
-// Outgoing radiance of the glow of one distant light (irradiance E along -to_light is in
-// the capture's flux); ``lit`` = the direct term's visibility × cosine ramp.
+// Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the
+// capture's flux) plus the one-bounce interreflection it feeds; ``lit`` = the direct
+// term's visibility. The glow fades in where the surface term fades out.
 vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit) {
     float cos_l = dot(sp.n, to_light);
     float share = 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
-    if (!(share > 0.0)) return vec3(0.0);
-    return tsm_gather(slot, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a) * (share * INV_PI);
+    vec3 bounce;
+    vec3 m = tsm_gather(slot, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a, bounce);
+    // the bounced light meets the surface term's albedo along the view (reciprocity)
+    vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
+    vec3 reflect_v = sp.medium_surface
+        ? 1.0 - medium_h(max(dot(sp.n, sp.v), 0.0), albedo) * sqrt(1.0 - albedo)
+        : sp.diffuse_albedo;
+    return (m * share + bounce * reflect_v) * INV_PI;
 }
 
 #endif

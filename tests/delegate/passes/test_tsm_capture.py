@@ -21,7 +21,7 @@ def _render(renderer_factory, to_light, size=128, **kw):
                     [distant_light(to_light, E)], [mat])
     r = renderer_factory(width=32, pixel_samples=1, tsm_size=size, **kw)
     r.render(snap, ortho_camera([0, 0, 5], [0, 0, 0]), aovs=("color",))
-    flux, wpos, back = (np.frombuffer(t.read(), "f4").reshape(t.height, t.width, -1)
+    flux, wpos, _, _, back = (np.frombuffer(t.read(), "f4").reshape(t.height, t.width, -1)
                         for t in r.tsm_capture.textures())
     return r, flux, wpos, back
 
@@ -54,9 +54,9 @@ def test_gather_levels_reach_the_kernel_extent():
     size, texel = 256, 0.1
     for sigma_tr in (0.05, 0.3, 2.0, 50.0):
         n = gather_levels(size, texel, sigma_tr)
-        reach = 2 * (1 << (n - 1)) * texel
+        reach = 1.5 * (1 << (n - 1)) * texel
         assert 1 <= n <= 7
         if n < 7:
             assert reach >= KERNEL_EXTENT / sigma_tr
         if n > 1:
-            assert 2 * (1 << (n - 2)) * texel < KERNEL_EXTENT / sigma_tr
+            assert 1.5 * (1 << (n - 2)) * texel < KERNEL_EXTENT / sigma_tr

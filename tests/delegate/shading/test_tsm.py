@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from delegate.gl.uniforms import set_uniforms
-from delegate.passes.tsm_capture import TSM_FLUX_UNIT, TSM_POSITION_UNIT, capture_clip
+from delegate.passes.tsm_capture import (TSM_FLUX_UNIT, TSM_NORMAL_UNIT, TSM_POSITION_UNIT,
+                                         TSM_REFLECTED_UNIT, capture_clip)
 from delegate.shading import tsm as T
 from delegate.shading.medium import EXTRAPOLATION, SOURCE_DEPTH
 from delegate.shading.presets import PRESETS
@@ -98,7 +99,12 @@ def test_glsl_gather_matches_numpy(ctx, programs, glsl_eval):
     w = flux[..., :3].mean(-1)
     wpos = np.concatenate([world * w[..., None], w[..., None]], -1)
     textures = []
-    for data, unit in ((flux, TSM_FLUX_UNIT), (wpos, TSM_POSITION_UNIT)):
+    normal = np.zeros((size, size, 4))
+    normal[..., :3] = np.array([-0.1, 0.0, 1.0]) / np.linalg.norm([-0.1, 0.0, 1.0]) * w[..., None]
+    reflected = np.zeros((size, size, 4))
+    reflected[..., :3] = flux[..., :3] * 0.4
+    for data, unit in ((flux, TSM_FLUX_UNIT), (wpos, TSM_POSITION_UNIT),
+                       (reflected, TSM_REFLECTED_UNIT), (normal, TSM_NORMAL_UNIT)):
         tex = ctx.texture((size, size), 4, data.astype("f4").tobytes(), dtype="f4")
         tex.build_mipmaps()
         tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
@@ -109,53 +115,42 @@ def test_glsl_gather_matches_numpy(ctx, programs, glsl_eval):
         prog = programs.compute(HARNESS, {"FUNC": code, "IN_VEC4S": nin, "OUT_VEC4S": nout,
                                           "TSM_SIZE": size})
         set_uniforms(prog, {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
-                            "u_tsm_levels": levels,
+                            "u_tsm_reflected": TSM_REFLECTED_UNIT, "u_tsm_normal": TSM_NORMAL_UNIT,
+                            "u_tsm_levels": levels, "u_tsm_texel": [2 * 4.0 / size] * 4,
                             "u_tsm_clip_from_world": np.stack([clip.T] * 4).astype("f4").tobytes()})
         n = 24
         xo = rng.uniform(-2.5, 2.5, (n, 3)) - to_light * rng.uniform(0.5, 3.0, (n, 1))
         no = -to_light + rng.normal(0, 0.2, (n, 3))
         no /= np.linalg.norm(no, axis=1, keepdims=True)
         s, a = SKIN
-        got = glsl_eval("tsm_gather", np.stack([pack(xo), pack(no), pack(np.tile(to_light, (n, 1))),
+        out = glsl_eval("tsm_gather", np.stack([pack(xo), pack(no), pack(np.tile(to_light, (n, 1))),
                                                 pack(np.tile(s, (n, 1))), pack(np.tile(a, (n, 1)))], 1),
-                        TSM_SIZE=size)[:, 0, :3]
+                        TSM_SIZE=size)
+        got, got_bounce = out[:, 0, :3], out[:, 1, :3]
         c = np.einsum("ij,nj->ni", clip, np.c_[xo, np.ones(n)])
         p = (c[:, :2] / c[:, 3:] * 0.5 + 0.5) * size
         chain = T.mip_chain(flux, wpos, levels)
-        want = T.gather(p, xo, no, to_light, s, a, chain, levels)
-        assert want.max() > 0
+        texel0 = 2 * 4.0 / size
+        want, want_bounce = T.gather(p, xo, no, to_light, s, a, chain, levels, texel0,
+                                     T.mip_chain(reflected, normal, levels))
+        assert want.max() > 0 and want_bounce.max() > 0
         assert np.allclose(got, want, rtol=5e-3, atol=1e-6 * want.max())
+        assert np.allclose(got_bounce, want_bounce, rtol=5e-3, atol=1e-6 * want_bounce.max())
     finally:
         for tex in textures:
             tex.release()
 
 
-def test_gather_visits_each_texel_once():
-    """Flux 1 everywhere at one point: the walk's weights sum to the whole capture."""
-    size, levels = 64, 5
-    flux = np.ones((size, size, 4))
-    wpos = np.concatenate([np.zeros((size, size, 3)), np.ones((size, size, 1))], -1)
-    chain = T.mip_chain(flux, wpos, levels)
-    # a kernel of 1 everywhere: monkeypatched through σ_a = 0 is not constant, so count
-    # directly with the walk's own block logic
-    counted = np.zeros((size, size))
-    for p in ((10.3, 40.7), (31.9, 32.1), (0.2, 63.5)):
-        counted[:] = 0
-        inner = None
-        for lev in range(levels):
-            q = 2 * np.floor(np.asarray(p) / float(2 << lev)).astype(int)
-            for dy in range(-2, T.BLOCK - 2):
-                for dx in range(-2, T.BLOCK - 2):
-                    t = q + (dx, dy)
-                    if inner is not None and np.all(t >= inner[0]) and np.all(t < inner[1]):
-                        continue
-                    s = size >> lev
-                    if np.any(t < 0) or np.any(t >= s):
-                        continue
-                    counted[t[1] << lev:(t[1] + 1) << lev, t[0] << lev:(t[0] + 1) << lev] += 1
-            inner = (q // 2 - 1, q // 2 + 2)
-        assert counted.max() == 1                       # no texel twice
-        # every texel within 2 coarsest-level texels of p is visited
-        yy, xx = np.mgrid[0:size, 0:size] + 0.5
-        near = np.maximum(abs(xx - p[0]), abs(yy - p[1])) < 2 * (1 << (levels - 1))
-        assert np.all(counted[near] == 1)
+def test_walk_covers_the_top_block_once():
+    """The weighted texels of every level tile the coarsest level's 4×4 block exactly:
+    Σ weight·4^l = (4·2^(L−1))², and every level-0 texel near p is visited at level 0."""
+    size, levels = 256, 6
+    for p in ((100.3, 140.7), (127.9, 128.1), (130.5, 120.5)):
+        visits = list(T.walk(p, levels, size))
+        area = sum(w * 4 ** lev for lev, _, w in visits)
+        assert area == pytest.approx((2 * T.HALF_BLOCK * 2 ** (levels - 1)) ** 2, rel=1e-12)
+        level0 = {tuple(t) for lev, t, w in visits if lev == 0}
+        near = {(int(np.floor(p[0])) + dx, int(np.floor(p[1])) + dy)
+                for dx in (-1, 0, 1) for dy in (-1, 0, 1)}
+        assert near <= level0
+        assert all(0 < w <= 1 for _, _, w in visits)
