@@ -127,8 +127,9 @@ def run_speed_bench(out_dir: str | Path | None = None, asset: str = "dragon", si
     base = RenderSettings(width=size, height=size, pixel_samples=pixel_samples)
     variants = {
         "direct only": replace(base, translucency=False),
-        "translucency": base,
-        "translucency, full-res cube pass": replace(base, proxy_triangles=0),
+        "tsm (default)": base,
+        "seed (banterle)": replace(base, translucency_model="banterle"),
+        "seed, full-res cube pass": replace(base, translucency_model="banterle", proxy_triangles=0),
     }
     delegate = UsdSceneDelegate(stage, base, f"<{asset}>")
     snapshot, _ = delegate.sync(0.0)
@@ -149,9 +150,11 @@ def run_speed_bench(out_dir: str | Path | None = None, asset: str = "dragon", si
         ctx_owner.close()
         delegate.close()
     d = results["modes"]["direct only"]
+    seed = results["modes"]["seed (banterle)"]
     for name, m in results["modes"].items():
         for regime in ("moving light", "static"):
             m[regime]["ratio_vs_direct"] = round(m[regime]["wall_ms"] / d[regime]["wall_ms"], 3)
+            m[regime]["ratio_vs_seed"] = round(m[regime]["wall_ms"] / seed[regime]["wall_ms"], 3)
     if out_dir:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -163,12 +166,14 @@ def format_speed(results: dict) -> str:
     lines = [f"{results['asset']} ({results['triangles']} triangles), {results['size']}², "
              f"{results['pixel_samples']}² samples/pixel, {results['frames']} frames, "
              f"{results.get('device', '')}",
-             "| mode | regime | ms/frame (wall) | × direct | shadow | accumulate | sh_project | forward |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| mode | regime | ms/frame (wall) | × direct | × seed | shadow | tsm_capture | accumulate | sh_project | forward |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name, m in results["modes"].items():
         for regime, r in m.items():
             g = r["gpu_ms"]
             lines.append(f"| {name} | {regime} | {r['wall_ms']:.1f} | {r['ratio_vs_direct']:.2f} | "
+                         f"{r.get('ratio_vs_seed', float('nan')):.2f} | "
                          + " | ".join(f"{g.get(p, 0.0):.1f}" for p in
-                                      ("shadow", "accumulate", "sh_project", "forward")) + " |")
+                                      ("shadow", "tsm_capture", "accumulate", "sh_project",
+                                       "forward")) + " |")
     return "\n".join(lines)

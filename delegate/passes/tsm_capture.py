@@ -25,7 +25,7 @@ MAX_TSM_LIGHTS = 4
 TSM_FLUX_UNIT, TSM_POSITION_UNIT, TSM_CHORD_UNIT = 8, 9, 10   # after material textures (2–7)
 TSM_REFLECTED_UNIT, TSM_NORMAL_UNIT = 11, 12
 TSM_BACK_INPUT_UNIT = 13      # the back metric while the front faces are captured
-TSM_HALF_BLOCK = 2            # must equal translucency_tsm.glsl
+TSM_BLOCK = 3                 # must equal translucency_tsm.glsl
 KERNEL_EXTENT = 7.0           # gather reach in diffusion lengths 1/σ_tr (e^-7 ≈ 1e-3)
 MARGIN = 1.02                 # capture square around the prims' bounding sphere
 CAPTURE_BIAS_TEXELS = 1.0     # shadow texels added to the capture's visibility bias
@@ -49,11 +49,18 @@ class TsmState:
                 "u_tsm_texel": [float(self.texel)] * MAX_TSM_LIGHTS,
                 "u_tsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes()}
 
-    def defines(self, light_count: int) -> dict:
-        d = {"TSM_ENABLED": 1, "TSM_SIZE": self.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS}
+    def defines(self, light_count: int, pixel_samples: int = 1) -> dict:
+        d = {"TSM_ENABLED": 1, "TSM_SIZE": self.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS,
+             "TSM_INTERLEAVE": interleave(pixel_samples)}
         for k in range(light_count):
             d[f"LIGHT{k}_TSM"] = self.slots.get(k, -1)
         return d
+
+
+def interleave(pixel_samples: int) -> int:
+    """Texels of each walk block one sample visits out of four: 4 when every pixel's
+    samples tile 2×2 blocks (pixelSamples even), else 1 (every sample walks all)."""
+    return 4 if pixel_samples % 2 == 0 else 1
 
 
 def tsm_lights(layout) -> list[int]:
@@ -64,12 +71,12 @@ def tsm_lights(layout) -> list[int]:
 
 def gather_levels(size: int, texel: float, sigma_tr_min: float) -> int:
     """Mip levels whose blocks reach KERNEL_EXTENT diffusion lengths (≥ 1, ≤ log2(size)−1):
-    level l's block reaches at least 1.5·2^l texels around the exit point."""
+    level l's block reaches at least 2^l texels around the exit point."""
     top = max(int(np.log2(size)) - 1, 1)
     if not (sigma_tr_min > 0.0) or not np.isfinite(sigma_tr_min):
         return top
     reach = KERNEL_EXTENT / sigma_tr_min / max(texel, 1e-30)
-    return int(np.clip(np.ceil(np.log2(max(reach / 1.5, 1.0))) + 1, 1, top))
+    return int(np.clip(np.ceil(np.log2(max(reach, 1.0))) + 1, 1, top))
 
 
 def capture_clip(to_light, centre, radius) -> np.ndarray:

@@ -16,8 +16,9 @@ import numpy as np
 
 from .medium import EXTRAPOLATION, SOURCE_DEPTH
 
-HALF_BLOCK = 2             # half the block side at every level (the shader's TSM_HALF_BLOCK)
+BLOCK = 3                  # block side in texels at every level (the shader's TSM_BLOCK)
 LIT_COSINE = 0.15          # the shader's TSM_LIT_COSINE
+FIRST_BOUNCE_LEVEL = 1     # the shader's TSM_FIRST_BOUNCE_LEVEL
 
 
 def _pair(dp, r1s, zb2, tr):
@@ -65,27 +66,29 @@ def mip_chain(flux: np.ndarray, weighted_position: np.ndarray, levels: int):
     return chain
 
 
-def walk(p, levels: int, size: int):
+def walk(p, levels: int, size: int, subset: int | None = None):
     """The shader's visit order at level-0 texel position ``p`` (x, y): per level, the
-    4×4 texels around the nearest corner with the share of each the finer levels left:
-    yields (level, texel (x, y), weight)."""
+    3×3 texels around the one p falls in, with the share of each the finer levels left:
+    yields (level, texel (x, y), weight). ``subset`` (0..3): only the taps k ≡ subset
+    (mod 4) of each block (k = x + 3y), weight ×4 (TSM_INTERLEAVE 4)."""
     p = np.asarray(p, np.float64)
     lo = hi = None
     for lev in range(levels):
         n = size >> lev
-        c = np.floor(p / float(1 << lev) + 0.5).astype(int)
-        for dy in range(-HALF_BLOCK, HALF_BLOCK):
-            for dx in range(-HALF_BLOCK, HALF_BLOCK):
-                t = c + (dx, dy)
-                if np.any(t < 0) or np.any(t >= n):
-                    continue
-                keep = 1.0
-                if lo is not None:
-                    ov = np.maximum(np.minimum(t + 1.0, hi) - np.maximum(t.astype(float), lo), 0.0)
-                    keep = 1.0 - ov[0] * ov[1]
-                if keep > 0:
-                    yield lev, t, keep
-        lo, hi = (c - HALF_BLOCK) * 0.5, (c + HALF_BLOCK) * 0.5
+        c = np.floor(p / float(1 << lev)).astype(int)
+        for k in range(BLOCK * BLOCK):
+            if subset is not None and k % 4 != subset:
+                continue
+            t = c + (k % BLOCK - 1, k // BLOCK - 1)
+            if np.any(t < 0) or np.any(t >= n):
+                continue
+            keep = 1.0
+            if lo is not None:
+                ov = np.maximum(np.minimum(t + 1.0, hi) - np.maximum(t.astype(float), lo), 0.0)
+                keep = 1.0 - ov[0] * ov[1]
+            if keep > 0:
+                yield lev, t, keep * (1 if subset is None else 4)
+        lo, hi = (c - 1) * 0.5, (c + BLOCK - 1) * 0.5
 
 
 def bounce_irradiance(x, n, xi, ni, power, floor2) -> np.ndarray:
@@ -97,7 +100,7 @@ def bounce_irradiance(x, n, xi, ni, power, floor2) -> np.ndarray:
 
 
 def gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, texel0: float = 1.0,
-           reflected_chain=None):
+           reflected_chain=None, subset: int | None = None):
     """Exitance M at each exit point (rows of ``xo``/``no``) whose projection is ``p``
     (level-0 texel coordinates (x, y), one tile), and — with ``reflected_chain`` (mips of
     reflected power (S, S, 3+) and w·n (S, S, 3+)) — the one-bounce irradiance."""
@@ -106,7 +109,7 @@ def gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, texel0: fl
     size = chain[0][0].shape[0]
     out, bounce = np.zeros((len(p), 3)), np.zeros((len(p), 3))
     for j in range(len(p)):
-        for lev, t, keep in walk(p[j], levels, size):
+        for lev, t, keep in walk(p[j], levels, size, subset):
             flux, wpos = chain[lev]
             w = wpos[t[1], t[0]]
             if not w[3] > 0:
@@ -115,7 +118,7 @@ def gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, texel0: fl
             scale = float(4 ** lev) * keep
             out[j] += flux[t[1], t[0], :3] * scale * kernel(xo[j], no[j], xi, to_light,
                                                              sigma_s, sigma_a)
-            if reflected_chain is not None:
+            if reflected_chain is not None and lev >= FIRST_BOUNCE_LEVEL:
                 power, wn = reflected_chain[lev]
                 bounce[j] += bounce_irradiance(xo[j], no[j], xi, wn[t[1], t[0], :3] / w[3],
                                                power[t[1], t[0], :3] * scale,

@@ -8,10 +8,10 @@
 // the chord to the nearest back face. Box mip levels of flux and weighted position give,
 // per coarse texel, the flux it holds (mean × 4^l) at its flux-weighted centroid.
 //
-// Gather at the exit point x_o (normal n_o): at each level l up to u_tsm_levels, the 4×4
-// texels around the texel corner nearest x_o's projection, each weighted by the share of
-// its area the finer levels did not visit (16 taps a level; the union reaches ≥ 1.5·2^l
-// texels): each tap's flux meets the kernel
+// Gather at the exit point x_o (normal n_o): at each level l up to u_tsm_levels, the 3×3
+// texels around the texel x_o's projection falls in, each weighted by the share of its
+// area the finer levels did not visit (9 taps a level; the union reaches ≥ 2^l texels):
+// each tap's flux meets the kernel
 //   K = α′/(4π) · [d⊥ (1 + σ_tr R₁) e^(−σ_tr R₁)/R₁³ + (d⊥ + 2z_b)(1 + σ_tr R₂) e^(−σ_tr R₂)/R₂³]
 // of a diffusion source z_r = 1/σ_t′ beyond the entry point along the light, imaged across
 // the exit's extrapolated tangent plane (z_b = 2/(3σ_t′), index-matched): d⊥ the source's
@@ -34,9 +34,16 @@
 #ifndef TSM_SIZE
 #define TSM_SIZE 256
 #endif
-#define TSM_HALF_BLOCK 2                   // half the block side, in texels, at every level
+#define TSM_BLOCK 3                        // block side in texels at every level (3×3 taps)
+#define TSM_BLOCK_TAPS (TSM_BLOCK * TSM_BLOCK)
+#ifndef TSM_INTERLEAVE
+#define TSM_INTERLEAVE 1                   // 1: every sample walks the whole block; 4: taps k ≡ subset (mod 4)
+#endif
+#define TSM_TAPS_PER_SAMPLE ((TSM_BLOCK_TAPS + TSM_INTERLEAVE - 1) / TSM_INTERLEAVE)
 const float TSM_LIT_COSINE = 0.15;         // n·L over which the glow hands over to the surface term
-const float TSM_MIN_DISTANCE = 1e-6;       // world units: R floor (a source never sits on x_o)
+// the one-bounce walk starts at this level: the finer texels lie on the receiver's own
+// surface patch (cos ≈ 0 both ends) and add nothing
+#define TSM_FIRST_BOUNCE_LEVEL 1
 
 uniform sampler2D u_tsm_flux;              // atlas, mipmapped: Φ rgb, entry metric
 uniform sampler2D u_tsm_position;          // atlas, mipmapped: w·x_entry, w (w = mean Φ)
@@ -65,26 +72,50 @@ vec3 tsm_pair(vec3 dp, vec3 r1s, vec3 zb2, vec3 tr) {
 // its negative image beyond the entry (z_r + 2z_b out along the light), each imaged across
 // the exit plane; the entry image counts only where it lies behind the exit plane (on
 // one plane it is the exit's own image, already counted).
-vec3 tsm_kernel(vec3 xo, vec3 no, vec3 xi, vec3 to_light, vec3 sigma_s, vec3 sigma_a) {
+// Per exit point: the medium's constants of the kernel (hoisted out of the walk).
+struct TsmExit {
+    vec3 xo, no, to_light;
+    vec3 zr, zb2, zv, tr, alpha, floor2;
+    float c;                       // L·n_o
+};
+
+TsmExit tsm_exit(vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 sigma_a) {
+    TsmExit e;
     vec3 st = max(sigma_s + sigma_a, vec3(1e-12));
-    vec3 zr = MEDIUM_SOURCE_DEPTH / st;
-    vec3 zb2 = 2.0 * MEDIUM_EXTRAPOLATION / st;
-    vec3 tr = sqrt(3.0 * sigma_a * st);
-    vec3 alpha = sigma_s / st;
-    vec3 dx = xo - xi;
-    float dn = dot(dx, no), dl = dot(dx, to_light), r2 = dot(dx, dx), c = dot(to_light, no);
-    vec3 floor2 = zr * zr * 0.25;
+    e.xo = xo; e.no = no; e.to_light = to_light;
+    e.zr = MEDIUM_SOURCE_DEPTH / st;
+    e.zb2 = 2.0 * MEDIUM_EXTRAPOLATION / st;
+    e.zv = e.zr + e.zb2;
+    e.tr = sqrt(3.0 * sigma_a * st);
+    e.alpha = sigma_s / st * (0.25 * INV_PI);
+    e.floor2 = e.zr * e.zr * 0.25;
+    e.c = dot(to_light, no);
+    return e;
+}
+
+vec3 tsm_kernel_at(TsmExit e, vec3 xi) {
+    vec3 dx = e.xo - xi;
+    float dn = dot(dx, e.no), dl = dot(dx, e.to_light), r2 = dot(dx, dx);
     // real source s = x_i − L z_r: x_o − s = dx + L z_r
-    vec3 dp = max(dn + zr * c, vec3(0.0));
-    vec3 r1s = max(r2 + 2.0 * zr * dl + zr * zr, floor2);
-    vec3 k = tsm_pair(dp, r1s, zb2, tr);
+    vec3 dp = max(dn + e.zr * e.c, vec3(0.0));
+    vec3 k = tsm_pair(dp, max(r2 + 2.0 * e.zr * dl + e.zr * e.zr, e.floor2), e.zb2, e.tr);
     // entry image v = x_i + L (z_r + 2z_b): x_o − v = dx − L zv
-    vec3 zv = zr + zb2;
-    vec3 dv = dn - zv * c;
-    vec3 wv = clamp(dv / zv, 0.0, 1.0);
-    vec3 rvs = max(r2 - 2.0 * zv * dl + zv * zv, floor2);
-    k -= wv * tsm_pair(max(dv, vec3(0.0)), rvs, zb2, tr);
-    return alpha * (0.25 * INV_PI) * max(k, vec3(0.0));
+    vec3 dv = dn - e.zv * e.c;
+    if (any(greaterThan(dv, vec3(0.0)))) {    // the entry image lies behind the exit plane
+        vec3 wv = clamp(dv / e.zv, 0.0, 1.0);
+        k -= wv * tsm_pair(max(dv, vec3(0.0)), max(r2 - 2.0 * e.zv * dl + e.zv * e.zv, e.floor2),
+                           e.zb2, e.tr);
+    }
+    return e.alpha * max(k, vec3(0.0));
+}
+
+// Diffusion kernel (1/world unit²) per channel: flux entering at x_i along −to_light,
+// exiting at x_o through the plane of normal n_o. The source z_r deep along the light and
+// its negative image beyond the entry (z_r + 2z_b out along the light), each imaged across
+// the exit plane; the entry image counts only where it lies behind the exit plane (on
+// one plane it is the exit's own image, already counted).
+vec3 tsm_kernel(vec3 xo, vec3 no, vec3 xi, vec3 to_light, vec3 sigma_s, vec3 sigma_a) {
+    return tsm_kernel_at(tsm_exit(xo, no, to_light, sigma_s, sigma_a), xi);
 }
 
 // uv of x in light slot's capture tile, in level-0 texels of the tile
@@ -105,11 +136,15 @@ vec3 tsm_bounce(vec3 x, vec3 n, vec3 xi, vec3 ni, vec3 power, float floor2) {
 // Exitance M (flux per world area) at x_o from every entry of the slot's capture, and
 // the irradiance ``bounce`` of the light the lit surfaces reflect (one bounce, no
 // visibility: emitters behind the receiver's tangent plane or facing away give 0).
+// ``subset`` (0..3) with TSM_INTERLEAVE 4: this sample visits the block's taps k ≡ subset
+// (mod 4) with weight 4; the pixel's 2×2 samples hold the four subsets, so the resolve's
+// box filter sums the whole walk (pixelSamples even).
 vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 sigma_a,
-                out vec3 bounce) {
+                int subset, bool glow, out vec3 bounce) {
     vec2 p = tsm_texel(slot, xo);
     vec3 m = vec3(0.0);
     bounce = vec3(0.0);
+    TsmExit e = tsm_exit(xo, no, to_light, sigma_s, sigma_a);
     float texel0 = u_tsm_texel[slot];
     vec2 covered_lo = vec2(0.0), covered_hi = vec2(0.0);  // finer levels' square, this level's texels
     for (int l = 0; l < u_tsm_levels; ++l) {
@@ -117,11 +152,13 @@ vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 si
         float scale = float(1 << (2 * l));            // texels of level 0 per texel
         float floor2 = texel0 * texel0 * scale;
         vec2 pl = p / float(1 << l);
-        ivec2 c = ivec2(floor(pl + 0.5));             // nearest texel corner
+        ivec2 c = ivec2(floor(pl));                   // the texel x_o falls in
         ivec2 origin = ivec2(slot * size, 0);
-        for (int dy = -TSM_HALF_BLOCK; dy < TSM_HALF_BLOCK; ++dy) {
-            for (int dx = -TSM_HALF_BLOCK; dx < TSM_HALF_BLOCK; ++dx) {
-                ivec2 t = c + ivec2(dx, dy);
+        for (int j = 0; j < TSM_TAPS_PER_SAMPLE; ++j) {
+            {
+                int k = TSM_INTERLEAVE == 1 ? j : subset + TSM_INTERLEAVE * j;
+                if (k >= TSM_BLOCK_TAPS) continue;
+                ivec2 t = c + ivec2(k % TSM_BLOCK, k / TSM_BLOCK) - 1;
                 if (any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, ivec2(size))))
                     continue;
                 // the share of this texel the finer levels did not visit
@@ -131,17 +168,19 @@ vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 si
                 vec4 w = texelFetch(u_tsm_position, origin + t, l);
                 if (!(w.w > 0.0) || !(keep > 0.0)) continue;
                 vec3 xi = w.xyz / w.w;
+                keep *= float(TSM_INTERLEAVE);
                 vec3 phi = texelFetch(u_tsm_flux, origin + t, l).rgb * (scale * keep);
-                m += phi * tsm_kernel(xo, no, xi, to_light, sigma_s, sigma_a);
+                if (glow) m += phi * tsm_kernel_at(e, xi);
 #ifndef TSM_NO_BOUNCE
+                if (l < TSM_FIRST_BOUNCE_LEVEL) continue;
                 vec3 ni = texelFetch(u_tsm_normal, origin + t, l).xyz / w.w;
                 vec3 power = texelFetch(u_tsm_reflected, origin + t, l).rgb * (scale * keep);
                 bounce += tsm_bounce(xo, no, xi, ni, power, floor2);
 #endif
             }
         }
-        covered_lo = vec2(c - TSM_HALF_BLOCK) * 0.5;
-        covered_hi = vec2(c + TSM_HALF_BLOCK) * 0.5;
+        covered_lo = vec2(c - 1) * 0.5;
+        covered_hi = vec2(c + TSM_BLOCK - 1) * 0.5;
     }
     return m;
 }
@@ -162,6 +201,7 @@ vec3 tsm_surface_keep(int slot, SurfacePoint sp) {
     return medium_slab_factor(tsm_chord(slot, sp.x), sp.sigma_s, sp.sigma_a);
 }
 
+#ifndef TSM_NO_FRAGMENT
 // Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the
 // capture's flux) plus the one-bounce interreflection it feeds; ``lit`` = the direct
 // term's visibility. The glow fades in where the surface term fades out.
@@ -169,7 +209,9 @@ vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit) {
     float cos_l = dot(sp.n, to_light);
     float share = 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
     vec3 bounce;
-    vec3 m = tsm_gather(slot, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a, bounce);
+    ivec2 q = ivec2(gl_FragCoord.xy) & 1;          // the sample's place in its 2×2 block
+    vec3 m = tsm_gather(slot, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a, q.x + 2 * q.y,
+                        share > 0.0, bounce);
     // the bounced light meets the surface term's albedo along the view (reciprocity)
     vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
     vec3 reflect_v = sp.medium_surface
@@ -177,5 +219,7 @@ vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit) {
         : sp.diffuse_albedo;
     return (m * share + bounce * reflect_v) * INV_PI;
 }
+
+#endif  // TSM_NO_FRAGMENT
 
 #endif

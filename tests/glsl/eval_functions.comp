@@ -9,6 +9,7 @@
 #include "include/attenuation.glsl"
 #include "include/half_rounding.glsl"
 #include "include/medium.glsl"
+#define TSM_NO_FRAGMENT                  // a compute shader: no gl_FragCoord
 #include "include/translucency_tsm.glsl"
 
 #define FUNC_CUBE_FACE_DIRECTION 0   // in (face, s, t, -)             out (dir, 0)
@@ -23,7 +24,7 @@
 #define FUNC_MEDIUM_BRDF 9           // in (cos_in, cos_out, -), (albedo) out (f, 0)
 #define FUNC_SLAB_FACTOR 10          // in (chord, -), σ_s, σ_a        out (keep, 0)
 #define FUNC_TSM_KERNEL 11           // in x_o, n_o, x_i, L, σ_s, σ_a  out (K, 0)
-#define FUNC_TSM_GATHER 12           // in x_o, n_o, L, σ_s, σ_a       out (M, 0), (bounce, 0) (capture bound)
+#define FUNC_TSM_GATHER 12           // in (x_o, subset), n_o, L, σ_s, σ_a out (M, 0), (bounce, 0) (capture bound)
 
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Inputs { vec4 inputs[]; };
@@ -78,7 +79,8 @@ void main()
 #elif FUNC == FUNC_TSM_GATHER
     vec3 bounce;
     outputs[o] = vec4(tsm_gather(0, inputs[i].xyz, inputs[i + 1].xyz, inputs[i + 2].xyz,
-                                 inputs[i + 3].xyz, inputs[i + 4].xyz, bounce), 0.0);
+                                 inputs[i + 3].xyz, inputs[i + 4].xyz, int(round(inputs[i].w)),
+                                 true, bounce), 0.0);
     outputs[o + 1] = vec4(bounce, 0.0);
 #endif
 }

@@ -54,9 +54,9 @@ def test_gather_levels_reach_the_kernel_extent():
     size, texel = 256, 0.1
     for sigma_tr in (0.05, 0.3, 2.0, 50.0):
         n = gather_levels(size, texel, sigma_tr)
-        reach = 1.5 * (1 << (n - 1)) * texel
+        reach = (1 << (n - 1)) * texel
         assert 1 <= n <= 7
         if n < 7:
             assert reach >= KERNEL_EXTENT / sigma_tr
         if n > 1:
-            assert 1.5 * (1 << (n - 2)) * texel < KERNEL_EXTENT / sigma_tr
+            assert (1 << (n - 2)) * texel < KERNEL_EXTENT / sigma_tr

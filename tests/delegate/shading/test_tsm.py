@@ -112,45 +112,61 @@ def test_glsl_gather_matches_numpy(ctx, programs, glsl_eval):
         textures.append(tex)
     try:
         code, nin, nout = HARNESS_FUNCS["tsm_gather"]
-        prog = programs.compute(HARNESS, {"FUNC": code, "IN_VEC4S": nin, "OUT_VEC4S": nout,
-                                          "TSM_SIZE": size})
-        set_uniforms(prog, {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
-                            "u_tsm_reflected": TSM_REFLECTED_UNIT, "u_tsm_normal": TSM_NORMAL_UNIT,
-                            "u_tsm_levels": levels, "u_tsm_texel": [2 * 4.0 / size] * 4,
-                            "u_tsm_clip_from_world": np.stack([clip.T] * 4).astype("f4").tobytes()})
         n = 24
         xo = rng.uniform(-2.5, 2.5, (n, 3)) - to_light * rng.uniform(0.5, 3.0, (n, 1))
         no = -to_light + rng.normal(0, 0.2, (n, 3))
         no /= np.linalg.norm(no, axis=1, keepdims=True)
         s, a = SKIN
-        out = glsl_eval("tsm_gather", np.stack([pack(xo), pack(no), pack(np.tile(to_light, (n, 1))),
-                                                pack(np.tile(s, (n, 1))), pack(np.tile(a, (n, 1)))], 1),
-                        TSM_SIZE=size)
-        got, got_bounce = out[:, 0, :3], out[:, 1, :3]
         c = np.einsum("ij,nj->ni", clip, np.c_[xo, np.ones(n)])
         p = (c[:, :2] / c[:, 3:] * 0.5 + 0.5) * size
         chain = T.mip_chain(flux, wpos, levels)
+        reflected_chain = T.mip_chain(reflected, normal, levels)
         texel0 = 2 * 4.0 / size
-        want, want_bounce = T.gather(p, xo, no, to_light, s, a, chain, levels, texel0,
-                                     T.mip_chain(reflected, normal, levels))
-        assert want.max() > 0 and want_bounce.max() > 0
-        assert np.allclose(got, want, rtol=5e-3, atol=1e-6 * want.max())
-        assert np.allclose(got_bounce, want_bounce, rtol=5e-3, atol=1e-6 * want_bounce.max())
+        full = T.gather(p, xo, no, to_light, s, a, chain, levels, texel0, reflected_chain)
+        quarters = []
+        for interleave, subsets in ((1, [None]), (4, [0, 1, 2, 3])):
+            defines = {"TSM_SIZE": size, "TSM_INTERLEAVE": interleave}
+            prog = programs.compute(HARNESS, {"FUNC": code, "IN_VEC4S": nin, "OUT_VEC4S": nout,
+                                              **defines})
+            set_uniforms(prog, {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
+                                "u_tsm_reflected": TSM_REFLECTED_UNIT, "u_tsm_normal": TSM_NORMAL_UNIT,
+                                "u_tsm_levels": levels, "u_tsm_texel": [texel0] * 4,
+                                "u_tsm_clip_from_world": np.stack([clip.T] * 4).astype("f4").tobytes()})
+            for subset in subsets:
+                col = np.full(n, -1.0 if subset is None else float(subset))
+                out = glsl_eval("tsm_gather", np.stack([pack(xo, col), pack(no),
+                                                        pack(np.tile(to_light, (n, 1))),
+                                                        pack(np.tile(s, (n, 1))),
+                                                        pack(np.tile(a, (n, 1)))], 1), **defines)
+                got, got_bounce = out[:, 0, :3], out[:, 1, :3]
+                want, want_bounce = T.gather(p, xo, no, to_light, s, a, chain, levels, texel0,
+                                             reflected_chain, subset)
+                assert want.max() > 0 and want_bounce.max() > 0
+                assert np.allclose(got, want, rtol=5e-3, atol=1e-6 * want.max())
+                assert np.allclose(got_bounce, want_bounce, rtol=5e-3, atol=1e-6 * want_bounce.max())
+                if subset is not None:
+                    quarters.append((want, want_bounce))
+        # the four samples of a pixel together walk the whole block
+        assert np.allclose(np.mean([q[0] for q in quarters], 0), full[0], rtol=1e-9)
+        assert np.allclose(np.mean([q[1] for q in quarters], 0), full[1], rtol=1e-9)
     finally:
         for tex in textures:
             tex.release()
 
 
 def test_walk_covers_the_top_block_once():
-    """The weighted texels of every level tile the coarsest level's 4×4 block exactly:
-    Σ weight·4^l = (4·2^(L−1))², and every level-0 texel near p is visited at level 0."""
+    """The weighted texels of every level tile the coarsest level's 3×3 block exactly:
+    Σ weight·4^l = (3·2^(L−1))², and the level-0 texels around p are visited at level 0."""
     size, levels = 256, 6
     for p in ((100.3, 140.7), (127.9, 128.1), (130.5, 120.5)):
         visits = list(T.walk(p, levels, size))
         area = sum(w * 4 ** lev for lev, _, w in visits)
-        assert area == pytest.approx((2 * T.HALF_BLOCK * 2 ** (levels - 1)) ** 2, rel=1e-12)
+        assert area == pytest.approx((T.BLOCK * 2 ** (levels - 1)) ** 2, rel=1e-12)
         level0 = {tuple(t) for lev, t, w in visits if lev == 0}
         near = {(int(np.floor(p[0])) + dx, int(np.floor(p[1])) + dy)
                 for dx in (-1, 0, 1) for dy in (-1, 0, 1)}
-        assert near <= level0
+        assert near == level0
         assert all(0 < w <= 1 for _, _, w in visits)
+        # the four interleaved subsets partition the walk
+        quarters = [list(T.walk(p, levels, size, s)) for s in range(4)]
+        assert sum(len(q) for q in quarters) == len(visits)

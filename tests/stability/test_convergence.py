@@ -1,0 +1,69 @@
+"""Issue 10 item 5: the default model's glow does not depend on resolution knobs, and it
+fades without a stair-step edge (the demo's marble sphere)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from delegate.bench import scenes as S
+
+
+pytestmark = pytest.mark.gl
+GLOW_MAX_CHANGE = 0.10          # the issue's bar: ≤ 10% between the settings compared
+
+
+def centimetre_sphere(material="skin1", angle=140.0, radius_mm=10.0):
+    scene = S.build_scene("sphere")
+    scene = dataclasses.replace(scene, mm_per_unit=radius_mm)
+    return scene, S.suite_snapshot(scene, S.light_towards(angle), S.translucent_material(material))
+
+
+def glow(renderer_factory, snap, scene, **settings):
+    """The glow's total (Σ over the image of the coverage-weighted translucency AOV: the
+    energy, whatever the edge pixels' coverage) and the frame."""
+    f = renderer_factory(width=48, **settings).render(snap, scene.camera,
+                                                      aovs=("color", "translucency"))
+    return f["translucency"][..., :3].astype(np.float64).sum(axis=(0, 1)), f
+
+
+@pytest.mark.parametrize("material", ["skin1", "marble"])
+def test_glow_level_holds_across_shadow_map_sizes(renderer_factory, material):
+    scene, snap = centimetre_sphere(material)
+    low, _ = glow(renderer_factory, snap, scene, pixel_samples=1, shadow_map_size=512)
+    high, _ = glow(renderer_factory, snap, scene, pixel_samples=1, shadow_map_size=4096)
+    assert low.min() > 0
+    assert np.abs(low / high - 1).max() <= GLOW_MAX_CHANGE, (low, high)
+
+
+@pytest.mark.parametrize("material", ["skin1", "marble"])
+def test_glow_level_holds_across_pixel_samples(renderer_factory, material):
+    scene, snap = centimetre_sphere(material)
+    one, _ = glow(renderer_factory, snap, scene, pixel_samples=1)
+    four, _ = glow(renderer_factory, snap, scene, pixel_samples=4)
+    assert np.abs(one / four - 1).max() <= GLOW_MAX_CHANGE, (one, four)
+
+
+def test_glow_level_holds_across_capture_sizes(renderer_factory):
+    scene, snap = centimetre_sphere("skin1")
+    small, _ = glow(renderer_factory, snap, scene, pixel_samples=1, tsm_size=128)
+    large, _ = glow(renderer_factory, snap, scene, pixel_samples=1, tsm_size=1024)
+    assert np.abs(small / large - 1).max() <= GLOW_MAX_CHANGE, (small, large)
+
+
+def test_glow_has_no_shadow_texel_edges(renderer_factory):
+    """The demo's stair-step was the seed's glow following shadow-map texels (it moves
+    when the map's resolution does): the default's glow, pixel by pixel, does not depend
+    on shadowMapSize. A 2 cm-radius marble sphere back-lit from above-behind (the demo's
+    marble sphere); measured relative RMS difference 512 vs 4096: default 0.02, seed 0.58."""
+    scene, snap = centimetre_sphere("marble", angle=150.0, radius_mm=20.0)
+    def image(size):
+        f = renderer_factory(width=64, pixel_samples=2, shadow_map_size=size).render(
+            snap, scene.camera, aovs=("color", "translucency"))
+        return f["translucency"][..., :3].mean(-1).astype(np.float64), f["color"][..., 3] > 0.999
+    (low, mask), (high, _) = image(512), image(4096)
+    assert high[mask].max() > 0
+    rel = np.sqrt(((low - high)[mask] ** 2).mean() / (high[mask] ** 2).mean())
+    assert rel <= GLOW_MAX_CHANGE, rel
