@@ -1,41 +1,73 @@
-"""Regenerate the small cached Mitsuba references the tests use (a few seconds on 2 cores).
+"""Regenerate the small cached Mitsuba references the tests use (a minute or two on 2 cores),
+or render the big figure references into the user cache.
 
-    python scenes/reference/make_references.py [--prune]
+    python scenes/reference/make_references.py [--prune] [--only NAME,...]
+    python scenes/reference/make_references.py --figures [--spp 4096] [--cases bunny/back/skin1,...]
 
 Files are named by the reference cache key (``delegate.reference.render.cache_key``): any
 change to a test scene or to the exporter changes the key, so stale files are never read;
-``--prune`` deletes the files no test case names any more.
+``--prune`` deletes the files no test case names any more. ``--figures`` renders the
+figure references (delegate/bench/figures.py, 256², ≥ 4096 spp: minutes each, not
+committed) into ~/.cache/hdjade/references in ``figures.REFERENCE_ORDER``, skipping those
+already cached, and logs each one's time and noise relMSE.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
 from delegate.reference.cases import REFERENCE_CASES, reference_for  # noqa: E402
-from delegate.reference.render import cache_key  # noqa: E402
 
 
-def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--prune", action="store_true")
-    args = p.parse_args()
+def small_references(prune: bool, only: list[str] | None) -> int:
     keep = set()
     for name in REFERENCE_CASES:
-        ref, scene = reference_for(name, HERE, refresh=True)
+        if only and name not in only:
+            ref, _ = reference_for(name, HERE, allow_render=False)
+        else:
+            ref, _ = reference_for(name, HERE, refresh=True)
+            print(f"{name}: {ref.path.name} ({ref.spp} spp, {ref.render_s:.1f} s, "
+                  f"noise relMSE {ref.noise_relmse:.1e})", flush=True)
         keep.add(ref.path.name)
-        print(f"{name}: {ref.path.name} ({ref.spp} spp, {ref.render_s:.1f} s, "
-              f"noise relMSE {ref.noise_relmse:.1e})")
-    if args.prune:
+    if prune:
         for f in HERE.glob("*.exr"):
             if f.name not in keep:
                 f.unlink()
                 print(f"pruned {f.name}")
     return 0
+
+
+def figure_references(spp: int, cases: list[str] | None) -> int:
+    from delegate.bench.figures import REFERENCE_ORDER, figure_reference
+    order = [c for c in REFERENCE_ORDER
+             if not cases or "/".join(c[:3]) in cases or "/".join(c) in cases]
+    for name, light, material, boundary in order:
+        t0 = time.perf_counter()
+        ref = figure_reference(name, light, material, spp, boundary)
+        print(f"{name}/{light}/{material} boundary={boundary}: {ref.path} ({ref.spp} spp, "
+              f"render {ref.render_s:.0f} s, wall {time.perf_counter() - t0:.0f} s, "
+              f"noise relMSE {ref.noise_relmse:.2e})", flush=True)
+    return 0
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--prune", action="store_true")
+    p.add_argument("--only", default=None, help="re-render only these small cases (comma list)")
+    p.add_argument("--figures", action="store_true", help="the big figure references instead")
+    p.add_argument("--spp", type=int, default=4096)
+    p.add_argument("--cases", default=None, help="figure cases name/light/material[/boundary]")
+    args = p.parse_args()
+    if args.figures:
+        return figure_references(args.spp, args.cases.split(",") if args.cases else None)
+    return small_references(args.prune, args.only.split(",") if args.only else None)
 
 
 if __name__ == "__main__":

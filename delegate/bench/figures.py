@@ -1,0 +1,231 @@
+"""Scanned figures at the sizes users render them (issue 10): the Stanford bunny 10 cm tall
+and the dragon 15 cm long, authored as a user would and scored against ≥4096-spp Mitsuba.
+
+A figure case is a real ``.usda`` file (``figure_stage``): ``metersPerUnit`` (bunny 0.1,
+dragon 0.01, so the bunny is 1 unit and the dragon 15 units across), Y up, defaultPrim
+``/World``, the mesh, ONE JadeTranslucent material with a preset's σ_s′/σ_a (per mm),
+``ior`` 1.3 and ``diffuseColor`` (0.8, 0.8, 0.8) exactly as the README shows (not the
+preset's derived colour), one normalized DistantLight (E = 3 W/m²) and ``/World/main_cam``.
+Our renderer and the reference both read that file through the delegate's USD path
+(``figure_case``), so both see what the user authored.
+
+Geometry: only the largest connected shell of the scan is kept (the dragon's res3 VRIP has
+~1,470 floater shells ≤ 4 mm, hundreds inside the body, through which Mitsuba's medium
+interface tracking leaks), holes are closed by fans (``scenes.fill_holes_fan``), and the
+shell is centred and scaled uniformly — never deformed.
+
+Lights are named by the angle between the light and the view direction, turned about the
+vertical axis at the camera's height: front 27°, back 133°.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+IMAGE_SIZE = 256                  # pixels (square)
+IRRADIANCE = 3.0                  # W/m² of the normalized DistantLight
+LIGHT_ANGLES = {"front": 27.0, "back": 133.0}   # degrees between light and view direction
+MATERIALS = ("skin1", "ketchup", "marble")
+USER_IOR = 1.3
+USER_DIFFUSE = (0.8, 0.8, 0.8)    # the README's diffuseColor
+FRAME_MARGIN = 1.10               # field of view = 1.1 × the figure's projected half-size
+CAMERA_DISTANCE = 3.0             # eye distance in largest extents (mild perspective)
+FOCAL_MM = 50.0                   # USD lens values (tenths of a scene unit); only the ratio
+                                  # focal / aperture matters for the frame
+REFERENCE_SPP = 4096
+MATERIAL_PATH = "/World/Looks/Translucent"
+SHADER_NAME = "Translucent"
+CAMERA_PATH = "/World/main_cam"
+FIGURE_CACHE = Path(os.environ.get("HDJADE_FIGURE_CACHE",
+                                   Path.home() / ".cache" / "hdjade" / "figures"))
+
+
+@dataclass(frozen=True)
+class Figure:
+    asset: str                    # under ../shared/assets
+    size_m: float                 # largest extent, metres
+    meters_per_unit: float
+
+    @property
+    def size_units(self) -> float:
+        return self.size_m / self.meters_per_unit
+
+
+FIGURES = {
+    "bunny": Figure("stanford_bunny/bun_zipper.ply", 0.10, 0.1),
+    "dragon": Figure("stanford_dragon_res3/dragon_vrip_res3.ply", 0.15, 0.01),
+}
+
+
+def figure_asset_path(name: str) -> Path:
+    from .speed import shared_assets_dir
+    return shared_assets_dir() / FIGURES[name].asset
+
+
+def available_figures() -> tuple[str, ...]:
+    return tuple(n for n in FIGURES if figure_asset_path(n).is_file())
+
+
+@functools.lru_cache(maxsize=None)
+def figure_mesh(name: str):
+    """The figure's largest shell, holes closed, centred at the origin, its largest extent
+    ``size_units``. Cached: callers must not modify the returned trimesh."""
+    import trimesh
+
+    from .scenes import fill_holes_fan
+    if name not in FIGURES:
+        raise KeyError(f"unknown figure {name!r} (known: {', '.join(FIGURES)})")
+    path = figure_asset_path(name)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: figure asset not found (../shared/assets)")
+    tm = largest_shell(trimesh.load(str(path), force="mesh", process=True))
+    tm = fill_holes_fan(tm)
+    tm = trimesh.Trimesh(tm.vertices, tm.faces, process=True)   # merge, fresh normals
+    tm.apply_translation(-tm.bounds.mean(axis=0))
+    tm.apply_scale(FIGURES[name].size_units / float(np.max(tm.extents)))
+    return tm
+
+
+def largest_shell(tm):
+    """The shell with the most faces: connected components of faces joined across
+    manifold edges (an edge of exactly two faces), so floaters that touch the body only
+    at a non-manifold edge or vertex are separate shells."""
+    import trimesh
+    faces = np.asarray(tm.faces)
+    comps = trimesh.graph.connected_components(trimesh.graph.face_adjacency(faces),
+                                               nodes=np.arange(len(faces)))
+    keep = faces[max(comps, key=len)]
+    used, inverse = np.unique(keep, return_inverse=True)
+    return trimesh.Trimesh(np.asarray(tm.vertices)[used], inverse.reshape(-1, 3),
+                           process=False)
+
+
+def to_light_at(angle_deg: float) -> np.ndarray:
+    """Unit vector towards a light ``angle_deg`` from the view direction (+Z), about +Y."""
+    a = np.radians(angle_deg)
+    return np.array([np.sin(a), 0.0, np.cos(a)])
+
+
+def framing(points: np.ndarray, distance: float, margin: float = FRAME_MARGIN):
+    """(eye, tan of the half field) of a square-aperture camera on +Z at ``distance``
+    from the origin, looking at it, that sees every point with ``margin``."""
+    p = np.asarray(points, np.float64)
+    depth = distance - p[:, 2]
+    return np.array([0.0, 0.0, distance]), margin * float(np.max(np.abs(p[:, :2]) / depth[:, None]))
+
+
+def author_user_stage(path: Path, mesh, meters_per_unit: float, preset: str, to_light,
+                      eye, tan_half: float, color_source: str | None = None,
+                      prim_name: str = "figure") -> Path:
+    """Write the stage a user would author: ``mesh`` (a trimesh, scene units) with the
+    preset's σ at ior 1.3 and diffuseColor 0.8, one DistantLight towards ``to_light``,
+    and ``/World/main_cam`` at ``eye`` looking at the origin with a square aperture."""
+    from pxr import Sdf, Usd, UsdGeom, UsdShade
+
+    from .. import scenes
+    from ..shading.presets import PRESETS, author_translucent_material
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.unlink(missing_ok=True)
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
+    mesh_path = f"/World/{prim_name}"
+    scenes.author_mesh(stage, mesh_path, mesh)
+    p = PRESETS[preset]
+    author_translucent_material(stage, MATERIAL_PATH, {
+        "sigma_s": p.sigma_s, "sigma_a": p.sigma_a, "ior": USER_IOR,
+        "diffuse_color": USER_DIFFUSE}, bind_to=[mesh_path])
+    if color_source is not None:
+        shader = UsdShade.Shader.Get(stage, f"{MATERIAL_PATH}/{SHADER_NAME}")
+        shader.CreateInput("colorSource", Sdf.ValueTypeNames.Token).Set(color_source)
+    scenes.distant_light(stage, "/World/key_light", to_light, IRRADIANCE)
+    aperture = 2.0 * tan_half * FOCAL_MM
+    scenes.camera(stage, eye, [0, 0, 0], focal_mm=FOCAL_MM, aperture_mm=(aperture, aperture),
+                  path=CAMERA_PATH)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def figure_stage(name: str, material: str, light: str, path,
+                 color_source: str | None = None) -> Path:
+    """Write figure ``name`` under ``light`` ("front" | "back") with ``material`` to
+    ``path`` (a .usda file); see the module docstring."""
+    fig = FIGURES[name]
+    tm = figure_mesh(name)
+    eye, tan_half = framing(tm.vertices, CAMERA_DISTANCE * fig.size_units)
+    return author_user_stage(path, tm, fig.meters_per_unit, material,
+                             to_light_at(LIGHT_ANGLES[light]), eye, tan_half, color_source,
+                             prim_name=name)
+
+
+def read_user_stage(stage_path: Path, size: int = IMAGE_SIZE):
+    """(snapshot, camera, light) of a written stage, read by the delegate's own USD path
+    (as ``api.StageRenderer`` reads it)."""
+    from pxr import Usd
+
+    from ..settings import RenderSettings
+    from ..usd.camera import find_camera
+    from ..usd.scene_delegate import UsdSceneDelegate
+    from ..usd.stage import open_stage
+    settings = RenderSettings(width=size, height=size)
+    stage = open_stage(str(stage_path))
+    delegate = UsdSceneDelegate(stage, settings, str(stage_path))
+    try:
+        snapshot, _ = delegate.sync(Usd.TimeCode.Default())
+    finally:
+        delegate.close()
+    camera = find_camera(stage, CAMERA_PATH, settings)
+    return snapshot, camera, snapshot.lights[0]
+
+
+def case_id(name: str, light: str, material: str, color_source: str | None = None) -> str:
+    return "_".join([name, light, material] + ([color_source] if color_source else []))
+
+
+def figure_case(name: str, light: str, material: str, color_source: str | None = None,
+                cache_dir=None):
+    """(stage_path, snapshot, camera, light_data) of one figure case; the stage is written
+    to ``cache_dir`` (default ``~/.cache/hdjade/figures`` or $HDJADE_FIGURE_CACHE)."""
+    folder = Path(cache_dir or FIGURE_CACHE)
+    stage_path = figure_stage(name, material, light,
+                              folder / f"{case_id(name, light, material, color_source)}.usda",
+                              color_source)
+    snapshot, camera, light_data = read_user_stage(stage_path)
+    return stage_path, snapshot, camera, light_data
+
+
+def reference_scene(snapshot, camera, boundary: str = "null", size: int = IMAGE_SIZE):
+    """The Mitsuba scene of a snapshot (Mitsuba splits large spp into passes itself)."""
+    from ..reference.mitsuba_export import ExportOptions, export_scene
+    return export_scene(snapshot, camera, size, size, ExportOptions(boundary=boundary))
+
+
+def figure_reference(name: str, light: str, material: str, spp: int = REFERENCE_SPP,
+                     boundary: str = "null", cache_dir=None, allow_render: bool = True,
+                     refresh: bool = False):
+    """The Mitsuba ``volpathmis`` reference (isotropic phase) of a figure case, cached in
+    ``cache_dir`` (default ~/.cache/hdjade/references; too big to commit)."""
+    from ..reference.render import render_reference
+    _, snapshot, camera, _ = figure_case(name, light, material)
+    return render_reference(reference_scene(snapshot, camera, boundary), spp, cache_dir,
+                            refresh, allow_render)
+
+
+# the order the references are rendered in (make_references.py --figures)
+REFERENCE_ORDER = tuple(
+    [("bunny", l, "skin1", "null") for l in ("back", "front")]
+    + [("dragon", l, "skin1", "null") for l in ("back", "front")]
+    + [("bunny", l, m, "null") for m in ("ketchup", "marble") for l in ("back", "front")]
+    + [("dragon", l, m, "null") for m in ("ketchup", "marble") for l in ("back", "front")]
+    + [("bunny", l, "skin1", "roughdielectric") for l in ("back", "front")])
+
+
+def all_cases() -> list[tuple[str, str, str]]:
+    return [(n, l, m) for n in FIGURES for l in LIGHT_ANGLES for m in MATERIALS]
