@@ -152,3 +152,133 @@ def _nudged(snap, light):
 
 def save_json(records, path: Path):
     path.write_text(json.dumps(records, indent=1, default=float))
+
+
+# --- figures mode (``--figures``): scanned figures at user sizes (bench/figures.py) ---------
+BIN_PX = 8                 # binned relMSE: mean over 8×8-pixel blocks first (noise-robust)
+FIGURE_PIXEL_SAMPLES = 2
+# method → (settings overrides, the stage's colorSource or None)
+FIGURE_METHODS = {
+    "default": ({}, None),
+    "seed": ({"translucency_model": "banterle"}, "diffuseColor"),   # as the seed shipped
+    "seed+medium": ({"translucency_model": "banterle"}, None),
+    "direct": ({"translucency": False}, None),     # opaque surface, the medium's albedo
+}
+
+
+def binned(img, block: int = BIN_PX) -> np.ndarray:
+    """Mean over ``block``×``block`` pixel blocks (edges cropped to whole blocks)."""
+    a = np.asarray(img, np.float64)
+    h, w = (a.shape[0] // block) * block, (a.shape[1] // block) * block
+    a = a[:h, :w]
+    return a.reshape(h // block, block, w // block, block, *a.shape[2:]).mean(axis=(1, 3))
+
+
+def binned_relmse(x, r, block: int = BIN_PX) -> float:
+    return M.relmse(binned(x, block), binned(r, block))
+
+
+def score_figure(ours, ref) -> dict:
+    """The figure metrics of ``ours`` (H, W, 3) against a Reference (see run_figures)."""
+    raw = M.relmse(ours, ref.image)
+    noise = ref.noise_relmse
+    noise_binned = binned_relmse(ref.half_a, ref.half_b) / 4.0
+    return {"relmse": raw - noise, "relmse_raw": raw, "noise_relmse": noise,
+            "relmse_binned": binned_relmse(ours, ref.image) - noise_binned,
+            "noise_relmse_binned": noise_binned,
+            "flip": float(M.flip_map(ours, ref.image).mean()),
+            "mean_ratio": M.mean_ratio(ours, ref.image)}
+
+
+def method_overrides(base: RenderSettings, overrides: dict) -> RenderSettings:
+    """``base.replace(**overrides)``; a setting this checkout lacks is a clear error."""
+    from dataclasses import fields
+
+    from ..errors import SettingsError
+    missing = sorted(set(overrides) - {f.name for f in fields(RenderSettings)})
+    if missing:
+        raise SettingsError(f"render setting(s) {', '.join(missing)} do not exist in this "
+                            f"checkout (delegate/settings.py): method needs them")
+    return base.replace(**overrides)
+
+
+def render_figure(ctx, case, settings, color_source, stage_dir=None):
+    """(RGB image, ms of the warm second frame with the light nudged, ms static) of the
+    figure case's stage (written to ``stage_dir``) through ``api.StageRenderer``."""
+    from ..api import StageRenderer
+    from .figures import CAMERA_PATH, figure_case
+    stage_path = figure_case(*case, color_source=color_source, cache_dir=stage_dir)[0]
+    with StageRenderer(str(stage_path), CAMERA_PATH, settings, ctx=ctx) as r:
+        r.render(aovs=("color",))                       # cold: programs, buffers
+        _nudge_light(r.stage)
+        t0 = time.perf_counter()
+        frame = r.render(aovs=("color",))
+        ms = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        r.render(aovs=("color",))
+        ms_static = (time.perf_counter() - t0) * 1e3
+    return frame["color"][..., :3].astype(np.float64), ms, ms_static
+
+
+def _nudge_light(stage, radians: float = 1e-6):
+    """Turn the DistantLight by ``radians`` in the in-memory stage (not saved): the next
+    frame redoes every light-dependent pass, as a frame with a moving light does."""
+    from pxr import Gf, UsdGeom, UsdLux
+    for prim in stage.Traverse():
+        if prim.IsA(UsdLux.DistantLight):
+            op = UsdGeom.Xformable(prim).GetOrderedXformOps()[0]
+            op.Set(op.Get() * Gf.Matrix4d().SetRotate(Gf.Rotation(Gf.Vec3d(0, 1, 0),
+                                                                  np.degrees(radians))))
+
+
+def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=None,
+                allow_render=True, log=lambda message: None) -> list[dict]:
+    """Every figure case × method against its reference; writes results.json, report.md
+    and one strip per case (ours | reference | error, per method) under ``out``."""
+    from ..errors import SettingsError
+    from ..gl.context import create_context
+    from ..reference.render import MissingReference
+    from .figures import IMAGE_SIZE, all_cases, figure_reference
+    from .figure_report import write_figure_outputs
+    out.mkdir(parents=True, exist_ok=True)
+    methods = methods or FIGURE_METHODS
+    base = RenderSettings(width=IMAGE_SIZE, height=IMAGE_SIZE,
+                          pixel_samples=FIGURE_PIXEL_SAMPLES)
+    records, strips = [], {}
+    ctx = create_context()
+    try:
+        for case in cases or all_cases():
+            try:
+                ref = figure_reference(*case, spp=spp, cache_dir=cache_dir,
+                                       allow_render=allow_render)
+            except MissingReference as e:
+                log(f"{'/'.join(case)}: skipped, {e}")
+                continue
+            log(f"{'/'.join(case)}: reference {ref.spp} spp, noise relMSE "
+                f"{ref.noise_relmse:.2e}")
+            images = {"reference": ref.image}
+            for method, (overrides, color_source) in methods.items():
+                rec = {"figure": case[0], "light": case[1], "material": case[2],
+                       "method": method, "overrides": overrides, "color_source": color_source,
+                       "reference_spp": ref.spp, "reference": str(ref.path)}
+                try:
+                    settings = method_overrides(base, overrides)
+                except SettingsError as e:         # a setting this checkout lacks
+                    rec["error"] = str(e)
+                    log(f"  {method}: {e}")
+                    records.append(rec)
+                    continue
+                img, ms, ms_static = render_figure(ctx, case, settings, color_source,
+                                                   out / "stages")
+                rec.update(score_figure(img, ref), ms_per_frame=round(ms, 2),
+                           ms_static=round(ms_static, 2))
+                log(f"  {method}: relMSE {rec['relmse']:.4f} (binned {rec['relmse_binned']:.4f}),"
+                    f" FLIP {rec['flip']:.3f}, Σours/Σref "
+                    + "/".join(f"{v:.2f}" for v in rec["mean_ratio"]) + f", {ms:.0f} ms")
+                records.append(rec)
+                images[method] = img
+            strips[case] = images
+    finally:
+        ctx.release()
+    write_figure_outputs(records, strips, out, spp)
+    return records

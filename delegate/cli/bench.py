@@ -33,7 +33,17 @@ def _accuracy_args(p: argparse.ArgumentParser):
     p.add_argument("--assets", action="store_true",
                    help="only the Stanford bunny and dragon cases (front/back, skin1/marble; "
                         "needs ../shared/assets) at the chosen suite's size and methods")
-    p.add_argument("--out", required=True, type=Path, help="output folder (results.json, charts)")
+    p.add_argument("--figures", action="store_true",
+                   help="scanned figures at user sizes (bunny 10 cm, dragon 15 cm; front/back; "
+                        "skin1/ketchup/marble) against 256² Mitsuba references (needs "
+                        "../shared/assets; references take minutes each unless cached)")
+    p.add_argument("--spp", type=int, default=4096, help="--figures: reference samples per pixel")
+    p.add_argument("--cases", default=None,
+                   help="--figures: comma list of figure/light/material, e.g. bunny/back/skin1")
+    p.add_argument("--no-render", action="store_true",
+                   help="--figures: never path trace; cases without a cached reference are skipped")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (results.json, charts); --figures: default bench_out/figures")
     p.add_argument("--refresh-references", action="store_true",
                    help="re-render Mitsuba references even when cached")
     p.add_argument("--reference-cache", type=Path, default=None,
@@ -43,7 +53,12 @@ def _accuracy_args(p: argparse.ArgumentParser):
 
 def _accuracy_run(args) -> int:
     import time
+    from ..errors import HdJadeError
     t0 = time.perf_counter()
+    if args.figures:
+        return _figures_run(args)
+    if args.out is None:
+        raise HdJadeError("bench accuracy: --out is required (except with --figures)")
     out = Path(args.out)
     if args.sizes:
         from ..bench.sizes import run_size_sweep
@@ -56,13 +71,39 @@ def _accuracy_run(args) -> int:
             import dataclasses
 
             from ..bench.scenes import available_assets
-            from ..errors import HdJadeError
             if not available_assets():
                 raise HdJadeError("--assets: no suite asset found under ../shared/assets")
             config = dataclasses.replace(config, scenes=(), assets=available_assets())
         records = run_suite(config, out, args.reference_cache, args.refresh_references, log=print)
         report = out / "report.md"
     print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {report}")
+    return 0
+
+
+def _figures_run(args) -> int:
+    from ..bench.accuracy import run_figures
+    from ..bench.figures import LIGHT_ANGLES, MATERIALS, available_figures
+    from ..errors import HdJadeError
+    cases = None
+    if args.cases:
+        cases = [tuple(c.split("/")) for c in args.cases.split(",")]
+        for c in cases:
+            if len(c) != 3 or c[1] not in LIGHT_ANGLES or c[2] not in MATERIALS:
+                raise HdJadeError(f"--cases: {'/'.join(c)!r} is not figure/light/material "
+                                  f"(lights {', '.join(LIGHT_ANGLES)}; materials "
+                                  f"{', '.join(MATERIALS)})")
+    figures = available_figures()
+    missing = sorted({c[0] for c in cases or []} - set(figures))
+    if not figures or missing:
+        raise HdJadeError(f"--figures: figure asset(s) {', '.join(missing) or 'bunny, dragon'} "
+                          "not found under ../shared/assets")
+    if cases is None:
+        from ..bench.figures import all_cases
+        cases = [c for c in all_cases() if c[0] in figures]
+    out = Path(args.out or "bench_out/figures")
+    records = run_figures(out, cases, args.spp, cache_dir=args.reference_cache,
+                          allow_render=not args.no_render, log=print)
+    print(f"{len(records)} records → {out / 'report.md'}")
     return 0
 
 

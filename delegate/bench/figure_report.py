@@ -1,0 +1,60 @@
+"""Outputs of ``hdjade bench accuracy --figures``: results.json, report.md (one row per
+case × method) and one PNG strip per case: for each method, ours | reference | |error|×4,
+sRGB-encoded after clamping to [0, 1]."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .report import ERROR_GAIN, _jsonable
+
+
+def write_figure_outputs(records, strips, out: Path, spp: int):
+    (out / "results.json").write_text(json.dumps(records, indent=1, default=_jsonable))
+    names = [write_strip(case, images, out) for case, images in strips.items()]
+    (out / "report.md").write_text(figure_markdown(records, names, spp))
+
+
+def srgb(img) -> np.ndarray:
+    """Linear [0, 1] → sRGB-encoded 8-bit (IEC 61966-2-1)."""
+    x = np.clip(np.nan_to_num(np.asarray(img, np.float64)), 0.0, 1.0)
+    y = np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
+    return np.round(y * 255).astype(np.uint8)
+
+
+def write_strip(case, images: dict, out: Path) -> str:
+    """Rows: one per method (ours | reference | |ours − ref|·ERROR_GAIN); PNG name."""
+    from PIL import Image
+    ref = images["reference"]
+    rows = [np.concatenate([srgb(img), srgb(ref), srgb(np.abs(img - ref) * ERROR_GAIN)], axis=1)
+            for method, img in images.items() if method != "reference"]
+    strip = np.concatenate(rows or [srgb(ref)], axis=0)
+    name = f"strip_{'_'.join(case)}.png"
+    Image.fromarray(strip).save(out / name)
+    return name
+
+
+def figure_markdown(records, strip_names, spp: int) -> str:
+    lines = ["# Figures at user sizes against Mitsuba\n",
+             f"Bunny 10 cm, dragon 15 cm (largest extent), authored as users do (σ per mm, "
+             f"ior 1.3, diffuseColor 0.8); 256², ours at 2² samples/pixel; reference "
+             f"Mitsuba volpathmis ≥{spp} spp, index-matched null boundary, isotropic phase. "
+             "relMSE is noise-corrected (minus the reference's own estimated relMSE); "
+             f"binned: over {8}×8-pixel block means; ratio: Σours/Σref per channel.\n",
+             "| figure | light | material | method | relMSE | binned relMSE | HDR-FLIP "
+             "| Σours/Σref (R/G/B) | ms/frame | ref noise |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        key = f"| {r['figure']} | {r['light']} | {r['material']} | {r['method']} |"
+        if "error" in r:
+            lines.append(f"{key} — | — | — | — | — | {r['error']} |")
+            continue
+        lines.append(f"{key} {r['relmse']:.4f} | {r['relmse_binned']:.4f} | {r['flip']:.4f} | "
+                     + "/".join(f"{v:.2f}" for v in r["mean_ratio"])
+                     + f" | {r['ms_per_frame']:.1f} | {r['noise_relmse']:.1e} |")
+    lines += ["", "Strips: one row per method: ours | reference | |ours − reference|"
+              f"×{ERROR_GAIN:g} (sRGB, clamped).", ""]
+    lines += [f"![{n}]({n})" for n in strip_names]
+    return "\n".join(lines) + "\n"
