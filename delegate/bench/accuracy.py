@@ -232,7 +232,7 @@ def _nudge_light(stage, radians: float = 1e-6):
 
 
 def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=None,
-                allow_render=True, log=lambda message: None) -> list[dict]:
+                allow_render=True, refresh=False, log=lambda message: None) -> list[dict]:
     """Every figure case × method against its reference; writes results.json, report.md
     and one strip per case (ours | reference | error, per method) under ``out``."""
     from ..errors import SettingsError
@@ -250,7 +250,7 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
         for case in cases or all_cases():
             try:
                 ref = figure_reference(*case, spp=spp, cache_dir=cache_dir,
-                                       allow_render=allow_render)
+                                       allow_render=allow_render, refresh=refresh)
             except MissingReference as e:
                 log(f"{'/'.join(case)}: skipped, {e}")
                 continue

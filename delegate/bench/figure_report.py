@@ -26,14 +26,19 @@ def srgb(img) -> np.ndarray:
 
 
 def write_strip(case, images: dict, out: Path) -> str:
-    """Rows: one per method (ours | reference | |ours − ref|·ERROR_GAIN); PNG name."""
-    from PIL import Image
+    """Rows: one per method (ours | reference | |ours − ref|·ERROR_GAIN), the method's
+    name in the top-left corner; returns the PNG's name."""
+    from PIL import Image, ImageDraw
     ref = images["reference"]
-    rows = [np.concatenate([srgb(img), srgb(ref), srgb(np.abs(img - ref) * ERROR_GAIN)], axis=1)
+    rows = [(method, np.concatenate([srgb(img), srgb(ref), srgb(np.abs(img - ref) * ERROR_GAIN)],
+                                    axis=1))
             for method, img in images.items() if method != "reference"]
-    strip = np.concatenate(rows or [srgb(ref)], axis=0)
+    strip = Image.fromarray(np.concatenate([r for _, r in rows] or [srgb(ref)], axis=0))
+    draw = ImageDraw.Draw(strip)
+    for i, (method, _) in enumerate(rows):
+        draw.text((4, 4 + i * ref.shape[0]), method, fill=(255, 255, 0))
     name = f"strip_{'_'.join(case)}.png"
-    Image.fromarray(strip).save(out / name)
+    strip.save(out / name)
     return name
 
 

@@ -102,7 +102,8 @@ def _figures_run(args) -> int:
         cases = [c for c in all_cases() if c[0] in figures]
     out = Path(args.out or "bench_out/figures")
     records = run_figures(out, cases, args.spp, cache_dir=args.reference_cache,
-                          allow_render=not args.no_render, log=print)
+                          allow_render=not args.no_render, refresh=args.refresh_references,
+                          log=print)
     print(f"{len(records)} records → {out / 'report.md'}")
     return 0
 
