@@ -11,6 +11,13 @@ reference once its overall calibration is fitted.
 
 Outputs under ``--out``: results.json, charts (ms vs error, Pareto front per scene and
 light), grid.png (ours / reference / error), report.md.
+
+``--figures`` (``run_figures``): the scanned figures at user sizes of ``figures.py`` (256²,
+references ≥ 4096 spp), each rendered through its authored USD stage by
+``api.StageRenderer`` with every ``FIGURE_METHODS`` entry, scored over the whole image:
+relMSE minus the reference's noise relMSE, the same over 8×8-pixel block means (binned),
+HDR-FLIP, Σours/Σref per channel and the warm second frame's ms (light nudged so every
+light-dependent pass reruns); outputs by ``figure_report.py``.
 """
 
 from __future__ import annotations
