@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .accuracy import BIN_PX
 from .report import ERROR_GAIN, _jsonable
 
 
@@ -48,9 +49,9 @@ def figure_markdown(records, strip_names, spp: int) -> str:
              f"ior 1.3, diffuseColor 0.8); 256², ours at 2² samples/pixel; reference "
              f"Mitsuba volpathmis ≥{spp} spp, index-matched null boundary, isotropic phase. "
              "relMSE is noise-corrected (minus the reference's own estimated relMSE); "
-             f"binned: over {8}×8-pixel block means; ratio: Σours/Σref per channel.\n",
+             f"binned: over {BIN_PX}×{BIN_PX}-pixel block means; ratio: Σours/Σref per channel.\n",
              "| figure | light | material | method | relMSE | binned relMSE | HDR-FLIP "
-             "| Σours/Σref (R/G/B) | ms/frame | ref noise |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "| Σours/Σref (R/G/B) | ms/frame | ref noise |", "|---" * 10 + "|"]
     for r in records:
         key = f"| {r['figure']} | {r['light']} | {r['material']} | {r['method']} |"
         if "error" in r:

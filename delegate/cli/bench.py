@@ -41,9 +41,11 @@ def _accuracy_args(p: argparse.ArgumentParser):
     p.add_argument("--cases", default=None,
                    help="--figures: comma list of figure/light/material, e.g. bunny/back/skin1")
     p.add_argument("--no-render", action="store_true",
-                   help="--figures: never path trace; cases without a cached reference are skipped")
+                   help="--figures: never path trace; cases without a cached reference "
+                        "are skipped")
     p.add_argument("--out", type=Path, default=None,
-                   help="output folder (results.json, charts); --figures: default bench_out/figures")
+                   help="output folder (results.json, charts); "
+                        "--figures: default bench_out/figures")
     p.add_argument("--refresh-references", action="store_true",
                    help="re-render Mitsuba references even when cached")
     p.add_argument("--reference-cache", type=Path, default=None,
