@@ -40,7 +40,12 @@ def test_slab_geometry_and_full_coverage(material):
     to_camera = camera.world_from_camera[:3, 2]
     assert np.degrees(np.arccos(to_camera @ normal)) == pytest.approx(C.SLAB_VIEW_DEG)
     assert light.to_light[0] > 0 > to_camera[0]     # either side of the normal
-    trans = snap.material_of(snap.meshes[0]).translucent
+    mesh = snap.meshes[0]
+    top = np.all(np.abs(mesh.points[mesh.indices][..., 1]) < 1e-9, axis=1)   # faces at y = 0
+    assert top.sum() == 2
+    np.testing.assert_allclose(mesh.normals[mesh.indices[top]].reshape(-1, 3),
+                               np.tile(normal, (6, 1)), atol=1e-6)          # flat: +Y
+    trans = snap.material_of(mesh).translucent
     assert trans.mm_per_unit == pytest.approx(1000.0)
     # optically infinite: ≥ 100 mean free paths through the 1 m depth in every channel
     assert min(np.asarray(trans.sigma_s) + trans.sigma_a) * 1000.0 > 100
