@@ -185,12 +185,19 @@ def binned_relmse(x, r, block: int = BIN_PX) -> float:
     return M.relmse(binned(x, block), binned(r, block))
 
 
-def score_figure(ours, ref) -> dict:
-    """The figure metrics of ``ours`` (H, W, 3) against a Reference (see run_figures)."""
+def score_figure(ours, ref, coverage=None) -> dict:
+    """The figure metrics of ``ours`` (H, W, 3) against a Reference (see run_figures);
+    ``coverage`` (H, W) from our alpha adds ``relmse_object`` (the background, black in
+    both, dilutes the whole-image relMSE by the object's share of the frame)."""
     raw = M.relmse(ours, ref.image)
     noise = ref.noise_relmse
     noise_binned = binned_relmse(ref.half_a, ref.half_b) / 4.0
-    return {"relmse": raw - noise, "relmse_raw": raw, "noise_relmse": noise,
+    extra = {}
+    if coverage is not None:
+        obj = np.asarray(coverage) > 0.5
+        extra = {"relmse_object": M.relmse(ours, ref.image, obj)
+                 - M.relmse(ref.half_a, ref.half_b, obj) / 4.0, "object_pixels": int(obj.sum())}
+    return {"relmse": raw - noise, "relmse_raw": raw, "noise_relmse": noise, **extra,
             "relmse_binned": binned_relmse(ours, ref.image) - noise_binned,
             "noise_relmse_binned": noise_binned,
             "flip": float(M.flip_map(ours, ref.image).mean()),
@@ -210,7 +217,7 @@ def method_overrides(base: RenderSettings, overrides: dict) -> RenderSettings:
 
 
 def render_figure(ctx, case, settings, color_source, stage_dir=None):
-    """(RGB image, ms of the warm second frame with the light nudged, ms static) of the
+    """(RGBA image, ms of the warm second frame with the light nudged, ms static) of the
     figure case's stage (written to ``stage_dir``) through ``api.StageRenderer``."""
     from ..api import StageRenderer
     from .figures import CAMERA_PATH, figure_case
@@ -224,7 +231,7 @@ def render_figure(ctx, case, settings, color_source, stage_dir=None):
         t0 = time.perf_counter()
         r.render(aovs=("color",))
         ms_static = (time.perf_counter() - t0) * 1e3
-    return frame["color"][..., :3].astype(np.float64), ms, ms_static
+    return frame["color"].astype(np.float64), ms, ms_static
 
 
 def _nudge_light(stage, radians: float = 1e-6):
@@ -275,11 +282,13 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
                     log(f"  {method}: {e}")
                     records.append(rec)
                     continue
-                img, ms, ms_static = render_figure(ctx, case, settings, color_source,
-                                                   out / "stages")
-                rec.update(score_figure(img, ref), ms_per_frame=round(ms, 2),
+                rgba, ms, ms_static = render_figure(ctx, case, settings, color_source,
+                                                    out / "stages")
+                img = rgba[..., :3]
+                rec.update(score_figure(img, ref, rgba[..., 3]), ms_per_frame=round(ms, 2),
                            ms_static=round(ms_static, 2))
-                log(f"  {method}: relMSE {rec['relmse']:.4f} (binned {rec['relmse_binned']:.4f}),"
+                log(f"  {method}: relMSE {rec['relmse']:.4f} (binned {rec['relmse_binned']:.4f}, "
+                    f"object {rec['relmse_object']:.4f}),"
                     f" FLIP {rec['flip']:.3f}, Σours/Σref "
                     + "/".join(f"{v:.2f}" for v in rec["mean_ratio"]) + f", {ms:.0f} ms")
                 records.append(rec)

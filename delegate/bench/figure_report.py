@@ -49,15 +49,17 @@ def figure_markdown(records, strip_names, spp: int) -> str:
              f"ior 1.3, diffuseColor 0.8); 256², ours at 2² samples/pixel; reference "
              f"Mitsuba volpathmis ≥{spp} spp, index-matched null boundary, isotropic phase. "
              "relMSE is noise-corrected (minus the reference's own estimated relMSE); "
-             f"binned: over {BIN_PX}×{BIN_PX}-pixel block means; ratio: Σours/Σref per channel.\n",
-             "| figure | light | material | method | relMSE | binned relMSE | HDR-FLIP "
-             "| Σours/Σref (R/G/B) | ms/frame | ref noise |", "|---" * 10 + "|"]
+             f"binned: over {BIN_PX}×{BIN_PX}-pixel block means; object: over our covered "
+             "pixels only; ratio: Σours/Σref per channel.\n",
+             "| figure | light | material | method | relMSE | binned relMSE | relMSE object "
+             "| HDR-FLIP | Σours/Σref (R/G/B) | ms/frame | ref noise |", "|---" * 11 + "|"]
     for r in records:
         key = f"| {r['figure']} | {r['light']} | {r['material']} | {r['method']} |"
         if "error" in r:
-            lines.append(f"{key} — | — | — | — | — | {r['error']} |")
+            lines.append(f"{key} — | — | — | — | — | — | {r['error']} |")
             continue
-        lines.append(f"{key} {r['relmse']:.4f} | {r['relmse_binned']:.4f} | {r['flip']:.4f} | "
+        lines.append(f"{key} {r['relmse']:.4f} | {r['relmse_binned']:.4f} | "
+                     f"{r.get('relmse_object', float('nan')):.4f} | {r['flip']:.4f} | "
                      + "/".join(f"{v:.2f}" for v in r["mean_ratio"])
                      + f" | {r['ms_per_frame']:.1f} | {r['noise_relmse']:.1e} |")
     lines += ["", "Strips: one row per method: ours | reference | |ours − reference|"

@@ -144,3 +144,25 @@ def test_reference_order_is_the_requested_one():
     assert F.REFERENCE_ORDER[-2:] == (("bunny", "back", "skin1", "roughdielectric"),
                                       ("bunny", "front", "skin1", "roughdielectric"))
     assert len(F.REFERENCE_ORDER) == 14
+
+
+def test_score_figure_subtracts_the_reference_noise():
+    from delegate.bench.accuracy import score_figure
+    from delegate.reference.render import Reference
+    rng = np.random.default_rng(5)
+    truth = rng.random((16, 16, 3))
+    noise = rng.normal(0, 0.01, truth.shape)
+    ref = Reference(truth, truth + noise, truth - noise, 64, None)
+    ours = truth * 1.2
+    cover = np.zeros((16, 16))
+    cover[4:12] = 1.0
+    s = score_figure(ours, ref, cover)
+    rel = lambda a, b: np.mean((a - b) ** 2 / (b ** 2 + RELMSE_EPSILON))  # noqa: E731
+    noise_rel = rel(truth + noise, truth - noise) / 4
+    assert s["noise_relmse"] == pytest.approx(noise_rel, rel=1e-9)
+    assert s["relmse"] == pytest.approx(rel(ours, truth) - noise_rel, rel=1e-9)
+    obj = cover > 0.5
+    assert s["relmse_object"] == pytest.approx(
+        rel(ours[obj], truth[obj]) - rel((truth + noise)[obj], (truth - noise)[obj]) / 4, rel=1e-9)
+    assert s["object_pixels"] == 128
+    np.testing.assert_allclose(s["mean_ratio"], 1.2, rtol=1e-12)
