@@ -24,12 +24,15 @@ from .render import render_reference
 
 LAMBERT_ALBEDO = 0.5
 LAMBERT_TO_LIGHT = np.array([0.3, 0.4, 1.0]) / np.linalg.norm([0.3, 0.4, 1.0])
-SLAB_SIZE_M = (2.0, 1.0, 2.0)     # x, y (depth), z in metres; top face at y = 0
-SLAB_METERS_PER_UNIT = 1.0
+SLAB_SIZE_M = (0.2, 0.1, 0.2)     # x, y (depth), z in metres; top face at y = 0
+# millimetre units: Mitsuba offsets the rays it spawns by ~1e-4 scene units, which at
+# σ_t ≈ 1500 per unit (metres) skips 15% of the first free path (measured: single
+# scattering 11–15% low at metersPerUnit 1, 0.2% at 0.001)
+SLAB_METERS_PER_UNIT = 0.001
 SLAB_LIGHT_DEG = 30.0             # light direction from the top face's normal (+Y), towards +X
 SLAB_VIEW_DEG = 20.0              # view direction from the normal, towards −X (other side)
-SLAB_CAMERA_DISTANCE = 5.0        # scene units (m) from the top face's centre
-SLAB_TAN_HALF = 0.02              # tan of the half field: a ±0.1 m footprint on the face
+SLAB_CAMERA_DISTANCE = 500.0      # scene units (mm) from the top face's centre
+SLAB_TAN_HALF = 0.02              # tan of the half field: a ±10 mm footprint on the face
 SLAB_MATERIALS = ("skin1", "marble", "ketchup")
 UNIT_SPHERE_MPU = (0.001, 0.01, 0.1)
 UNIT_SPHERE_MATERIAL = "skin1"
@@ -79,8 +82,9 @@ def reference_for(name: str, cache_dir, refresh: bool = False, allow_render: boo
 def slab_snapshot(material: str):
     """(snapshot, camera, light) of the semi-infinite slab with a preset's σ (per mm)."""
     import trimesh
-    box = trimesh.creation.box(SLAB_SIZE_M)
-    box.apply_translation([0.0, -SLAB_SIZE_M[1] / 2, 0.0])
+    size = np.asarray(SLAB_SIZE_M) / SLAB_METERS_PER_UNIT       # scene units
+    box = trimesh.creation.box(size)
+    box.apply_translation([0.0, -size[1] / 2, 0.0])
     box.unmerge_vertices()      # flat normals: the top face's normal is +Y everywhere
     return _user_snapshot(box, SLAB_METERS_PER_UNIT, material, _in_xy(SLAB_LIGHT_DEG),
                           SLAB_CAMERA_DISTANCE * _in_xy(-SLAB_VIEW_DEG), SLAB_TAN_HALF, "slab")
