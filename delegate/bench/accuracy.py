@@ -262,11 +262,16 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
     ctx = create_context()
     try:
         for case in cases or all_cases():
-            try:
-                ref = figure_reference(*case, spp=spp, cache_dir=cache_dir,
-                                       allow_render=allow_render, refresh=refresh)
-            except MissingReference as e:
-                log(f"{'/'.join(case)}: skipped, {e}")
+            ref, options = None, tuple(spp) if isinstance(spp, (tuple, list)) else (spp,)
+            for k, s in enumerate(options):     # the first cached (or, last, rendered) spp
+                try:
+                    ref = figure_reference(*case, spp=s, cache_dir=cache_dir, refresh=refresh,
+                                           allow_render=allow_render and k == len(options) - 1)
+                    break
+                except MissingReference as e:
+                    missing = e
+            if ref is None:
+                log(f"{'/'.join(case)}: skipped, {missing}")
                 continue
             log(f"{'/'.join(case)}: reference {ref.spp} spp, noise relMSE "
                 f"{ref.noise_relmse:.2e}")

@@ -14,13 +14,13 @@ from ..settings import RenderSettings
 from ..shading.attenuation import thickness_attenuation
 
 
+SEED = {"translucency_model": "banterle"}     # the seed's SH pipeline (Banterle & Chalmers)
+
+
 def quick_methods() -> dict[str, dict]:
-    return {
-        "direct": {"translucency": False},
-        "thickness": {"translucency": False, "_post": "thickness"},
-        "paper": {"attenuation": "paper", "refraction": "paper", "cube_texel": "irradiance",
-                  "exit_cosine": False},
-        "seed": {},
+    """``default`` is the shipped model (tsm); ``seed`` the seed's pipeline at its own
+    defaults, and every knob of the seed swept from there."""
+    seed_knobs = {
         "attenuation=sigma_t": {"attenuation": "sigma_t"},
         "attenuation=sigma_t,exit_cosine=off": {"attenuation": "sigma_t", "exit_cosine": False},
         "exit_cosine=off": {"exit_cosine": False},
@@ -33,16 +33,28 @@ def quick_methods() -> dict[str, dict]:
         "sh_order=1": {"sh_order": 1},
         "shadow_map_size=256": {"shadow_map_size": 256},
     }
+    return {
+        "direct": {"translucency": False},
+        "thickness": {"translucency": False, "_post": "thickness"},
+        "paper": {**SEED, "attenuation": "paper", "refraction": "paper",
+                  "cube_texel": "irradiance", "exit_cosine": False},
+        "default": {},
+        "tsm_size=128": {"tsm_size": 128},
+        "tsm_size=512": {"tsm_size": 512},
+        "seed": dict(SEED),
+        **{f"seed,{k}": {**SEED, **v} for k, v in seed_knobs.items()},
+    }
 
 
 def full_methods() -> dict[str, dict]:
     m = quick_methods()
     for n in (8, 32, 128):
-        m[f"cube_face_size={n}"] = {"cube_face_size": n}
+        m[f"seed,cube_face_size={n}"] = {**SEED, "cube_face_size": n}
     for s in (512, 2048):
+        m[f"seed,shadow_map_size={s}"] = {**SEED, "shadow_map_size": s}
         m[f"shadow_map_size={s}"] = {"shadow_map_size": s}
     for r in ("off", "paper"):
-        m[f"refraction={r}"] = {"refraction": r}
+        m[f"seed,refraction={r}"] = {**SEED, "refraction": r}
     m["shadow_pcf=0"] = {"shadow_pcf": 0}
     m["shadow_pcf=2"] = {"shadow_pcf": 2}
     m.update(proxy_methods())
@@ -53,14 +65,14 @@ def full_methods() -> dict[str, dict]:
 def proxy_methods() -> dict[str, dict]:
     """The cube pass's decimated proxy: the full mesh (0 = never) vs a coarser proxy
     (the default 5000 already decimates the suite's 20480-triangle icosphere)."""
-    return {f"proxy_triangles={n}": {"proxy_triangles": n} for n in (0, 1000)}
+    return {f"seed,proxy_triangles={n}": {**SEED, "proxy_triangles": n} for n in (0, 1000)}
 
 
 def accumulation_point_methods() -> dict[str, dict]:
     """Every accumulation point other than the default (settings.ACCUMULATION_POINTS)."""
     from ..settings import ACCUMULATION_POINTS
     default = RenderSettings().accumulation_point
-    return {f"accumulation_point={p}": {"accumulation_point": p}
+    return {f"seed,accumulation_point={p}": {**SEED, "accumulation_point": p}
             for p in ACCUMULATION_POINTS if p != default}
 
 

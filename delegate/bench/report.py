@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-GRID_METHODS = ("direct", "thickness", "paper", "seed")
+GRID_METHODS = ("direct", "thickness", "seed", "default")
 ERROR_GAIN = 4.0          # |ours − reference| is shown ×4 so small errors are visible
 
 
@@ -76,14 +76,15 @@ def image_grid(images, out: Path) -> str:
         for j, name in enumerate(cols + ["reference", "error"]):
             ax = axes[i, j]
             if name == "error":
-                img = np.abs(images[row + ("seed",)] - ref) * ERROR_GAIN
+                img = np.abs(images.get(row + ("default",), images.get(row + ("seed",), ref))
+                             - ref) * ERROR_GAIN
             else:
                 img = images.get(row + (name,), np.zeros_like(ref))
             ax.imshow(_display(img))
             ax.set_xticks([])
             ax.set_yticks([])
             if i == 0:
-                ax.set_title(name if name != "error" else f"|seed−ref|×{ERROR_GAIN:g}", fontsize=6)
+                ax.set_title(name if name != "error" else f"|default−ref|×{ERROR_GAIN:g}", fontsize=6)
             if j == 0:
                 ax.set_ylabel("/".join(row), fontsize=5)
     fig.tight_layout()
@@ -117,8 +118,8 @@ def markdown_report(records, charts, grid, config) -> str:
     lines += ["", f"Reference noise floor (object): relMSE ≈ {floor_r:.2e} (half-difference/4), "
               f"HDR-FLIP between the two halves ≈ {floor_f:.4f}.\n",
               "## Best method per scene and light (lowest object relMSE)\n",
-              "| scene | light | material | best method | relMSE | seed relMSE | direct relMSE |",
-              "|---|---|---|---|---|---|---|"]
+              "| scene | light | material | best method | relMSE | default relMSE | seed relMSE | direct relMSE |",
+              "|---|---|---|---|---|---|---|---|"]
     cases = defaultdict(list)
     for r in records:
         cases[(r["scene"], r["light"], r["material"])].append(r)
@@ -126,6 +127,7 @@ def markdown_report(records, charts, grid, config) -> str:
         best = min(recs, key=lambda r: r["relmse"])
         get = {r["method"]: r["relmse"] for r in recs}
         lines.append(f"| {' | '.join(key)} | {best['method']} | {best['relmse']:.4f} | "
+                     f"{get.get('default', float('nan')):.4f} | "
                      f"{get.get('seed', float('nan')):.4f} | {get.get('direct', float('nan')):.4f} |")
     lines += [""] + [f"![{c}]({c})" for c in charts] + [f"\n![grid]({grid})\n"]
     return "\n".join(lines)

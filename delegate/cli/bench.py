@@ -37,7 +37,9 @@ def _accuracy_args(p: argparse.ArgumentParser):
                    help="scanned figures at user sizes (bunny 10 cm, dragon 15 cm; front/back; "
                         "skin1/ketchup/marble) against 256² Mitsuba references (needs "
                         "../shared/assets; references take minutes each unless cached)")
-    p.add_argument("--spp", type=int, default=4096, help="--figures: reference samples per pixel")
+    p.add_argument("--spp", type=lambda v: tuple(int(x) for x in v.split(",")), default=(4096,),
+                   help="--figures: reference samples per pixel; a comma list takes the first "
+                        "cached one per case (e.g. 4096,1024)")
     p.add_argument("--cases", default=None,
                    help="--figures: comma list of figure/light/material, e.g. bunny/back/skin1")
     p.add_argument("--no-render", action="store_true",
@@ -103,7 +105,8 @@ def _figures_run(args) -> int:
         from ..bench.figures import all_cases
         cases = [c for c in all_cases() if c[0] in figures]
     out = Path(args.out or "bench_out/figures")
-    records = run_figures(out, cases, args.spp, cache_dir=args.reference_cache,
+    spp = args.spp if len(args.spp) > 1 else args.spp[0]
+    records = run_figures(out, cases, spp, cache_dir=args.reference_cache,
                           allow_render=not args.no_render, refresh=args.refresh_references,
                           log=print)
     print(f"{len(records)} records → {out / 'report.md'}")

@@ -11,21 +11,23 @@ from delegate.reference.cases import case_snapshot
 
 @pytest.mark.gl
 @pytest.mark.parametrize("material", ["skin1", "marble"])
-def test_seed_beats_direct_only_on_the_backlit_sphere(cached_reference, renderer_factory,
-                                                      material):
+def test_models_beat_direct_only_on_the_backlit_sphere(cached_reference, renderer_factory,
+                                                        material):
     name = f"sphere_back_{material}"
     ref, _ = cached_reference(name)
     snap, cam, light = case_snapshot(name)
     errors = {}
-    for method, settings in (("direct", {"translucency": False}), ("seed", {})):
+    for method, settings in (("direct", {"translucency": False}), ("default", {}),
+                             ("seed", {"translucency_model": "banterle"})):
         f = renderer_factory(width=64, pixel_samples=3, **settings).render(
             snap, cam, aovs=("color", "normal"))
         mask = M.regions(f["color"][..., 3], f["normal"], light.to_light)["backlit"]
         errors[method] = M.relmse(f["color"][..., :3], ref.image, mask)
     # measured (64², 256 spp; defaults diffusion + exit cosine): skin1 0.047 vs 0.339,
     # marble 0.145 vs 0.207 (sigma_t without the cosine: 0.031, 0.134)
-    assert errors["seed"] < 0.8 * errors["direct"], errors
-    assert errors["seed"] > 4 * ref.noise_relmse   # the comparison is above the noise floor
+    for model in ("default", "seed"):
+        assert errors[model] < 0.8 * errors["direct"], errors
+        assert errors[model] > 4 * ref.noise_relmse   # the comparison is above the noise floor
 
 
 def test_pareto_front():
