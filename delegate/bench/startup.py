@@ -1,14 +1,22 @@
 """Start-up: the process wall time of ``hdjade record`` for one small frame, this checkout
 against a baseline checkout (``git worktree add /tmp/old <commit>``), interleaved, with the
-import and the GL-context creation split out:
+import and the GL-context creation split out (``hdjade bench startup``, and the start-up
+row of ``hdjade bench speed --startup-baseline``):
 
+* wall: ``python -m delegate record SCENE OUT -w SIZE`` of that checkout, as its console
+  script runs it (each checkout's own ``__main__``, so its own exit path);
 * import: the sum over top-level modules of ``python -X importtime``'s cumulative time for
   the same command (everything the command imports, lazily imported modules included);
 * context: a separate process timing ``create_context()`` of that checkout;
 * the rest: wall − import − context (stage, first frame, EXR, exit).
 
-Each checkout runs once untimed first (Mesa's shader cache and the proxy cache warm, as on
-a farm node rendering its second frame).
+Two bytecode modes, both checkouts in each: ``bytecode`` (compiled modules, as after an
+install or a first run: each checkout gets its own ``PYTHONPYCACHEPREFIX``, filled by the
+warm-up run) and ``source`` (``PYTHONDONTWRITEBYTECODE=1`` and no cached bytecode of the
+checkout: every module of the checkout is compiled in every process; site-packages keep
+their installed bytecode). Each checkout runs once untimed first per mode (Mesa's shader
+cache and the proxy cache warm, as on a farm node rendering its second frame). Ratios
+only: the figures depend on the machine and its load, so nothing here is asserted.
 """
 
 from __future__ import annotations
@@ -26,19 +34,29 @@ _IMPORT_LINE = re.compile(r"^import time:\s+\d+\s+\|\s+(\d+)\s+\|( *)(\S+)")
 _CONTEXT_PROBE = ("import time; from delegate.gl.context import create_context; "
                   "t = time.perf_counter(); c = create_context(); "
                   "print(time.perf_counter() - t); c.release()")
+MODES = ("bytecode", "source")
+# (scene under scenes/, image width): a translucent sphere (the product's case, the
+# README's earlier start-up row) and a plain Lambert sphere
+DEFAULT_CASES = (("marble_sphere.usda", 128), ("lambert_sphere.usda", 64))
 
 
-def _env(checkout: Path, cache: Path) -> dict:
-    return dict(os.environ, PYTHONPATH=str(checkout), HDJADE_CACHE_DIR=str(cache))
+def _env(checkout: Path, cache: Path, mode: str, pycache: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(checkout), HDJADE_CACHE_DIR=str(cache))
+    env.pop("PYTHONPYCACHEPREFIX", None)
+    if mode == "bytecode":
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(pycache)
+    else:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+    return env
 
 
-def _record(checkout: Path, scene: Path, out: Path, size: int, cache: Path,
+def _record(checkout: Path, scene: Path, out: Path, size: int, env: dict,
             importtime: bool = False) -> tuple[float, float]:
     cmd = [sys.executable, *(["-X", "importtime"] if importtime else []), "-m", "delegate",
            "record", str(scene), str(out), "-w", str(size)]
     t0 = time.perf_counter()
-    p = subprocess.run(cmd, cwd=checkout, env=_env(checkout, cache), capture_output=True,
-                       text=True, timeout=300)
+    p = subprocess.run(cmd, cwd=checkout, env=env, capture_output=True, text=True, timeout=300)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
         raise RuntimeError(f"{checkout}: record failed: {p.stderr.strip()[-400:]}")
@@ -51,48 +69,81 @@ def _record(checkout: Path, scene: Path, out: Path, size: int, cache: Path,
     return wall, imported
 
 
-def _context(checkout: Path, cache: Path) -> float:
-    p = subprocess.run([sys.executable, "-c", _CONTEXT_PROBE], cwd=checkout,
-                       env=_env(checkout, cache), capture_output=True, text=True, timeout=120)
+def _context(checkout: Path, env: dict) -> float:
+    p = subprocess.run([sys.executable, "-c", _CONTEXT_PROBE], cwd=checkout, env=env,
+                       capture_output=True, text=True, timeout=120)
     return float(p.stdout.strip().splitlines()[-1])
 
 
+def _source_mode_note(checkout: Path) -> str | None:
+    """``source`` mode means nothing cached: say so when the checkout holds bytecode."""
+    if any(checkout.glob("delegate/**/__pycache__/*.pyc")):
+        return f"{checkout} has __pycache__ bytecode: its 'source' rows use it"
+    return None
+
+
 def run_startup_bench(baseline: str | Path, scene: str | Path | None = None, size: int = 128,
-                      repeats: int = 5) -> dict:
+                      repeats: int = 5, modes: tuple[str, ...] = ("bytecode",)) -> dict:
+    """One case (scene, size), every mode, both checkouts interleaved; medians."""
     new = Path(__file__).resolve().parents[2]
     old = Path(baseline).resolve()
+    if not (old / "delegate" / "__main__.py").is_file():
+        raise FileNotFoundError(f"{old}: not an hdJade checkout (no delegate/__main__.py)")
     scene = Path(scene or new / "scenes" / "marble_sphere.usda").resolve()
     checkouts = {"this checkout": new, "baseline": old}
-    out = {name: {"wall": [], "import": [], "context": []} for name in checkouts}
+    result = {"scene": str(scene), "size": size, "repeats": repeats, "modes": {}, "notes": []}
     with tempfile.TemporaryDirectory(prefix="hdjade-startup-") as tmp:
         tmp = Path(tmp)
-        caches = {name: tmp / f"cache-{i}" for i, name in enumerate(checkouts)}
-        for name, path in checkouts.items():                    # warm, untimed
-            _record(path, scene, tmp / "warm.exr", size, caches[name])
-        for _ in range(repeats):
-            for name, path in checkouts.items():
-                wall, _ = _record(path, scene, tmp / f"{name[:4]}.exr", size, caches[name])
-                _, imported = _record(path, scene, tmp / f"{name[:4]}.exr", size, caches[name],
-                                      importtime=True)
-                out[name]["wall"].append(wall)
-                out[name]["import"].append(imported)
-                out[name]["context"].append(_context(path, caches[name]))
+        for mode in modes:
+            envs = {name: _env(path, tmp / f"cache-{i}", mode, tmp / f"pyc-{i}")
+                    for i, (name, path) in enumerate(checkouts.items())}
+            if mode == "source":
+                result["notes"] += [n for n in map(_source_mode_note, checkouts.values()) if n]
+            samples = _interleaved(checkouts, envs, scene, size, repeats, tmp)
+            result["modes"][mode] = _rows(checkouts, samples)
+    for mode, rows in result["modes"].items():
+        result[f"ratio_{mode}"] = rows["ratio"]
+    result["ratio"] = result["modes"][modes[0]]["ratio"]
+    return result
+
+
+def _interleaved(checkouts: dict, envs: dict, scene: Path, size: int, repeats: int,
+                 tmp: Path) -> dict:
+    out = {name: {"wall": [], "import": [], "context": []} for name in checkouts}
+    for name, path in checkouts.items():                        # warm, untimed
+        _record(path, scene, tmp / "warm.exr", size, envs[name])
+    for _ in range(repeats):
+        for name, path in checkouts.items():
+            target = tmp / f"{name[:4]}.exr"
+            wall, _ = _record(path, scene, target, size, envs[name])
+            _, imported = _record(path, scene, target, size, envs[name], importtime=True)
+            out[name]["wall"].append(wall)
+            out[name]["import"].append(imported)
+            out[name]["context"].append(_context(path, envs[name]))
+    return out
+
+
+def _rows(checkouts: dict, samples: dict) -> dict:
     rows = {}
-    for name, v in out.items():
+    for name, v in samples.items():
         wall, imp, ctx = (statistics.median(v[k]) for k in ("wall", "import", "context"))
         rows[name] = {"checkout": str(checkouts[name]), "wall_s": round(wall, 3),
                       "import_s": round(imp, 3), "context_s": round(ctx, 3),
-                      "rest_s": round(wall - imp - ctx, 3)}
-    return {"scene": str(scene), "size": size, "repeats": repeats, "rows": rows,
-            "ratio": round(rows["this checkout"]["wall_s"] / rows["baseline"]["wall_s"], 3)}
+                      "rest_s": round(wall - imp - ctx, 3),
+                      "wall_all_s": [round(w, 3) for w in v["wall"]]}
+    ratio = round(rows["this checkout"]["wall_s"] / rows["baseline"]["wall_s"], 3)
+    return {"rows": rows, "ratio": ratio}
 
 
 def format_startup(r: dict) -> str:
-    lines = [f"record of one {r['size']}² frame of {Path(r['scene']).name}: process wall time, "
-             f"median of {r['repeats']} (interleaved)",
-             "| checkout | wall s | import s | GL context s | rest s |", "|---|---|---|---|---|"]
-    for name, row in r["rows"].items():
-        lines.append(f"| {name} | {row['wall_s']:.3f} | {row['import_s']:.3f} | "
-                     f"{row['context_s']:.3f} | {row['rest_s']:.3f} |")
-    lines.append(f"ratio {r['ratio']:.2f} × baseline")
+    lines = [f"record of one {r['size']}-px-wide frame of {Path(r['scene']).name}: process "
+             f"wall time, median of {r['repeats']} (interleaved)"]
+    for mode, table in r["modes"].items():
+        lines += [f"{mode}:", "| checkout | wall s | import s | GL context s | rest s |",
+                  "|---|---|---|---|---|"]
+        for name, row in table["rows"].items():
+            lines.append(f"| {name} | {row['wall_s']:.3f} | {row['import_s']:.3f} | "
+                         f"{row['context_s']:.3f} | {row['rest_s']:.3f} |")
+        lines.append(f"ratio {table['ratio']:.2f} × baseline ({mode})")
+    lines += [f"note: {n}" for n in r.get("notes", [])]
     return "\n".join(lines)

@@ -131,6 +131,58 @@ register_bench("speed", "ms per frame: direct-only vs translucency per pass, ani
                _speed_args, _speed_run)
 
 
+def _startup_args(p: argparse.ArgumentParser):
+    from ..bench.startup import DEFAULT_CASES, MODES
+    p.add_argument("--baseline", required=True, metavar="CHECKOUT",
+                   help="the checkout to compare with (git worktree add /tmp/old <commit>)")
+    p.add_argument("--case", action="append", default=None, metavar="SCENE:WIDTH",
+                   help="a scene (path, or a name under scenes/) and image width; repeatable "
+                        f"(default: {', '.join(f'{s}:{w}' for s, w in DEFAULT_CASES)})")
+    p.add_argument("--repeats", type=int, default=9, help="timed processes per checkout, "
+                   "mode and case (median)")
+    p.add_argument("--modes", default=",".join(MODES),
+                   help=f"comma list of {', '.join(MODES)} (compiled modules, or none cached)")
+    p.add_argument("--out", default=None, type=Path, help="folder for startup.json")
+
+
+def _startup_run(args) -> int:
+    import json
+
+    from ..bench.startup import DEFAULT_CASES, MODES, format_startup, run_startup_bench
+    from ..errors import HdJadeError
+    modes = tuple(m.strip() for m in args.modes.split(",") if m.strip())
+    if not modes or any(m not in MODES for m in modes):
+        raise HdJadeError(f"--modes {args.modes!r}: choose from {', '.join(MODES)}")
+    scenes = Path(__file__).resolve().parents[2] / "scenes"
+    results = []
+    for scene, width in (_parse_case(c) for c in args.case) if args.case else DEFAULT_CASES:
+        path = Path(scene) if Path(scene).is_file() else scenes / scene
+        try:
+            r = run_startup_bench(args.baseline, path, width, args.repeats, modes)
+        except FileNotFoundError as e:
+            raise HdJadeError(str(e)) from e
+        results.append(r)
+        print(format_startup(r), flush=True)
+        print()
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "startup.json").write_text(json.dumps(results, indent=1))
+    return 0
+
+
+def _parse_case(text: str) -> tuple[str, int]:
+    from ..errors import HdJadeError
+    scene, _, width = text.rpartition(":")
+    if not scene or not width.isdigit() or int(width) < 1:
+        raise HdJadeError(f"--case {text!r}: expected SCENE:WIDTH, e.g. lambert_sphere.usda:64")
+    return scene, int(width)
+
+
+register_bench("startup", "`hdjade record` process wall time against a baseline checkout "
+               "(import and GL-context split, compiled and uncompiled modules)",
+               _startup_args, _startup_run)
+
+
 def _load_optional():
     for module in OPTIONAL_BENCH_MODULES:
         try:

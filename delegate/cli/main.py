@@ -18,7 +18,8 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     rendering never imports the bench, service or scene modules (start-up time)."""
     p = argparse.ArgumentParser(prog="hdjade", description="hdJade: USD translucency renderer")
     p.add_argument("--verbose", "-v", action="store_true", help="debug logging and tracebacks")
-    p.add_argument("--version", action="version", version=f"hdjade {_version()}")
+    p.add_argument("--version", action=_VersionAction, nargs=0,
+                   help="show program's version number and exit")
     sub = p.add_subparsers(dest="command", required=True)
     from . import record
     rec = sub.add_parser("record", help="render a USD file to EXR frames (usdrecord-style)")
@@ -27,6 +28,15 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     if _command(argv) != "record":
         _register_optional(sub)
     return p
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the version is looked up only when asked (importlib.metadata costs
+    ~12 ms of every start-up)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"hdjade {_version()}", file=sys.stdout)
+        parser.exit()
 
 
 def _version() -> str:

@@ -21,10 +21,22 @@ INSTALL_HINT = ("install an EGL driver: on Debian/Ubuntu `apt-get install libegl
                 "driver with libEGL_nvidia")
 
 
+# The sonames glcontext would find: naming them spares its two ctypes.util.find_library
+# calls (each runs `ldconfig -p` in a subprocess, ~9 ms of start-up). GLCONTEXT_LINUX_LIBGL
+# and GLCONTEXT_LINUX_LIBEGL still override them; a driver without these names falls back
+# to glcontext's own search.
+LIBRARY_SONAMES = {"libgl": "libGL.so.1", "libegl": "libEGL.so.1"}
+
+
 def create_context() -> moderngl.Context:
     """A standalone OpenGL ≥ 4.3 core context on EGL, or GLContextError saying what to install."""
     try:
-        ctx = moderngl.create_context(standalone=True, backend="egl", require=REQUIRED_GL_VERSION)
+        try:
+            ctx = moderngl.create_context(standalone=True, backend="egl",
+                                          require=REQUIRED_GL_VERSION, **LIBRARY_SONAMES)
+        except Exception:  # not these sonames here: let glcontext search as before
+            ctx = moderngl.create_context(standalone=True, backend="egl",
+                                          require=REQUIRED_GL_VERSION)
     except Exception as e:  # moderngl raises plain Exception for EGL failures
         raise GLContextError(f"cannot create an OpenGL {REQUIRED_GL_VERSION // 100}."
                              f"{REQUIRED_GL_VERSION % 100 // 10} context through EGL ({e}); "

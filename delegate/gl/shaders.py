@@ -8,6 +8,8 @@ the table of ids → file names to translate compile logs.
 
 from __future__ import annotations
 
+import functools
+import os
 import re
 from dataclasses import dataclass, field
 import importlib.util
@@ -72,10 +74,10 @@ def _glsl_value(v: object) -> str:
 
 
 def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tuple):
-    path = (root / name).resolve()
     if name in stack:
         raise ShaderCompileError(name, None, "recursive #include: " + " → ".join((*stack, name)))
-    if not path.is_file():
+    parsed = _parsed(root / name)
+    if parsed is None:
         where = stack[-1] if stack else name
         raise ShaderCompileError(where, None, f"#include file not found: {name}")
     if name not in files:
@@ -83,16 +85,39 @@ def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tu
     file_id = files.index(name)
     if stack:
         lines.append(f"#line 1 {file_id}")
-    for lineno, line in enumerate(path.read_text().splitlines(), start=1):
-        m = _INCLUDE.match(line)
-        if m:
+    for lineno, line, include, is_version in parsed:
+        if include is not None:
             # include paths are relative to the glsl/ root: #include "include/sh.glsl"
-            _expand(root, m.group(1), lines, files, stack + (name,))
+            _expand(root, include, lines, files, stack + (name,))
             lines.append(f"#line {lineno + 1} {file_id}")
-        elif _VERSION.match(line) and stack:
+        elif is_version and stack:
             lines.append(f"#line {lineno + 1} {file_id}")  # only the top file's #version counts
         else:
             lines.append(line)
+
+
+def _parsed(path: Path):
+    """A shader file's lines as (line number, text, included name or None, is #version),
+    or None when there is no such file. Kept per process by path and modification time:
+    a program's includes are shared by the others (the per-line matching of every include
+    of every program took ~30 ms of each ``record`` start-up)."""
+    try:
+        stamp = os.stat(path).st_mtime_ns
+    except OSError:
+        return None
+    if not os.path.isfile(path):
+        return None
+    return _parse_file(str(path), stamp)
+
+
+@functools.lru_cache(maxsize=256)
+def _parse_file(path: str, stamp: int) -> tuple:
+    rows = []
+    for lineno, line in enumerate(Path(path).read_text().splitlines(), start=1):
+        m = _INCLUDE.match(line)
+        rows.append((lineno, line, m.group(1) if m else None,
+                     m is None and bool(_VERSION.match(line))))
+    return tuple(rows)
 
 
 class ProgramCache:

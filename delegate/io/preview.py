@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import OpenImageIO as oiio
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
@@ -25,6 +24,7 @@ def to_display(rgb: np.ndarray, exposure: float = 0.0, background=(0.0, 0.0, 0.0
 
 def write_preview(path: str | Path, rgb: np.ndarray, exposure: float = 0.0,
                   max_size: int | None = None) -> Path:
+    import OpenImageIO as oiio     # here, not at import: record's EXR path never needs it
     img = np.ascontiguousarray(to_display(rgb[..., :3], exposure))
     h, w = img.shape[:2]
     buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 3, "float"))

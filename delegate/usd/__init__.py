@@ -1,16 +1,14 @@
 """Read stage: a ``Usd.Stage`` and a time code become a :class:`~delegate.snapshot.SceneSnapshot`.
 
-Importing this package registers the JadeTranslucent shader node in Sdr. No GL here.
+The JadeTranslucent shader node is registered in Sdr on first use
+(:func:`register_jade_translucent`), not at import. No GL here.
 """
 
+from .camera import find_camera
+from .framing import framing_camera
+from .scene_delegate import UsdSceneDelegate
 from .schema import register_jade_translucent
-
-register_jade_translucent()
-
-from .camera import find_camera  # noqa: E402
-from .framing import framing_camera  # noqa: E402
-from .scene_delegate import UsdSceneDelegate  # noqa: E402
-from .stage import open_stage  # noqa: E402
+from .stage import open_stage
 
 __all__ = ["open_stage", "UsdSceneDelegate", "find_camera", "framing_camera",
            "register_jade_translucent"]

@@ -1,6 +1,9 @@
 """The JadeTranslucent shader node (DESIGN §3): Sdr registration and its defaults.
 
-:func:`register_jade_translucent` runs when :mod:`delegate.usd` is imported. The
+:func:`register_jade_translucent` runs on first use (the material reader asks for the
+node's defaults when a material has a JadeTranslucent shader); call it to have the node in
+Sdr for other tools. Not at import: opening the definition costs ~50 ms of every
+``hdjade record`` start-up, and a stage without the shader never needs it. The
 definition lives in ``schema/jade_translucent.usda``; its ``info:glsl:sourceAsset`` is a
 path relative to that file (``glsl/include/jade_translucent.glsl`` of the package), which
 Sdr resolves at registration. The input names are product API and fixed.
@@ -11,7 +14,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from pxr import Sdr, Usd, UsdShade
+from pxr import Usd, UsdShade
 
 log = logging.getLogger("hdjade.usd")
 
@@ -32,6 +35,7 @@ PREVIEW_INPUTS = {"diffuseColor": ("diffuse_color", "color"),
 
 def register_jade_translucent() -> bool:
     """Add the node to the Sdr registry (idempotent). Returns True when registered."""
+    from pxr import Sdr
     registry = Sdr.Registry()
     if JADE_TRANSLUCENT_ID in registry.GetShaderNodeIdentifiers():
         return True
@@ -47,6 +51,7 @@ def register_jade_translucent() -> bool:
 
 def jade_node():
     """The registered Sdr node (registers it first if needed)."""
+    from pxr import Sdr
     register_jade_translucent()
     return Sdr.Registry().GetShaderNodeByIdentifier(JADE_TRANSLUCENT_ID)
 
