@@ -143,8 +143,13 @@ class RenderSettings:
         for key, text in pairs.items():
             f = by_key.get(key)
             if f is None:
-                known = ", ".join(sorted(camel_case(f.name) for f in fields(cls)))
-                raise SettingsError(f"unknown render setting {key!r} (known: {known})")
+                import difflib
+                names = sorted(camel_case(f.name) for f in fields(cls))
+                close = difflib.get_close_matches(str(key), names, n=3, cutoff=0.6)
+                hint = f"did you mean {', '.join(close)}?" if close else \
+                    f"known: {', '.join(names[:12])}, … ({len(names)} in all: RenderSettings, " \
+                    "delegate/settings.py)"
+                raise SettingsError(f"unknown render setting {str(key)[:64]!r} ({hint})")
             changes[f.name] = _coerce(f, text)
         return changes
 

@@ -171,6 +171,12 @@ FIGURE_METHODS = {
     "seed+medium": ({"translucency_model": "banterle"}, None),
     "direct": ({"translucency": False}, None),     # opaque surface, the medium's albedo
 }
+# the η = 1.3 bracket (``--boundary roughdielectric``): the refraction readings too
+BRACKET_METHODS = {**FIGURE_METHODS,
+                   "seed,refraction=paper": ({"translucency_model": "banterle",
+                                              "refraction": "paper"}, "diffuseColor"),
+                   "seed,refraction=off": ({"translucency_model": "banterle",
+                                            "refraction": "off"}, "diffuseColor")}
 
 
 def binned(img, block: int = BIN_PX) -> np.ndarray:
@@ -246,7 +252,8 @@ def _nudge_light(stage, radians: float = 1e-6):
 
 
 def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=None,
-                allow_render=True, refresh=False, log=lambda message: None) -> list[dict]:
+                allow_render=True, refresh=False, log=lambda message: None,
+                boundary: str = "null") -> list[dict]:
     """Every figure case × method against its reference; writes results.json, report.md
     and one strip per case (ours | reference | error, per method) under ``out``."""
     from ..errors import SettingsError
@@ -266,6 +273,7 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
             for k, s in enumerate(options):     # the first cached (or, last, rendered) spp
                 try:
                     ref = figure_reference(*case, spp=s, cache_dir=cache_dir, refresh=refresh,
+                                           boundary=boundary,
                                            allow_render=allow_render and k == len(options) - 1)
                     break
                 except MissingReference as e:
@@ -279,7 +287,8 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
             for method, (overrides, color_source) in methods.items():
                 rec = {"figure": case[0], "light": case[1], "material": case[2],
                        "method": method, "overrides": overrides, "color_source": color_source,
-                       "reference_spp": ref.spp, "reference": str(ref.path)}
+                       "reference_spp": ref.spp, "reference": str(ref.path),
+                       "boundary": boundary}
                 try:
                     settings = method_overrides(base, overrides)
                 except SettingsError as e:         # a setting this checkout lacks

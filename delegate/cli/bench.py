@@ -42,6 +42,9 @@ def _accuracy_args(p: argparse.ArgumentParser):
                         "cached one per case (e.g. 4096,1024)")
     p.add_argument("--cases", default=None,
                    help="--figures: comma list of figure/light/material, e.g. bunny/back/skin1")
+    p.add_argument("--boundary", default="null", choices=("null", "roughdielectric"),
+                   help="--figures: the reference's boundary (roughdielectric: the η = 1.3 "
+                        "bracket, GGX α 0.1, with the seed's refraction readings as methods)")
     p.add_argument("--no-render", action="store_true",
                    help="--figures: never path trace; cases without a cached reference "
                         "are skipped")
@@ -106,9 +109,11 @@ def _figures_run(args) -> int:
         cases = [c for c in all_cases() if c[0] in figures]
     out = Path(args.out or "bench_out/figures")
     spp = args.spp if len(args.spp) > 1 else args.spp[0]
+    from ..bench.accuracy import BRACKET_METHODS
     records = run_figures(out, cases, spp, cache_dir=args.reference_cache,
                           allow_render=not args.no_render, refresh=args.refresh_references,
-                          log=print)
+                          log=print, boundary=args.boundary,
+                          methods=BRACKET_METHODS if args.boundary != "null" else None)
     print(f"{len(records)} records → {out / 'report.md'}")
     return 0
 

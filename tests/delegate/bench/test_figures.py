@@ -132,7 +132,7 @@ def test_cli_parses_figures_flags():
     from delegate.cli.main import build_parser
     args = build_parser().parse_args(["bench", "accuracy", "--figures", "--spp", "64",
                                       "--cases", "bunny/back/skin1", "--no-render"])
-    assert args.figures and args.spp == 64 and args.no_render and args.out is None
+    assert args.figures and args.spp == (64,) and args.no_render and args.out is None
     assert args.cases == "bunny/back/skin1"
 
 

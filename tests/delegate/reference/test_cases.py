@@ -34,7 +34,7 @@ def test_committed_reference_loads_and_is_quiet(name):
 @pytest.mark.parametrize("material", C.SLAB_MATERIALS)
 def test_slab_geometry_and_full_coverage(material):
     snap, camera, light = C.slab_snapshot(material)
-    assert snap.meters_per_unit == 1.0
+    assert snap.meters_per_unit == C.SLAB_METERS_PER_UNIT
     normal = np.array([0.0, 1.0, 0.0])
     assert np.degrees(np.arccos(light.to_light @ normal)) == pytest.approx(C.SLAB_LIGHT_DEG)
     to_camera = camera.world_from_camera[:3, 2]
@@ -46,9 +46,13 @@ def test_slab_geometry_and_full_coverage(material):
     np.testing.assert_allclose(mesh.normals[mesh.indices[top]].reshape(-1, 3),
                                np.tile(normal, (6, 1)), atol=1e-6)          # flat: +Y
     trans = snap.material_of(mesh).translucent
-    assert trans.mm_per_unit == pytest.approx(1000.0)
-    # optically infinite: ≥ 100 mean free paths through the 1 m depth in every channel
-    assert min(np.asarray(trans.sigma_s) + trans.sigma_a) * 1000.0 > 100
+    assert trans.mm_per_unit == pytest.approx(C.SLAB_METERS_PER_UNIT * 1000.0)
+    # optically infinite: ≥ 20 mean free paths and ≥ 5 diffusion lengths through the
+    # depth (100 mm) in every channel
+    s, a = np.asarray(trans.sigma_s), np.asarray(trans.sigma_a)
+    depth_mm = C.SLAB_SIZE_M[1] * 1000.0
+    assert min(s + a) * depth_mm > 20
+    assert min(np.sqrt(3 * a * (s + a))) * depth_mm > 5
     assert committed(f"slab_{material}").image.min() > 0      # every pixel sees the top face
 
 
