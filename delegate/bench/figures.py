@@ -201,10 +201,23 @@ def figure_case(name: str, light: str, material: str, color_source: str | None =
     return stage_path, snapshot, camera, light_data
 
 
+# media whose single-scattering albedo exceeds this scatter ~1/(1−ϖ) > 100 times before
+# they are absorbed: their paths are not cut at 1024 interactions (the size sweep measured a
+# 46% green loss for a 20 mm marble sphere at 1024); Russian roulette keeps them unbiased
+LONG_PATH_ALBEDO = 0.99
+LONG_PATH_DEPTH = 65536
+
+
 def reference_scene(snapshot, camera, boundary: str = "null", size: int = IMAGE_SIZE):
     """The Mitsuba scene of a snapshot (Mitsuba splits large spp into passes itself)."""
     from ..reference.mitsuba_export import ExportOptions, export_scene
-    return export_scene(snapshot, camera, size, size, ExportOptions(boundary=boundary))
+    options = ExportOptions(boundary=boundary)
+    albedo = [np.max(np.asarray(m.translucent.sigma_s) / (np.asarray(m.translucent.sigma_s)
+                                                        + m.translucent.sigma_a))
+              for m in snapshot.materials.values() if m.translucent is not None]
+    if albedo and max(albedo) > LONG_PATH_ALBEDO:
+        options = ExportOptions(boundary=boundary, max_depth=LONG_PATH_DEPTH)
+    return export_scene(snapshot, camera, size, size, options)
 
 
 def figure_reference(name: str, light: str, material: str, spp: int = REFERENCE_SPP,

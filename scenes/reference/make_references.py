@@ -46,7 +46,8 @@ def small_references(prune: bool, only: list[str] | None) -> int:
 def figure_references(spp: int, cases: list[str] | None) -> int:
     from delegate.bench.figures import REFERENCE_ORDER, figure_reference
     order = [c for c in REFERENCE_ORDER
-             if not cases or "/".join(c[:3]) in cases or "/".join(c) in cases]
+             if not cases or "/".join(c) in cases
+             or (c[3] == "null" and "/".join(c[:3]) in cases)]
     for name, light, material, boundary in order:
         t0 = time.perf_counter()
         ref = figure_reference(name, light, material, spp, boundary)
