@@ -19,6 +19,7 @@ import numpy as np
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..render.camera_math import look_at, ortho_matrix
+from ..render.light_layout import MAX_LIGHTS
 from ..snapshot import LightType
 
 MAX_TSM_LIGHTS = 4
@@ -64,9 +65,11 @@ def interleave(pixel_samples: int) -> int:
 
 
 def tsm_lights(layout) -> list[int]:
-    """Indices of the layout's lights the capture serves: shadowed distant lights."""
+    """Indices of the layout's lights the capture serves: distant lights (the camera
+    light included), shadowed or not — a shadowless light's entries are every surface
+    facing it that no other translucent surface hides (the capture's own depth test)."""
     return [i for i, light in enumerate(layout.lights)
-            if light.light_type == LightType.DISTANT and layout.first_tile[i] >= 0][:MAX_TSM_LIGHTS]
+            if light.light_type in (LightType.DISTANT, LightType.CAMERA)][:MAX_TSM_LIGHTS]
 
 
 def gather_levels(size: int, texel: float, sigma_tr_min: float) -> int:
@@ -116,15 +119,17 @@ class TsmCapturePass:
         centre = (lo + hi) / 2.0
         radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-9) * MARGIN
         texel = 2.0 * radius / size
-        front = self.param.programs.program("forward.vert", "tsm_capture.frag", {
-            **layout.light_defines(), "TSM_SHADOWED": 1,
-            "SHADOW_PCF_RADIUS": st.shadow_pcf, "MAX_LIGHTS": len(layout.uniforms()["u_light_type"])})
+        programs = {shadowed: self.param.programs.program("forward.vert", "tsm_capture.frag", {
+            **layout.light_defines(), "TSM_SHADOWED": int(shadowed),
+            "SHADOW_PCF_RADIUS": st.shadow_pcf, "MAX_LIGHTS": MAX_LIGHTS})
+            for shadowed in {layout.first_tile[i] >= 0 for i in lights}}
         back = self.param.programs.program("forward.vert", "tsm_capture.frag",
                                            {"TSM_BACK_FACES": 1})
-        set_uniforms(front, {**layout.uniforms(), "u_shadow_atlas": 0,
-                             "u_back_metric": TSM_BACK_INPUT_UNIT,
-                             "u_shadow_bias_texels": st.shadow_bias_texels,
-                             "u_shadow_pcf": st.shadow_pcf})
+        for prog in programs.values():
+            set_uniforms(prog, {**layout.uniforms(), "u_shadow_atlas": 0,
+                                "u_back_metric": TSM_BACK_INPUT_UNIT,
+                                "u_shadow_bias_texels": st.shadow_bias_texels,
+                                "u_shadow_pcf": st.shadow_pcf})
         clips = []
         with self.param.timed_pass("tsm_capture"):
             shadow_atlas.use(0)
@@ -136,6 +141,7 @@ class TsmCapturePass:
             ctx.disable(moderngl.BLEND)
             for slot, i in enumerate(lights):
                 light = layout.lights[i]
+                front = programs[layout.first_tile[i] >= 0]
                 clip = capture_clip(light.to_light, centre, radius)
                 clips.append(clip)
                 viewport = (slot * size, 0, size, size)

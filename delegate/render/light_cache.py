@@ -63,13 +63,13 @@ class LightPassCache:
         model and every shadowed light served by the capture, no SH is computed: the prims
         get a zero buffer (their glow is the capture's: ``capture``)."""
         r, st = self.renderer, self.renderer.settings
-        if not (st.translucency and any(t >= 0 for t in layout.first_tile)):
+        tsm = tsm_lights(layout) if st.translucency and st.translucency_model == "tsm" else []
+        if not (st.translucency and (tsm or any(t >= 0 for t in layout.first_tile))):
             return {}
         prims = [(g, m) for g in in_view
                  for m in [snapshot.material_of(g.data)] if m is not None and m.translucent]
-        if st.translucency_model == "tsm" and len(tsm_lights(layout)) == \
-                sum(t >= 0 for t in layout.first_tile):
-            zero = r.forward.empty_sh_buffer()
+        if tsm and all(i in tsm for i, t in enumerate(layout.first_tile) if t >= 0):
+            zero = r.forward.empty_sh_buffer()     # every light's glow is the capture's
             return {g.prim_path: zero for g, _ in prims}
         bands = layout.band_keys(self.tile_keys) if self.tile_keys else []
         out = {}
@@ -91,7 +91,8 @@ class LightPassCache:
         if not prims or not lights:
             return r.tsm_capture.run(layout, [], shadow_atlas, None)
         key = (st.tsm_size, tuple(layout.key()[i] for i in lights),
-               tuple(self.tile_keys[layout.first_tile[i]] for i in lights) if self.tile_keys else (),
+               tuple(self.tile_keys[layout.first_tile[i]] if layout.first_tile[i] >= 0 else None
+                     for i in lights) if self.tile_keys else (),
                tuple((g.prim_path, g.geometry_version, g.transform_version,
                       r.index.material_versions.get(snapshot.material_of(g.data).prim_path))
                      for g, _ in prims))

@@ -113,3 +113,32 @@ def test_two_lights_each_contribute_translucency(ctx):
     b = one(([-0.6, 0, -1], 1.0))
     both = one(([0.6, 0, -1], 2.0), ([-0.6, 0, -1], 1.0))
     np.testing.assert_allclose(both, a + b, rtol=2e-3, atol=2e-4)
+
+
+def test_shadowless_and_camera_lights_glow_as_a_shadowed_light_does(ctx):
+    """Issue 12 item 3, for the lights the capture serves (distant and the camera light):
+    a DistantLight with ``shadow:enable = false`` gives the glow of the shadowed one (one
+    convex prim: no other caster to shadow it), and a stage without lights lit by the
+    camera light glows where the light leaves through thin parts."""
+    from pxr import UsdLux
+    settings = RenderSettings(width=32, shadow_map_size=256)
+    shadowed = render(backlit_sphere_stage("translucent", **THIN_MEDIUM), settings, aovs=AOVS,
+                      ctx=ctx)
+    stage = backlit_sphere_stage("translucent", **THIN_MEDIUM)
+    UsdLux.ShadowAPI.Apply(stage.GetPrimAtPath("/World/back")).CreateShadowEnableAttr(False)
+    shadowless = render(stage, settings, aovs=AOVS, ctx=ctx)
+    a, b = shadowed["translucency"][..., :3].sum(), shadowless["translucency"][..., :3].sum()
+    assert a > 0 and b == pytest.approx(a, rel=0.02)
+    # the seed's term needs the shadow map's thickness: none without a shadow
+    seed = render(stage, settings.replace(translucency_model="banterle"), aovs=AOVS, ctx=ctx)
+    assert seed["translucency"].max() == 0.0
+    # camera light (no light on the stage): the capture serves it too — the thin sphere
+    # keeps only part of its surface reflectance (the rest leaves through the back), a
+    # 100× denser medium of the same albedo keeps all of it
+    def camera_lit(scale):
+        medium = {k: tuple(x * scale for x in v) for k, v in THIN_MEDIUM.items()}
+        st = backlit_sphere_stage("translucent", **medium)
+        st.RemovePrim("/World/back")
+        return render(st, settings, aovs=AOVS, ctx=ctx)["direct"][14:18, 14:18, :3].mean()
+    thin, thick = camera_lit(1.0), camera_lit(100.0)
+    assert 0 < thin < 0.8 * thick
