@@ -41,6 +41,7 @@ class TsmState:
     levels: int
     size: int
     texel: float = 0.0          # world units per level-0 texel (every slot)
+    axes: list = None           # per slot: world steps of one level-0 texel along u and v
 
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_LIGHTS - len(self.clip_from_world))
@@ -48,7 +49,13 @@ class TsmState:
                 "u_tsm_chord": TSM_CHORD_UNIT, "u_tsm_reflected": TSM_REFLECTED_UNIT,
                 "u_tsm_normal": TSM_NORMAL_UNIT, "u_tsm_levels": self.levels,
                 "u_tsm_texel": [float(self.texel)] * MAX_TSM_LIGHTS,
+                "u_tsm_axis_u": [tuple(float(x) for x in a[0]) for a in self._axes()],
+                "u_tsm_axis_v": [tuple(float(x) for x in a[1]) for a in self._axes()],
                 "u_tsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes()}
+
+    def _axes(self):
+        axes = list(self.axes or [])
+        return axes + [(np.zeros(3), np.zeros(3))] * (MAX_TSM_LIGHTS - len(axes))
 
     def defines(self, light_count: int, pixel_samples: int = 1) -> dict:
         d = {"TSM_ENABLED": 1, "TSM_SIZE": self.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS,
@@ -80,6 +87,13 @@ def gather_levels(size: int, texel: float, sigma_tr_min: float) -> int:
         return top
     reach = KERNEL_EXTENT / sigma_tr_min / max(texel, 1e-30)
     return int(np.clip(np.ceil(np.log2(max(reach, 1.0))) + 1, 1, top))
+
+
+def texel_axes(clip: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """World vectors of one level-0 texel step along the capture's u and v."""
+    inv = np.linalg.inv(clip)
+    step = 2.0 / size
+    return inv[:3, 0] * step, inv[:3, 1] * step
 
 
 def capture_clip(to_light, centre, radius) -> np.ndarray:
@@ -173,7 +187,7 @@ class TsmCapturePass:
                     for _, t in prims]
         levels = gather_levels(size, texel, float(np.min(sigma_tr)))
         self.state = TsmState({i: slot for slot, i in enumerate(lights)}, clips, levels, size,
-                              texel)
+                              texel, [texel_axes(c, size) for c in clips])
         self._key = key
         self._bind()
         return self.state

@@ -63,6 +63,11 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
         t.thickness = d;
         t.thickness_set = true;
     }
+#ifdef TSM_ENABLED
+    vec3 tsm_centre = vec3(0.0);
+    if (tsm_slot >= 0)                       // a constant: uniform control flow
+        tsm_centre = tsm_walk_centre(tsm_slot, sp.x);
+#endif
     float visibility = 0.0;
     if (dot(sp.n, s.to_light) > 0.0) {
         visibility = shadow_visibility(st);
@@ -76,7 +81,7 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
 #ifdef TSM_ENABLED
     if (tsm_slot >= 0) {
         if (sp.translucent)
-            t.trans += translucency_tsm(tsm_slot, sp, s.to_light, visibility)
+            t.trans += translucency_tsm(tsm_slot, sp, s.to_light, visibility, tsm_centre)
                        * u_light_weights[i].x;
         return;
     }

@@ -52,6 +52,8 @@ uniform sampler2D u_tsm_reflected;         // atlas, mipmapped: power the entry 
 uniform sampler2D u_tsm_normal;            // atlas, mipmapped: w·n
 uniform mat4 u_tsm_clip_from_world[MAX_TSM_LIGHTS];
 uniform float u_tsm_texel[MAX_TSM_LIGHTS]; // world units per level-0 texel
+uniform vec3 u_tsm_axis_u[MAX_TSM_LIGHTS]; // world step of one level-0 texel along u
+uniform vec3 u_tsm_axis_v[MAX_TSM_LIGHTS]; // ... along v
 uniform int u_tsm_levels;                  // mip levels the gather visits (≥ 1)
 
 // Diffusion kernel (1/world unit²) per channel: flux entering at x_i along −to_light,
@@ -138,10 +140,11 @@ vec3 tsm_bounce(vec3 x, vec3 n, vec3 xi, vec3 ni, vec3 power, float floor2) {
 // visibility: emitters behind the receiver's tangent plane or facing away give 0).
 // ``subset`` (0..3) with TSM_INTERLEAVE 4: this sample visits the block's taps k ≡ subset
 // (mod 4) with weight 4; the pixel's 2×2 samples hold the four subsets, so the resolve's
-// box filter sums the whole walk (pixelSamples even).
-vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 sigma_a,
-                int subset, bool glow, out vec3 bounce) {
-    vec2 p = tsm_texel(slot, xo);
+// box filter sums the whole walk (pixelSamples even). subset −1: the whole block.
+// ``p``: where the walk is centred (level-0 texels of the slot's tile): x_o's projection,
+// or with interleaving the mean of its pixel's 2×2 samples' (all four walk one block).
+vec3 tsm_gather(int slot, vec2 p, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s,
+                vec3 sigma_a, int subset, bool glow, out vec3 bounce) {
     vec3 m = vec3(0.0);
     bounce = vec3(0.0);
     TsmExit e = tsm_exit(xo, no, to_light, sigma_s, sigma_a);
@@ -154,21 +157,29 @@ vec3 tsm_gather(int slot, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s, vec3 si
         vec2 pl = p / float(1 << l);
         ivec2 c = ivec2(floor(pl));                   // the texel x_o falls in
         ivec2 origin = ivec2(slot * size, 0);
-        for (int j = 0; j < TSM_TAPS_PER_SAMPLE; ++j) {
+        int taps = (TSM_INTERLEAVE == 1 || subset < 0) ? TSM_BLOCK_TAPS : TSM_TAPS_PER_SAMPLE;
+        for (int j = 0; j < taps; ++j) {
             {
-                int k = TSM_INTERLEAVE == 1 ? j : subset + TSM_INTERLEAVE * j;
+                int k = (TSM_INTERLEAVE == 1 || subset < 0) ? j : subset + TSM_INTERLEAVE * j;
                 if (k >= TSM_BLOCK_TAPS) continue;
                 ivec2 t = c + ivec2(k % TSM_BLOCK, k / TSM_BLOCK) - 1;
                 if (any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, ivec2(size))))
                     continue;
-                // the share of this texel the finer levels did not visit
+                // the share of this texel the finer levels did not visit, and where that
+                // share lies: the centroid of the uncovered part (flux taken uniform
+                // within the texel), so flux handed between levels stays in place
                 vec2 lo = max(vec2(t), covered_lo), hi = min(vec2(t + 1), covered_hi);
                 vec2 overlap = max(hi - lo, vec2(0.0));
-                float keep = l > 0 ? 1.0 - overlap.x * overlap.y : 1.0;
+                float covered = l > 0 ? overlap.x * overlap.y : 0.0;
+                float keep = 1.0 - covered;
                 vec4 w = texelFetch(u_tsm_position, origin + t, l);
-                if (!(w.w > 0.0) || !(keep > 0.0)) continue;
-                vec3 xi = w.xyz / w.w;
-                keep *= float(TSM_INTERLEAVE);
+                if (!(w.w > 0.0) || !(keep > 1e-6)) continue;
+                vec2 centre = vec2(t) + 0.5;
+                vec2 shift = covered > 0.0 ? (centre - covered * (lo + hi) * 0.5) / keep - centre
+                                           : vec2(0.0);
+                shift *= float(1 << l);
+                vec3 xi = w.xyz / w.w + shift.x * u_tsm_axis_u[slot] + shift.y * u_tsm_axis_v[slot];
+                keep *= (subset < 0) ? 1.0 : float(TSM_INTERLEAVE);
                 vec3 phi = texelFetch(u_tsm_flux, origin + t, l).rgb * (scale * keep);
                 if (glow) m += phi * tsm_kernel_at(e, xi);
 #ifndef TSM_NO_BOUNCE
@@ -205,13 +216,34 @@ vec3 tsm_surface_keep(int slot, SurfacePoint sp) {
 // Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the
 // capture's flux) plus the one-bounce interreflection it feeds; ``lit`` = the direct
 // term's visibility. The glow fades in where the surface term fades out.
-vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit) {
+// Where the sample's walk is centred (xy) and whether it walks the whole block itself (z):
+// its projection, or (TSM_INTERLEAVE 4) the mean of its 2×2 quad's — the four samples of
+// a pixel (derivatives within the quad), so their four subsets partition one walk. A quad
+// that does not lie on one smooth surface (a silhouette in the deferred pass, where a
+// neighbour is background) walks per sample. Call in uniform control flow.
+const float TSM_QUAD_MAX_TEXELS = 2.0;   // level-0 texels between quad neighbours
+vec3 tsm_walk_centre(int slot, vec3 x) {
+    vec2 p = tsm_texel(slot, x);
+#if TSM_INTERLEAVE == 4
+    vec2 q = vec2(ivec2(gl_FragCoord.xy) & 1);
+    vec2 dx = dFdx(p), dy = dFdy(p);
+    bool smooth_quad = all(lessThan(abs(vec4(dx, dy)), vec4(TSM_QUAD_MAX_TEXELS)));
+    if (smooth_quad)
+        return vec3(p + dx * (0.5 - q.x) + dy * (0.5 - q.y), 0.0);  // exact where p is affine
+    return vec3(p, 1.0);
+#else
+    return vec3(p, 1.0);
+#endif
+}
+
+vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 centre) {
     float cos_l = dot(sp.n, to_light);
     float share = 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
     vec3 bounce;
     ivec2 q = ivec2(gl_FragCoord.xy) & 1;          // the sample's place in its 2×2 block
-    vec3 m = tsm_gather(slot, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a, q.x + 2 * q.y,
-                        share > 0.0, bounce);
+    int subset = centre.z > 0.5 ? -1 : q.x + 2 * q.y;
+    vec3 m = tsm_gather(slot, centre.xy, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a,
+                        subset, share > 0.0, bounce);
     // the bounced light meets the surface term's albedo along the view (reciprocity)
     vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
     vec3 reflect_v = sp.medium_surface

@@ -78,7 +78,8 @@ void main()
                                  inputs[i + 3].xyz, inputs[i + 4].xyz, inputs[i + 5].xyz), 0.0);
 #elif FUNC == FUNC_TSM_GATHER
     vec3 bounce;
-    outputs[o] = vec4(tsm_gather(0, inputs[i].xyz, inputs[i + 1].xyz, inputs[i + 2].xyz,
+    outputs[o] = vec4(tsm_gather(0, tsm_texel(0, inputs[i].xyz), inputs[i].xyz,
+                                 inputs[i + 1].xyz, inputs[i + 2].xyz,
                                  inputs[i + 3].xyz, inputs[i + 4].xyz, int(round(inputs[i].w)),
                                  true, bounce), 0.0);
     outputs[o + 1] = vec4(bounce, 0.0);

@@ -67,3 +67,28 @@ def test_glow_has_no_shadow_texel_edges(renderer_factory):
     assert high[mask].max() > 0
     rel = np.sqrt(((low - high)[mask] ** 2).mean() / (high[mask] ** 2).mean())
     assert rel <= GLOW_MAX_CHANGE, rel
+
+
+def test_backlit_slab_glow_has_no_capture_grid(renderer_factory):
+    """A skin slab 4 mm thick, 4 cm wide, lit straight from behind: away from its edges
+    the glow is flat. The walk's coarse levels must not print their texel grid on it
+    (flux handed between levels stays where it is; the four samples of a pixel share one
+    walk). Measured high-frequency residual: 0.9% (1 sample), 1.5% (2×2); without the
+    first measure 5.3%."""
+    import scipy.ndimage as nd
+    import trimesh
+    from delegate.render.camera_math import look_at
+    from delegate.snapshot import CameraData, Projection
+    tm = trimesh.creation.box([4.0, 4.0, 0.4])
+    scene = S.SuiteScene("slab", S.triangle_mesh("/World/slab", tm, smooth=False),
+                         CameraData("/cam", look_at([0, 0, 10], [0, 0, 0], [0, 1, 0]),
+                                    Projection.ORTHOGRAPHIC, 5.0, 2.0, 2.0, near=0.1, far=100.0),
+                         10.0)
+    snap = S.suite_snapshot(scene, S.light_towards(180.0), S.translucent_material("skin1"))
+    for samples in (1, 2):
+        f = renderer_factory(width=64, pixel_samples=samples).render(
+            snap, scene.camera, aovs=("color", "translucency"))
+        g = f["translucency"][..., :3].mean(-1).astype(np.float64)
+        assert g.min() > 0                                   # the view is inside the slab
+        residual = np.abs(g - nd.gaussian_filter(g, 3.0, mode="nearest"))[8:-8, 8:-8]
+        assert residual.max() / g.mean() <= 0.02, (samples, residual.max() / g.mean())
