@@ -87,7 +87,7 @@ class RenderServer:
             return self._size
         self._ensure_started()
         self._key = self._size = None  # until the server says this job is loaded
-        self._conn.send(("prepare", key, options, policy or {}))
+        self._send(("prepare", key, options, policy or {}), "opening the stage")
         size = self._reply(self.start_timeout_s, "opening the stage")
         self._key, self._size = key, tuple(size)
         return self._size
@@ -101,8 +101,16 @@ class RenderServer:
         time_code = math.nan if time_code is None else float(time_code)
         if self._key is None:
             raise RuntimeError("render() before prepare()")
-        self._conn.send(("render", self._key, time_code, target))
+        self._send(("render", self._key, time_code, target), f"rendering t={time_code:g}")
         return self._reply(timeout_s, f"rendering t={time_code:g}", interrupted)
+
+    def _send(self, message, doing: str) -> None:
+        """Send a request; a server that died since the last reply (the pipe is broken)
+        is reported as the crash it is, with its exit signal, not as an OSError."""
+        try:
+            self._conn.send(message)
+        except OSError:
+            self._crashed(doing)
 
     def close(self) -> None:
         if self._proc is None:
