@@ -13,9 +13,16 @@ from .accuracy import BIN_PX
 from .report import ERROR_GAIN, _jsonable
 
 
+OVERVIEW_METHODS = ("seed", "default", "reference")   # columns of the overview images
+OVERVIEW_EXPOSURE = {"back": 4.0, "front": 1.0}      # back-lit frames are dark: ×4
+
+
 def write_figure_outputs(records, strips, out: Path, spp: int):
     (out / "results.json").write_text(json.dumps(records, indent=1, default=_jsonable))
     names = [write_strip(case, images, out) for case, images in strips.items()]
+    for light in sorted({case[1] for case in strips}):
+        names.insert(0, write_overview({c: i for c, i in strips.items() if c[1] == light},
+                                       light, out))
     (out / "report.md").write_text(figure_markdown(records, names, spp))
 
 
@@ -40,6 +47,29 @@ def write_strip(case, images: dict, out: Path) -> str:
         draw.text((4, 4 + i * ref.shape[0]), method, fill=(255, 255, 0))
     name = f"strip_{'_'.join(case)}.png"
     strip.save(out / name)
+    return name
+
+
+def write_overview(strips: dict, light: str, out: Path) -> str:
+    """One row per case (figure, material) under ``light``: the seed as shipped, the
+    default and the reference side by side, at half size, exposure ×OVERVIEW_EXPOSURE."""
+    from PIL import Image, ImageDraw
+    gain = OVERVIEW_EXPOSURE.get(light, 1.0)
+    rows, labels = [], []
+    for case, images in sorted(strips.items()):
+        cols = [images[m] for m in OVERVIEW_METHODS if m in images]
+        row = np.concatenate([srgb(c[::2, ::2] * gain) for c in cols], axis=1)
+        rows.append(row)
+        labels.append(f"{case[0]} {case[2]}")
+    img = Image.fromarray(np.concatenate(rows, axis=0))
+    draw = ImageDraw.Draw(img)
+    h, w = rows[0].shape[0], rows[0].shape[1] // len(OVERVIEW_METHODS)
+    for i, label in enumerate(labels):
+        draw.text((4, 4 + i * h), label, fill=(255, 255, 0))
+    for j, m in enumerate(OVERVIEW_METHODS):
+        draw.text((4 + j * w, h - 14), m, fill=(255, 255, 255))
+    name = f"overview_{light}.png"
+    img.save(out / name)
     return name
 
 
