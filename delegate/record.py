@@ -320,13 +320,24 @@ def check_not_empty(frame, usd_path: str, time_code: float, strict: bool):
     """usdrecord writes an empty image silently; we say so (and fail under strict): a
     frame whose alpha is 0 everywhere drew nothing — no visible geometry (only over/class
     prims, a mask or purposes that exclude everything) or none in the camera's view."""
-    if frame.aovs["color"][..., 3].max() > 0.0:
+    drawn = _drawn(frame.aovs)
+    if drawn is None or drawn:
         return
     message = (f"{usd_path}: empty image at {time_label(time_code)}: nothing drawn (no visible geometry for "
                f"the purposes and mask, or none in view of camera {frame.metadata.get('hdjade:camera', '?')})")
     if strict:
         raise EmptyRenderError(message)
     log.warning(message)
+
+
+def _drawn(aovs) -> bool | None:
+    """Whether anything was drawn, from the AOVs this frame has: colour's alpha, else the
+    primId AOV (−1 where nothing is), else None (these AOVs cannot tell)."""
+    if "color" in aovs:
+        return bool(aovs["color"][..., 3].max() > 0.0)
+    if "primId" in aovs:
+        return bool(aovs["primId"].max() >= 0.0)
+    return None
 
 
 def _settings_camera(options: RecordOptions, stage) -> str | None:

@@ -243,3 +243,19 @@ def test_directory_input_and_unknown_camera_messages(tmp_path, animated_usd, cap
     assert "is a directory, not a USD file" in capsys.readouterr().err
     assert main(["record", str(animated_usd), str(tmp_path / "f.exr"), "--camera", "x"]) == 1
     assert "cameras on the stage: /World/main_cam" in capsys.readouterr().err
+
+
+def test_aovs_without_colour_record_and_an_empty_frame_is_still_reported(tmp_path):
+    """``--aovs translucency`` (no colour AOV) writes the translucency layer; with primId
+    among the AOVs an empty frame is still caught (strict: exit 1, nothing written)."""
+    import OpenEXR
+    out = tmp_path / "t.exr"
+    r = run_cli("record", "scenes/demo.usda", str(out), "-w", "32", "--aovs", "translucency")
+    assert r.returncode == 0, r.stderr
+    with OpenEXR.File(str(out)) as f:
+        channels = set(f.channels())
+    assert any(c.startswith("translucency") for c in channels) and "R" not in channels
+    empty = run_cli("record", "scenes/demo.usda", str(tmp_path / "e.exr"), "-w", "32",
+                    "--aovs", "primId", "--mask", "/Nope", "--set", "strict=1")
+    assert empty.returncode == 1 and "empty image" in empty.stderr
+    assert not (tmp_path / "e.exr").exists()
