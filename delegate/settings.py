@@ -64,6 +64,8 @@ class RenderSettings:
                                      # (distant lights; passes/tsm_capture.py) | banterle:
                                      # the seed's SH accumulation for every light
     tsm_size: int = 256              # capture texels per side per distant light (tsm)
+    tsm_single_scatter: bool = True  # tsm: add single scattering along the view ray where
+                                     # the surface term is off (Jensen 2001's L⁽¹⁾)
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
     attenuation: str = "diffusion"   # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr | diffusion

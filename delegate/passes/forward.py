@@ -115,7 +115,8 @@ class ForwardPass:
              "SH_BLOCK_VEC4S": MAX_LIGHTS * SH_COEFFICIENT_COUNT,
              **glsl_defines(), **term_defines(term_for(self.param.settings))}
         if self.tsm is not None:
-            d.update(self.tsm.defines(len(layout.lights), st.pixel_samples))
+            d.update(self.tsm.defines(len(layout.lights), st.pixel_samples,
+                                      st.tsm_single_scatter))
         d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
         return d
 

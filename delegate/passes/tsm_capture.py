@@ -57,9 +57,11 @@ class TsmState:
         axes = list(self.axes or [])
         return axes + [(np.zeros(3), np.zeros(3))] * (MAX_TSM_LIGHTS - len(axes))
 
-    def defines(self, light_count: int, pixel_samples: int = 1) -> dict:
+    def defines(self, light_count: int, pixel_samples: int = 1,
+                single_scatter: bool = True) -> dict:
         d = {"TSM_ENABLED": 1, "TSM_SIZE": self.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS,
-             "TSM_INTERLEAVE": interleave(pixel_samples)}
+             "TSM_INTERLEAVE": interleave(pixel_samples),
+             "TSM_SINGLE_SCATTER": int(single_scatter)}
         for k in range(light_count):
             d[f"LIGHT{k}_TSM"] = self.slots.get(k, -1)
         return d

@@ -132,3 +132,34 @@ def glow(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, lit) -> np.n
     t = np.clip(cos_l / LIT_COSINE, 0.0, 1.0)
     share = 1.0 - np.asarray(lit) * t * t * (3 - 2 * t)
     return gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels) * (share / np.pi)[:, None]
+
+
+SS_SAMPLES = 4             # the shader's TSM_SS_SAMPLES
+SS_REACH = 3.5             # the shader's TSM_SS_REACH
+SS_FIRST = 0.5             # the shader's TSM_SS_FIRST
+
+
+def single_scatter(x, v, n, to_light, irradiance, sigma_s, sigma_a, depth_inside, lit=0.0):
+    """Twin of light_loop.glsl's single_scatter_along_view: E·σ_s/(4π)·∫ e^(−σ_t(d_in + s))
+    ds along the view ray y = x − v·s: midpoints of SS_SAMPLES bins over s ∈ [0,
+    SS_REACH/σ_t,min], growing geometrically from SS_FIRST/σ_t,max; ``depth_inside(y)`` is the light's path through matter to y,
+    or < 0 where y is not in the first segment of matter along the light."""
+    s_, a_ = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
+    st = s_ + a_
+    t_min = max(float(st.min()), 1e-12)
+    t_max = max(float(st.max()), t_min)
+    reach = SS_REACH / t_min
+    first = min(SS_FIRST / t_max, reach / SS_SAMPLES)
+    q = (reach / first) ** (1.0 / (SS_SAMPLES - 1))
+    total = np.zeros(3)
+    lo, hi = 0.0, first
+    for _ in range(SS_SAMPLES):
+        depth = 0.5 * (lo + hi)
+        din = depth_inside(np.asarray(x, np.float64) - np.asarray(v, np.float64) * depth)
+        if din >= 0.0:
+            total += np.exp(-st * (din + depth)) * (hi - lo)
+        lo, hi = hi, hi * q
+    cos_l = float(np.dot(n, to_light))
+    t = np.clip(cos_l / LIT_COSINE, 0.0, 1.0)
+    share = 1.0 - lit * t * t * (3 - 2 * t)
+    return np.asarray(irradiance, np.float64) * s_ / (4 * np.pi) * total * share

@@ -35,6 +35,9 @@
 #define TSM_SIZE 256
 #endif
 #define TSM_BLOCK 3                        // block side in texels at every level (3×3 taps)
+#define TSM_SS_SAMPLES 4                   // single-scattering samples along the view ray
+#define TSM_SS_REACH 3.5                   // ... over this many of the clearest channel's free paths
+#define TSM_SS_FIRST 0.5                   // ... the first bin this many of the densest's
 #define TSM_BLOCK_TAPS (TSM_BLOCK * TSM_BLOCK)
 #ifndef TSM_INTERLEAVE
 #define TSM_INTERLEAVE 1                   // 1: every sample walks the whole block; 4: taps k ≡ subset (mod 4)
@@ -204,6 +207,19 @@ float tsm_chord(int slot, vec3 x) {
     float back = texelFetch(u_tsm_chord, t, 0).r;
     bool entered = front.r + front.g + front.b > 0.0;
     return entered ? max(back - front.a, 0.0) : 1e30;   // unlit: no chord to shorten
+}
+
+// The light's path through matter to y (world units) when y lies in the first segment of
+// matter along the light (between the captured entry and the nearest back face), else −1.
+float tsm_depth_inside(int slot, vec3 y, vec3 to_light) {
+    vec2 p = tsm_texel(slot, y);
+    if (any(lessThan(p, vec2(0.0))) || any(greaterThanEqual(p, vec2(TSM_SIZE)))) return -1.0;
+    ivec2 t = ivec2(slot * TSM_SIZE, 0) + ivec2(floor(p));
+    vec4 front = texelFetch(u_tsm_flux, t, 0);
+    float back = texelFetch(u_tsm_chord, t, 0).r;
+    float m = dot(y, -to_light);
+    bool entered = front.r + front.g + front.b > 0.0;
+    return (entered && m >= front.a && m <= back) ? m - front.a : -1.0;
 }
 
 // Share of the surface term a lit point keeps: the rest of its multiple scattering leaves
