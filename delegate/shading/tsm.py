@@ -18,7 +18,7 @@ from .medium import EXTRAPOLATION, SOURCE_DEPTH
 
 BLOCK = 3                  # block side in texels at every level (the shader's TSM_BLOCK)
 LIT_COSINE = 0.15          # the shader's TSM_LIT_COSINE
-FIRST_BOUNCE_LEVEL = 1     # the shader's TSM_FIRST_BOUNCE_LEVEL
+FIRST_BOUNCE_LEVEL = 2     # the shader's TSM_FIRST_BOUNCE_LEVEL
 
 
 def _pair(dp, r1s, zb2, tr):

@@ -46,7 +46,7 @@
 const float TSM_LIT_COSINE = 0.15;         // n·L over which the glow hands over to the surface term
 // the one-bounce walk starts at this level: the finer texels lie on the receiver's own
 // surface patch (cos ≈ 0 both ends) and add nothing
-#define TSM_FIRST_BOUNCE_LEVEL 1
+#define TSM_FIRST_BOUNCE_LEVEL 2
 
 uniform sampler2D u_tsm_flux;              // atlas, mipmapped: Φ rgb, entry metric
 uniform sampler2D u_tsm_position;          // atlas, mipmapped: w·x_entry, w (w = mean Φ)
