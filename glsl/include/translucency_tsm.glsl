@@ -65,11 +65,13 @@ uniform int u_tsm_levels;                  // mip levels the gather visits (≥ 
 // depth below the plane is dp (≥ 0) at squared distance r1s, imaged across the plane's
 // extrapolation 2z_b away (zb2).
 vec3 tsm_pair(vec3 dp, vec3 r1s, vec3 zb2, vec3 tr) {
-    vec3 r1 = sqrt(r1s);
+    vec3 i1 = inversesqrt(r1s);                    // 1/R, R = R·(1/R)²·R: no division
+    vec3 r1 = r1s * i1;
     vec3 r2s = r1s + zb2 * (2.0 * dp + zb2);
-    vec3 r2 = sqrt(r2s);
-    return dp * (1.0 + tr * r1) * exp(-tr * r1) / (r1s * r1)
-         + (dp + zb2) * (1.0 + tr * r2) * exp(-tr * r2) / (r2s * r2);
+    vec3 i2 = inversesqrt(r2s);
+    vec3 r2 = r2s * i2;
+    return dp * (1.0 + tr * r1) * exp(-tr * r1) * (i1 * i1 * i1)
+         + (dp + zb2) * (1.0 + tr * r2) * exp(-tr * r2) * (i2 * i2 * i2);
 }
 
 // Diffusion kernel (1/world unit²) per channel: flux entering at x_i along −to_light,
