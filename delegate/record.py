@@ -132,11 +132,6 @@ def frame_is_done(path: str, width: int, height: int, aovs) -> bool:
     return exr_is_complete(path, width, height, expected_channels(aovs))
 
 
-def build_parser_options(argv: list[str]) -> RecordOptions:
-    from .cli.record import options_from_args, record_parser
-    return options_from_args(record_parser().parse_args(argv))
-
-
 def resolve_settings(options: RecordOptions, stage=None) -> RenderSettings:
     """Once per job, lowest first: defaults → environment (``HDJADE_SET``, or the pairs
     stored in ``options.environment``) → the file (render settings prim) → flags (``-w``,
@@ -348,4 +343,4 @@ def _settings_camera(options: RecordOptions, stage) -> str | None:
 
 
 __all__ = ["RecordOptions", "Recorder", "parse_frames", "MAX_FRAMES", "output_path", "frame_is_done",
-           "build_parser_options", "resolve_settings", "HdJadeError", "CameraError"]
+           "resolve_settings", "HdJadeError", "CameraError"]

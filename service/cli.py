@@ -84,7 +84,7 @@ def submit(args) -> int:
 def record_options(args) -> dict:
     """`hdjade submit` flags → RecordOptions through `hdjade record`'s own parser, so both
     commands accept exactly the same options; paths are made absolute here (client side)."""
-    from delegate import record
+    from delegate.cli.record import options_from_args, record_parser
     from delegate.cli.service_commands import RECORD_SWITCHES, RECORD_VALUE_FLAGS
     from delegate.settings import env_overrides
 
@@ -102,7 +102,7 @@ def record_options(args) -> dict:
     argv += [f"--{flag}" for flag in RECORD_SWITCHES if getattr(args, flag)]
     for item in args.set:
         argv += ["--set", item]
-    data = options_to_dict(record.build_parser_options(argv))
+    data = options_to_dict(options_from_args(record_parser().parse_args(argv)))
     # The submitter's HDJADE_SET, stored with the job: the workers' never applies.
     data["environment"] = sorted(env_overrides().items())
     return data

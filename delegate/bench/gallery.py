@@ -194,10 +194,6 @@ def _gallery_run(args) -> int:
     return 0
 
 
-try:
-    from ..cli.bench import register_bench
-except ImportError:   # the bench CLI is optional
-    register_bench = None
-if register_bench is not None:
-    register_bench("gallery", "render every asset under ../shared/assets to PNGs + contact sheet",
-                   _gallery_args, _gallery_run)
+# (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)
+BENCH = ("gallery", "render every asset under ../shared/assets to PNGs + contact sheet",
+         _gallery_args, _gallery_run)

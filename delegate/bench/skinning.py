@@ -80,10 +80,6 @@ def _run(args) -> int:
     return 0
 
 
-try:
-    from ..cli.bench import register_bench
-except ImportError:   # the bench CLI is optional
-    register_bench = None
-if register_bench is not None:
-    register_bench("skinning", "skinned shots: USD read per frame with and without the "
-                   "kept topology", _args, _run)
+# (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)
+BENCH = ("skinning", "skinned shots: USD read per frame with and without the kept topology",
+         _args, _run)

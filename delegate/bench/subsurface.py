@@ -211,10 +211,6 @@ def _bench_run(args) -> int:
     return 0
 
 
-try:
-    from ..cli.bench import register_bench
-except ImportError:   # the bench CLI is optional
-    register_bench = None
-if register_bench is not None:
-    register_bench("subsurface", "MaterialX subsurface → σ: twin, albedo and Mitsuba checks",
-                   _bench_args, _bench_run)
+# (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)
+BENCH = ("subsurface", "MaterialX subsurface → σ: twin, albedo and Mitsuba checks",
+         _bench_args, _bench_run)

@@ -1,8 +1,9 @@
 """``hdjade bench <name>``: benchmarks as sub-subcommands.
 
-Sub-benches register in ``BENCHES`` (name → (help, add_arguments, run)); ``accuracy`` is
-defined here; ``speed``, ``service`` and ``gallery`` are hooks for their owners: add an
-entry with :func:`register_bench` from their module (imported in ``_load_optional``).
+Sub-benches register in ``BENCHES`` (name → (help, add_arguments, run)); ``accuracy``,
+``speed`` and ``startup`` are defined here; the modules of ``OPTIONAL_BENCH_MODULES``
+declare theirs as a module constant ``BENCH = (name, help, add_arguments, run)`` (the
+library never imports the CLI), registered by ``_load_optional``.
 """
 
 from __future__ import annotations
@@ -14,8 +15,7 @@ from typing import Callable
 
 BenchEntry = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]
 BENCHES: dict[str, BenchEntry] = {}
-# Modules that may define more sub-benches (speed, service, gallery): each calls
-# register_bench at import. Missing modules are skipped.
+# Modules that declare more sub-benches (their ``BENCH``). Missing modules are skipped.
 OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery",
                           "delegate.bench.subsurface", "delegate.bench.skinning")
 
@@ -238,7 +238,7 @@ register_bench("startup", "`hdjade record` process wall time against a baseline 
 def _load_optional():
     for module in OPTIONAL_BENCH_MODULES:
         try:
-            importlib.import_module(module)
+            register_bench(*importlib.import_module(module).BENCH)
         except ModuleNotFoundError as e:
             if e.name != module:
                 raise
