@@ -53,7 +53,7 @@ void main() {
     vec3 albedo = medium_albedo_of(u_sigma_s, u_sigma_a);
     float mu0 = clamp(dot(n, u_to_light), 0.0, 1.0);
     vec3 keep = back > -1e29 ? medium_slab_factor(chord, u_sigma_s, u_sigma_a) : vec3(1.0);
-    vec3 reflected = lit * (1.0 - medium_h(mu0, albedo) * sqrt(1.0 - albedo)) * keep;
+    vec3 reflected = lit * medium_directional_albedo(mu0, albedo) * keep;
     float w = (phi.r + phi.g + phi.b) / 3.0;
     out_flux = vec4(phi, dot(v_world, -u_to_light));
     out_position = vec4(v_world * w, w);

@@ -167,16 +167,14 @@ FIGURE_PIXEL_SAMPLES = 2
 # method → (settings overrides, the stage's colorSource or None)
 FIGURE_METHODS = {
     "default": ({}, None),
-    "seed": ({"translucency_model": "banterle"}, "diffuseColor"),   # as the seed shipped
-    "seed+medium": ({"translucency_model": "banterle"}, None),
+    "seed": (methods_mod.SEED, "diffuseColor"),   # as the seed shipped
+    "seed+medium": (methods_mod.SEED, None),
     "direct": ({"translucency": False}, None),     # opaque surface, the medium's albedo
 }
 # the η = 1.3 bracket (``--boundary roughdielectric``): the refraction readings too
 BRACKET_METHODS = {**FIGURE_METHODS,
-                   "seed,refraction=paper": ({"translucency_model": "banterle",
-                                              "refraction": "paper"}, "diffuseColor"),
-                   "seed,refraction=off": ({"translucency_model": "banterle",
-                                            "refraction": "off"}, "diffuseColor")}
+                   **{f"seed,refraction={r}": ({**methods_mod.SEED, "refraction": r},
+                                               "diffuseColor") for r in ("paper", "off")}}
 
 
 def binned(img, block: int = BIN_PX) -> np.ndarray:

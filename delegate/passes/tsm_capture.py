@@ -18,12 +18,11 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..render.camera_math import look_at, ortho_matrix
-from ..render.light_layout import MAX_LIGHTS
+from ..render.light_layout import MAX_LIGHTS, distant_clip
 from ..snapshot import LightType
 
 MAX_TSM_LIGHTS = 4
-TSM_FLUX_UNIT, TSM_POSITION_UNIT, TSM_CHORD_UNIT = 8, 9, 10   # after material textures (2–7)
+TSM_FLUX_UNIT, TSM_POSITION_UNIT, TSM_BACK_METRIC_UNIT = 8, 9, 10   # after material textures (2–7)
 TSM_REFLECTED_UNIT, TSM_NORMAL_UNIT = 11, 12
 TSM_BACK_INPUT_UNIT = 13      # the back metric while the front faces are captured
 TSM_BLOCK = 3                 # must equal translucency_tsm.glsl
@@ -46,7 +45,7 @@ class TsmState:
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_LIGHTS - len(self.clip_from_world))
         return {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
-                "u_tsm_chord": TSM_CHORD_UNIT, "u_tsm_reflected": TSM_REFLECTED_UNIT,
+                "u_tsm_back_metric": TSM_BACK_METRIC_UNIT, "u_tsm_reflected": TSM_REFLECTED_UNIT,
                 "u_tsm_normal": TSM_NORMAL_UNIT, "u_tsm_levels": self.levels,
                 "u_tsm_texel": [float(self.texel)] * MAX_TSM_LIGHTS,
                 "u_tsm_axis_u": [tuple(float(x) for x in a[0]) for a in self._axes()],
@@ -96,15 +95,6 @@ def texel_axes(clip: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
     inv = np.linalg.inv(clip)
     step = 2.0 / size
     return inv[:3, 0] * step, inv[:3, 1] * step
-
-
-def capture_clip(to_light, centre, radius) -> np.ndarray:
-    """Orthographic clip_from_world looking along −to_light at the bounding sphere."""
-    axis = np.asarray(to_light, np.float64)
-    up = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    eye = centre + axis * (2.0 * radius)
-    view = np.linalg.inv(look_at(eye, centre, up))
-    return ortho_matrix(-radius, radius, -radius, radius, radius * 0.5, radius * 3.5) @ view
 
 
 class TsmCapturePass:
@@ -158,7 +148,7 @@ class TsmCapturePass:
             for slot, i in enumerate(lights):
                 light = layout.lights[i]
                 front = programs[layout.first_tile[i] >= 0]
-                clip = capture_clip(light.to_light, centre, radius)
+                clip = distant_clip(light.to_light, centre, radius)
                 clips.append(clip)
                 viewport = (slot * size, 0, size, size)
                 shadow_texel = layout.texel_world[i]
@@ -210,7 +200,7 @@ class TsmCapturePass:
         for tex, unit in zip(self._front.textures, (TSM_FLUX_UNIT, TSM_POSITION_UNIT,
                                                      TSM_REFLECTED_UNIT, TSM_NORMAL_UNIT)):
             tex.use(unit)
-        self._back.textures[0].use(TSM_CHORD_UNIT)
+        self._back.textures[0].use(TSM_BACK_METRIC_UNIT)
 
     def textures(self):
         """(flux, position, reflected, normal, back metric) textures (tests read them)."""

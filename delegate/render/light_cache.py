@@ -28,6 +28,12 @@ class _ShEntry:
     buffer: object
 
 
+def translucent_prims(snapshot, in_view) -> list:
+    """(GpuMesh, MaterialData) of the prims in view whose material is translucent."""
+    return [(g, m) for g in in_view
+            for m in [snapshot.material_of(g.data)] if m is not None and m.translucent]
+
+
 @dataclass
 class LightPassCache:
     """Owned by the Renderer (which calls ``shadows`` and ``translucency`` per frame and
@@ -66,18 +72,15 @@ class LightPassCache:
         tsm = tsm_lights(layout) if st.translucency and st.translucency_model == "tsm" else []
         if not (st.translucency and (tsm or any(t >= 0 for t in layout.first_tile))):
             return {}
-        prims = [(g, m) for g in in_view
-                 for m in [snapshot.material_of(g.data)] if m is not None and m.translucent]
+        for path in [p for p in self.sh if p not in r.index.meshes]:
+            self.sh.pop(path).buffer.release()         # the prim left the stage
+        prims = translucent_prims(snapshot, in_view)
         if tsm and all(i in tsm for i, t in enumerate(layout.first_tile) if t >= 0):
             zero = r.forward.empty_sh_buffer()     # every light's glow is the capture's
             return {g.prim_path: zero for g, _ in prims}
         bands = layout.band_keys(self.tile_keys) if self.tile_keys else []
-        out = {}
-        for g, material in prims:
-            out[g.prim_path] = self._prim_sh(g, material, layout, bands, shadow_atlas)
-        for path in [p for p in self.sh if p not in r.index.meshes]:
-            self.sh.pop(path).buffer.release()         # the prim left the stage
-        return out
+        return {g.prim_path: self._prim_sh(g, material, layout, bands, shadow_atlas)
+                for g, material in prims}
 
     def capture(self, snapshot, layout, in_view, shadow_atlas):
         """The tsm model's capture of the translucent prims in view (None when the model,
@@ -85,18 +88,18 @@ class LightPassCache:
         r, st = self.renderer, self.renderer.settings
         if not (st.translucency and st.translucency_model == "tsm"):
             return None
-        prims = [(g, m.translucent) for g in in_view
-                 for m in [snapshot.material_of(g.data)] if m is not None and m.translucent]
+        prims = translucent_prims(snapshot, in_view)
         lights = tsm_lights(layout)
         if not prims or not lights:
             return r.tsm_capture.run(layout, [], shadow_atlas, None)
-        key = (st.tsm_size, tuple(layout.key()[i] for i in lights),
+        light_keys = layout.key()
+        key = (st.tsm_size, tuple(light_keys[i] for i in lights),
                tuple(self.tile_keys[layout.first_tile[i]] if layout.first_tile[i] >= 0 else None
                      for i in lights) if self.tile_keys else (),
                tuple((g.prim_path, g.geometry_version, g.transform_version,
-                      r.index.material_versions.get(snapshot.material_of(g.data).prim_path))
-                     for g, _ in prims))
-        return r.tsm_capture.run(layout, prims, shadow_atlas, key)
+                      r.index.material_versions.get(m.prim_path)) for g, m in prims))
+        return r.tsm_capture.run(layout, [(g, m.translucent) for g, m in prims], shadow_atlas,
+                                 key)
 
     def _prim_sh(self, g, material, layout, bands, shadow_atlas):
         r, st = self.renderer, self.renderer.settings

@@ -153,7 +153,13 @@ def layout_lights(lights, caster_bounds, shadow_map_size: int) -> LightLayout:
 
 
 def _distant_clip(light: LightData, centre, radius) -> np.ndarray:
-    axis = light.to_light
+    return distant_clip(light.to_light, centre, radius)
+
+
+def distant_clip(to_light, centre, radius) -> np.ndarray:
+    """Orthographic clip_from_world looking along −to_light at a bounding sphere (the
+    shadow tile of a distant light, and the tsm capture's)."""
+    axis = np.asarray(to_light, np.float64)
     eye = centre + axis * (2.0 * radius)
     view = np.linalg.inv(look_at(eye, centre, _any_up(axis)))
     return ortho_matrix(-radius, radius, -radius, radius, radius * 0.5, radius * 3.5) @ view

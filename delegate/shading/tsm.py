@@ -126,11 +126,16 @@ def gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, texel0: fl
     return (out, bounce) if reflected_chain is not None else out
 
 
+def glow_share(cos_l, lit):
+    """1 where the surface term is off, 0 where it is fully on: 1 − lit·smoothstep(0,
+    LIT_COSINE, n·L) (the shader's tsm_glow_share)."""
+    t = np.clip(np.asarray(cos_l, np.float64) / LIT_COSINE, 0.0, 1.0)
+    return 1.0 - np.asarray(lit, np.float64) * t * t * (3 - 2 * t)
+
+
 def glow(p, xo, no, to_light, sigma_s, sigma_a, chain, levels: int, lit) -> np.ndarray:
     """Outgoing radiance of the glow: gather/π × (1 − lit·smoothstep(0, LIT_COSINE, n·L))."""
-    cos_l = (np.atleast_2d(no) * np.asarray(to_light)).sum(-1)
-    t = np.clip(cos_l / LIT_COSINE, 0.0, 1.0)
-    share = 1.0 - np.asarray(lit) * t * t * (3 - 2 * t)
+    share = glow_share((np.atleast_2d(no) * np.asarray(to_light)).sum(-1), lit)
     return gather(p, xo, no, to_light, sigma_s, sigma_a, chain, levels) * (share / np.pi)[:, None]
 
 
@@ -140,7 +145,7 @@ SS_FIRST = 0.5             # the shader's TSM_SS_FIRST
 
 
 def single_scatter(x, v, n, to_light, irradiance, sigma_s, sigma_a, depth_inside, lit=0.0):
-    """Twin of light_loop.glsl's single_scatter_along_view: E·σ_s/(4π)·∫ e^(−σ_t(d_in + s))
+    """Twin of translucency_tsm.glsl's tsm_single_scatter: E·σ_s/(4π)·∫ e^(−σ_t(d_in + s))
     ds along the view ray y = x − v·s: midpoints of SS_SAMPLES bins over s ∈ [0,
     SS_REACH/σ_t,min], growing geometrically from SS_FIRST/σ_t,max; ``depth_inside(y)`` is the light's path through matter to y,
     or < 0 where y is not in the first segment of matter along the light."""
@@ -159,7 +164,5 @@ def single_scatter(x, v, n, to_light, irradiance, sigma_s, sigma_a, depth_inside
         if din >= 0.0:
             total += np.exp(-st * (din + depth)) * (hi - lo)
         lo, hi = hi, hi * q
-    cos_l = float(np.dot(n, to_light))
-    t = np.clip(cos_l / LIT_COSINE, 0.0, 1.0)
-    share = 1.0 - lit * t * t * (3 - 2 * t)
+    share = glow_share(float(np.dot(n, to_light)), lit)
     return np.asarray(irradiance, np.float64) * s_ / (4 * np.pi) * total * share

@@ -49,40 +49,6 @@ struct LightTotals {
     bool thickness_set;
 };
 
-#ifdef TSM_ENABLED
-// Single scattering toward the eye (Jensen et al. 2001, L⁽¹⁾, isotropic phase,
-// index-matched): L = E·σ_s/(4π)·∫ e^(−σ_t(d_in(y) + s)) ds along the view ray inside,
-// y = x − v·s, d_in(y) the light's path through matter to y: both from the capture, and
-// y counts only inside the first segment of matter along the light there (between the
-// entry and the nearest back face: a thin part's view ray leaves it); TSM_SS_SAMPLES
-// midpoints of geometric bins. Weighted by the glow's share (1 where the surface term is off). Numpy twin:
-// shading/tsm.py single_scatter.
-vec3 single_scatter_along_view(int slot, SurfacePoint sp, LightSample s, float lit) {
-    float cos_l = dot(sp.n, s.to_light);
-    float share = 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
-    vec3 st = sp.sigma_s + sp.sigma_a;
-    // midpoints of TSM_SS_SAMPLES bins over s ∈ [0, TSM_SS_REACH / σ_t,min] (where the
-    // clearest channel's e^(−σ_t s) has fallen to e^(−TSM_SS_REACH)); the bins grow
-    // geometrically from TSM_SS_FIRST / σ_t,max, so the most absorbed channel is resolved too
-    float t_min = max(min(st.r, min(st.g, st.b)), 1e-12);
-    float t_max = max(max(st.r, max(st.g, st.b)), t_min);
-    float reach = TSM_SS_REACH / t_min;
-    float first = min(TSM_SS_FIRST / t_max, reach / float(TSM_SS_SAMPLES));
-    float q = pow(reach / first, 1.0 / float(TSM_SS_SAMPLES - 1));
-    vec3 sum = vec3(0.0);
-    float lo = 0.0, hi = first;
-    for (int k = 0; k < TSM_SS_SAMPLES; ++k) {
-        float depth = 0.5 * (lo + hi);
-        float din = tsm_depth_inside(slot, sp.x - sp.v * depth, s.to_light);
-        if (din >= 0.0)
-            sum += exp(-st * (din + depth)) * (hi - lo);
-        lo = hi;
-        hi *= q;
-    }
-    return s.irradiance * sp.sigma_s * (0.25 * INV_PI) * sum * share;
-}
-#endif
-
 // Per light: the thickness always (one shadow tap), the filtered visibility only on faces
 // the light reaches (where the direct term uses it). ``tsm_slot`` ≥ 0: the light's glow is
 // the translucent shadow map's (include/translucency_tsm.glsl, everywhere on the prim);
@@ -119,8 +85,8 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
             // single scattering of the light that reached the view ray through matter
             // (unlit points: on lit ones the surface term holds it)
 #if TSM_SINGLE_SCATTER
-            if (dot(sp.n, s.to_light) < TSM_LIT_COSINE)
-                glow += single_scatter_along_view(tsm_slot, sp, s, visibility);
+            if (dot(sp.n, s.to_light) < TSM_LIT_COSINE)   // the surface term holds the rest
+                glow += tsm_single_scatter(tsm_slot, sp, s.to_light, s.irradiance, visibility);
 #endif
             t.trans += glow * u_light_weights[i].x;
         }

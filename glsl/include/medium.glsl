@@ -27,6 +27,11 @@ vec3 medium_h(float mu, vec3 albedo) {
     return 1.0 / (1.0 - albedo * mu * (r0 + 0.5 * (1.0 - 2.0 * r0 * mu) * log((1.0 + mu) / mu)));
 }
 
+// fraction of a collimated beam at μ the half-space reflects: 1 − H(μ)·√(1−ϖ)
+vec3 medium_directional_albedo(float mu, vec3 albedo) {
+    return 1.0 - medium_h(max(mu, 0.0), albedo) * sqrt(1.0 - albedo);
+}
+
 // f in 1/sr (times E·cos θ_i gives radiance)
 vec3 medium_brdf(float cos_in, float cos_out, vec3 albedo) {
     float mi = max(cos_in, MEDIUM_MIN_COSINE), mo = max(cos_out, MEDIUM_MIN_COSINE);

@@ -50,7 +50,7 @@ const float TSM_LIT_COSINE = 0.15;         // n·L over which the glow hands ove
 
 uniform sampler2D u_tsm_flux;              // atlas, mipmapped: Φ rgb, entry metric
 uniform sampler2D u_tsm_position;          // atlas, mipmapped: w·x_entry, w (w = mean Φ)
-uniform sampler2D u_tsm_chord;             // atlas: metric of the nearest back face (world)
+uniform sampler2D u_tsm_back_metric;       // atlas: metric of the nearest back face (world)
 uniform sampler2D u_tsm_reflected;         // atlas, mipmapped: power the entry reflects (rgb)
 uniform sampler2D u_tsm_normal;            // atlas, mipmapped: w·n
 uniform mat4 u_tsm_clip_from_world[MAX_TSM_LIGHTS];
@@ -201,27 +201,66 @@ vec3 tsm_gather(int slot, vec2 p, vec3 xo, vec3 no, vec3 to_light, vec3 sigma_s,
     return m;
 }
 
-// The chord through matter from x's entry point along the light (world units; 0 = none)
-float tsm_chord(int slot, vec3 x) {
-    ivec2 t = ivec2(slot * TSM_SIZE, 0)
-            + clamp(ivec2(floor(tsm_texel(slot, x))), ivec2(0), ivec2(TSM_SIZE - 1));
+// The first segment of matter along the light through x's texel: (entry metric, metric
+// of the nearest back face, 1 if light entered there else 0).
+vec3 tsm_segment(int slot, vec3 x) {
+    vec2 p = tsm_texel(slot, x);
+    if (any(lessThan(p, vec2(0.0))) || any(greaterThanEqual(p, vec2(TSM_SIZE))))
+        return vec3(0.0);
+    ivec2 t = ivec2(slot * TSM_SIZE, 0) + ivec2(floor(p));
     vec4 front = texelFetch(u_tsm_flux, t, 0);
-    float back = texelFetch(u_tsm_chord, t, 0).r;
-    bool entered = front.r + front.g + front.b > 0.0;
-    return entered ? max(back - front.a, 0.0) : 1e30;   // unlit: no chord to shorten
+    float back = texelFetch(u_tsm_back_metric, t, 0).r;
+    return vec3(front.a, back, front.r + front.g + front.b > 0.0 ? 1.0 : 0.0);
+}
+
+// The chord through matter from x's entry point along the light (world units; 1e30 where
+// no light entered: no chord to shorten)
+float tsm_chord(int slot, vec3 x) {
+    vec3 seg = tsm_segment(slot, x);
+    return seg.z > 0.5 ? max(seg.y - seg.x, 0.0) : 1e30;
 }
 
 // The light's path through matter to y (world units) when y lies in the first segment of
 // matter along the light (between the captured entry and the nearest back face), else −1.
 float tsm_depth_inside(int slot, vec3 y, vec3 to_light) {
-    vec2 p = tsm_texel(slot, y);
-    if (any(lessThan(p, vec2(0.0))) || any(greaterThanEqual(p, vec2(TSM_SIZE)))) return -1.0;
-    ivec2 t = ivec2(slot * TSM_SIZE, 0) + ivec2(floor(p));
-    vec4 front = texelFetch(u_tsm_flux, t, 0);
-    float back = texelFetch(u_tsm_chord, t, 0).r;
+    vec3 seg = tsm_segment(slot, y);
     float m = dot(y, -to_light);
-    bool entered = front.r + front.g + front.b > 0.0;
-    return (entered && m >= front.a && m <= back) ? m - front.a : -1.0;
+    return (seg.z > 0.5 && m >= seg.x && m <= seg.y) ? m - seg.x : -1.0;
+}
+
+// The glow's share: 1 where the surface term is off, 0 where it is fully on (lit, past
+// n·L = TSM_LIT_COSINE); ``lit`` the direct term's visibility.
+float tsm_glow_share(float cos_l, float lit) {
+    return 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
+}
+
+// Single scattering toward the eye (Jensen et al. 2001, L⁽¹⁾, isotropic phase,
+// index-matched): L = E·σ_s/(4π)·∫ e^(−σ_t(d_in(y) + s)) ds along the view ray inside,
+// y = x − v·s, d_in(y) the light's path through matter to y: both from the capture, and
+// y counts only inside the first segment of matter along the light there (a thin part's
+// view ray leaves it). Midpoints of TSM_SS_SAMPLES bins over s ∈ [0, TSM_SS_REACH/σ_t,min]
+// (where the clearest channel's e^(−σ_t s) has fallen to e^(−TSM_SS_REACH)), growing
+// geometrically from TSM_SS_FIRST/σ_t,max so the most absorbed channel is resolved too.
+// Weighted by the glow's share. Numpy twin: shading/tsm.py single_scatter.
+vec3 tsm_single_scatter(int slot, SurfacePoint sp, vec3 to_light, vec3 irradiance, float lit) {
+    vec3 st = sp.sigma_s + sp.sigma_a;
+    float t_min = max(min(st.r, min(st.g, st.b)), 1e-12);
+    float t_max = max(max(st.r, max(st.g, st.b)), t_min);
+    float reach = TSM_SS_REACH / t_min;
+    float first = min(TSM_SS_FIRST / t_max, reach / float(TSM_SS_SAMPLES));
+    float q = pow(reach / first, 1.0 / float(TSM_SS_SAMPLES - 1));
+    vec3 sum = vec3(0.0);
+    float lo = 0.0, hi = first;
+    for (int k = 0; k < TSM_SS_SAMPLES; ++k) {
+        float depth = 0.5 * (lo + hi);
+        float din = tsm_depth_inside(slot, sp.x - sp.v * depth, to_light);
+        if (din >= 0.0)
+            sum += exp(-st * (din + depth)) * (hi - lo);
+        lo = hi;
+        hi *= q;
+    }
+    return irradiance * sp.sigma_s * (0.25 * INV_PI) * sum
+           * tsm_glow_share(dot(sp.n, to_light), lit);
 }
 
 // Share of the surface term a lit point keeps: the rest of its multiple scattering leaves
@@ -231,9 +270,6 @@ vec3 tsm_surface_keep(int slot, SurfacePoint sp) {
 }
 
 #ifndef TSM_NO_FRAGMENT
-// Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the
-// capture's flux) plus the one-bounce interreflection it feeds; ``lit`` = the direct
-// term's visibility. The glow fades in where the surface term fades out.
 // Where the sample's walk is centred (xy) and whether it walks the whole block itself (z):
 // its projection, or (TSM_INTERLEAVE 4) the mean of its 2×2 quad's — the four samples of
 // a pixel (derivatives within the quad), so their four subsets partition one walk. A quad
@@ -254,9 +290,11 @@ vec3 tsm_walk_centre(int slot, vec3 x) {
 #endif
 }
 
+// Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the
+// capture's flux) plus the one-bounce interreflection it feeds; ``lit`` = the direct
+// term's visibility. The glow fades in where the surface term fades out.
 vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 centre) {
-    float cos_l = dot(sp.n, to_light);
-    float share = 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
+    float share = tsm_glow_share(dot(sp.n, to_light), lit);
     vec3 bounce;
     ivec2 q = ivec2(gl_FragCoord.xy) & 1;          // the sample's place in its 2×2 block
     int subset = centre.z > 0.5 ? -1 : q.x + 2 * q.y;
@@ -264,9 +302,8 @@ vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 
                         subset, share > 0.0, bounce);
     // the bounced light meets the surface term's albedo along the view (reciprocity)
     vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
-    vec3 reflect_v = sp.medium_surface
-        ? 1.0 - medium_h(max(dot(sp.n, sp.v), 0.0), albedo) * sqrt(1.0 - albedo)
-        : sp.diffuse_albedo;
+    vec3 reflect_v = sp.medium_surface ? medium_directional_albedo(dot(sp.n, sp.v), albedo)
+                                       : sp.diffuse_albedo;
     return (m * share + bounce * reflect_v) * INV_PI;
 }
 

@@ -9,7 +9,8 @@ import pytest
 
 from delegate.gl.uniforms import set_uniforms
 from delegate.passes.tsm_capture import (TSM_FLUX_UNIT, TSM_NORMAL_UNIT, TSM_POSITION_UNIT,
-                                         TSM_REFLECTED_UNIT, capture_clip)
+                                         TSM_REFLECTED_UNIT)
+from delegate.render.light_layout import distant_clip
 from delegate.shading import tsm as T
 from delegate.shading.medium import EXTRAPOLATION, SOURCE_DEPTH
 from delegate.shading.presets import PRESETS
@@ -87,7 +88,7 @@ def test_glsl_gather_matches_numpy(ctx, programs, glsl_eval):
     size, levels = 32, 4
     rng = np.random.default_rng(11)
     to_light = np.array([0.2, 0.3, 1.0]) / np.linalg.norm([0.2, 0.3, 1.0])
-    clip = capture_clip(to_light, np.zeros(3), 4.0)
+    clip = distant_clip(to_light, np.zeros(3), 4.0)
     # texel centres → world points on the plane z = 0.1·x (lit side) by inverting the clip
     ij = (np.stack(np.meshgrid(np.arange(size), np.arange(size)), -1) + 0.5) / size * 2 - 1
     inv = np.linalg.inv(clip)
