@@ -4,8 +4,8 @@ Per shadowed distant light (up to MAX_TSM_LIGHTS), the frame's translucent prims
 drawn from the light into one tile of an atlas (``tsmSize``² texels per light, tiles side
 by side so that every box mip level stays inside its tile): front faces write the flux
 entering each texel and its Φ-weighted entry position (``glsl/tsm_capture.frag``), a
-back-face draw the metric of the nearest exit; mip levels of the first two are built on
-the GPU. The forward and deferred passes then gather from it
+back-face draw the metric of the nearest exit; mip levels of the first two are box-filtered on
+the GPU (``gl/mips.py``). The forward and deferred passes then gather from it
 (``glsl/include/translucency_tsm.glsl``). Other light types keep the seed's SH term.
 """
 
@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..render.light_layout import MAX_LIGHTS, distant_clip
@@ -102,6 +103,7 @@ class TsmCapturePass:
         self.param = param
         self._front = RenderTarget(param.ctx, (4, 4, 4, 4))
         self._back = RenderTarget(param.ctx, (1,))
+        self._mips = BoxMips(param.ctx, param.programs)
         self._key = None
         self.state: TsmState | None = None
 
@@ -172,8 +174,8 @@ class TsmCapturePass:
                     self._draw(front, g, "back")
             ctx.disable(moderngl.CULL_FACE)
             ctx.front_face = "ccw"
-            for tex in self._front.textures:   # (the back metric stays single-level)
-                tex.build_mipmaps()
+            self._mips.build(self._front.textures)   # (the back metric stays single-level)
+            for tex in self._front.textures:
                 tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
         sigma_tr = [np.sqrt(3.0 * t.sigma_a_scene * (t.sigma_s_scene + t.sigma_a_scene))
                     for _, t in prims]
@@ -207,6 +209,7 @@ class TsmCapturePass:
         return (*self._front.textures, *self._back.textures)
 
     def release(self):
+        self._mips.release()
         self._front.release()
         self._back.release()
         self.state, self._key = None, None

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from delegate.gl.mips import read_level
 from delegate.passes.tsm_capture import KERNEL_EXTENT, gather_levels
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import distant_light, ortho_camera, snapshot, sphere
@@ -46,7 +47,7 @@ def test_capture_holds_the_flux_the_sphere_intercepts(renderer_factory):
 def test_capture_mip_levels_preserve_total_flux(renderer_factory):
     r, flux, *_ = _render(renderer_factory, [0, 0, 1], size=64)
     tex = r.tsm_capture.textures()[0]
-    level3 = np.frombuffer(tex.read(level=3), "f4").reshape(64 >> 3, 64 >> 3, 4)
+    level3 = read_level(r.param.ctx, tex, 3)
     assert level3[..., :3].sum() * 64 == pytest.approx(flux[..., :3].sum(), rel=1e-4)
 
 
