@@ -49,6 +49,8 @@ class RenderSettings:
     tile_size: int = 0               # image pixels per tile side; 0 = the largest whose
                                      # supersampled targets fit 256 MiB (render/tiling.py)
     camera_light: bool = True        # headlight when the stage has no lights (usdrecord)
+    dome_background: bool = True     # a DomeLight is seen where no prim covers a pixel
+                                     # (its lat-long image or colour; alpha 1 there)
     purposes: tuple[str, ...] = ("default", "proxy")  # usdrecord: default + --purposes
     complexity: str = "low"          # low | medium | high | veryhigh (subdivision level)
     # --- shadows ---------------------------------------------------------------

@@ -153,7 +153,10 @@ class LightData:
       ``to_light`` = the light's +Z axis in world space.
     * sphere / rect / disk: ``intensity`` (RGB radiant intensity, W/sr) of the point
       approximation at ``position``; rect and disk emit along -Z with a cosine lobe.
-    * dome: uniform ``radiance``.
+    * dome: ``radiance`` = the mean radiance over the sphere; ``sh_radiance`` its 9 RGB SH
+      coefficients in world space (``shading/sh.py`` order; empty: uniform ``radiance``) and
+      ``texture_file`` the resolved lat-long image ("" for a colour dome), whose texels
+      times ``texture_scale`` (intensity·2^exposure·color) are the radiance.
     Spot shaping (ShapingAPI): ``cone_angle`` (degrees, half-angle) and ``cone_softness``.
     """
 
@@ -173,6 +176,9 @@ class LightData:
     shadow: bool = True
     diffuse: float = 1.0
     specular: float = 1.0
+    sh_radiance: tuple = ()
+    texture_file: str = ""
+    texture_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self):
         object.__setattr__(self, "world_from_light", _frozen(self.world_from_light, np.float64))

@@ -67,12 +67,40 @@ vec4 box_mean(sampler2D tex, ivec2 top_left) {
     return sum / float(u_samples * u_samples);
 }
 
+#ifdef DOME_BACKGROUND
+// The dome seen where the samples left the colour uncovered (premultiplied "over": the
+// box-filtered edge keeps its coverage), along the pixel centre's view ray.
+#include "include/dome.glsl"
+uniform mat4 u_world_from_clip;     // the (tile) view's inverse
+uniform mat3 u_dome_from_world;     // the dome's frame
+uniform vec3 u_dome_radiance;       // colour dome: L; textured: the texels' scale
+uniform bool u_dome_textured;
+uniform sampler2D u_dome_texture;   // lat-long, bottom row first (t = 1 − v), repeat along u
+uniform vec2 u_view_size;           // resolved pixels
+
+vec3 dome_background(vec2 pixel) {
+    vec2 ndc = vec2(pixel.x, u_view_size.y - pixel.y) / u_view_size * 2.0 - 1.0;
+    vec4 near = u_world_from_clip * vec4(ndc, -1.0, 1.0);
+    vec4 far = u_world_from_clip * vec4(ndc, 1.0, 1.0);
+    vec3 d = normalize(u_dome_from_world * (far.xyz / far.w - near.xyz / near.w));
+    vec3 L = u_dome_radiance;
+    if (u_dome_textured)
+        L *= textureLod(u_dome_texture, dome_latlong_uv(d) * vec2(1.0, -1.0) + vec2(0.0, 1.0),
+                        0.0).rgb;
+    return L;
+}
+#endif
+
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
     // the forward target is bottom-up: image row p.y's top sample row is this one
     ivec2 top_left = ivec2(p.x * u_samples, (u_rows - p.y) * u_samples - 1);
 #ifdef LOC_COLOR
-    r_color = STORE(box_mean(u_color, top_left));
+    vec4 color = box_mean(u_color, top_left);
+#ifdef DOME_BACKGROUND
+    color = vec4(color.rgb + (1.0 - color.a) * dome_background(gl_FragCoord.xy), 1.0);
+#endif
+    r_color = STORE(color);
 #endif
 #ifdef LOC_DIRECT
     r_direct = STORE(box_mean(u_direct, top_left));

@@ -206,17 +206,23 @@ def figure_case(name: str, light: str, material: str, color_source: str | None =
 # 46% green loss for a 20 mm marble sphere at 1024); Russian roulette keeps them unbiased
 LONG_PATH_ALBEDO = 0.99
 LONG_PATH_DEPTH = 65536
+# the key light's angular diameter (degrees) in the rough-boundary references: small
+# enough to cast the same shadows, large enough for BSDF sampling through GGX α 0.1 to
+# find it (a delta light there is all fireflies: noise relMSE 79 at 8 spp)
+ROUGH_SUN_ANGLE = 5.0
 
 
 def reference_scene(snapshot, camera, boundary: str = "null", size: int = IMAGE_SIZE):
-    """The Mitsuba scene of a snapshot (Mitsuba splits large spp into passes itself)."""
+    """The Mitsuba scene of a snapshot (Mitsuba splits large spp into passes itself). A
+    rough boundary sees the key light as a ROUGH_SUN_ANGLE sun disk (ExportOptions)."""
     from ..reference.mitsuba_export import ExportOptions, export_scene
-    options = ExportOptions(boundary=boundary)
     albedo = [np.max(np.asarray(m.translucent.sigma_s) / (np.asarray(m.translucent.sigma_s)
                                                         + m.translucent.sigma_a))
               for m in snapshot.materials.values() if m.translucent is not None]
-    if albedo and max(albedo) > LONG_PATH_ALBEDO:
-        options = ExportOptions(boundary=boundary, max_depth=LONG_PATH_DEPTH)
+    depth = LONG_PATH_DEPTH if albedo and max(albedo) > LONG_PATH_ALBEDO else \
+        ExportOptions.max_depth
+    sun = ROUGH_SUN_ANGLE if boundary == "roughdielectric" else 0.0
+    options = ExportOptions(boundary=boundary, max_depth=depth, sun_angle=sun)
     return export_scene(snapshot, camera, size, size, options)
 
 

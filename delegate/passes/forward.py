@@ -103,7 +103,8 @@ class ForwardPass:
         return mode == "deferred" or len(layout.lights) > 1 or \
             (shadowed and w * h >= AUTO_DEFERRED_SAMPLES)
 
-    material_uniforms = staticmethod(lambda mesh, material, sh: material_uniforms(mesh, material, sh))
+    def material_uniforms(self, mesh, material, sh_buffer) -> dict:
+        return material_uniforms(mesh, material, sh_buffer, self.param.settings.translucency)
 
     def _defines(self, layout) -> dict:
         st = self.param.settings
@@ -129,7 +130,7 @@ class ForwardPass:
             "u_clip_from_world": mat4_bytes(view.clip_from_world), "u_eye": tuple(eye),
             "u_view_dir": tuple(fwd / np.linalg.norm(fwd)),
             "u_orthographic": cam.projection == Projection.ORTHOGRAPHIC,
-            "u_ambient": tuple(float(x) for x in layout.ambient), "u_shadow_atlas": 0,
+            "u_shadow_atlas": 0,
             "u_shadow_bias_texels": st.shadow_bias_texels, "u_shadow_pcf": st.shadow_pcf,
             "u_attenuation_mode": attenuation_mode_id(st.attenuation),
             "u_refraction_mode": refraction_mode_id(st.refraction),
@@ -144,7 +145,7 @@ class ForwardPass:
 
     def draw_mesh(self, prog, mesh, material, sh_buffer, extra=None):
         """Bind the prim's uniforms, textures and raster state and draw it with ``prog``."""
-        u = material_uniforms(mesh, material, sh_buffer)
+        u = self.material_uniforms(mesh, material, sh_buffer)
         surf = material.surface if material is not None else None
         data = mesh.data
         # textures, masked and blended opacity (blended: premultiplied over, no depth write)
@@ -187,9 +188,10 @@ class ForwardPass:
             self._empty_sh = None
 
 
-def material_uniforms(mesh, material, sh_buffer) -> dict:
+def material_uniforms(mesh, material, sh_buffer, translucency: bool = True) -> dict:
     """The drawn prim's surface and JadeTranslucent uniforms (``include/surface_eval.glsl``,
-    ``translucent_material.glsl``); the deferred prim table is built from the same values."""
+    ``translucent_material.glsl``); the deferred prim table is built from the same values.
+    ``translucency`` off: no light crosses the prim (the domes' far-side share too)."""
     data = mesh.data
     surf = material.surface if material is not None else None
     trans = material.translucent if material is not None else None
@@ -208,6 +210,7 @@ def material_uniforms(mesh, material, sh_buffer) -> dict:
                   "u_opacity": surf.opacity, "u_ior": surf.ior, "u_has_specular": trans is None})
     u["u_translucent"] = trans is not None and sh_buffer is not None
     u["u_medium_surface"] = trans is not None and trans.medium_surface
+    u["u_mean_chord"] = mesh.mean_chord() if u["u_medium_surface"] and translucency else 0.0
     if trans is not None:
         authored = tuple(trans.diffuse_color) if surf is None else u["u_diffuse"]
         u.update({"u_diffuse": tuple(float(x) for x in trans.surface_albedo)

@@ -10,13 +10,18 @@ only the requested AOVs get one. Owned by the Renderer, freed by ``release()``.
 from __future__ import annotations
 
 import moderngl
+import numpy as np
 
 from ..gl.readback import Plane
 from ..gl.targets import RenderTarget
+from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..io.texture_image import TextureReadError, read_texture_image
+from ..render.textures import MAX_TEXTURE_SIZE
 from ..render.aovs import AOVS, glsl_defines, resolved_components, resolved_dtype
 
 # Texture units of the forward attachments while resolving (after the frame's passes).
 FIRST_INPUT_UNIT = 0
+DOME_TEXTURE_UNIT = 7       # after the (≤ 5) forward attachments
 
 
 class ResolvePass:
@@ -24,10 +29,14 @@ class ResolvePass:
         self.param = param
         self._target = RenderTarget(param.ctx, (), depth=False)
         self._vaos: dict[int, moderngl.VertexArray] = {}   # per program: no vertex buffers
+        self._dome = ("", None)                  # (path, texture) of the dome's image
 
     def run(self, forward_target: RenderTarget, attachments: tuple[str, ...], aovs,
-            width: int, height: int, half: bool) -> tuple[RenderTarget, tuple[Plane, ...]]:
-        """Resolve into a width × height target; returns it and the planes to read back."""
+            width: int, height: int, half: bool, dome=None, clip_from_world=None
+            ) -> tuple[RenderTarget, tuple[Plane, ...]]:
+        """Resolve into a width × height target; returns it and the planes to read back.
+        ``dome`` (LightData) with the (tile) view's ``clip_from_world``: the colour's
+        uncovered share shows the dome (``include/dome.glsl``)."""
         aovs = tuple(aovs)
         self._target.set_layout(tuple(resolved_components(a) for a in aovs),
                                 tuple(resolved_dtype(a, half) for a in aovs))
@@ -36,7 +45,12 @@ class ResolvePass:
                    **{f"LOC_{a.upper()}": i for i, a in enumerate(aovs)}}
         if half:
             defines["HALF_OUTPUT"] = 1
+        background = dome is not None and "color" in aovs and "color" in attachments
+        if background:
+            defines["DOME_BACKGROUND"] = 1
         prog = self.param.programs.program("fullscreen.vert", "resolve.frag", defines)
+        if background:
+            self._dome_uniforms(prog, dome, clip_from_world, width, height)
         ctx = self.param.ctx
         with self.param.timed_pass("resolve"):
             self._target.fbo.use()
@@ -57,7 +71,42 @@ class ResolvePass:
                        for i, a in enumerate(aovs))
         return self._target, planes
 
+    def _dome_uniforms(self, prog, dome, clip_from_world, width: int, height: int):
+        texture = self._dome_texture(dome.texture_file) if dome.texture_file else None
+        if texture is not None:
+            texture.use(DOME_TEXTURE_UNIT)
+        scale = dome.texture_scale if texture is not None else dome.radiance
+        set_uniforms(prog, {
+            "u_world_from_clip": mat4_bytes(np.linalg.inv(clip_from_world)),
+            "u_dome_from_world": np.ascontiguousarray(
+                dome.world_from_light[:3, :3], np.float32).tobytes(),  # Rᵀ, column-major
+            "u_dome_radiance": tuple(float(x) for x in scale),
+            "u_dome_textured": texture is not None, "u_dome_texture": DOME_TEXTURE_UNIT,
+            "u_view_size": (float(width), float(height))})
+
+    def _dome_texture(self, path: str):
+        """The dome's lat-long image on the GPU (read once per path; None if unreadable:
+        the light's reader has already warned)."""
+        if self._dome[0] != path:
+            if self._dome[1] is not None:
+                self._dome[1].release()
+            try:
+                rgba = read_texture_image(path, "auto", MAX_TEXTURE_SIZE)
+            except (ImportError, OSError, TextureReadError):
+                self._dome = (path, None)
+                return None
+            h, w = rgba.shape[:2]
+            tex = self.param.ctx.texture((w, h), 4, np.ascontiguousarray(
+                rgba, np.float32).astype(np.float16).tobytes(), dtype="f2")
+            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            tex.repeat_x, tex.repeat_y = True, False
+            self._dome = (path, tex)
+        return self._dome[1]
+
     def release(self):
+        if self._dome[1] is not None:
+            self._dome[1].release()
+        self._dome = ("", None)
         for vao in self._vaos.values():
             vao.release()
         self._vaos.clear()

@@ -38,6 +38,8 @@ from ..snapshot import CameraData, LightType, Projection, SceneSnapshot
 
 BOUNDARIES = ("null", "dielectric", "roughdielectric")
 MESH_PLACEHOLDER = "<mesh:{}>"
+SUN_PLACEHOLDER = "<sun:{}>"     # to_light x,y,z, angular diameter (deg), irradiance r,g,b
+SUN_MAP_HEIGHT = 1024            # envmap rows (0.18° texels: a 5° disk spans ~28)
 # Roughness (GGX α) of the ``roughdielectric`` boundary: rough enough that a distant light
 # reaches the medium by next-event estimation, smooth enough to look like a polish.
 ROUGH_BOUNDARY_ALPHA = 0.1
@@ -54,6 +56,12 @@ class ExportOptions:
     rr_depth: int = 1024             # Russian roulette start (late: keep the estimate unbiased)
     integrator: str = "volpathmis"   # far lower variance than volpath for chromatic media
     export_specular: bool = False    # preview-surface GGX lobe (not matched: off)
+    sun_angle: float = 0.0           # degrees: distant lights become a sun disk of this
+                                     # angular diameter in an envmap (0: delta directional).
+                                     # A rough boundary needs it: light leaving the medium
+                                     # meets a delta light only through next-event
+                                     # estimation at the peaked GGX lobe (fireflies); a disk
+                                     # lets BSDF sampling hit it too, weighted by MIS
 
 
 @dataclass(eq=False)
@@ -85,7 +93,7 @@ def export_scene(snapshot: SceneSnapshot, camera: CameraData, width: int,
                            "rr_depth": options.rr_depth},
             "sensor": export_camera(camera, width, height)}
     for i, light in enumerate(snapshot.lights):
-        emitter = export_light(light)
+        emitter = export_light(light, options.sun_angle)
         if emitter is not None:
             desc[f"emitter_{i}"] = emitter
     scene = MitsubaScene(desc, width=width, height=height)
@@ -121,8 +129,11 @@ def export_camera(camera: CameraData, width: int, height: int) -> dict:
                      "rfilter": {"type": "box"}, "pixel_format": "rgb"}}
 
 
-def export_light(light) -> dict | None:
+def export_light(light, sun_angle: float = 0.0) -> dict | None:
     if light.light_type in (LightType.DISTANT, LightType.CAMERA):
+        if sun_angle > 0.0:
+            params = ",".join(f"{x:.9g}" for x in (*light.to_light, sun_angle, *light.irradiance))
+            return {"type": "envmap", "filename": SUN_PLACEHOLDER.format(params)}
         return {"type": "directional", "direction": _vec(-light.to_light),
                 "irradiance": _rgb(light.irradiance)}
     if light.light_type == LightType.SPHERE and light.radius == 0.0 and not light.is_spot:
@@ -165,6 +176,29 @@ def _boundary(kind: str, ior: float) -> dict:
         return {"type": "dielectric", "int_ior": float(ior), "ext_ior": 1.0}
     return {"type": "roughdielectric", "int_ior": float(ior), "ext_ior": 1.0,
             "distribution": "ggx", "alpha": ROUGH_BOUNDARY_ALPHA}
+
+
+def sun_envmap(to_light, angle_deg: float, irradiance, height: int = SUN_MAP_HEIGHT) -> np.ndarray:
+    """A (height, 2·height, 3) lat-long map in Mitsuba's envmap convention (u = atan2(x, −z)
+    /2π, v = acos(y)/π of the direction towards the emitter) that is black but for a disk of
+    ``angle_deg`` diameter around ``to_light``, of uniform radiance scaled so that a surface
+    facing it receives exactly ``irradiance`` from the texels as sampled (Σ L cos Δω)."""
+    w = 2 * height
+    v = (np.arange(height) + 0.5) / height
+    u = (np.arange(w) + 0.5) / w
+    theta, phi = np.pi * v[:, None], 2.0 * np.pi * u[None, :]
+    d = np.stack(np.broadcast_arrays(np.sin(theta) * np.sin(phi), np.cos(theta),
+                                     -np.sin(theta) * np.cos(phi)), axis=-1)
+    axis = np.asarray(to_light, float) / np.linalg.norm(to_light)
+    cos = d @ axis
+    inside = cos >= np.cos(np.radians(angle_deg) / 2.0)
+    solid = (2.0 * np.pi / w) * (np.pi / height) * np.sin(theta) * np.ones_like(phi)
+    received = float((cos * solid)[inside].sum())
+    if not inside.any() or received <= 0.0:
+        raise ExportError(f"a sun of {angle_deg}° is below the envmap's resolution")
+    image = np.zeros((height, w, 3), np.float32)
+    image[inside] = np.asarray(irradiance, float) / received
+    return image
 
 
 def _world_mesh(mesh, world_from_object):

@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import HdJadeError
 from ..io.exr import read_exr, write_exr
 from ..render.frame import Frame
-from .mitsuba_export import MESH_PLACEHOLDER, MitsubaScene, write_ply
+from .mitsuba_export import MESH_PLACEHOLDER, MitsubaScene, sun_envmap, write_ply
 
 CACHE_VERSION = 1
 VARIANTS = ("llvm_ad_rgb", "scalar_rgb")
@@ -144,6 +144,11 @@ def _resolve(scene: MitsubaScene, folder: Path, mi) -> dict:
                 return mi.ScalarTransform4f().look_at(origin=la["origin"], target=la["target"],
                                                       up=la["up"])
             return {k: walk(v) for k, v in node.items()}
+        if isinstance(node, str) and node.startswith("<sun:"):
+            x, y, z, angle, r, g, b = (float(t) for t in node[len("<sun:"):-1].split(","))
+            path = folder / f"sun_{len(list(folder.glob('sun_*')))}.exr"
+            mi.Bitmap(sun_envmap((x, y, z), angle, (r, g, b))).write(str(path))
+            return str(path)
         if isinstance(node, str) and node.startswith("<mesh:"):
             name = node[len("<mesh:"):-1]
             ply = folder / f"{name}.ply"

@@ -13,6 +13,7 @@ import moderngl
 import numpy as np
 
 from ..dirty import Dirty
+from ..geometry.chord import mean_chord
 from ..snapshot import MeshData
 from .param import RenderParam
 from .proxy import MeshProxy
@@ -50,6 +51,7 @@ class GpuMesh:
         self._vaos: dict[tuple, moderngl.VertexArray] = {}
         self._proxies: dict[int, MeshProxy] = {}   # triangle budget → decimated level
         self._instance0 = b""
+        self._chord = (None, 0.0)                   # (versions, mean chord)
 
     # --- lifecycle -----------------------------------------------------------------
     def sync(self, data: MeshData, dirty: Dirty, param: RenderParam):
@@ -90,6 +92,17 @@ class GpuMesh:
 
     def finalize(self, param: RenderParam | None = None):
         self._release_buffers()
+
+    def mean_chord(self) -> float:
+        """4V/S of the (first instance's) closed surface in world units; 0 for a
+        double-sided (open) mesh (geometry/chord.py). Cached per geometry and placement."""
+        key = (self.geometry_version, self.transform_version)
+        if self._chord[0] != key:
+            d = self.data
+            world = d.world_from_object if d.instance_transforms is None else \
+                d.world_from_object @ d.instance_transforms[0]
+            self._chord = (key, 0.0 if d.double_sided else mean_chord(d.points, d.indices, world))
+        return self._chord[1]
 
     # --- drawing -------------------------------------------------------------------
     def draw(self, program: moderngl.Program, instances: int = 1, proxy: int = 0):

@@ -2,8 +2,8 @@
 
 Every shadowed light gets tiles in one R32F atlas: 1 orthographic tile for a distant
 light fitted to the casters' bounding sphere, 6 perspective 90° faces (GL cube-face
-order) for local lights (sphere/point, rect, disk, spots). Dome lights become a uniform
-ambient radiance. At most ``MAX_LIGHTS`` lights are shaded; extras are dropped with a
+order) for local lights (sphere/point, rect, disk, spots). Dome lights become an ambient
+radiance given by its 9 SH coefficients (``u_ambient_sh``, ``glsl/include/dome.glsl``). At most ``MAX_LIGHTS`` lights are shaded; extras are dropped with a
 warning (the brightest kept).
 """
 
@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..shading.sh import face_view_matrix
+from ..shading.dome import uniform_sh
+from ..shading.sh import SH_COEFFICIENT_COUNT, face_view_matrix
 from ..snapshot import LightData, LightType
 from .camera_math import frustum_matrix, look_at, ortho_matrix
 
@@ -31,11 +32,12 @@ NEAR_FRACTION = 1e-3
 @dataclass
 class LightLayout:
     lights: list[LightData]
-    ambient: np.ndarray
+    ambient_sh: np.ndarray        # (9, 3): the domes' radiance SH (× diffuse), world space
     tiles: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (light, clip_from_world)
     first_tile: list[int] = field(default_factory=list)
     texel_world: list[float] = field(default_factory=list)
     tile_size: int = 0
+    dome: LightData | None = None  # the dome drawn as the background (the first)
 
     @property
     def grid(self) -> tuple[int, int]:
@@ -61,6 +63,7 @@ class LightLayout:
         mats = [m for _, m in self.tiles] + [np.eye(4)] * (MAX_LIGHTS * 6 - len(self.tiles))
         return {
             "u_light_count": n,
+            "u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh],
             "u_light_type": [GLSL_TYPE[l.light_type] for l in self.lights] + [0] * pad,
             "u_light_pos": vec3s([l.position for l in self.lights]),
             "u_light_axis": vec3s(axes),
@@ -121,6 +124,21 @@ class LightLayout:
                       l.intensity, l.cone_angle, l.cone_softness, l.shadow) for l in self.lights)
 
 
+def shadowless_local_lights(layout: LightLayout) -> list[str]:
+    """Paths of the shaded sphere/rect/disk lights without a shadow map: they light the
+    surface but add no translucency (the seed's term reads its thickness from the light's
+    shadow map; the tsm capture serves distant lights only)."""
+    return [l.prim_path for l, tile in zip(layout.lights, layout.first_tile)
+            if tile < 0 and l.light_type in (LightType.SPHERE, LightType.RECT, LightType.DISK)]
+
+
+def dome_sh(light: LightData) -> np.ndarray:
+    """The dome's radiance SH (9, 3): as read, or of its uniform ``radiance``."""
+    if light.sh_radiance:
+        return np.asarray(light.sh_radiance, float)
+    return uniform_sh(light.radiance)
+
+
 def layout_lights(lights, caster_bounds, shadow_map_size: int) -> LightLayout:
     """Choose the shaded lights and place their shadow tiles around ``caster_bounds``."""
     dome = [l for l in lights if l.light_type == LightType.DOME]
@@ -129,9 +147,10 @@ def layout_lights(lights, caster_bounds, shadow_map_size: int) -> LightLayout:
         shaded.sort(key=lambda l: -float(np.sum(l.irradiance) + np.sum(l.intensity)))
         log.warning("%d lights: only the %d brightest are shaded", len(shaded), MAX_LIGHTS)
         shaded = shaded[:MAX_LIGHTS]
-    ambient = np.sum([np.asarray(l.radiance) * l.diffuse for l in dome], axis=0) if dome \
-        else np.zeros(3)
-    layout = LightLayout(lights=shaded, ambient=ambient, tile_size=shadow_map_size)
+    ambient_sh = np.sum([dome_sh(l) * l.diffuse for l in dome], axis=0) if dome \
+        else np.zeros((SH_COEFFICIENT_COUNT, 3))
+    layout = LightLayout(lights=shaded, ambient_sh=ambient_sh, tile_size=shadow_map_size,
+                         dome=dome[0] if dome else None)
     lo, hi = caster_bounds
     centre = (np.asarray(lo) + np.asarray(hi)) / 2.0
     radius = max(float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) / 2.0, 1e-6)

@@ -17,6 +17,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import logging
+
 import numpy as np
 
 from .. import __version__
@@ -36,11 +38,13 @@ from .frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
 from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
                              store_tile)
 from .light_cache import LightPassCache
-from .light_layout import layout_lights
+from .light_layout import layout_lights, shadowless_local_lights
 from .param import RenderParam
 from .render_index import RenderIndex
 from .tiling import Tile, plan_tiles, tile_from_frame_ndc, tile_rows
 from . import memory
+
+log = logging.getLogger(__name__)
 
 # The camera light (usdrecord's default when a stage has no lights): a distant light
 # along the view whose irradiance makes a white Lambert surface facing it read 1.0.
@@ -95,6 +99,7 @@ class Renderer:
         self.thickness_peel = ThicknessPeelPass(self.param)
         self.tsm_capture = TsmCapturePass(self.param)
         self.lights = LightPassCache(self)
+        self._warned: set[str] = set()          # lights already warned about
 
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
                aovs=DEFAULT_AOVS, half: bool = False) -> Frame:
@@ -163,6 +168,7 @@ class Renderer:
         sh = self.lights.translucency(snapshot, layout, in_view, shadow_atlas)
         self.forward.tsm = self.lights.capture(snapshot, layout, in_view, shadow_atlas)
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
+        self._warn_untranslucent(layout, draws)
         job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
         return job, _Scene(view, layout, shadow_atlas, draws, tiles)
@@ -180,12 +186,26 @@ class Renderer:
                  view.sees(*d[0].data.world_bounds())]
         self.forward.run(draws, view, scene.layout, scene.shadow_atlas, tile.width,
                          tile.height)
+        dome = scene.layout.dome if self.settings.dome_background else None
         target, planes = self.resolve.run(self.forward.target, self.forward.attachments,
-                                          job.aovs, tile.width, tile.height, job.half)
+                                          job.aovs, tile.width, tile.height, job.half,
+                                          dome, view.clip_from_world)
         with self.param.timed_pass("readback"):
             return self.readback.issue(target.fbo, planes, (tile.width, tile.height), tile)
 
     # --- scene helpers -------------------------------------------------------------
+    def _warn_untranslucent(self, layout, draws):
+        """Once per light: a shadowless local light on a translucent prim adds no glow."""
+        if not self.settings.translucency or not any(
+                m is not None and m.translucent is not None for _, m, _ in draws):
+            return
+        for path in shadowless_local_lights(layout):
+            if path not in self._warned:
+                self._warned.add(path)
+                log.warning("%s: shadow:enable is false, so this light adds no translucency "
+                            "(local lights read the glow's thickness from their shadow map); "
+                            "enable its shadow for the glow", path)
+
     def _lights(self, snapshot: SceneSnapshot, camera: CameraData) -> list[LightData]:
         if snapshot.lights or not self.settings.camera_light:
             return list(snapshot.lights)

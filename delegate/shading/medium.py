@@ -135,3 +135,25 @@ def slab_reflectance_factor(chord, sigma_s, sigma_a) -> np.ndarray:
                                                        where=den > 0)
     split = np.where(small, x / np.maximum(length, 1e-30), ratio)
     return np.clip(-np.expm1(-t * c) * split, 0.0, 1.0)
+
+
+def slab_transmission_factor(chord, sigma_s, sigma_a) -> np.ndarray:
+    """The share of the semi-infinite reflectance a slab of thickness ``chord`` passes to
+    its far face, in the model of :func:`slab_reflectance_factor`:
+    ``[sinh(σ_tr z′)/sinh(σ_tr L)] / e^(−σ_tr z′)`` times the interacting share. Where
+    nothing is absorbed the two factors sum to the interacting share (z′/L + (L−z′)/L);
+    → 0 as chord → ∞."""
+    s, k = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
+    t = np.maximum(s + k, 1e-12)
+    tr = np.sqrt(3.0 * k * t)
+    c = np.maximum(np.asarray(chord, np.float64), 0.0)
+    zp = np.minimum(SOURCE_DEPTH / t, 0.5 * c) + EXTRAPOLATION / t
+    length = c + 2.0 * EXTRAPOLATION / t
+    small = tr * length < 1e-4
+    num = -np.expm1(-2.0 * tr * zp)
+    den = -np.expm1(-2.0 * tr * length)
+    with np.errstate(over="ignore"):
+        ratio = np.exp(tr * (2.0 * zp - length)) * np.divide(num, den, out=np.zeros_like(num),
+                                                              where=den > 0)
+    split = np.where(small, zp / np.maximum(length, 1e-30), ratio)
+    return np.clip(-np.expm1(-t * c) * split, 0.0, 1.0)

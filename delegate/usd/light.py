@@ -9,9 +9,10 @@
   r > 0: ``J = L · π r²`` (the disc it presents), L ÷ 4πr² under ``normalize``.
 * RectLight: ``J = L · width · height`` along its -Z, cosine lobe (L ÷ w·h when
   normalized). DiskLight: ``J = L · π r²`` (L ÷ π r² when normalized).
-* DomeLight: uniform ``radiance = L``; an ``inputs:texture:file`` scales it by the image's
-  solid-angle weighted lat-long average colour when OpenImageIO can read it, else it is
-  ignored with one warning.
+* DomeLight: ``radiance = L`` times an ``inputs:texture:file`` lat-long image (OpenEXR's
+  mapping, pole along the dome's +Y: ``shading/dome.py``) when OpenImageIO can read it,
+  else the colour alone with one warning; ``sh_radiance`` is its SH projection in world
+  space (the dome's rotation applied), ``radiance`` its mean over the sphere.
 * ShapingAPI ``inputs:shaping:cone:angle`` (half-angle, degrees) and ``cone:softness``;
   ShadowAPI ``inputs:shadow:enable``; ``inputs:diffuse`` / ``inputs:specular`` multipliers.
 Light sizes are taken as authored (the transform's scale is not applied to them).
@@ -19,12 +20,14 @@ Light sizes are taken as authored (the transform's scale is not applied to them)
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from pxr import UsdLux
 
 from ..io.texture_image import TextureReadError, read_texture_image
+from ..shading.dome import mean_radiance, project_latlong, uniform_sh
 from ..snapshot import LightData, LightType
 from .diagnostics import Diagnostics
 
@@ -58,7 +61,7 @@ def read_light(prim, time, world_from_light: np.ndarray, diag: Diagnostics) -> L
     api = UsdLux.LightAPI(prim)
     radiance = base_radiance(prim, time)
     normalize = bool(api.GetNormalizeAttr().Get(time))
-    fields = _shape_terms(kind, prim, time, radiance, normalize, diag)
+    fields = _shape_terms(kind, prim, time, radiance, normalize, diag, world_from_light)
     cone_angle, softness = _cone(prim, time)
     return LightData(
         str(prim.GetPath()), kind, world_from_light,
@@ -71,7 +74,7 @@ def read_light(prim, time, world_from_light: np.ndarray, diag: Diagnostics) -> L
            for k, v in fields.items()})
 
 
-def _shape_terms(kind, prim, time, L, normalize, diag) -> dict:
+def _shape_terms(kind, prim, time, L, normalize, diag, world_from_light) -> dict:
     if kind is LightType.DISTANT:
         return _distant(float(_input(prim, "angle", time, 0.53)), L, normalize)
     if kind is LightType.SPHERE:
@@ -87,7 +90,7 @@ def _shape_terms(kind, prim, time, L, normalize, diag) -> dict:
     if kind is LightType.DISK:
         r = float(_input(prim, "radius", time, 0.5))
         return _area(L, normalize, math.pi * r * r, math.pi * r * r, radius=r)
-    return {"radiance": L * _dome_texture_scale(prim, time, diag)}
+    return _dome(prim, time, L, diag, world_from_light)
 
 
 def _distant(angle_deg: float, L, normalize: bool) -> dict:
@@ -116,32 +119,34 @@ def _cone(prim, time) -> tuple[float, float]:
     return angle, softness
 
 
-def _dome_texture_scale(prim, time, diag: Diagnostics) -> np.ndarray:
+def _dome(prim, time, L, diag: Diagnostics, world_from_dome: np.ndarray) -> dict:
     asset = _input(prim, "texture:file", time)
     path = asset.resolvedPath or asset.path if asset is not None else ""
     if not path:
-        return np.ones(3)
-    mean = _image_mean_rgb(path)
-    if mean is None:
+        return {"radiance": L, "sh_radiance": _sh_tuple(uniform_sh(L))}
+    projected = _image_sh(path, np.ascontiguousarray(world_from_dome, np.float64).tobytes())
+    if projected is None:
         diag.problem(str(prim.GetPath()), "inputs:texture:file",
                      f"cannot read {path!r}", recoverable=True,
                      consequence="uniform colour used")
-        return np.ones(3)
-    return mean
+        return {"radiance": L, "sh_radiance": _sh_tuple(uniform_sh(L))}
+    sh = projected * L[None, :]
+    return {"radiance": mean_radiance(sh), "sh_radiance": _sh_tuple(sh), "texture_file": path,
+            "texture_scale": L}
 
 
-def _image_mean_rgb(path: str) -> np.ndarray | None:
-    """Average linear RGB of a lat-long image, or None when it cannot be read. Decoded as
-    the forward pass decodes textures (texture_image.py: package paths inside a USDZ, sRGB
-    8-bit images linearised), at most ``DOME_AVERAGE_SIZE`` texels per side."""
+def _sh_tuple(sh: np.ndarray) -> tuple:
+    return tuple(tuple(float(x) for x in row) for row in sh)
+
+
+@functools.lru_cache(maxsize=32)
+def _image_sh(path: str, world_from_dome: bytes) -> np.ndarray | None:
+    """SH coefficients (9, 3) of a lat-long image, or None when it cannot be read. Decoded
+    as the forward pass decodes textures (texture_image.py: package paths inside a USDZ,
+    sRGB 8-bit images linearised), at most ``DOME_AVERAGE_SIZE`` texels per side."""
     try:
         rgba = read_texture_image(path, "auto", DOME_AVERAGE_SIZE)
     except (ImportError, OSError, TextureReadError):
         return None
-    rgb = rgba[..., :3].astype(np.float64)
-    rows = rgb.shape[0]
-    # lat-long rows cover solid angle ∝ sin(polar angle): weight them so the mean is
-    # the average radiance over the sphere, not over the image
-    weight = np.sin((np.arange(rows) + 0.5) / rows * np.pi)
-    row_mean = rgb.mean(axis=1)
-    return (row_mean * weight[:, None]).sum(axis=0) / weight.sum()
+    rotation = np.frombuffer(world_from_dome, np.float64).reshape(4, 4)
+    return project_latlong(rgba[::-1, :, :3], rotation)   # rows come bottom first

@@ -55,4 +55,20 @@ vec3 medium_slab_factor(float chord, vec3 sigma_s, vec3 sigma_a) {
     return clamp((1.0 - exp(-t * c)) * split, 0.0, 1.0);
 }
 
+// share of the semi-infinite reflectance the same slab passes to its far face (same 1-D
+// diffusion: [sinh(σ_tr z′)/sinh(σ_tr L)] / e^(−σ_tr z′)); with medium_slab_factor it sums
+// to the interacting share where nothing is absorbed; 0 for chord → ∞
+vec3 medium_slab_transmission(float chord, vec3 sigma_s, vec3 sigma_a) {
+    vec3 t = max(sigma_s + sigma_a, vec3(1e-12));
+    vec3 tr = sqrt(3.0 * sigma_a * t);
+    float c = max(chord, 0.0);
+    vec3 zp = min(MEDIUM_SOURCE_DEPTH / t, vec3(0.5 * c)) + MEDIUM_EXTRAPOLATION / t;
+    vec3 len = c + 2.0 * MEDIUM_EXTRAPOLATION / t;
+    vec3 num = 1.0 - exp(-2.0 * tr * zp);
+    vec3 den = 1.0 - exp(-2.0 * tr * len);
+    vec3 ratio = exp(tr * (2.0 * zp - len)) * num / max(den, vec3(1e-30));
+    vec3 split = mix(ratio, zp / max(len, vec3(1e-30)), lessThan(tr * len, vec3(1e-4)));
+    return clamp((1.0 - exp(-t * c)) * split, 0.0, 1.0);
+}
+
 #endif

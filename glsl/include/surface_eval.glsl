@@ -2,6 +2,7 @@
 // JadeTranslucent), shared by the forward pass and the deferred G-buffer pass.
 #ifndef HDJADE_SURFACE_EVAL_GLSL
 #define HDJADE_SURFACE_EVAL_GLSL
+#include "include/dome.glsl"
 #include "include/surface.glsl"
 #include "include/textures.glsl"
 #include "include/translucent_material.glsl"
@@ -16,7 +17,7 @@ uniform vec3 u_view_dir;            // world view direction (orthographic)
 uniform bool u_orthographic;
 uniform bool u_double_sided;
 uniform float u_prim_id;
-uniform vec3 u_ambient;             // dome light radiance (uniform), W/(m²·sr)
+uniform float u_mean_chord;         // the prim's 4V/S (world units; ≤ 0: none), include/dome.glsl
 
 // UsdPreviewSurface (u_ior is JadeTranslucent's too: translucent_material.glsl)
 uniform bool u_use_vertex_color;    // unbound: displayColor drives diffuse
@@ -37,7 +38,7 @@ vec3 view_direction(vec3 x) {
 }
 
 // Evaluates the surface; ``alpha`` its coverage, ``direct_start`` the light-independent
-// outgoing radiance (emission + the uniform dome: E = π·L). Discards masked-out texels.
+// outgoing radiance (emission + the domes: include/dome.glsl). Discards masked-out texels.
 SurfacePoint evaluate_surface(out float alpha, out vec3 direct_start) {
     vec3 n = normalize(v_normal);
     vec3 v = view_direction(v_world);
@@ -61,7 +62,8 @@ SurfacePoint evaluate_surface(out float alpha, out vec3 direct_start) {
     vec3 f0 = u_specular_workflow ? u_specular
             : mix(vec3(pow((u_ior - 1.0) / (u_ior + 1.0), 2.0)), base, metallic);
     vec3 diffuse_albedo = u_specular_workflow ? base : base * (1.0 - metallic);
-    direct_start = emissive + diffuse_albedo * u_ambient;
+    direct_start = emissive + dome_radiance_out(n, diffuse_albedo, u_medium_surface,
+                                                u_mean_chord, u_sigma_s, u_sigma_a);
     return SurfacePoint(v_world, n, v, diffuse_albedo, f0, roughness, u_has_specular,
                         u_translucent, u_medium_surface, u_sigma_s, u_sigma_a, u_ior, 0);
 }

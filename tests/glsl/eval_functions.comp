@@ -23,6 +23,7 @@
 #define FUNC_MEDIUM_H 8              // in (mu, -), (albedo, -)        out (H, 0)
 #define FUNC_MEDIUM_BRDF 9           // in (cos_in, cos_out, -), (albedo) out (f, 0)
 #define FUNC_SLAB_FACTOR 10          // in (chord, -), σ_s, σ_a        out (keep, 0)
+#define FUNC_SLAB_TRANSMISSION 13    // in (chord, -), σ_s, σ_a        out (pass, 0)
 #define FUNC_TSM_KERNEL 11           // in x_o, n_o, x_i, L, σ_s, σ_a  out (K, 0)
 #define FUNC_TSM_GATHER 12           // in (x_o, subset), n_o, L, σ_s, σ_a out (M, 0), (bounce, 0) (capture bound)
 
@@ -73,6 +74,9 @@ void main()
     outputs[o] = vec4(medium_brdf(inputs[i].x, inputs[i].y, inputs[i + 1].xyz), 0.0);
 #elif FUNC == FUNC_SLAB_FACTOR
     outputs[o] = vec4(medium_slab_factor(inputs[i].x, inputs[i + 1].xyz, inputs[i + 2].xyz), 0.0);
+#elif FUNC == FUNC_SLAB_TRANSMISSION
+    outputs[o] = vec4(medium_slab_transmission(inputs[i].x, inputs[i + 1].xyz, inputs[i + 2].xyz),
+                      0.0);
 #elif FUNC == FUNC_TSM_KERNEL
     outputs[o] = vec4(tsm_kernel(inputs[i].xyz, inputs[i + 1].xyz, inputs[i + 2].xyz,
                                  inputs[i + 3].xyz, inputs[i + 4].xyz, inputs[i + 5].xyz), 0.0);

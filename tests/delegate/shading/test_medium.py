@@ -70,6 +70,27 @@ def test_slab_factor_limits():
     assert M.slab_reflectance_factor(3.0, [1.0], [0.0])[0] == pytest.approx(expect, rel=1e-6)
 
 
+def test_slab_transmission_limits():
+    s, a = [0.77], [0.002]
+    assert M.slab_transmission_factor(1e4, s, a)[0] == pytest.approx(0.0, abs=1e-9)
+    chords = np.array([0.5, 1.0, 2.0, 5.0, 20.0])
+    f = np.array([M.slab_transmission_factor(c, s, a)[0] for c in chords])
+    assert np.all(np.diff(f[2:]) < 0) and f[0] < f[2]   # rises while thin, falls once thick
+    # conservative medium: reflected + passed = the interacting share, z′/L passed
+    for c in (0.3, 3.0, 30.0):
+        r = M.slab_reflectance_factor(c, [1.0], [0.0])[0]
+        t = M.slab_transmission_factor(c, [1.0], [0.0])[0]
+        assert r + t == pytest.approx(-np.expm1(-c), rel=1e-9)
+    L = 3.0 + 2 * M.EXTRAPOLATION
+    expect = (M.SOURCE_DEPTH + M.EXTRAPOLATION) / L * (1 - np.exp(-3.0))
+    assert M.slab_transmission_factor(3.0, [1.0], [0.0])[0] == pytest.approx(expect, rel=1e-6)
+    # absorbing: what leaves both faces (the factors scale the semi-infinite albedo) is
+    # less than what interacts
+    r, t = (f(3.0, [1.0], [0.05])[0] for f in (M.slab_reflectance_factor,
+                                               M.slab_transmission_factor))
+    assert M.medium_albedo([1.0], [0.05])[0] * (r + t) < 1 - np.exp(-3.05) - 0.05
+
+
 def test_glsl_medium_functions_match_numpy(glsl_eval):
     rng = np.random.default_rng(7)
     n = 200
@@ -85,3 +106,5 @@ def test_glsl_medium_functions_match_numpy(glsl_eval):
     a = rng.uniform(0.0005, 1.0, (n, 3))
     k = glsl_eval("slab_factor", np.stack([pack(chord), pack(s), pack(a)], 1))[:, 0, :3]
     assert np.allclose(k, M.slab_reflectance_factor(chord[:, None], s, a), rtol=2e-3, atol=2e-4)
+    t = glsl_eval("slab_transmission", np.stack([pack(chord), pack(s), pack(a)], 1))[:, 0, :3]
+    assert np.allclose(t, M.slab_transmission_factor(chord[:, None], s, a), rtol=2e-3, atol=2e-4)
