@@ -68,6 +68,8 @@ class RenderSettings:
     tsm_size: int = 256              # capture texels per side per distant light (tsm)
     tsm_single_scatter: bool = True  # tsm: add single scattering along the view ray where
                                      # the surface term is off (Jensen 2001's L⁽¹⁾)
+    tsm_vertex_glow: str = "auto"    # tsm: auto = gather the glow at the vertices of meshes
+                                     # dense enough for it (passes/tsm_vertex_glow.py) | off
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
     attenuation: str = "diffusion"   # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr | diffusion
@@ -111,6 +113,7 @@ class RenderSettings:
              f"{self.translucency_model!r} not one of {', '.join(TRANSLUCENCY_MODELS)}")
         need(32 <= self.tsm_size <= 2048 and self.tsm_size & (self.tsm_size - 1) == 0,
              "tsm_size", "must be a power of two in 32..2048")
+        need(self.tsm_vertex_glow in ("auto", "off"), "tsm_vertex_glow", "not one of auto, off")
         need(self.sh_order in (1, 2), "sh_order", "must be 1 or 2")
         need(self.attenuation in ATTENUATION_MODES, "attenuation",
              f"{self.attenuation!r} not one of {', '.join(ATTENUATION_MODES)}")

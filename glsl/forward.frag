@@ -12,8 +12,16 @@
 #include "include/surface_eval.glsl"
 #include "include/light_loop.glsl"
 #include "include/forward_outputs.glsl"
+#ifdef TSM_VERTEX_GLOW
+in vec3 v_tsm_glow;
+in vec3 v_tsm_bounce;
+#endif
 
 void main() {
+#ifdef TSM_VERTEX_GLOW
+    tsm_vertex_m = v_tsm_glow;
+    tsm_vertex_bounce = v_tsm_bounce;
+#endif
     float alpha;
     vec3 direct_start;
     SurfacePoint sp = evaluate_surface(alpha, direct_start);

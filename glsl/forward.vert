@@ -7,7 +7,13 @@ layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_color;      // displayColor.rgb, displayOpacity
 layout(location = 3) in vec2 in_uv;         // texture primvar (st), 0 when absent
-
+#ifdef TSM_VERTEX_GLOW
+// the tsm glow M and bounce of capture slot 0 at this vertex (tsm_vertex_glow.comp)
+layout(location = 4) in vec4 in_tsm_glow;
+layout(location = 5) in vec4 in_tsm_bounce;
+out vec3 v_tsm_glow;
+out vec3 v_tsm_bounce;
+#endif
 
 uniform mat4 u_clip_from_world;
 
@@ -23,5 +29,9 @@ void main() {
     v_normal = mat3(inst.normal_from_object) * in_normal;
     v_color = instance_color(inst, in_color);
     v_uv = in_uv;
+#ifdef TSM_VERTEX_GLOW
+    v_tsm_glow = in_tsm_glow.rgb;
+    v_tsm_bounce = in_tsm_bounce.rgb;
+#endif
     gl_Position = u_clip_from_world * world;
 }

@@ -44,6 +44,7 @@ class ForwardPass:
         self.attachments: tuple[str, ...] = ("color",)
         self._empty_sh = None
         self.tsm = None                        # the frame's TsmState (Renderer sets it)
+        self.tsm_glow: dict = {}               # prim → per-vertex glow (passes/tsm_vertex_glow)
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
     def layout(self, aovs) -> tuple[str, ...]:
@@ -70,6 +71,9 @@ class ForwardPass:
         uniforms = {**layout.uniforms(), **self._frame_uniforms(view, layout)}
         set_uniforms(prog, uniforms)
         ordered = _blended_last(draws, view)
+        # prims whose tsm glow was gathered at their vertices: forward, walk compiled out
+        at_vertices = [d for d in ordered if d[0].prim_path in self.tsm_glow and not _blended(d)]
+        ordered = [d for d in ordered if d[0].prim_path not in self.tsm_glow or _blended(d)]
         opaque = [d for d in ordered if not _blended(d)]
         deferred = self._deferred_for(opaque, layout)
         with self.param.timed_pass("forward"):
@@ -81,6 +85,13 @@ class ForwardPass:
                 self.target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
+            if at_vertices:
+                vprog = self.param.programs.program("forward.vert", "forward.frag",
+                                                    {**defines, "TSM_VERTEX_GLOW": 1})
+                set_uniforms(vprog, uniforms)
+                for mesh, material, sh_buffer in at_vertices:
+                    self.draw_mesh(vprog, mesh, material, sh_buffer,
+                                   glow=self.tsm_glow[mesh.prim_path])
             for mesh, material, sh_buffer in ordered:
                 self.draw_mesh(prog, mesh, material, sh_buffer)
             ctx.disable(moderngl.CULL_FACE)
@@ -143,7 +154,7 @@ class ForwardPass:
             **(self.tsm.uniforms() if self.tsm is not None else {}),
         }
 
-    def draw_mesh(self, prog, mesh, material, sh_buffer, extra=None):
+    def draw_mesh(self, prog, mesh, material, sh_buffer, extra=None, glow=None):
         """Bind the prim's uniforms, textures and raster state and draw it with ``prog``."""
         u = self.material_uniforms(mesh, material, sh_buffer)
         surf = material.surface if material is not None else None
@@ -168,7 +179,7 @@ class ForwardPass:
             ctx.enable(moderngl.CULL_FACE)
             ctx.cull_face = "back"
             ctx.front_face = "cw" if np.linalg.det(data.world_from_object[:3, :3]) < 0 else "ccw"
-        mesh.draw(prog)
+        mesh.draw(prog, glow=glow)
         ctx.front_face = "ccw"
 
     def unbind_textures(self):

@@ -42,6 +42,7 @@ class TsmState:
     size: int
     texel: float = 0.0          # world units per level-0 texel (every slot)
     axes: list = None           # per slot: world steps of one level-0 texel along u and v
+    to_light: list = None       # per slot: the light's direction (world, unit)
 
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_LIGHTS - len(self.clip_from_world))
@@ -106,6 +107,7 @@ class TsmCapturePass:
         self._mips = BoxMips(param.ctx, param.programs)
         self._key = None
         self.state: TsmState | None = None
+        self.version = 0            # counts the captures drawn (what depends on it keys on it)
 
     def run(self, layout, prims, shadow_atlas, key) -> TsmState | None:
         """``prims``: (GpuMesh, TranslucentData) of the frame's translucent prims in view;
@@ -181,8 +183,10 @@ class TsmCapturePass:
                     for _, t in prims]
         levels = gather_levels(size, texel, float(np.min(sigma_tr)))
         self.state = TsmState({i: slot for slot, i in enumerate(lights)}, clips, levels, size,
-                              texel, [texel_axes(c, size) for c in clips])
+                              texel, [texel_axes(c, size) for c in clips],
+                              [np.asarray(layout.lights[i].to_light, float) for i in lights])
         self._key = key
+        self.version += 1
         self._bind()
         return self.state
 

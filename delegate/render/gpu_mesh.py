@@ -105,10 +105,20 @@ class GpuMesh:
         return self._chord[1]
 
     # --- drawing -------------------------------------------------------------------
-    def draw(self, program: moderngl.Program, instances: int = 1, proxy: int = 0):
+    def first_instance_matrices(self) -> tuple[bytes, bytes]:
+        """world_from_object and the normal matrix of the first instance (mat4 bytes)."""
+        return self._instance0[:64], self._instance0[64:128]
+
+    def vertex_buffers(self) -> tuple[moderngl.Buffer, moderngl.Buffer]:
+        """The position and normal buffers (3 float32 per vertex each)."""
+        return self._buffers["position"], self._buffers["normal"]
+
+    def draw(self, program: moderngl.Program, instances: int = 1, proxy: int = 0,
+             glow: moderngl.Buffer | None = None):
         """Draw ``instances`` × this mesh's instance count with ``program``; ``proxy``: the
-        triangle budget of a decimated level (``ensure_proxy`` first), 0 = the mesh."""
-        key = (id(program), proxy)
+        triangle budget of a decimated level (``ensure_proxy`` first), 0 = the mesh;
+        ``glow``: per-vertex tsm glow (passes/tsm_vertex_glow.py) for ``in_tsm_glow``."""
+        key = (id(program), proxy, id(glow) if glow is not None else 0)
         vao = self._vaos.get(key)
         if vao is None:
             pos, nrm, col, idx = self._proxies[proxy].buffers if proxy else (
@@ -119,6 +129,8 @@ class GpuMesh:
                        ((pos, "3f", "in_position"), (nrm, "3f", "in_normal"), (col, "4f", "in_color"),
                         (uv, "2f", "in_uv"))
                        if name in program and buf is not None]  # attributes the program kept
+            if glow is not None and "in_tsm_glow" in program:
+                content.append((glow, "4f 4f", "in_tsm_glow", "in_tsm_bounce"))
             vao = program.ctx.vertex_array(program, content, index_buffer=idx,
                                            index_element_size=4)
             self._vaos[key] = vao
@@ -152,6 +164,10 @@ class GpuMesh:
             np.zeros((len(data.points), 2), np.float32)
         return {"position": data.points, "normal": data.normals, "color": color,
                 "uv": np.ascontiguousarray(uv, np.float32)}
+
+    def drop_vaos(self):
+        """Forget the vertex arrays (a buffer they name is about to be released)."""
+        self._drop_vaos()
 
     def _drop_vaos(self):
         for vao in self._vaos.values():

@@ -31,6 +31,7 @@ from ..passes.sh_project import ShProjectPass
 from ..passes.shadow import ShadowPass
 from ..passes.thickness_peel import ThicknessPeelPass
 from ..passes.tsm_capture import TsmCapturePass
+from ..passes.tsm_vertex_glow import TsmVertexGlowPass
 from ..settings import RenderSettings
 from ..snapshot import CameraData, LightData, LightType, SceneSnapshot
 from .camera_math import camera_from_world, clip_from_camera, image_size
@@ -98,6 +99,7 @@ class Renderer:
         self.readback = Readback(self.ctx)
         self.thickness_peel = ThicknessPeelPass(self.param)
         self.tsm_capture = TsmCapturePass(self.param)
+        self.tsm_vertex_glow = TsmVertexGlowPass(self.param)
         self.lights = LightPassCache(self)
         self._warned: set[str] = set()          # lights already warned about
 
@@ -168,6 +170,9 @@ class Renderer:
         sh = self.lights.translucency(snapshot, layout, in_view, shadow_atlas)
         self.forward.tsm = self.lights.capture(snapshot, layout, in_view, shadow_atlas)
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
+        self.forward.tsm_glow = self.tsm_vertex_glow.run(
+            [(g, m) for g, m, _ in draws if m is not None and m.translucent is not None],
+            self.forward.tsm, self.tsm_capture.version, self.index.material_versions)
         self._warn_untranslucent(layout, draws)
         job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
@@ -227,6 +232,7 @@ class Renderer:
         make_current(self.ctx)
         park_framebuffer(self.ctx)
         self.lights.release()
+        self.tsm_vertex_glow.release()          # before the meshes whose VAOs name its buffers
         self.index.finalize(self.param)
         for p in (self.shadow, self.thickness_peel, self.tsm_capture, self.accumulate, self.sh_project,
                   self.forward, self.resolve, self.readback):

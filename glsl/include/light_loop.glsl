@@ -65,7 +65,12 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
     }
 #ifdef TSM_ENABLED
     vec3 tsm_centre = vec3(0.0);
-    if (tsm_slot >= 0)                       // a constant: uniform control flow
+#ifdef TSM_VERTEX_GLOW
+    bool tsm_at_vertices = tsm_slot == 0;    // a constant: the walk is compiled out
+#else
+    bool tsm_at_vertices = false;
+#endif
+    if (tsm_slot >= 0 && !tsm_at_vertices)   // a constant: uniform control flow
         tsm_centre = tsm_walk_centre(tsm_slot, sp.x);
 #endif
     float visibility = 0.0;
@@ -81,7 +86,13 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
 #ifdef TSM_ENABLED
     if (tsm_slot >= 0) {
         if (sp.translucent) {
+#ifdef TSM_VERTEX_GLOW
+            vec3 glow = tsm_at_vertices ? translucency_tsm_vertex(sp, s.to_light, visibility)
+                                        : translucency_tsm(tsm_slot, sp, s.to_light, visibility,
+                                                           tsm_centre);
+#else
             vec3 glow = translucency_tsm(tsm_slot, sp, s.to_light, visibility, tsm_centre);
+#endif
             // single scattering of the light that reached the view ray through matter
             // (unlit points: on lit ones the surface term holds it)
 #if TSM_SINGLE_SCATTER

@@ -290,9 +290,18 @@ vec3 tsm_walk_centre(int slot, vec3 x) {
 #endif
 }
 
+// The exit radiance of a gathered M and bounce: the glow fades in where the surface term
+// fades out; the bounced light meets the surface term's albedo along the view (reciprocity).
+vec3 tsm_exit_radiance(SurfacePoint sp, vec3 m, vec3 bounce, float share) {
+    vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
+    vec3 reflect_v = sp.medium_surface ? medium_directional_albedo(dot(sp.n, sp.v), albedo)
+                                       : sp.diffuse_albedo;
+    return (m * share + bounce * reflect_v) * INV_PI;
+}
+
 // Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the
 // capture's flux) plus the one-bounce interreflection it feeds; ``lit`` = the direct
-// term's visibility. The glow fades in where the surface term fades out.
+// term's visibility.
 vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 centre) {
     float share = tsm_glow_share(dot(sp.n, to_light), lit);
     vec3 bounce;
@@ -300,12 +309,18 @@ vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 
     int subset = centre.z > 0.5 ? -1 : q.x + 2 * q.y;
     vec3 m = tsm_gather(slot, centre.xy, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a,
                         subset, share > 0.0, bounce);
-    // the bounced light meets the surface term's albedo along the view (reciprocity)
-    vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
-    vec3 reflect_v = sp.medium_surface ? medium_directional_albedo(dot(sp.n, sp.v), albedo)
-                                       : sp.diffuse_albedo;
-    return (m * share + bounce * reflect_v) * INV_PI;
+    return tsm_exit_radiance(sp, m, bounce, share);
 }
+
+#ifdef TSM_VERTEX_GLOW
+// TSM_VERTEX_GLOW: slot 0's M and bounce were gathered at the vertices
+// (tsm_vertex_glow.comp) and interpolated; the fragment only weighs them.
+vec3 tsm_vertex_m, tsm_vertex_bounce;
+vec3 translucency_tsm_vertex(SurfacePoint sp, vec3 to_light, float lit) {
+    return tsm_exit_radiance(sp, tsm_vertex_m, tsm_vertex_bounce,
+                             tsm_glow_share(dot(sp.n, to_light), lit));
+}
+#endif
 
 #endif  // TSM_NO_FRAGMENT
 

@@ -1,0 +1,44 @@
+#version 430
+// The `tsm` glow at a translucent mesh's vertices, for the forward pass to interpolate
+// (passes/tsm_vertex_glow.py): the whole walk of include/translucency_tsm.glsl's
+// tsm_gather at each vertex's world position and normal, for the frame's one capture
+// slot. Run only when the capture or the mesh changed; a static light then costs the
+// forward pass no gather at all.
+//
+// Inputs:  the mesh's vertex buffers as float arrays (3 per vertex), its transform, σ.
+// Output:  binding TSM_GLOW_BINDING, vec4 glow[2·vertex] = (M, 0), (bounce, 0).
+#define TSM_NO_FRAGMENT
+#include "include/common.glsl"
+#include "include/translucency_tsm.glsl"
+
+#define TSM_GLOW_GROUP 64
+#define TSM_GLOW_BINDING 2
+
+layout(local_size_x = TSM_GLOW_GROUP) in;
+layout(std430, binding = 0) readonly buffer Positions { float positions[]; };
+layout(std430, binding = 1) readonly buffer Normals { float normals[]; };
+layout(std430, binding = TSM_GLOW_BINDING) writeonly buffer Glow { vec4 glow[]; };
+
+uniform mat4 u_world_from_object;
+uniform mat4 u_normal_from_object;
+uniform int u_vertex_count;
+uniform int u_slot;
+uniform vec3 u_to_light;
+uniform vec3 u_sigma_s;                    // 1/world unit
+uniform vec3 u_sigma_a;
+
+void main() {
+    int i = int(gl_GlobalInvocationID.x);
+    if (i >= u_vertex_count)
+        return;
+    vec3 p = vec3(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
+    vec3 n = vec3(normals[3 * i], normals[3 * i + 1], normals[3 * i + 2]);
+    vec3 x = (u_world_from_object * vec4(p, 1.0)).xyz;
+    vec3 nw = mat3(u_normal_from_object) * n;
+    nw = nw / max(length(nw), 1e-20);
+    vec3 bounce;
+    vec3 m = tsm_gather(u_slot, tsm_texel(u_slot, x), x, nw, u_to_light, u_sigma_s, u_sigma_a,
+                        -1, true, bounce);
+    glow[2 * i] = vec4(m, 0.0);
+    glow[2 * i + 1] = vec4(bounce, 0.0);
+}
