@@ -70,6 +70,8 @@ class RenderSettings:
                                      # the surface term is off (Jensen 2001's L⁽¹⁾)
     tsm_vertex_glow: str = "auto"    # tsm: auto = gather the glow at the vertices of meshes
                                      # dense enough for it (passes/tsm_vertex_glow.py) | off
+    tsm_glow_bounce: bool = True     # tsm at vertices: the glow of the surfaces facing away
+                                     # from the light lights other parts (one bounce)
     cube_face_size: int = 64         # N: texels per side of each accumulation cube face
     sh_order: int = 2                # 1 → 4 coefficients used, 2 → 9
     attenuation: str = "diffusion"   # σ2 mapping: paper (σ_a) | sigma_t | sigma_tr | diffusion

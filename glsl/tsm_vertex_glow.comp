@@ -7,6 +7,7 @@
 //
 // Inputs:  the mesh's vertex buffers as float arrays (3 per vertex), its transform, σ.
 // Output:  binding TSM_GLOW_BINDING, vec4 glow[2·vertex] = (M, 0), (bounce, 0).
+// TSM_GLOW_BOUNCE: a second run adds the glow capture's bounce to the bounce.
 #define TSM_NO_FRAGMENT
 #include "include/common.glsl"
 #include "include/translucency_tsm.glsl"
@@ -17,7 +18,12 @@
 layout(local_size_x = TSM_GLOW_GROUP) in;
 layout(std430, binding = 0) readonly buffer Positions { float positions[]; };
 layout(std430, binding = 1) readonly buffer Normals { float normals[]; };
+#ifdef TSM_GLOW_BOUNCE
+// second run: the glow capture's bounce added to the first run's bounce
+layout(std430, binding = TSM_GLOW_BINDING) buffer Glow { vec4 glow[]; };
+#else
 layout(std430, binding = TSM_GLOW_BINDING) writeonly buffer Glow { vec4 glow[]; };
+#endif
 
 uniform mat4 u_world_from_object;
 uniform mat4 u_normal_from_object;
@@ -36,6 +42,10 @@ void main() {
     vec3 x = (u_world_from_object * vec4(p, 1.0)).xyz;
     vec3 nw = mat3(u_normal_from_object) * n;
     nw = nw / max(length(nw), 1e-20);
+#ifdef TSM_GLOW_BOUNCE
+    glow[2 * i + 1].rgb += tsm_glow_bounce(x, nw, u_tsm_levels);
+    return;
+#endif
     vec3 bounce;
     vec3 m = tsm_gather(u_slot, tsm_texel(u_slot, x), x, nw, u_to_light, u_sigma_s, u_sigma_a,
                         -1, true, bounce);

@@ -43,6 +43,8 @@ class TsmState:
     texel: float = 0.0          # world units per level-0 texel (every slot)
     axes: list = None           # per slot: world steps of one level-0 texel along u and v
     to_light: list = None       # per slot: the light's direction (world, unit)
+    centre: np.ndarray = None   # the captured prims' bounding sphere (world)
+    radius: float = 0.0
 
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_LIGHTS - len(self.clip_from_world))
@@ -184,7 +186,8 @@ class TsmCapturePass:
         levels = gather_levels(size, texel, float(np.min(sigma_tr)))
         self.state = TsmState({i: slot for slot, i in enumerate(lights)}, clips, levels, size,
                               texel, [texel_axes(c, size) for c in clips],
-                              [np.asarray(layout.lights[i].to_light, float) for i in lights])
+                              [np.asarray(layout.lights[i].to_light, float) for i in lights],
+                              centre, radius)
         self._key = key
         self.version += 1
         self._bind()

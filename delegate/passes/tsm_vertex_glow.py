@@ -21,12 +21,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import moderngl
+
+from ..gl.mips import BoxMips
+from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..render.light_layout import distant_clip
 
 SHADER = "tsm_vertex_glow.comp"
 GROUP = 64                    # = TSM_GLOW_GROUP
 GLOW_BYTES_PER_VERTEX = 32    # two vec4: M, bounce
 VERTEX_EDGE_FRACTION = 0.5    # mean edge ≤ this × 1/σ_tr,min (world units)
+GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT = 14, 15, 16   # after the capture's
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
 GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
 
@@ -36,6 +42,15 @@ class _Entry:
     key: tuple
     buffer: object
     mesh: object = None          # its GpuMesh: VAOs naming the buffer are dropped with it
+    areas: object = None         # per-vertex world area (the glow splat's), and its key
+    areas_key: tuple = None
+    splat: object = None         # the splat program's vertex array
+
+    def release(self):
+        self.mesh.drop_vaos()
+        for obj in (self.splat, self.areas, self.buffer):
+            if obj is not None:
+                obj.release()
 
 
 def mean_edge(points: np.ndarray, indices: np.ndarray, world_from_object: np.ndarray) -> float:
@@ -46,6 +61,19 @@ def mean_edge(points: np.ndarray, indices: np.ndarray, world_from_object: np.nda
         return np.inf
     e = [np.linalg.norm(p[tri[:, a]] - p[tri[:, b]], axis=1) for a, b in ((0, 1), (1, 2), (2, 0))]
     return float(np.mean(e))
+
+
+def vertex_areas(points, indices, world_from_object) -> np.ndarray:
+    """Each vertex's share of the surface (a third of its triangles' areas), world units²."""
+    m = np.asarray(world_from_object, np.float64)
+    p = np.asarray(points, np.float64) @ m[:3, :3].T
+    tri = np.asarray(indices, np.int64).reshape(-1, 3)
+    a = 0.5 * np.linalg.norm(np.cross(p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]),
+                             axis=1)
+    out = np.zeros(len(p))
+    for k in range(3):
+        np.add.at(out, tri[:, k], a / 3.0)
+    return out
 
 
 def dense_enough(edge: float, sigma_s, sigma_a) -> bool:
@@ -65,6 +93,8 @@ class TsmVertexGlowPass:
         self.param = param
         self._entries: dict[str, _Entry] = {}
         self._edges: dict[str, tuple] = {}      # prim → (geometry, transform versions, edge)
+        self._glow = RenderTarget(param.ctx, (4, 4, 4))   # the glow capture
+        self._mips = BoxMips(param.ctx, param.programs)
 
     def run(self, prims, state, capture_version: int, material_versions) -> dict:
         """``prims``: (GpuMesh, MaterialData) of the frame's translucent prims in view;
@@ -73,18 +103,22 @@ class TsmVertexGlowPass:
         if state is None or len(state.clip_from_world) != 1 or st.tsm_vertex_glow == "off":
             self._drop(set())
             return {}
-        out = {}
+        out, drawn, fresh = {}, [], False
         for g, material in prims:
             if not self._qualifies(g, material):
                 continue
             key = (capture_version, g.geometry_version, g.transform_version,
-                   material_versions.get(material.prim_path))
+                   material_versions.get(material.prim_path), st.tsm_glow_bounce)
             entry = self._entries.get(g.prim_path)
             if entry is None or entry.key != key:
                 entry = self._gather(g, material, state, key, entry)
                 self._entries[g.prim_path] = entry
+                fresh = True
             out[g.prim_path] = entry.buffer
+            drawn.append((g, material, entry))
         self._drop(set(out))
+        if fresh and drawn and st.tsm_glow_bounce:
+            self._glow_bounce(drawn, state)
         return out
 
     def _qualifies(self, g, material) -> bool:
@@ -102,39 +136,109 @@ class TsmVertexGlowPass:
         return dense_enough(cached[1], trans.sigma_s_scene, trans.sigma_a_scene)
 
     def _gather(self, g, material, state, key, entry) -> _Entry:
-        ctx = self.param.ctx
         count = len(g.data.points)
         size = count * GLOW_BYTES_PER_VERTEX
         if entry is None or entry.buffer.size != size:
             if entry is not None:
-                entry.mesh.drop_vaos()
-                entry.buffer.release()
-            entry = _Entry(key, ctx.buffer(reserve=size), g)
+                entry.release()
+            entry = _Entry(key, self.param.ctx.buffer(reserve=size), g)
+        with self.param.timed_pass("tsm_vertex_glow"):
+            self._dispatch(g, material, state, entry, {})
+        entry.key = key
+        return entry
+
+    def _dispatch(self, g, material, state, entry, extra: dict, defines=None):
+        """One run of tsm_vertex_glow.comp over the mesh's vertices."""
+        count = len(g.data.points)
         prog = self.param.programs.compute(SHADER, {
-            "TSM_SIZE": state.size, "MAX_TSM_LIGHTS": len(state.uniforms()["u_tsm_texel"])})
+            "TSM_SIZE": state.size, "MAX_TSM_LIGHTS": len(state.uniforms()["u_tsm_texel"]),
+            **(defines or {})})
         trans = material.translucent
         world, normal = g.first_instance_matrices()
         set_uniforms(prog, {**state.uniforms(), "u_world_from_object": world,
                             "u_normal_from_object": normal, "u_vertex_count": count,
                             "u_slot": 0, "u_to_light": tuple(float(x) for x in state.to_light[0]),
                             "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
-                            "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
+                            "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene), **extra})
         position, normals = g.vertex_buffers()
         position.bind_to_storage_buffer(0)
         normals.bind_to_storage_buffer(1)
         entry.buffer.bind_to_storage_buffer(2)
-        with self.param.timed_pass("tsm_vertex_glow"):
-            prog.run((count + GROUP - 1) // GROUP, 1, 1)
-            ctx.memory_barrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT)
-        entry.key = key
-        return entry
+        prog.run((count + GROUP - 1) // GROUP, 1, 1)
+        self.param.ctx.memory_barrier(GL_SHADER_STORAGE_BARRIER_BIT
+                                      | GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT)
+
+    def _glow_bounce(self, drawn, state):
+        """The glow capture from the light's far side (every vertex facing away from the
+        light splatted with the power it sends out, tsm_glow_splat.vert), then its bounce
+        added at every qualifying prim's vertices (translucency_tsm.glsl tsm_glow_bounce)."""
+        ctx, size = self.param.ctx, state.size
+        to_light = np.asarray(state.to_light[0], float)
+        clip = distant_clip(-to_light, state.centre, state.radius)
+        prog = self.param.programs.program("tsm_glow_splat.vert", "tsm_glow_splat.frag")
+        with self.param.timed_pass("tsm_glow_bounce"):
+            self._glow.ensure(size, size)
+            self._glow.begin((0.0, 0.0, 0.0, 0.0), 1.0)
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.ONE, moderngl.ONE
+            set_uniforms(prog, {"u_clip_from_world": mat4_bytes(clip),
+                                "u_to_light": tuple(float(x) for x in to_light)})
+            for g, material, entry in drawn:
+                t = material.translucent
+                world, normal = g.first_instance_matrices()
+                set_uniforms(prog, {"u_albedo": tuple(float(x) for x in t.surface_albedo),
+                                    "u_world_from_object": world, "u_normal_from_object": normal})
+                self._splat_vao(g, entry, prog).render(moderngl.POINTS)
+            ctx.disable(moderngl.BLEND)
+            self._mips.build(self._glow.textures)
+            units = (GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT)
+            for tex, unit in zip(self._glow.textures, units):
+                tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
+                tex.use(unit)
+            extra = {"u_tsm_glow_position": units[0], "u_tsm_glow_power": units[1],
+                     "u_tsm_glow_normal": units[2], "u_tsm_glow_clip_from_world": mat4_bytes(clip),
+                     "u_tsm_glow_texel": float(state.texel)}
+            for g, material, entry in drawn:
+                self._dispatch(g, material, state, entry, extra, {"TSM_GLOW_BOUNCE": 1})
+
+    def _splat_vao(self, g, entry, prog):
+        key = (g.geometry_version, g.transform_version)
+        if entry.areas_key != key:
+            d = g.data
+            world = d.world_from_object if d.instance_transforms is None else \
+                d.world_from_object @ d.instance_transforms[0]
+            areas = vertex_areas(d.points, d.indices, world).astype(np.float32).tobytes()
+            if entry.areas is None or entry.areas.size != len(areas):
+                for obj in (entry.splat, entry.areas):
+                    if obj is not None:
+                        obj.release()
+                entry.areas, entry.splat = self.param.ctx.buffer(areas), None
+            else:
+                entry.areas.write(areas)
+            entry.areas_key = key
+        if entry.splat is None:
+            position, normals = g.vertex_buffers()
+            entry.splat = self.param.ctx.vertex_array(prog, [
+                (position, "3f", "in_position"), (normals, "3f", "in_normal"),
+                (entry.buffer, "4f 4f", "in_tsm_glow", "in_tsm_bounce"),
+                (entry.areas, "f", "in_area")])
+        return entry.splat
+
+    def read(self, prim_path: str):
+        """(M, bounce) per vertex (V, 3) each of a prim gathered this frame, or None."""
+        entry = self._entries.get(prim_path)
+        if entry is None:
+            return None
+        glow = np.frombuffer(entry.buffer.read(), np.float32).reshape(-1, 2, 4)[..., :3]
+        return glow[:, 0], glow[:, 1]
 
     def _drop(self, keep: set):
         for path in [p for p in self._entries if p not in keep]:
-            entry = self._entries.pop(path)
-            entry.mesh.drop_vaos()
-            entry.buffer.release()
+            self._entries.pop(path).release()
 
     def release(self):
         self._drop(set())
         self._edges.clear()
+        self._mips.release()
+        self._glow.release()

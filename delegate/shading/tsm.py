@@ -19,6 +19,7 @@ from .medium import EXTRAPOLATION, SOURCE_DEPTH
 BLOCK = 3                  # block side in texels at every level (the shader's TSM_BLOCK)
 LIT_COSINE = 0.15          # the shader's TSM_LIT_COSINE
 FIRST_BOUNCE_LEVEL = 2     # the shader's TSM_FIRST_BOUNCE_LEVEL
+GLOW_REMAINDER = 1e-3      # the shader's TSM_GLOW_REMAINDER
 
 
 def _pair(dp, r1s, zb2, tr):
@@ -166,3 +167,39 @@ def single_scatter(x, v, n, to_light, irradiance, sigma_s, sigma_a, depth_inside
         lo, hi = hi, hi * q
     share = glow_share(float(np.dot(n, to_light)), lit)
     return np.asarray(irradiance, np.float64) * s_ / (4 * np.pi) * total * share
+
+
+def glow_bounce(p, x, n, position_chain, power_chain, normal_chain, levels: int,
+                texel0: float) -> np.ndarray:
+    """Twin of translucency_tsm.glsl's tsm_glow_bounce at one receiver x (normal n) whose
+    projection is ``p``: the 3×3-per-level walk over the glow capture's sums (mips as
+    ``mip_chain`` builds them: means of 2^l × 2^l texels; rows [y, x]), each coarse texel
+    minus exactly the children the finer level visited, emitters from level 0."""
+    p = np.asarray(p, np.float64)
+    size = position_chain[0].shape[0]
+    total = np.zeros(3)
+    prev_c = None
+    for lev in range(levels):
+        c = np.floor(p / float(1 << lev)).astype(int)
+        scale = float(4 ** lev)
+        for k in range(BLOCK * BLOCK):
+            t = c + (k % BLOCK - 1, k // BLOCK - 1)
+            if np.any(t < 0) or np.any(t >= (size >> lev)):
+                continue
+            pos = position_chain[lev][t[1], t[0], :4] * scale
+            whole = pos[3]
+            power = power_chain[lev][t[1], t[0], :3] * scale
+            nrm = normal_chain[lev][t[1], t[0], :3] * scale
+            if prev_c is not None:
+                s2 = float(4 ** (lev - 1))
+                for child in (2 * t + (dx, dy) for dy in (0, 1) for dx in (0, 1)):
+                    if np.all(np.abs(child - prev_c) <= 1):
+                        pos = pos - position_chain[lev - 1][child[1], child[0], :4] * s2
+                        power = power - power_chain[lev - 1][child[1], child[0], :3] * s2
+                        nrm = nrm - normal_chain[lev - 1][child[1], child[0], :3] * s2
+            if not pos[3] > GLOW_REMAINDER * whole:
+                continue
+            total += bounce_irradiance(x, n, pos[:3] / pos[3], nrm / pos[3],
+                                       np.maximum(power, 0.0), texel0 * texel0 * scale)
+        prev_c = c
+    return total

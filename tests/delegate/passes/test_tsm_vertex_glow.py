@@ -9,7 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from delegate.passes.tsm_vertex_glow import dense_enough, mean_edge
+from delegate.passes.tsm_vertex_glow import dense_enough, mean_edge, vertex_areas
+from delegate.shading.medium import medium_albedo
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import distant_light, ortho_camera, snapshot, sphere
 
@@ -70,3 +71,80 @@ def test_the_vertex_pass_runs_when_the_light_moves_and_not_when_it_stays(rendere
     np.testing.assert_array_equal(first["color"], still["color"])
     assert moved.stats["passes"].get("tsm_vertex_glow") == 1
     assert not np.array_equal(first["translucency"], moved["translucency"])
+
+
+def _pair(sub=4):
+    """Two skin spheres side by side, lit from above: their lower halves glow at each
+    other across the gap."""
+    mat = MaterialData("/Looks/skin", PreviewSurfaceData(), TranslucentData(
+        (0.74, 0.88, 1.01), (0.032, 0.17, 0.48), 1.3, mm_per_unit=10.0))
+    meshes = [sphere(f"/World/s{i}", radius=1.0, centre=(x, 0, 0), subdivisions=sub,
+                     material="/Looks/skin") for i, x in enumerate((-1.25, 1.25))]
+    return snapshot(meshes, [distant_light(np.array([0.0, 1.0, 0.0]), 2.5)], [mat])
+
+
+def _vertex_glow(renderer_factory, snap, bounce: bool):
+    r = renderer_factory(width=48, pixel_samples=2, tsm_glow_bounce=bounce)
+    r.render(snap, ortho_camera([0, 0, 6], [0, 0, 0], aperture=(6.0, 6.0)), aovs=AOVS)
+    return [r.tsm_vertex_glow.read(m.prim_path) for m in snap.meshes]
+
+
+def test_the_glow_bounce_is_what_the_glowing_halves_send_across_the_gap(renderer_factory):
+    """The GPU's second bounce (far-side splat capture, exact-subtraction mip walk) against
+    a brute-force sum over every emitting vertex of the other sphere (P·cos·cos/(πd²), no
+    visibility) on the facing side; nothing on a lone sphere (convex: no surface faces
+    another)."""
+    snap = _pair()
+    off = _vertex_glow(renderer_factory, snap, False)
+    on = _vertex_glow(renderer_factory, snap, True)
+    alone = replace(snap, meshes=snap.meshes[:1])
+    a_off, a_on = (_vertex_glow(renderer_factory, alone, b)[0] for b in (False, True))
+    np.testing.assert_allclose(a_on[1], a_off[1], atol=1e-6 * a_off[0].max())
+    t = snap.materials["/Looks/skin"].translucent
+    albedo = medium_albedo(t.sigma_s_scene, t.sigma_a_scene)
+    mesh_a, mesh_b = snap.meshes
+    pa = mesh_a.points + mesh_a.world_from_object[:3, 3]
+    pb = mesh_b.points + mesh_b.world_from_object[:3, 3]
+    na, nb = mesh_a.normals, mesh_b.normals
+    m_b, b_b = off[1]
+    emitting = nb[:, 1] < 0                                  # facing away from the light
+    power = (m_b + b_b * albedo) * vertex_areas(mesh_b.points, mesh_b.indices,
+                                                np.eye(4))[:, None]
+    d = pa[:, None] - pb[None, emitting]
+    d2 = (d ** 2).sum(-1)
+    form = np.clip((nb[None, emitting] * d).sum(-1), 0, None) * \
+        np.clip(-(na[:, None] * d).sum(-1), 0, None) / (np.pi * d2 ** 2)
+    expect = form @ power[emitting]
+    gpu = on[0][1] - off[0][1]
+    facing = (na[:, 0] > 0.5) & (na[:, 1] < 0.3)             # sphere A's side towards B
+    ratio = gpu[facing].sum(0) / expect[facing].sum(0)
+    print("glow bounce GPU / brute force", ratio)
+    assert np.all((ratio > 0.8) & (ratio < 1.25)), ratio
+    assert gpu[na[:, 0] < -0.5].sum() < 0.05 * gpu[facing].sum()   # the far side: ~none
+
+
+def test_glow_bounce_twin_equals_brute_force_on_a_splatted_emitter_set():
+    """The numpy twin of the exact-subtraction walk against the brute-force sum over a
+    sparse splat of emitters (a glowing floor under a ceiling point)."""
+    from delegate.shading import tsm as T
+    rng = np.random.default_rng(3)
+    size, texel = 128, 0.05
+    pe = np.c_[rng.uniform(1.0, 5.0, 400), np.zeros(400), rng.uniform(1.0, 5.0, 400)]
+    ne = np.tile([0.0, 1.0, 0.0], (400, 1))                   # a floor glowing upwards
+    pw = rng.uniform(0.5, 1.5, (400, 3))
+    pos, power, nrm = (np.zeros((size, size, 4)) for _ in range(3))
+    for x, n, p in zip(pe, ne, pw):
+        i, j = int(x[0] / texel), int(x[2] / texel)
+        w = p.mean()
+        pos[j, i] += [*(w * x), w]
+        power[j, i, :3] += p
+        nrm[j, i, :3] += w * n
+    chains = [T.mip_chain(a, pos, 7) for a in (pos, power, nrm)]
+    pc, wc, nc = ([c[0] for c in ch] for ch in chains)
+    x, n = np.array([3.0, 1.0, 3.0]), np.array([0.0, -1.0, 0.0])   # a ceiling point
+    got = T.glow_bounce(np.array([x[0], x[2]]) / texel, x, n, pc, wc, nc, 7, texel)
+    d = x - pe
+    d2 = (d ** 2).sum(-1)
+    expect = (np.clip((ne * d).sum(-1), 0, None) * np.clip(-(d @ n), 0, None)
+              / (np.pi * d2 ** 2)) @ pw
+    np.testing.assert_allclose(got, expect, rtol=0.05)
