@@ -167,14 +167,15 @@ def format_speed(results: dict) -> str:
              f"{results['pixel_samples']}² samples/pixel, {results['frames']} frames, "
              f"{results.get('device', '')}",
              "| mode | regime | ms/frame (wall) | × direct | × seed | shadow | tsm_capture | "
-             "tsm_vertex_glow | accumulate | sh_project | forward |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "tsm_vertex_glow | tsm_glow_bounce | accumulate | sh_project | forward |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, m in results["modes"].items():
         for regime, r in m.items():
             g = r["gpu_ms"]
             lines.append(f"| {name} | {regime} | {r['wall_ms']:.1f} | {r['ratio_vs_direct']:.2f} | "
                          f"{r.get('ratio_vs_seed', float('nan')):.2f} | "
                          + " | ".join(f"{g.get(p, 0.0):.1f}" for p in
-                                      ("shadow", "tsm_capture", "tsm_vertex_glow", "accumulate",
-                                       "sh_project", "forward")) + " |")
+                                      ("shadow", "tsm_capture", "tsm_vertex_glow",
+                                       "tsm_glow_bounce", "accumulate", "sh_project",
+                                       "forward")) + " |")
     return "\n".join(lines)
