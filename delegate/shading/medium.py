@@ -113,6 +113,17 @@ def medium_albedo_cached(sigma_s: tuple, sigma_a: tuple) -> tuple:
     return tuple(float(x) for x in medium_albedo(sigma_s, sigma_a))
 
 
+def _slab(chord, sigma_s, sigma_a):
+    """σ_t, σ_tr, the chord, the source's depth z′ = min(z_r, chord/2) + z_b and the
+    length L = chord + 2z_b between the extrapolated boundaries (the slab factors' terms)."""
+    s, k = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
+    t = np.maximum(s + k, 1e-12)
+    tr = np.sqrt(3.0 * k * t)
+    c = np.maximum(np.asarray(chord, np.float64), 0.0)
+    zp = np.minimum(SOURCE_DEPTH / t, 0.5 * c) + EXTRAPOLATION / t
+    return t, tr, c, zp, c + 2.0 * EXTRAPOLATION / t
+
+
 def slab_reflectance_factor(chord, sigma_s, sigma_a) -> np.ndarray:
     """How much of the semi-infinite reflectance a slab of thickness ``chord`` (along the
     light, same length unit as σ) keeps: the share of the light that interacts inside it,
@@ -120,12 +131,7 @@ def slab_reflectance_factor(chord, sigma_s, sigma_a) -> np.ndarray:
     (1-D diffusion between extrapolated boundaries z_b outside each face, the source
     z = min(z_r, chord/2) deep): ``[sinh(σ_tr(L−z′))/sinh(σ_tr L)] / e^(−σ_tr z′)``,
     z′ = z + z_b, L = chord + 2z_b; → 1 as chord → ∞."""
-    s, k = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
-    t = np.maximum(s + k, 1e-12)
-    tr = np.sqrt(3.0 * k * t)
-    c = np.maximum(np.asarray(chord, np.float64), 0.0)
-    zp = np.minimum(SOURCE_DEPTH / t, 0.5 * c) + EXTRAPOLATION / t
-    length = c + 2.0 * EXTRAPOLATION / t
+    t, tr, c, zp, length = _slab(chord, sigma_s, sigma_a)
     x = np.maximum(length - zp, 0.0)
     # sinh(tr x)/sinh(tr L) · e^(tr z′) without overflow: e^(tr(x−L+z′)) (1−e^(−2tr x))/(1−e^(−2tr L))
     small = tr * length < 1e-4
@@ -143,12 +149,7 @@ def slab_transmission_factor(chord, sigma_s, sigma_a) -> np.ndarray:
     ``[sinh(σ_tr z′)/sinh(σ_tr L)] / e^(−σ_tr z′)`` times the interacting share. Where
     nothing is absorbed the two factors sum to the interacting share (z′/L + (L−z′)/L);
     → 0 as chord → ∞."""
-    s, k = np.asarray(sigma_s, np.float64), np.asarray(sigma_a, np.float64)
-    t = np.maximum(s + k, 1e-12)
-    tr = np.sqrt(3.0 * k * t)
-    c = np.maximum(np.asarray(chord, np.float64), 0.0)
-    zp = np.minimum(SOURCE_DEPTH / t, 0.5 * c) + EXTRAPOLATION / t
-    length = c + 2.0 * EXTRAPOLATION / t
+    t, tr, c, zp, length = _slab(chord, sigma_s, sigma_a)
     small = tr * length < 1e-4
     num = -np.expm1(-2.0 * tr * zp)
     den = -np.expm1(-2.0 * tr * length)

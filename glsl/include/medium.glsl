@@ -41,12 +41,27 @@ vec3 medium_brdf(float cos_in, float cos_out, vec3 albedo) {
 // share of the semi-infinite reflectance a slab of thickness ``chord`` keeps (σ in 1/unit
 // of chord): the interacting share 1 − e^(−σ_t·chord) times the diffusion's split towards
 // the lit face (source min(z_r, chord/2) deep); 1 for chord → ∞
+// the slab factors' terms: σ_t, σ_tr, the chord, the source's depth z′ = min(z_r,
+// chord/2) + z_b and the length L = chord + 2z_b between the extrapolated boundaries
+struct MediumSlab {
+    vec3 t, tr, zp, len;
+    float c;
+};
+
+MediumSlab medium_slab(float chord, vec3 sigma_s, vec3 sigma_a) {
+    MediumSlab m;
+    m.t = max(sigma_s + sigma_a, vec3(1e-12));
+    m.tr = sqrt(3.0 * sigma_a * m.t);
+    m.c = max(chord, 0.0);
+    m.zp = min(MEDIUM_SOURCE_DEPTH / m.t, vec3(0.5 * m.c)) + MEDIUM_EXTRAPOLATION / m.t;
+    m.len = m.c + 2.0 * MEDIUM_EXTRAPOLATION / m.t;
+    return m;
+}
+
 vec3 medium_slab_factor(float chord, vec3 sigma_s, vec3 sigma_a) {
-    vec3 t = max(sigma_s + sigma_a, vec3(1e-12));
-    vec3 tr = sqrt(3.0 * sigma_a * t);
-    float c = max(chord, 0.0);
-    vec3 zp = min(MEDIUM_SOURCE_DEPTH / t, vec3(0.5 * c)) + MEDIUM_EXTRAPOLATION / t;
-    vec3 len = c + 2.0 * MEDIUM_EXTRAPOLATION / t;
+    MediumSlab m = medium_slab(chord, sigma_s, sigma_a);
+    vec3 t = m.t, tr = m.tr, zp = m.zp, len = m.len;
+    float c = m.c;
     vec3 x = max(len - zp, vec3(0.0));
     vec3 num = 1.0 - exp(-2.0 * tr * x);
     vec3 den = 1.0 - exp(-2.0 * tr * len);
@@ -59,11 +74,9 @@ vec3 medium_slab_factor(float chord, vec3 sigma_s, vec3 sigma_a) {
 // diffusion: [sinh(σ_tr z′)/sinh(σ_tr L)] / e^(−σ_tr z′)); with medium_slab_factor it sums
 // to the interacting share where nothing is absorbed; 0 for chord → ∞
 vec3 medium_slab_transmission(float chord, vec3 sigma_s, vec3 sigma_a) {
-    vec3 t = max(sigma_s + sigma_a, vec3(1e-12));
-    vec3 tr = sqrt(3.0 * sigma_a * t);
-    float c = max(chord, 0.0);
-    vec3 zp = min(MEDIUM_SOURCE_DEPTH / t, vec3(0.5 * c)) + MEDIUM_EXTRAPOLATION / t;
-    vec3 len = c + 2.0 * MEDIUM_EXTRAPOLATION / t;
+    MediumSlab m = medium_slab(chord, sigma_s, sigma_a);
+    vec3 t = m.t, tr = m.tr, zp = m.zp, len = m.len;
+    float c = m.c;
     vec3 num = 1.0 - exp(-2.0 * tr * zp);
     vec3 den = 1.0 - exp(-2.0 * tr * len);
     vec3 ratio = exp(tr * (2.0 * zp - len)) * num / max(den, vec3(1e-30));
