@@ -1,12 +1,12 @@
 #version 430
 // The `tsm` glow at a translucent mesh's vertices, for the forward pass to interpolate
 // (passes/tsm_vertex_glow.py): the whole walk of include/translucency_tsm.glsl's
-// tsm_gather at each vertex's world position and normal, for the frame's one capture
-// slot. Run only when the capture or the mesh changed; a static light then costs the
-// forward pass no gather at all.
+// tsm_gather at each vertex's world position and normal, one run per capture slot (each
+// distant light). Run only when the capture or the mesh changed; a static light then
+// costs the forward pass no gather at all.
 //
 // Inputs:  the mesh's vertex buffers as float arrays (3 per vertex), its transform, σ.
-// Output:  binding TSM_GLOW_BINDING, vec4 glow[2·vertex] = (M, 0), (bounce, 0).
+// Output:  binding TSM_GLOW_BINDING (the slot's buffer), vec4 glow[2·vertex] = (M, 0), (bounce, 0).
 // TSM_GLOW_BOUNCE: a second run adds the glow capture's bounce to the bounce.
 #define TSM_NO_FRAGMENT
 #include "include/common.glsl"
@@ -28,7 +28,7 @@ layout(std430, binding = TSM_GLOW_BINDING) writeonly buffer Glow { vec4 glow[]; 
 uniform mat4 u_world_from_object;
 uniform mat4 u_normal_from_object;
 uniform int u_vertex_count;
-uniform int u_slot;
+uniform int u_slot;                        // the capture slot gathered (one output buffer each)
 uniform vec3 u_to_light;
 uniform vec3 u_sigma_s;                    // 1/world unit
 uniform vec3 u_sigma_a;

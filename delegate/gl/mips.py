@@ -102,14 +102,20 @@ class BoxMips:
     def __init__(self, ctx: moderngl.Context, programs):
         self.ctx = ctx
         self.program = programs.compute(SHADER)
-        self._allocated: list = []     # the textures last built (GL reuses released names)
+        self._allocated: list = []     # the textures whose levels exist (GL reuses names)
 
-    def build(self, textures):
+    def prepare(self, textures):
+        """Allocate the levels of textures not seen before (before anything renders into
+        them, so no attached texture is re-specified while its framebuffer is in use)."""
         textures = list(textures)
         for tex in textures:
             if not any(tex is t for t in self._allocated):
                 allocate_levels(self.ctx, tex)
-        self._allocated = textures
+                self._allocated.append(tex)
+
+    def build(self, textures):
+        textures = list(textures)
+        self.prepare(textures)
         for tex in textures:
             w, h = tex.size
             for level in range(1, level_count(tex.size)):

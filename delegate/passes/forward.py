@@ -44,7 +44,7 @@ class ForwardPass:
         self.attachments: tuple[str, ...] = ("color",)
         self._empty_sh = None
         self.tsm = None                        # the frame's TsmState (Renderer sets it)
-        self.tsm_glow: dict = {}               # prim → per-vertex glow (passes/tsm_vertex_glow)
+        self.tsm_glow: dict = {}               # prim → per-slot vertex glow (passes/tsm_vertex_glow)
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
     def layout(self, aovs) -> tuple[str, ...]:
@@ -86,8 +86,9 @@ class ForwardPass:
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
             if at_vertices:
+                slots = len(self.tsm.clip_from_world)
                 vprog = self.param.programs.program("forward.vert", "forward.frag",
-                                                    {**defines, "TSM_VERTEX_GLOW": 1})
+                                                    {**defines, "TSM_VERTEX_GLOW": slots})
                 set_uniforms(vprog, uniforms)
                 for mesh, material, sh_buffer in at_vertices:
                     self.draw_mesh(vprog, mesh, material, sh_buffer,
@@ -179,7 +180,7 @@ class ForwardPass:
             ctx.enable(moderngl.CULL_FACE)
             ctx.cull_face = "back"
             ctx.front_face = "cw" if np.linalg.det(data.world_from_object[:3, :3]) < 0 else "ccw"
-        mesh.draw(prog, glow=glow)
+        mesh.draw(prog, glow=glow or ())
         ctx.front_face = "ccw"
 
     def unbind_textures(self):

@@ -126,6 +126,7 @@ class TsmCapturePass:
         ctx = self.param.ctx
         self._front.ensure(size * len(lights), size)
         self._back.ensure(size * len(lights), size)
+        self._mips.prepare(self._front.textures)   # before drawing into them (gl/mips.py)
         lo = np.min([g.data.world_bounds()[0] for g, _ in prims], axis=0)
         hi = np.max([g.data.world_bounds()[1] for g, _ in prims], axis=0)
         centre = (lo + hi) / 2.0

@@ -10,7 +10,7 @@ these prims with a program variant that reads the interpolated values (TSM_VERTE
 instead of walking; everything per fragment stays per fragment (the glow's share at the
 terminator and in shadow, the surface term, single scattering along the view ray).
 
-A prim qualifies when the frame has one capture slot (one distant key light), it has one
+Every capture slot (each distant light) is gathered; a prim qualifies when it has one
 instance, it is closed (not double-sided), has no normal map, and its mean edge is at most
 VERTEX_EDGE_FRACTION of the shortest glow length, 1/σ_tr of its clearest channel.
 """
@@ -30,7 +30,7 @@ from ..render.light_layout import distant_clip
 
 SHADER = "tsm_vertex_glow.comp"
 GROUP = 64                    # = TSM_GLOW_GROUP
-GLOW_BYTES_PER_VERTEX = 32    # two vec4: M, bounce
+GLOW_BYTES_PER_SLOT = 32      # per vertex and slot, two vec4: M, bounce
 VERTEX_EDGE_FRACTION = 0.5    # mean edge ≤ this × 1/σ_tr,min (world units)
 GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT = 14, 15, 16   # after the capture's
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
@@ -40,15 +40,15 @@ GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
 @dataclass
 class _Entry:
     key: tuple
-    buffer: object
-    mesh: object = None          # its GpuMesh: VAOs naming the buffer are dropped with it
+    buffers: list                # per capture slot: the per-vertex glow (two vec4 each)
+    mesh: object = None          # its GpuMesh: VAOs naming the buffers are dropped with it
     areas: object = None         # per-vertex world area (the glow splat's), and its key
     areas_key: tuple = None
-    splat: object = None         # the splat program's vertex array
+    splat: dict = None           # slot → the splat program's vertex array
 
     def release(self):
         self.mesh.drop_vaos()
-        for obj in (self.splat, self.areas, self.buffer):
+        for obj in (*(self.splat or {}).values(), self.areas, *self.buffers):
             if obj is not None:
                 obj.release()
 
@@ -93,14 +93,17 @@ class TsmVertexGlowPass:
         self.param = param
         self._entries: dict[str, _Entry] = {}
         self._edges: dict[str, tuple] = {}      # prim → (geometry, transform versions, edge)
-        self._glow = RenderTarget(param.ctx, (4, 4, 4))   # the glow capture
+        # the glow capture, one target per capture slot: one target reused for a second
+        # slot in the same frame kept the first slot's contents on llvmpipe (its clear and
+        # points after the first slot's mips and gather were lost), so none is reused
+        self._glow: list[RenderTarget] = []
         self._mips = BoxMips(param.ctx, param.programs)
 
     def run(self, prims, state, capture_version: int, material_versions) -> dict:
         """``prims``: (GpuMesh, MaterialData) of the frame's translucent prims in view;
         ``state``: the capture's TsmState. Returns prim path → glow buffer."""
         st = self.param.settings
-        if state is None or len(state.clip_from_world) != 1 or st.tsm_vertex_glow == "off":
+        if state is None or st.tsm_vertex_glow == "off":
             self._drop(set())
             return {}
         out, drawn, fresh = {}, [], False
@@ -114,7 +117,7 @@ class TsmVertexGlowPass:
                 entry = self._gather(g, material, state, key, entry)
                 self._entries[g.prim_path] = entry
                 fresh = True
-            out[g.prim_path] = entry.buffer
+            out[g.prim_path] = tuple(entry.buffers)
             drawn.append((g, material, entry))
         self._drop(set(out))
         if fresh and drawn and st.tsm_glow_bounce:
@@ -136,19 +139,20 @@ class TsmVertexGlowPass:
         return dense_enough(cached[1], trans.sigma_s_scene, trans.sigma_a_scene)
 
     def _gather(self, g, material, state, key, entry) -> _Entry:
-        count = len(g.data.points)
-        size = count * GLOW_BYTES_PER_VERTEX
-        if entry is None or entry.buffer.size != size:
+        size = len(g.data.points) * GLOW_BYTES_PER_SLOT
+        slots = len(state.clip_from_world)
+        if entry is None or len(entry.buffers) != slots or entry.buffers[0].size != size:
             if entry is not None:
                 entry.release()
-            entry = _Entry(key, self.param.ctx.buffer(reserve=size), g)
+            entry = _Entry(key, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g)
         with self.param.timed_pass("tsm_vertex_glow"):
-            self._dispatch(g, material, state, entry, {})
+            for slot in range(len(state.clip_from_world)):
+                self._dispatch(g, material, state, entry, slot, {})
         entry.key = key
         return entry
 
-    def _dispatch(self, g, material, state, entry, extra: dict, defines=None):
-        """One run of tsm_vertex_glow.comp over the mesh's vertices."""
+    def _dispatch(self, g, material, state, entry, slot: int, extra: dict, defines=None):
+        """One run of tsm_vertex_glow.comp over the mesh's vertices for one capture slot."""
         count = len(g.data.points)
         prog = self.param.programs.compute(SHADER, {
             "TSM_SIZE": state.size, "MAX_TSM_LIGHTS": len(state.uniforms()["u_tsm_texel"]),
@@ -157,81 +161,90 @@ class TsmVertexGlowPass:
         world, normal = g.first_instance_matrices()
         set_uniforms(prog, {**state.uniforms(), "u_world_from_object": world,
                             "u_normal_from_object": normal, "u_vertex_count": count,
-                            "u_slot": 0, "u_to_light": tuple(float(x) for x in state.to_light[0]),
+                            "u_slot": slot, "u_to_light": tuple(float(x) for x in state.to_light[slot]),
                             "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                             "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene), **extra})
         position, normals = g.vertex_buffers()
         position.bind_to_storage_buffer(0)
         normals.bind_to_storage_buffer(1)
-        entry.buffer.bind_to_storage_buffer(2)
+        entry.buffers[slot].bind_to_storage_buffer(2)
         prog.run((count + GROUP - 1) // GROUP, 1, 1)
         self.param.ctx.memory_barrier(GL_SHADER_STORAGE_BARRIER_BIT
                                       | GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT)
 
     def _glow_bounce(self, drawn, state):
-        """The glow capture from the light's far side (every vertex facing away from the
-        light splatted with the power it sends out, tsm_glow_splat.vert), then its bounce
-        added at every qualifying prim's vertices (translucency_tsm.glsl tsm_glow_bounce)."""
+        """Per capture slot: the glow capture from that light's far side (every vertex
+        facing away from it splatted with the power it sends out, tsm_glow_splat.vert),
+        then its bounce added at every qualifying prim's vertices (translucency_tsm.glsl
+        tsm_glow_bounce)."""
         ctx, size = self.param.ctx, state.size
-        to_light = np.asarray(state.to_light[0], float)
-        clip = distant_clip(-to_light, state.centre, state.radius)
         prog = self.param.programs.program("tsm_glow_splat.vert", "tsm_glow_splat.frag")
+        units = (GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT)
         with self.param.timed_pass("tsm_glow_bounce"):
-            self._glow.ensure(size, size)
-            self._glow.begin((0.0, 0.0, 0.0, 0.0), 1.0)
-            ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-            ctx.enable(moderngl.BLEND)
-            ctx.blend_func = moderngl.ONE, moderngl.ONE
-            set_uniforms(prog, {"u_clip_from_world": mat4_bytes(clip),
-                                "u_to_light": tuple(float(x) for x in to_light)})
-            for g, material, entry in drawn:
-                t = material.translucent
-                world, normal = g.first_instance_matrices()
-                set_uniforms(prog, {"u_albedo": tuple(float(x) for x in t.surface_albedo),
-                                    "u_world_from_object": world, "u_normal_from_object": normal})
-                self._splat_vao(g, entry, prog).render(moderngl.POINTS)
-            ctx.disable(moderngl.BLEND)
-            self._mips.build(self._glow.textures)
-            units = (GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT)
-            for tex, unit in zip(self._glow.textures, units):
-                tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
-                tex.use(unit)
-            extra = {"u_tsm_glow_position": units[0], "u_tsm_glow_power": units[1],
-                     "u_tsm_glow_normal": units[2], "u_tsm_glow_clip_from_world": mat4_bytes(clip),
-                     "u_tsm_glow_texel": float(state.texel)}
-            for g, material, entry in drawn:
-                self._dispatch(g, material, state, entry, extra, {"TSM_GLOW_BOUNCE": 1})
+            for slot in range(len(state.clip_from_world)):
+                to_light = np.asarray(state.to_light[slot], float)
+                clip = distant_clip(-to_light, state.centre, state.radius)
+                while len(self._glow) <= slot:
+                    self._glow.append(RenderTarget(ctx, (4, 4, 4)))
+                target = self._glow[slot].ensure(size, size)
+                self._mips.prepare(target.textures)
+                target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
+                ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+                ctx.enable(moderngl.BLEND)
+                ctx.blend_func = moderngl.ONE, moderngl.ONE
+                set_uniforms(prog, {"u_clip_from_world": mat4_bytes(clip),
+                                    "u_to_light": tuple(float(x) for x in to_light)})
+                for g, material, entry in drawn:
+                    world, normal = g.first_instance_matrices()
+                    set_uniforms(prog, {"u_albedo": tuple(float(x) for x in
+                                                          material.translucent.surface_albedo),
+                                        "u_world_from_object": world,
+                                        "u_normal_from_object": normal})
+                    self._splat_vao(g, entry, prog, slot).render(moderngl.POINTS)
+                ctx.disable(moderngl.BLEND)
+                self._mips.build(target.textures)
+                for tex, unit in zip(target.textures, units):
+                    tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
+                    tex.use(unit)
+                extra = {"u_tsm_glow_position": units[0], "u_tsm_glow_power": units[1],
+                         "u_tsm_glow_normal": units[2],
+                         "u_tsm_glow_clip_from_world": mat4_bytes(clip),
+                         "u_tsm_glow_texel": float(state.texel)}
+                for g, material, entry in drawn:
+                    self._dispatch(g, material, state, entry, slot, extra,
+                                   {"TSM_GLOW_BOUNCE": 1})
 
-    def _splat_vao(self, g, entry, prog):
+    def _splat_vao(self, g, entry, prog, slot: int):
+        """The splat's vertex array reading one slot's glow buffer (areas rebuilt when the
+        geometry or placement changed)."""
         key = (g.geometry_version, g.transform_version)
         if entry.areas_key != key:
             d = g.data
             world = d.world_from_object if d.instance_transforms is None else \
                 d.world_from_object @ d.instance_transforms[0]
-            areas = vertex_areas(d.points, d.indices, world).astype(np.float32).tobytes()
-            if entry.areas is None or entry.areas.size != len(areas):
-                for obj in (entry.splat, entry.areas):
-                    if obj is not None:
-                        obj.release()
-                entry.areas, entry.splat = self.param.ctx.buffer(areas), None
-            else:
-                entry.areas.write(areas)
-            entry.areas_key = key
-        if entry.splat is None:
+            for vao in (entry.splat or {}).values():
+                vao.release()
+            if entry.areas is not None:
+                entry.areas.release()
+            entry.areas = self.param.ctx.buffer(
+                vertex_areas(d.points, d.indices, world).astype(np.float32).tobytes())
+            entry.splat, entry.areas_key = {}, key
+        if slot not in entry.splat:
             position, normals = g.vertex_buffers()
-            entry.splat = self.param.ctx.vertex_array(prog, [
+            entry.splat[slot] = self.param.ctx.vertex_array(prog, [
                 (position, "3f", "in_position"), (normals, "3f", "in_normal"),
-                (entry.buffer, "4f 4f", "in_tsm_glow", "in_tsm_bounce"),
+                (entry.buffers[slot], "4f 4f", "in_tsm_glow", "in_tsm_bounce"),
                 (entry.areas, "f", "in_area")])
-        return entry.splat
+        return entry.splat[slot]
 
-    def read(self, prim_path: str):
-        """(M, bounce) per vertex (V, 3) each of a prim gathered this frame, or None."""
+    def read(self, prim_path: str, slot: int = 0):
+        """(M, bounce) per vertex (V, 3) each of a prim gathered this frame for a capture
+        slot, or None."""
         entry = self._entries.get(prim_path)
         if entry is None:
             return None
-        glow = np.frombuffer(entry.buffer.read(), np.float32).reshape(-1, 2, 4)[..., :3]
-        return glow[:, 0], glow[:, 1]
+        glow = np.frombuffer(entry.buffers[slot].read(), np.float32).reshape(-1, 2, 4)
+        return glow[:, 0, :3], glow[:, 1, :3]
 
     def _drop(self, keep: set):
         for path in [p for p in self._entries if p not in keep]:
@@ -241,4 +254,6 @@ class TsmVertexGlowPass:
         self._drop(set())
         self._edges.clear()
         self._mips.release()
-        self._glow.release()
+        for target in self._glow:
+            target.release()
+        self._glow = []

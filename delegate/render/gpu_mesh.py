@@ -114,11 +114,12 @@ class GpuMesh:
         return self._buffers["position"], self._buffers["normal"]
 
     def draw(self, program: moderngl.Program, instances: int = 1, proxy: int = 0,
-             glow: moderngl.Buffer | None = None):
+             glow: tuple = ()):
         """Draw ``instances`` × this mesh's instance count with ``program``; ``proxy``: the
         triangle budget of a decimated level (``ensure_proxy`` first), 0 = the mesh;
-        ``glow``: per-vertex tsm glow (passes/tsm_vertex_glow.py) for ``in_tsm_glow``."""
-        key = (id(program), proxy, id(glow) if glow is not None else 0)
+        ``glow``: per capture slot k, the per-vertex tsm glow buffer (passes/
+        tsm_vertex_glow.py) for ``in_tsm_glow<k>`` / ``in_tsm_bounce<k>``."""
+        key = (id(program), proxy, tuple(id(b) for b in glow))
         vao = self._vaos.get(key)
         if vao is None:
             pos, nrm, col, idx = self._proxies[proxy].buffers if proxy else (
@@ -129,8 +130,9 @@ class GpuMesh:
                        ((pos, "3f", "in_position"), (nrm, "3f", "in_normal"), (col, "4f", "in_color"),
                         (uv, "2f", "in_uv"))
                        if name in program and buf is not None]  # attributes the program kept
-            if glow is not None and "in_tsm_glow" in program:
-                content.append((glow, "4f 4f", "in_tsm_glow", "in_tsm_bounce"))
+            if "in_tsm_glow0" in program:
+                content += [(b, "4f 4f", f"in_tsm_glow{k}", f"in_tsm_bounce{k}")
+                            for k, b in enumerate(glow)]
             vao = program.ctx.vertex_array(program, content, index_buffer=idx,
                                            index_element_size=4)
             self._vaos[key] = vao

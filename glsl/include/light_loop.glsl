@@ -66,7 +66,8 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
 #ifdef TSM_ENABLED
     vec3 tsm_centre = vec3(0.0);
 #ifdef TSM_VERTEX_GLOW
-    bool tsm_at_vertices = tsm_slot == 0;    // a constant: the walk is compiled out
+    bool tsm_at_vertices = tsm_slot >= 0 && tsm_slot < TSM_VERTEX_GLOW;   // a constant: the
+                                             // walk is compiled out
 #else
     bool tsm_at_vertices = false;
 #endif
@@ -87,7 +88,8 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, SurfacePoint sp,
     if (tsm_slot >= 0) {
         if (sp.translucent) {
 #ifdef TSM_VERTEX_GLOW
-            vec3 glow = tsm_at_vertices ? translucency_tsm_vertex(sp, s.to_light, visibility)
+            vec3 glow = tsm_at_vertices ? translucency_tsm_vertex(tsm_slot, sp, s.to_light,
+                                                                  visibility)
                                         : translucency_tsm(tsm_slot, sp, s.to_light, visibility,
                                                            tsm_centre);
 #else

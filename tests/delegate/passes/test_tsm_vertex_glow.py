@@ -18,12 +18,14 @@ pytestmark = pytest.mark.gl
 AOVS = ("color", "translucency")
 
 
-def _scene(subdivisions, to_light=(0.3, 0.4, -1.0)):
+def _scene(subdivisions, to_light=(0.3, 0.4, -1.0), *more_lights):
     # skin1 per mm at 10 mm per unit: σ_tr,min ≈ 2.7 per unit, a glow length of 0.37
     mat = MaterialData("/Looks/skin", PreviewSurfaceData(), TranslucentData(
         (0.74, 0.88, 1.01), (0.032, 0.17, 0.48), 1.3, mm_per_unit=10.0))
+    lights = [distant_light(np.asarray(d) / np.linalg.norm(d), 2.5, path=f"/light{k}")
+              for k, d in enumerate((to_light, *more_lights))]
     return snapshot([sphere(radius=1.0, subdivisions=subdivisions, material="/Looks/skin")],
-                    [distant_light(np.asarray(to_light) / np.linalg.norm(to_light), 2.5)], [mat])
+                    lights, [mat])
 
 
 def _frame(renderer_factory, snap, mode):
@@ -31,8 +33,9 @@ def _frame(renderer_factory, snap, mode):
     return r, r.render(snap, ortho_camera([0, 0, 5], [0, 0, 0]), aovs=AOVS)
 
 
-def test_vertex_glow_equals_the_per_sample_walk_on_a_dense_sphere(renderer_factory):
-    snap = _scene(5)
+@pytest.mark.parametrize("lights", [1, 2])
+def test_vertex_glow_equals_the_per_sample_walk_on_a_dense_sphere(renderer_factory, lights):
+    snap = _scene(5, (0.3, 0.4, -1.0), *([(-0.6, -0.2, -1.0)] if lights == 2 else []))
     r, at_vertices = _frame(renderer_factory, snap, "auto")
     _, walked = _frame(renderer_factory, snap, "off")
     assert at_vertices.stats["passes"].get("tsm_vertex_glow") == 1

@@ -100,9 +100,7 @@ def test_each_translucent_prim_accumulates_once_and_offscreen_prims_are_skipped(
 
 
 def test_two_lights_each_contribute_translucency(ctx):
-    # the per-sample walk for all three (one light alone would take the vertex glow,
-    # which serves one-light frames: passes/tsm_vertex_glow.py)
-    settings = RenderSettings(width=24, shadow_map_size=256, tsm_vertex_glow="off")
+    settings = RenderSettings(width=24, shadow_map_size=256)
     def one(*lights):
         stage = new_stage()
         add_sphere(stage, subdivisions=4)
