@@ -108,6 +108,7 @@ class BoxMips:
         """Allocate the levels of textures not seen before (before anything renders into
         them, so no attached texture is re-specified while its framebuffer is in use)."""
         textures = list(textures)
+        self._allocated = [t for t in self._allocated if not _released(t)]
         for tex in textures:
             if not any(tex is t for t in self._allocated):
                 allocate_levels(self.ctx, tex)
@@ -128,6 +129,10 @@ class BoxMips:
 
     def release(self):
         self._allocated = []
+
+
+def _released(tex) -> bool:
+    return type(tex.mglo).__name__ == "InvalidObject"     # moderngl's released object
 
 
 def box_level(level: np.ndarray) -> np.ndarray:
