@@ -76,6 +76,32 @@ def vertex_areas(points, indices, world_from_object) -> np.ndarray:
     return out
 
 
+CONVEX_SAMPLES = 64           # vertices tested against every face plane
+CONVEX_TOLERANCE = 1e-4       # × the mesh's extent: in front of a plane by more is concave
+CONVEX_CHUNK = 8192           # faces per numpy block (memory)
+
+
+def is_convex(points, indices) -> bool:
+    """No sampled vertex lies in front of any face's plane (CONVEX_SAMPLES vertices spread
+    over the index range, against every face). A dent no sampled vertex sits in can be
+    missed: its bounce is as small as it is."""
+    p = np.asarray(points, np.float64)
+    tri = np.asarray(indices, np.int64).reshape(-1, 3)
+    if len(tri) < 4:
+        return True
+    extent = float(np.max(np.ptp(p, axis=0))) or 1.0
+    sample = p[np.linspace(0, len(p) - 1, min(CONVEX_SAMPLES, len(p))).astype(int)]
+    for lo in range(0, len(tri), CONVEX_CHUNK):
+        t = tri[lo:lo + CONVEX_CHUNK]
+        a = p[t[:, 0]]
+        n = np.cross(p[t[:, 1]] - a, p[t[:, 2]] - a)
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        ahead = sample @ n.T - np.einsum("ij,ij->i", a, n)[None, :]
+        if ahead.max() > CONVEX_TOLERANCE * extent:
+            return False
+    return True
+
+
 def dense_enough(edge: float, sigma_s, sigma_a) -> bool:
     """Whether a mesh of mean edge ``edge`` resolves the glow of this medium (σ per world
     unit): edge ≤ VERTEX_EDGE_FRACTION / σ_tr of the clearest channel."""
@@ -93,6 +119,7 @@ class TsmVertexGlowPass:
         self.param = param
         self._entries: dict[str, _Entry] = {}
         self._edges: dict[str, tuple] = {}      # prim → (geometry, transform versions, edge)
+        self._convexity: dict[str, tuple] = {}  # prim → (versions, convex)
         # the glow capture, one target per capture slot: one target reused for a second
         # slot in the same frame kept the first slot's contents on llvmpipe (its clear and
         # points after the first slot's mips and gather were lost), so none is reused
@@ -120,7 +147,8 @@ class TsmVertexGlowPass:
             out[g.prim_path] = tuple(entry.buffers)
             drawn.append((g, material, entry))
         self._drop(set(out))
-        if fresh and drawn and st.tsm_glow_bounce:
+        if fresh and drawn and st.tsm_glow_bounce and not (
+                len(drawn) == 1 and self._convex(drawn[0][0])):
             self._glow_bounce(drawn, state)
         return out
 
@@ -137,6 +165,16 @@ class TsmVertexGlowPass:
                 d.points, d.indices, d.world_from_object if d.instance_transforms is None
                 else d.world_from_object @ d.instance_transforms[0]))
         return dense_enough(cached[1], trans.sigma_s_scene, trans.sigma_a_scene)
+
+    def _convex(self, g) -> bool:
+        """Whether the prim is convex (cached per geometry and placement): then no part of
+        it faces another and, alone, its glow has nothing to bounce to."""
+        versions = (g.geometry_version, g.transform_version)
+        cached = self._convexity.get(g.prim_path)
+        if cached is None or cached[0] != versions:
+            d = g.data
+            cached = self._convexity[g.prim_path] = (versions, is_convex(d.points, d.indices))
+        return cached[1]
 
     def _gather(self, g, material, state, key, entry) -> _Entry:
         size = len(g.data.points) * GLOW_BYTES_PER_SLOT
@@ -253,6 +291,7 @@ class TsmVertexGlowPass:
     def release(self):
         self._drop(set())
         self._edges.clear()
+        self._convexity.clear()
         self._mips.release()
         for target in self._glow:
             target.release()

@@ -151,3 +151,18 @@ def test_glow_bounce_twin_equals_brute_force_on_a_splatted_emitter_set():
     expect = (np.clip((ne * d).sum(-1), 0, None) * np.clip(-(d @ n), 0, None)
               / (np.pi * d2 ** 2)) @ pw
     np.testing.assert_allclose(got, expect, rtol=0.05)
+
+
+def test_convexity_decides_whether_a_lone_prims_glow_can_bounce():
+    """A lone convex prim skips the glow bounce (nothing of it faces another part)."""
+    import trimesh
+    from delegate.passes.tsm_vertex_glow import is_convex
+    for mesh in (trimesh.creation.icosphere(4), trimesh.creation.box((1, 2, 3)),
+                 trimesh.creation.capsule()):
+        assert is_convex(mesh.vertices, mesh.faces)
+    torus = trimesh.creation.torus(1.0, 0.3)
+    dented = trimesh.creation.icosphere(3)
+    v = dented.vertices.copy()
+    v[np.abs(v[:, 2]) > 0.9] *= 0.5                         # both poles pushed in
+    for v_, f in ((torus.vertices, torus.faces), (v, dented.faces)):
+        assert not is_convex(v_, f)
