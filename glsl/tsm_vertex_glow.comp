@@ -11,6 +11,9 @@
 #define TSM_NO_FRAGMENT
 #include "include/common.glsl"
 #include "include/translucency_tsm.glsl"
+#ifdef TSM_GLOW_BOUNCE
+#include "include/tsm_glow_bounce.glsl"
+#endif
 
 #define TSM_GLOW_GROUP 64
 #define TSM_GLOW_BINDING 2
