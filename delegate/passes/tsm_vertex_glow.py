@@ -19,14 +19,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import moderngl
 import numpy as np
 
-import moderngl
-
+from ..geometry.measure import is_convex, mean_edge, vertex_areas
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..render.light_layout import distant_clip
+from .tsm_capture import MAX_TSM_LIGHTS
 
 SHADER = "tsm_vertex_glow.comp"
 GROUP = 64                    # = TSM_GLOW_GROUP
@@ -38,11 +39,19 @@ GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
 
 
 @dataclass
+class _Shape:
+    """What the pass measures of a prim's geometry (per geometry and placement)."""
+    versions: tuple
+    edge: float                  # mean edge, world units
+    convex: bool | None = None   # measured when asked (a lone prim's glow bounce)
+
+
+@dataclass
 class _Entry:
     key: tuple
     buffers: list                # per capture slot: the per-vertex glow (two vec4 each)
     mesh: object = None          # its GpuMesh: VAOs naming the buffers are dropped with it
-    areas: object = None         # per-vertex world area (the glow splat's), and its key
+    areas: object = None         # per-vertex world area (the glow splat's), and its versions
     areas_key: tuple = None
     splat: dict = None           # slot → the splat program's vertex array
 
@@ -51,55 +60,6 @@ class _Entry:
         for obj in (*(self.splat or {}).values(), self.areas, *self.buffers):
             if obj is not None:
                 obj.release()
-
-
-def mean_edge(points: np.ndarray, indices: np.ndarray, world_from_object: np.ndarray) -> float:
-    """Mean triangle edge length in world units."""
-    p = np.asarray(points, np.float64) @ np.asarray(world_from_object)[:3, :3].T
-    tri = np.asarray(indices, np.int64).reshape(-1, 3)
-    if len(tri) == 0:
-        return np.inf
-    e = [np.linalg.norm(p[tri[:, a]] - p[tri[:, b]], axis=1) for a, b in ((0, 1), (1, 2), (2, 0))]
-    return float(np.mean(e))
-
-
-def vertex_areas(points, indices, world_from_object) -> np.ndarray:
-    """Each vertex's share of the surface (a third of its triangles' areas), world units²."""
-    m = np.asarray(world_from_object, np.float64)
-    p = np.asarray(points, np.float64) @ m[:3, :3].T
-    tri = np.asarray(indices, np.int64).reshape(-1, 3)
-    a = 0.5 * np.linalg.norm(np.cross(p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]),
-                             axis=1)
-    out = np.zeros(len(p))
-    for k in range(3):
-        np.add.at(out, tri[:, k], a / 3.0)
-    return out
-
-
-CONVEX_SAMPLES = 64           # vertices tested against every face plane
-CONVEX_TOLERANCE = 1e-4       # × the mesh's extent: in front of a plane by more is concave
-CONVEX_CHUNK = 8192           # faces per numpy block (memory)
-
-
-def is_convex(points, indices) -> bool:
-    """No sampled vertex lies in front of any face's plane (CONVEX_SAMPLES vertices spread
-    over the index range, against every face). A dent no sampled vertex sits in can be
-    missed: its bounce is as small as it is."""
-    p = np.asarray(points, np.float64)
-    tri = np.asarray(indices, np.int64).reshape(-1, 3)
-    if len(tri) < 4:
-        return True
-    extent = float(np.max(np.ptp(p, axis=0))) or 1.0
-    sample = p[np.linspace(0, len(p) - 1, min(CONVEX_SAMPLES, len(p))).astype(int)]
-    for lo in range(0, len(tri), CONVEX_CHUNK):
-        t = tri[lo:lo + CONVEX_CHUNK]
-        a = p[t[:, 0]]
-        n = np.cross(p[t[:, 1]] - a, p[t[:, 2]] - a)
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-        ahead = sample @ n.T - np.einsum("ij,ij->i", a, n)[None, :]
-        if ahead.max() > CONVEX_TOLERANCE * extent:
-            return False
-    return True
 
 
 def dense_enough(edge: float, sigma_s, sigma_a) -> bool:
@@ -118,8 +78,7 @@ class TsmVertexGlowPass:
     def __init__(self, param):
         self.param = param
         self._entries: dict[str, _Entry] = {}
-        self._edges: dict[str, tuple] = {}      # prim → (geometry, transform versions, edge)
-        self._convexity: dict[str, tuple] = {}  # prim → (versions, convex)
+        self._shapes: dict[str, _Shape] = {}
         # the glow capture, one target per capture slot: one target reused for a second
         # slot in the same frame kept the first slot's contents on llvmpipe (its clear and
         # points after the first slot's mips and gather were lost), so none is reused
@@ -128,7 +87,8 @@ class TsmVertexGlowPass:
 
     def run(self, prims, state, capture_version: int, material_versions) -> dict:
         """``prims``: (GpuMesh, MaterialData) of the frame's translucent prims in view;
-        ``state``: the capture's TsmState. Returns prim path → glow buffer."""
+        ``state``: the capture's TsmState. Returns prim path → its glow buffers (one per
+        capture slot)."""
         st = self.param.settings
         if state is None or st.tsm_vertex_glow == "off":
             self._drop(set())
@@ -147,6 +107,8 @@ class TsmVertexGlowPass:
             out[g.prim_path] = tuple(entry.buffers)
             drawn.append((g, material, entry))
         self._drop(set(out))
+        seen = {g.prim_path for g, _ in prims}
+        self._shapes = {p: v for p, v in self._shapes.items() if p in seen}
         if fresh and drawn and st.tsm_glow_bounce and not (
                 len(drawn) == 1 and self._convex(drawn[0][0])):
             self._glow_bounce(drawn, state)
@@ -158,23 +120,23 @@ class TsmVertexGlowPass:
             return False
         if surf is not None and surf.texture("normal") is not None:
             return False
+        return dense_enough(self._shape(g).edge, trans.sigma_s_scene, trans.sigma_a_scene)
+
+    def _shape(self, g) -> _Shape:
         versions = (g.geometry_version, g.transform_version)
-        cached = self._edges.get(g.prim_path)
-        if cached is None or cached[0] != versions:
-            cached = self._edges[g.prim_path] = (versions, mean_edge(
-                d.points, d.indices, d.world_from_object if d.instance_transforms is None
-                else d.world_from_object @ d.instance_transforms[0]))
-        return dense_enough(cached[1], trans.sigma_s_scene, trans.sigma_a_scene)
+        shape = self._shapes.get(g.prim_path)
+        if shape is None or shape.versions != versions:
+            shape = self._shapes[g.prim_path] = _Shape(versions, mean_edge(
+                g.data.points, g.data.indices, g.first_instance_world()))
+        return shape
 
     def _convex(self, g) -> bool:
-        """Whether the prim is convex (cached per geometry and placement): then no part of
-        it faces another and, alone, its glow has nothing to bounce to."""
-        versions = (g.geometry_version, g.transform_version)
-        cached = self._convexity.get(g.prim_path)
-        if cached is None or cached[0] != versions:
-            d = g.data
-            cached = self._convexity[g.prim_path] = (versions, is_convex(d.points, d.indices))
-        return cached[1]
+        """Whether the prim is convex: then no part of it faces another and, alone, its
+        glow has nothing to bounce to."""
+        shape = self._shape(g)
+        if shape.convex is None:
+            shape.convex = is_convex(g.data.points, g.data.indices)
+        return shape.convex
 
     def _gather(self, g, material, state, key, entry) -> _Entry:
         size = len(g.data.points) * GLOW_BYTES_PER_SLOT
@@ -184,7 +146,7 @@ class TsmVertexGlowPass:
                 entry.release()
             entry = _Entry(key, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g)
         with self.param.timed_pass("tsm_vertex_glow"):
-            for slot in range(len(state.clip_from_world)):
+            for slot in range(slots):
                 self._dispatch(g, material, state, entry, slot, {})
         entry.key = key
         return entry
@@ -193,13 +155,13 @@ class TsmVertexGlowPass:
         """One run of tsm_vertex_glow.comp over the mesh's vertices for one capture slot."""
         count = len(g.data.points)
         prog = self.param.programs.compute(SHADER, {
-            "TSM_SIZE": state.size, "MAX_TSM_LIGHTS": len(state.uniforms()["u_tsm_texel"]),
-            **(defines or {})})
+            "TSM_SIZE": state.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS, **(defines or {})})
         trans = material.translucent
         world, normal = g.first_instance_matrices()
         set_uniforms(prog, {**state.uniforms(), "u_world_from_object": world,
                             "u_normal_from_object": normal, "u_vertex_count": count,
-                            "u_slot": slot, "u_to_light": tuple(float(x) for x in state.to_light[slot]),
+                            "u_slot": slot,
+                            "u_to_light": tuple(float(x) for x in state.to_light[slot]),
                             "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                             "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene), **extra})
         position, normals = g.vertex_buffers()
@@ -255,18 +217,15 @@ class TsmVertexGlowPass:
     def _splat_vao(self, g, entry, prog, slot: int):
         """The splat's vertex array reading one slot's glow buffer (areas rebuilt when the
         geometry or placement changed)."""
-        key = (g.geometry_version, g.transform_version)
-        if entry.areas_key != key:
-            d = g.data
-            world = d.world_from_object if d.instance_transforms is None else \
-                d.world_from_object @ d.instance_transforms[0]
+        versions = self._shape(g).versions
+        if entry.areas_key != versions:
             for vao in (entry.splat or {}).values():
                 vao.release()
             if entry.areas is not None:
                 entry.areas.release()
-            entry.areas = self.param.ctx.buffer(
-                vertex_areas(d.points, d.indices, world).astype(np.float32).tobytes())
-            entry.splat, entry.areas_key = {}, key
+            areas = vertex_areas(g.data.points, g.data.indices, g.first_instance_world())
+            entry.areas = self.param.ctx.buffer(areas.astype(np.float32).tobytes())
+            entry.splat, entry.areas_key = {}, versions
         if slot not in entry.splat:
             position, normals = g.vertex_buffers()
             entry.splat[slot] = self.param.ctx.vertex_array(prog, [
@@ -290,8 +249,7 @@ class TsmVertexGlowPass:
 
     def release(self):
         self._drop(set())
-        self._edges.clear()
-        self._convexity.clear()
+        self._shapes.clear()
         self._mips.release()
         for target in self._glow:
             target.release()

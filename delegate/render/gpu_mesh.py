@@ -13,7 +13,7 @@ import moderngl
 import numpy as np
 
 from ..dirty import Dirty
-from ..geometry.chord import mean_chord
+from ..geometry.measure import mean_chord
 from ..snapshot import MeshData
 from .param import RenderParam
 from .proxy import MeshProxy
@@ -95,14 +95,19 @@ class GpuMesh:
 
     def mean_chord(self) -> float:
         """4V/S of the (first instance's) closed surface in world units; 0 for a
-        double-sided (open) mesh (geometry/chord.py). Cached per geometry and placement."""
+        double-sided (open) mesh (geometry/measure.py). Cached per geometry and placement."""
         key = (self.geometry_version, self.transform_version)
         if self._chord[0] != key:
             d = self.data
-            world = d.world_from_object if d.instance_transforms is None else \
-                d.world_from_object @ d.instance_transforms[0]
-            self._chord = (key, 0.0 if d.double_sided else mean_chord(d.points, d.indices, world))
+            self._chord = (key, 0.0 if d.double_sided else
+                           mean_chord(d.points, d.indices, self.first_instance_world()))
         return self._chord[1]
+
+    def first_instance_world(self) -> np.ndarray:
+        """world_from_object of the first instance (4×4)."""
+        d = self.data
+        return d.world_from_object if d.instance_transforms is None else \
+            d.world_from_object @ d.instance_transforms[0]
 
     # --- drawing -------------------------------------------------------------------
     def first_instance_matrices(self) -> tuple[bytes, bytes]:

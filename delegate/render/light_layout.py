@@ -3,7 +3,8 @@
 Every shadowed light gets tiles in one R32F atlas: 1 orthographic tile for a distant
 light fitted to the casters' bounding sphere, 6 perspective 90° faces (GL cube-face
 order) for local lights (sphere/point, rect, disk, spots). Dome lights become an ambient
-radiance given by its 9 SH coefficients (``u_ambient_sh``, ``glsl/include/dome.glsl``). At most ``MAX_LIGHTS`` lights are shaded; extras are dropped with a
+radiance given by its 9 SH coefficients (``u_ambient_sh``, ``glsl/include/dome.glsl``).
+At most ``MAX_LIGHTS`` lights are shaded; extras are dropped with a
 warning (the brightest kept).
 """
 

@@ -9,7 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from delegate.passes.tsm_vertex_glow import dense_enough, mean_edge, vertex_areas
+from delegate.geometry.measure import mean_edge, vertex_areas
+from delegate.passes.tsm_vertex_glow import dense_enough
 from delegate.shading.medium import medium_albedo
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import distant_light, ortho_camera, snapshot, sphere
@@ -156,7 +157,7 @@ def test_glow_bounce_twin_equals_brute_force_on_a_splatted_emitter_set():
 def test_convexity_decides_whether_a_lone_prims_glow_can_bounce():
     """A lone convex prim skips the glow bounce (nothing of it faces another part)."""
     import trimesh
-    from delegate.passes.tsm_vertex_glow import is_convex
+    from delegate.geometry.measure import is_convex
     for mesh in (trimesh.creation.icosphere(4), trimesh.creation.box((1, 2, 3)),
                  trimesh.creation.capsule()):
         assert is_convex(mesh.vertices, mesh.faces)

@@ -10,7 +10,7 @@ from pxr import Gf, UsdGeom, UsdLux
 from delegate import scenes
 from delegate.settings import RenderSettings
 from delegate.shading import sh
-from delegate.geometry.chord import mean_chord
+from delegate.geometry.measure import mean_chord
 from delegate.shading.dome import latlong_uv, project_latlong
 from delegate.shading.medium import (medium_albedo, slab_reflectance_factor,
                                      slab_transmission_factor)
