@@ -15,9 +15,9 @@ import numpy as np
 from ..gl.readback import Plane
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..io.texture_image import TextureReadError, read_texture_image
-from ..render.textures import MAX_TEXTURE_SIZE
+from ..io.texture_image import TextureReadError
 from ..render.aovs import AOVS, glsl_defines, resolved_components, resolved_dtype
+from ..render.textures import upload_image
 
 # Texture units of the forward attachments while resolving (after the frame's passes).
 FIRST_INPUT_UNIT = 0
@@ -90,15 +90,11 @@ class ResolvePass:
         if self._dome[0] != path:
             if self._dome[1] is not None:
                 self._dome[1].release()
-            try:
-                rgba = read_texture_image(path, "auto", MAX_TEXTURE_SIZE)
+            try:     # read at level 0 only (textureLod): no mips to build
+                tex = upload_image(self.param, path, "auto", mipmaps=False)
             except (ImportError, OSError, TextureReadError):
                 self._dome = (path, None)
                 return None
-            h, w = rgba.shape[:2]
-            tex = self.param.ctx.texture((w, h), 4, np.ascontiguousarray(
-                rgba, np.float32).astype(np.float16).tobytes(), dtype="f2")
-            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
             tex.repeat_x, tex.repeat_y = True, False
             self._dome = (path, tex)
         return self._dome[1]

@@ -35,6 +35,23 @@ def uv_matrix(uv_transform) -> np.ndarray:
     return np.array([[c * sx, -s * sy, tx], [s * sx, c * sy, ty], [0.0, 0.0, 1.0]])
 
 
+def upload_image(param, path: str, color_space: str, mipmaps: bool = True) -> moderngl.Texture:
+    """An image file decoded (``read_texture_image``: linear RGBA, at most MAX_TEXTURE_SIZE
+    per side) into an RGBA16F texture with linear filtering (and box mips); counted in the
+    frame's upload stats. Raises TextureReadError or OSError."""
+    rgba = read_texture_image(path, color_space, MAX_TEXTURE_SIZE)
+    h, w = rgba.shape[:2]
+    gl_tex = param.ctx.texture((w, h), 4, rgba.astype(np.float16).tobytes(), dtype="f2")
+    param.stats.uploads += 1
+    param.stats.uploaded_bytes += rgba.size * 2
+    if mipmaps:
+        gl_tex.build_mipmaps()
+        gl_tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+    else:
+        gl_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+    return gl_tex
+
+
 class TextureCache:
     """Decoded textures by (file, colour space) and samplers by wrap modes."""
 
@@ -51,17 +68,10 @@ class TextureCache:
 
     def _load(self, tex: TextureData) -> moderngl.Texture | None:
         try:
-            rgba = read_texture_image(tex.file, tex.color_space, MAX_TEXTURE_SIZE)
+            return upload_image(self.param, tex.file, tex.color_space)
         except (TextureReadError, OSError) as e:
             log.warning("texture %s; fallback used", e)
             return None
-        h, w = rgba.shape[:2]
-        gl_tex = self.param.ctx.texture((w, h), 4, rgba.astype(np.float16).tobytes(), dtype="f2")
-        self.param.stats.uploads += 1
-        self.param.stats.uploaded_bytes += rgba.size * 2
-        gl_tex.build_mipmaps()
-        gl_tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-        return gl_tex
 
     def sampler(self, tex: TextureData) -> moderngl.Sampler:
         key = (tex.wrap_s == "repeat", tex.wrap_t == "repeat")
