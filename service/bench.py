@@ -162,3 +162,22 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+# --- ``hdjade bench service`` (declared by delegate/bench/service.py) -------------------
+def bench_arguments(p) -> None:
+    """Flags of ``hdjade bench service``."""
+    p.add_argument("--out", default="bench-service", help="work folder (results.json)")
+    p.add_argument("--workers", type=int, default=2, help="W: workers and record processes")
+    p.add_argument("--frames", type=int, default=48)
+    p.add_argument("--size", type=int, default=64, help="image width and height")
+    p.add_argument("--chunk", type=int, default=None, help="frames per chunk (frames/4W)")
+    p.add_argument("--repeats", type=int, default=3, help="interleaved runs; medians reported")
+
+
+def bench_report(args) -> str:
+    """Run the bench, keep results.json in ``--out``; the report for the CLI to print."""
+    result = run_service_bench(args.out, args.workers, args.frames, args.size, args.chunk,
+                               args.repeats)
+    Path(args.out, "results.json").write_text(json.dumps(result, indent=2))
+    return format_result(result)

@@ -11,7 +11,6 @@ import logging
 import os
 import signal
 import sys
-from pathlib import Path
 
 from .client import Client, ServiceClientError
 
@@ -184,23 +183,3 @@ def _logging(verbose: bool) -> None:
 def _fail(e: Exception) -> int:
     print(f"hdjade: {e}", file=sys.stderr)
     return 1
-
-
-# --- hdjade bench service ------------------------------------------------------------
-def add_bench_arguments(p) -> None:
-    """Flags of ``hdjade bench service`` (``delegate.cli.bench.register_bench`` hook)."""
-    p.add_argument("--out", default="bench-service", help="work folder (results.json)")
-    p.add_argument("--workers", type=int, default=2, help="W: workers and record processes")
-    p.add_argument("--frames", type=int, default=48)
-    p.add_argument("--size", type=int, default=64, help="image width and height")
-    p.add_argument("--chunk", type=int, default=None, help="frames per chunk (frames/4W)")
-    p.add_argument("--repeats", type=int, default=3, help="interleaved runs; medians reported")
-
-
-def run_bench_command(args) -> int:
-    from .bench import format_result, run_service_bench
-    result = run_service_bench(args.out, args.workers, args.frames, args.size, args.chunk,
-                               args.repeats)
-    Path(args.out, "results.json").write_text(json.dumps(result, indent=2))
-    print(format_result(result))
-    return 0

@@ -186,12 +186,11 @@ def _gallery_args(p):
     p.add_argument("--root", type=Path, default=None, help="assets folder (../shared/assets)")
 
 
-def _gallery_run(args) -> int:
+def _gallery_run(args) -> str:
     results = run_gallery(args.out, args.size, args.root)
     failed = [k for k, v in results.items() if v["error"]]
-    logging.getLogger("hdjade").warning("gallery: %d assets, %d failed, sheet %s",
-                                        len(results), len(failed), args.out / "contact_sheet.png")
-    return 0
+    return (f"gallery: {len(results)} assets, {len(failed)} failed, sheet "
+            f"{args.out / 'contact_sheet.png'}")
 
 
 # (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)

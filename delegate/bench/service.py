@@ -3,7 +3,7 @@ W concurrent ``hdjade record`` processes on the same frames, and submit-to-first
 latency. The measurement lives in ``service/bench.py``; this module only declares it
 (``BENCH``: the bench CLI registers it)."""
 
-from service.cli import add_bench_arguments, run_bench_command
+from service.bench import bench_arguments, bench_report
 
 BENCH = ("service", "queue throughput vs W `hdjade record` processes; first-frame latency",
-         add_bench_arguments, run_bench_command)
+         bench_arguments, bench_report)

@@ -75,9 +75,8 @@ def _args(p):
     p.add_argument("--frames", type=int, default=12, help="frames after the first")
 
 
-def _run(args) -> int:
-    print(format_skinning(run_skinning_bench(args.frames)))
-    return 0
+def _run(args) -> str:
+    return format_skinning(run_skinning_bench(args.frames))
 
 
 # (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)

@@ -205,10 +205,9 @@ def _bench_args(p):
     p.add_argument("--refresh-references", action="store_true", help="re-path-trace")
 
 
-def _bench_run(args) -> int:
+def _bench_run(args) -> str:
     run_subsurface_bench(args.out, refresh=args.refresh_references)
-    print((args.out / "subsurface.md").read_text())
-    return 0
+    return (args.out / "subsurface.md").read_text()
 
 
 # (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)

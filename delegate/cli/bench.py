@@ -2,8 +2,9 @@
 
 Sub-benches register in ``BENCHES`` (name → (help, add_arguments, run)); ``accuracy``,
 ``speed`` and ``startup`` are defined here; the modules of ``OPTIONAL_BENCH_MODULES``
-declare theirs as a module constant ``BENCH = (name, help, add_arguments, run)`` (the
-library never imports the CLI), registered by ``_load_optional``.
+declare theirs as a module constant ``BENCH = (name, help, add_arguments, report)`` —
+``report(args)`` runs the bench and returns its text; the library never imports the CLI
+and never prints — registered by ``_load_optional``, which prints the report.
 """
 
 from __future__ import annotations
@@ -238,10 +239,20 @@ register_bench("startup", "`hdjade record` process wall time against a baseline 
 def _load_optional():
     for module in OPTIONAL_BENCH_MODULES:
         try:
-            register_bench(*importlib.import_module(module).BENCH)
+            name, help_text, add_arguments, report = importlib.import_module(module).BENCH
         except ModuleNotFoundError as e:
             if e.name != module:
                 raise
+            continue
+        register_bench(name, help_text, add_arguments, _printing(report))
+
+
+def _printing(report):
+    """A declared bench's run (args → report text) as a CLI command: print, exit 0."""
+    def run(args) -> int:
+        print(report(args))
+        return 0
+    return run
 
 
 def register(subparsers):
