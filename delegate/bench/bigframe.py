@@ -2,8 +2,8 @@
 16384² on request), each in a fresh process (peak RSS is per process), written to EXR as
 ``hdjade record`` would (half, streamed above the frame budget).
 
-``python -m delegate.bench.bigframe SIZE COUNT ASSET`` renders a 256² warm-up then COUNT
-frames of SIZE² and prints one JSON line.
+``python -m delegate.bench.bigframe SIZE COUNT ASSET OUT.json`` renders a 256² warm-up then
+COUNT frames of SIZE² and writes its measurement to OUT.json.
 """
 
 from __future__ import annotations
@@ -65,11 +65,15 @@ def peak_rss_bytes() -> int:
 def run_in_process(size: int, count: int, asset: str, timeout_s: float = 1800) -> dict:
     root = Path(__file__).resolve().parents[2]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]))
-    p = subprocess.run([sys.executable, "-m", "delegate.bench.bigframe", str(size), str(count),
-                        asset], capture_output=True, text=True, env=env, timeout=timeout_s)
-    if p.returncode != 0:
-        return {"size": size, "frames": count, "error": (p.stderr.strip().splitlines() or ["?"])[-1]}
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    with tempfile.TemporaryDirectory(prefix="hdjade_bigframe_") as tmp:
+        out = Path(tmp) / "measure.json"
+        p = subprocess.run([sys.executable, "-m", "delegate.bench.bigframe", str(size),
+                            str(count), asset, str(out)], capture_output=True, text=True,
+                           env=env, timeout=timeout_s)
+        if p.returncode != 0 or not out.exists():
+            return {"size": size, "frames": count,
+                    "error": (p.stderr.strip().splitlines() or ["?"])[-1]}
+        return json.loads(out.read_text())
 
 
 def run_big_frames(asset: str = "bunny", huge: bool = False) -> dict:
@@ -100,4 +104,5 @@ def format_big_frames(r: dict) -> str:
 
 
 if __name__ == "__main__":
-    print(json.dumps(measure(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3])))
+    Path(sys.argv[4]).write_text(json.dumps(measure(int(sys.argv[1]), int(sys.argv[2]),
+                                                    sys.argv[3])))
