@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 
 import numpy as np
 from pxr import UsdLux
@@ -122,14 +123,16 @@ def _cone(prim, time) -> tuple[float, float]:
 def _dome(prim, time, L, diag: Diagnostics, world_from_dome: np.ndarray) -> dict:
     asset = _input(prim, "texture:file", time)
     path = asset.resolvedPath or asset.path if asset is not None else ""
+    uniform = {"radiance": L, "sh_radiance": _sh_tuple(uniform_sh(L))}
     if not path:
-        return {"radiance": L, "sh_radiance": _sh_tuple(uniform_sh(L))}
-    projected = _image_sh(path, np.ascontiguousarray(world_from_dome, np.float64).tobytes())
+        return uniform
+    rotation = np.ascontiguousarray(np.asarray(world_from_dome, np.float64)[:3, :3])
+    projected = _image_sh(path, _stamp(path), rotation.tobytes())
     if projected is None:
         diag.problem(str(prim.GetPath()), "inputs:texture:file",
                      f"cannot read {path!r}", recoverable=True,
                      consequence="uniform colour used")
-        return {"radiance": L, "sh_radiance": _sh_tuple(uniform_sh(L))}
+        return uniform
     sh = projected * L[None, :]
     return {"radiance": mean_radiance(sh), "sh_radiance": _sh_tuple(sh), "texture_file": path,
             "texture_scale": L}
@@ -139,14 +142,31 @@ def _sh_tuple(sh: np.ndarray) -> tuple:
     return tuple(tuple(float(x) for x in row) for row in sh)
 
 
-@functools.lru_cache(maxsize=32)
-def _image_sh(path: str, world_from_dome: bytes) -> np.ndarray | None:
-    """SH coefficients (9, 3) of a lat-long image, or None when it cannot be read. Decoded
-    as the forward pass decodes textures (texture_image.py: package paths inside a USDZ,
-    sRGB 8-bit images linearised), at most ``DOME_AVERAGE_SIZE`` texels per side."""
+def _stamp(path: str) -> int | None:
+    """The file's modification time (an edited image is read again); None inside a USDZ."""
+    try:
+        return os.stat(path).st_mtime_ns
+    except OSError:
+        return None
+
+
+@functools.lru_cache(maxsize=8)
+def _latlong_rgb(path: str, stamp: int | None) -> np.ndarray | None:
+    """A lat-long image's linear RGB, rows top first, or None when it cannot be read.
+    Decoded as the forward pass decodes textures (texture_image.py: package paths inside a
+    USDZ, sRGB 8-bit images linearised), at most ``DOME_AVERAGE_SIZE`` texels per side."""
     try:
         rgba = read_texture_image(path, "auto", DOME_AVERAGE_SIZE)
     except (ImportError, OSError, TextureReadError):
         return None
-    rotation = np.frombuffer(world_from_dome, np.float64).reshape(4, 4)
-    return project_latlong(rgba[::-1, :, :3], rotation)   # rows come bottom first
+    return rgba[::-1, :, :3]                     # rows come bottom first
+
+
+@functools.lru_cache(maxsize=32)
+def _image_sh(path: str, stamp: int | None, rotation: bytes) -> np.ndarray | None:
+    """World-space SH coefficients (9, 3) of a lat-long image turned by ``rotation``
+    (3×3, float64 bytes); the decoded image is shared by every rotation."""
+    rgb = _latlong_rgb(path, stamp)
+    if rgb is None:
+        return None
+    return project_latlong(rgb, np.frombuffer(rotation, np.float64).reshape(3, 3))
