@@ -12,36 +12,8 @@
 #include "include/surface_eval.glsl"
 #include "include/light_loop.glsl"
 #include "include/forward_outputs.glsl"
-#ifdef TSM_VERTEX_GLOW
-in vec3 v_tsm_glow0, v_tsm_bounce0;
-#if TSM_VERTEX_GLOW > 1
-in vec3 v_tsm_glow1, v_tsm_bounce1;
-#endif
-#if TSM_VERTEX_GLOW > 2
-in vec3 v_tsm_glow2, v_tsm_bounce2;
-#endif
-#if TSM_VERTEX_GLOW > 3
-in vec3 v_tsm_glow3, v_tsm_bounce3;
-#endif
-#endif
 
 void main() {
-#ifdef TSM_VERTEX_GLOW
-    tsm_vertex_m[0] = v_tsm_glow0;
-    tsm_vertex_bounce[0] = v_tsm_bounce0;
-#if TSM_VERTEX_GLOW > 1
-    tsm_vertex_m[1] = v_tsm_glow1;
-    tsm_vertex_bounce[1] = v_tsm_bounce1;
-#endif
-#if TSM_VERTEX_GLOW > 2
-    tsm_vertex_m[2] = v_tsm_glow2;
-    tsm_vertex_bounce[2] = v_tsm_bounce2;
-#endif
-#if TSM_VERTEX_GLOW > 3
-    tsm_vertex_m[3] = v_tsm_glow3;
-    tsm_vertex_bounce[3] = v_tsm_bounce3;
-#endif
-#endif
     float alpha;
     vec3 direct_start;
     SurfacePoint sp = evaluate_surface(alpha, direct_start);

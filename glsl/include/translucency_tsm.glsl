@@ -315,9 +315,10 @@ vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 
 #ifdef TSM_VERTEX_GLOW
 // TSM_VERTEX_GLOW (the slot count): every slot's M and bounce were gathered at the
 // vertices (tsm_vertex_glow.comp) and interpolated; the fragment only weighs them.
-vec3 tsm_vertex_m[TSM_VERTEX_GLOW], tsm_vertex_bounce[TSM_VERTEX_GLOW];
+in vec3 v_tsm_glow[TSM_VERTEX_GLOW];        // forward.vert
+in vec3 v_tsm_bounce[TSM_VERTEX_GLOW];
 vec3 translucency_tsm_vertex(int slot, SurfacePoint sp, vec3 to_light, float lit) {
-    return tsm_exit_radiance(sp, tsm_vertex_m[slot], tsm_vertex_bounce[slot],
+    return tsm_exit_radiance(sp, v_tsm_glow[slot], v_tsm_bounce[slot],
                              tsm_glow_share(dot(sp.n, to_light), lit));
 }
 #endif
