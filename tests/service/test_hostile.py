@@ -42,7 +42,9 @@ from .conftest import (FAST_OPTIONS, FileWatch, ServiceProcess, job_body, refuse
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(240)]
 SLOW_FRAME = {"width": 96, "height": 96, "settings": {"pixelSamples": "3"}}
-LONG_FRAME = {"width": 384, "height": 384, "settings": {"pixelSamples": "5"}}  # ~2 s
+# a frame several cancel polls long (~1.4 s here; the vertex glow made the old 384², 5²
+# samples frame 0.35 s, within one 0.25 s poll of the cancel bound)
+LONG_FRAME = {"width": 768, "height": 768, "settings": {"pixelSamples": "7"}}
 MiB = 2**20
 
 
