@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 from .errors import SettingsError
 
@@ -20,6 +20,13 @@ ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr", "diffusion")
 REFRACTION_MODES = ("off", "enter", "paper")
 CUBE_CAPTURE_MODES = ("centre_outermost",)
 CUBE_TEXEL_MODES = ("irradiance", "radiance")
+# The translucency plan (delegate/translucency/plan.py): per prim the cheapest tier whose
+# estimated relMSE over the most accurate one stays within the budget; final = the most
+# accurate everywhere. Budgets of the presets (errorBudget, given, wins over them):
+QUALITY_PRESETS = {"draft": 0.02, "auto": 0.005, "final": 0.0}
+TRANSLUCENCY_TIERS = ("auto", "opaque", "transmission", "walk", "vertex")  # tiers.py
+# what the plan chooses per prim unless the user sets it (explicit settings win)
+PLANNED_SETTINGS = ("cube_face_size", "proxy_triangles", "tsm_vertex_glow")
 TRANSLUCENCY_MODELS = ("tsm", "banterle")
 # Where the accumulation cube is captured from (passes/accumulate.py): the world bounding-box
 # centre; the area-weighted surface centroid; that centroid moved into the medium when it lies
@@ -62,6 +69,13 @@ class RenderSettings:
                                      # (passes/shadow.py; 0 = never)
     # --- translucency (Banterle & Chalmers 2006) ---------------------------------
     translucency: bool = True        # False = direct light only
+    quality: str = "auto"            # auto | draft | final: the per-prim translucency plan
+                                     # (delegate/translucency): each prim gets the cheapest
+                                     # tier within errorBudget; final = the most accurate
+    error_budget: float = 0.005      # relMSE the plan may add over the most accurate tier
+                                     # (draft's is 0.02, final's 0 unless given)
+    translucency_tier: str = "auto"  # auto (the plan's, per prim) | opaque | transmission |
+                                     # walk | vertex: this tier for every translucent prim
     translucency_model: str = "tsm"  # tsm: translucent shadow maps with a diffusion kernel
                                      # (distant lights; passes/tsm_capture.py) | banterle:
                                      # the seed's SH accumulation for every light
@@ -95,6 +109,26 @@ class RenderSettings:
     strict: bool = False             # bad prims raise instead of being skipped with a warning
     exr_type: str = "half"           # half | float
     exr_compression: str = "zip"
+    # the fields a user gave (flags, file, environment, API): the plan leaves them alone
+    explicit: frozenset = field(default=frozenset(), compare=False, repr=False)
+
+    def __post_init__(self):
+        given = {f.name for f in fields(self) if f.name != "explicit"
+                 and getattr(self, f.name) != f.default}
+        if not given <= self.explicit:
+            object.__setattr__(self, "explicit", frozenset(self.explicit | given))
+
+    def is_explicit(self, name: str) -> bool:
+        return name in self.explicit
+
+    @property
+    def plan_budget(self) -> float:
+        """The relMSE budget of the translucency plan (final: 0, the most accurate tier)."""
+        if self.quality == "final":
+            return 0.0
+        if self.is_explicit("error_budget"):
+            return self.error_budget
+        return QUALITY_PRESETS[self.quality]
 
     def validate(self) -> "RenderSettings":
         def need(cond: bool, key: str, msg: str):
@@ -116,6 +150,11 @@ class RenderSettings:
         need(32 <= self.tsm_size <= 2048 and self.tsm_size & (self.tsm_size - 1) == 0,
              "tsm_size", "must be a power of two in 32..2048")
         need(self.tsm_vertex_glow in ("auto", "off"), "tsm_vertex_glow", "not one of auto, off")
+        need(self.quality in QUALITY_PRESETS, "quality",
+             f"{self.quality!r} not one of {', '.join(QUALITY_PRESETS)}")
+        need(0.0 <= self.error_budget <= 1.0, "error_budget", "must be in [0, 1] (a relMSE)")
+        need(self.translucency_tier in TRANSLUCENCY_TIERS, "translucency_tier",
+             f"{self.translucency_tier!r} not one of {', '.join(TRANSLUCENCY_TIERS)}")
         need(self.sh_order in (1, 2), "sh_order", "must be 1 or 2")
         need(self.attenuation in ATTENUATION_MODES, "attenuation",
              f"{self.attenuation!r} not one of {', '.join(ATTENUATION_MODES)}")
@@ -136,7 +175,8 @@ class RenderSettings:
         return self
 
     def replace(self, **changes) -> "RenderSettings":
-        return dataclasses.replace(self, **changes).validate()
+        explicit = self.explicit | {k for k in changes if k != "explicit"}
+        return dataclasses.replace(self, **changes, explicit=frozenset(explicit)).validate()
 
     def with_overrides(self, pairs: dict[str, str]) -> "RenderSettings":
         """Apply ``{camelCaseKey: text}`` overrides (from ``--set``) with type coercion."""
@@ -146,14 +186,15 @@ class RenderSettings:
     def coerce(cls, pairs: dict[str, str]) -> dict:
         """``{camelCaseKey: text}`` → ``{field_name: typed value}`` (not yet validated);
         an unknown key or a value of the wrong type raises SettingsError naming it."""
-        by_key = {camel_case(f.name): f for f in fields(cls)}
-        by_key.update({f.name: f for f in fields(cls)})
+        public = [f for f in fields(cls) if f.name != "explicit"]
+        by_key = {camel_case(f.name): f for f in public}
+        by_key.update({f.name: f for f in public})
         changes = {}
         for key, text in pairs.items():
             f = by_key.get(key)
             if f is None:
                 import difflib
-                names = sorted(camel_case(f.name) for f in fields(cls))
+                names = sorted(camel_case(f.name) for f in public)
                 close = difflib.get_close_matches(str(key), names, n=3, cutoff=0.6)
                 hint = f"did you mean {', '.join(close)}?" if close else \
                     f"known: {', '.join(names[:12])}, … ({len(names)} in all: RenderSettings, " \
@@ -163,7 +204,8 @@ class RenderSettings:
         return changes
 
     def as_dict(self) -> dict:
-        return {camel_case(k): v for k, v in dataclasses.asdict(self).items()}
+        return {camel_case(f.name): getattr(self, f.name) for f in fields(self)
+                if f.name != "explicit"}
 
 
 def camel_case(name: str) -> str:

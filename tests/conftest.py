@@ -68,14 +68,16 @@ def ctx(gl_context):
 
 
 @pytest.fixture
-def renderer_factory(ctx):
-    """Renderers sharing the session context; closed after the test."""
+def renderer_factory(ctx, request):
+    """Renderers sharing the session context; closed after the test. A test module's
+    ``RENDER_DEFAULTS`` (a dict of settings) applies under the test's own."""
     from delegate.render.renderer import Renderer
     from delegate.settings import RenderSettings
     made = []
+    defaults = getattr(request.module, "RENDER_DEFAULTS", {})
 
     def make(**settings):
-        r = Renderer(RenderSettings(**settings), ctx=ctx)
+        r = Renderer(RenderSettings(**{**defaults, **settings}), ctx=ctx)
         made.append(r)
         return r
     yield make

@@ -226,15 +226,24 @@ def reference_scene(snapshot, camera, boundary: str = "null", size: int = IMAGE_
     return export_scene(snapshot, camera, size, size, options)
 
 
+# Figure references live in the repository (half-float EXR, ~0.5 MB each): at ≥ 4096 spp
+# they take 10 min – 2 h each on 2 cores, more than a user cache survives on a CI machine.
+# A render in progress keeps its running sums in <key>.partial.exr beside them and resumes.
+FIGURE_REFERENCES = Path(__file__).resolve().parents[2] / "scenes" / "reference" / "figure_refs"
+CHUNK_SPP = 256
+
+
 def figure_reference(name: str, light: str, material: str, spp: int = REFERENCE_SPP,
                      boundary: str = "null", cache_dir=None, allow_render: bool = True,
                      refresh: bool = False):
-    """The Mitsuba ``volpathmis`` reference (isotropic phase) of a figure case, cached in
-    ``cache_dir`` (default ~/.cache/hdjade/references; too big to commit)."""
+    """The Mitsuba ``volpathmis`` reference (isotropic phase) of a figure case, from
+    ``cache_dir`` (default :data:`FIGURE_REFERENCES`), rendered there in resumable chunks of
+    :data:`CHUNK_SPP` when missing."""
     from ..reference.render import render_reference
     _, snapshot, camera, _ = figure_case(name, light, material)
-    return render_reference(reference_scene(snapshot, camera, boundary), spp, cache_dir,
-                            refresh, allow_render)
+    return render_reference(reference_scene(snapshot, camera, boundary), spp,
+                            cache_dir or FIGURE_REFERENCES, refresh, allow_render,
+                            chunk_spp=CHUNK_SPP, pixel_type="half")
 
 
 # the order the references are rendered in (make_references.py --figures)

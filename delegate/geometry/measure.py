@@ -6,6 +6,9 @@
 * ``mean_edge``, ``vertex_areas``, ``is_convex``: whether a mesh resolves the tsm glow at its
   vertices, each vertex's share of the surface (the glow splat's power), and whether any
   part of it faces another (``passes/tsm_vertex_glow.py``).
+* ``inward_chords``: the thickness distribution the translucency plan reads
+  (``translucency/plan.py``): from area-weighted points of the surface, the distance along
+  the inward normal to where the ray leaves the solid, and how wide the part is there.
 """
 
 from __future__ import annotations
@@ -83,3 +86,97 @@ def is_convex(points, triangles) -> bool:
         if ahead.max() > CONVEX_TOLERANCE * extent:
             return False
     return True
+
+
+CHORD_SAMPLES = 256           # surface points per mesh
+CHORD_MAX_TRIANGLES = 4000    # rays are cast against a decimated copy above this
+CHORD_CHUNK = 2048            # triangles per numpy block
+
+
+def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0):
+    """(chords (K,), normals (K,3), positions (K,3), radii (K,)) in the mesh's own units: K
+    area-weighted surface points, their outward face normals (counter-clockwise), the
+    distance along −normal to the next surface (∞ where none: an open mesh) and the local
+    radius of curvature (``local_radii``). Meshes above CHORD_MAX_TRIANGLES are decimated
+    first (fast-simplification; the chords of a scan do not need its pores)."""
+    p, tri = weld(points, triangles)
+    if len(tri) == 0:
+        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+    if len(tri) > CHORD_MAX_TRIANGLES:
+        import fast_simplification
+        p, tri = fast_simplification.simplify(p, tri, target_reduction=1.0 - CHORD_MAX_TRIANGLES
+                                              / len(tri))
+        p, tri = np.asarray(p, np.float64), np.asarray(tri, np.int64)
+    a, b, c = _corners(p, tri)
+    cross = np.cross(b - a, c - a)
+    area = np.linalg.norm(cross, axis=1)
+    keep = area > 0
+    if not keep.any():
+        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+    rng = np.random.default_rng(seed)
+    face = rng.choice(np.flatnonzero(keep), size=samples, p=area[keep] / area[keep].sum())
+    u, v = rng.random(samples), rng.random(samples)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    origin = a[face] + u[:, None] * (b[face] - a[face]) + v[:, None] * (c[face] - a[face])
+    normal = cross[face] / area[face][:, None]
+    extent = float(np.max(np.ptp(p, axis=0))) or 1.0
+    best = np.full(samples, np.inf)
+    d = -normal
+    for lo in range(0, len(tri), CHORD_CHUNK):
+        best = np.minimum(best, _ray_hits(origin, d, a[lo:lo + CHORD_CHUNK],
+                                          b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
+                                          1e-6 * extent))
+    radii = lateral_radii(origin, normal, best, a, b, c, extent)
+    return best, normal, origin, radii
+
+
+def weld(points, triangles) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices at one position (within 1e-7 of the extent) merged: face-varying data
+    splits a closed mesh into a triangle soup, which decimation would tear apart."""
+    p = np.asarray(points, np.float64)
+    tri = np.asarray(triangles, np.int64).reshape(-1, 3)
+    if len(p) == 0:
+        return p, tri
+    step = (float(np.max(np.ptp(p, axis=0))) or 1.0) * 1e-7
+    _, first, inverse = np.unique(np.round(p / step).astype(np.int64), axis=0,
+                                  return_index=True, return_inverse=True)
+    return p[first], inverse.reshape(-1)[tri]
+
+
+def lateral_radii(origin, normal, chords, a, b, c, extent: float) -> np.ndarray:
+    """The local part's lateral half-size at each sample: from the middle of its chord,
+    the shortest distance to the surface along four directions across the normal (a
+    sphere's radius, a cylinder's radius, a slab's half-width). ∞ chords (open meshes)
+    measure from the sample itself."""
+    t1 = np.cross(normal, np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]],
+                                   [[0.0, 1.0, 0.0]]))
+    t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
+    t2 = np.cross(normal, t1)
+    middle = origin - normal * np.where(np.isfinite(chords), chords / 2.0, 0.0)[:, None]
+    out = np.full(len(origin), np.inf)
+    for d in (t1, -t1, t2, -t2):
+        hit = np.full(len(origin), np.inf)
+        for lo in range(0, len(a), CHORD_CHUNK):
+            hit = np.minimum(hit, _ray_hits(middle, d, a[lo:lo + CHORD_CHUNK],
+                                            b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
+                                            1e-6 * extent))
+        out = np.minimum(out, hit)
+    return out
+
+
+def _ray_hits(o, d, a, b, c, t_min: float) -> np.ndarray:
+    """Nearest hit distance > t_min of each ray (o, d) against triangles (a, b, c), ∞ when
+    none (Möller–Trumbore, both faces)."""
+    e1, e2 = b - a, c - a                                  # (T,3)
+    pv = np.cross(d[:, None, :], e2[None, :, :])           # (R,T,3)
+    det = np.einsum("rtk,tk->rt", pv, e1)
+    ok = np.abs(det) > 1e-20
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    tv = o[:, None, :] - a[None, :, :]
+    u = np.einsum("rtk,rtk->rt", tv, pv) * inv
+    qv = np.cross(tv, e1[None, :, :])
+    v = np.einsum("rk,rtk->rt", d, qv) * inv
+    t = np.einsum("rtk,tk->rt", qv, e2) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > t_min)
+    return np.where(hit, t, np.inf).min(axis=1)

@@ -9,11 +9,13 @@ import numpy as np
 def set_uniforms(program: moderngl.Program, values: dict[str, object]):
     """Arrays are lists (or bytes): the driver may keep only a prefix of an array whose
     later elements the shader never reads at a constant index (an unrolled loop), so the
-    value is cut to the program's array length."""
+    value is cut to the program's array length. (``program.get``, not ``name in program``:
+    moderngl's Program has no ``__contains__``, so ``in`` walks every member.)"""
+    get = program.get
     for name, value in values.items():
-        if name not in program:
+        member = get(name, None)
+        if member is None:
             continue
-        member = program[name]
         n = getattr(member, "array_length", 1) or 1
         if isinstance(value, (bytes, bytearray)):
             member.write(value[: n * member.element_size] if n * member.element_size < len(value)

@@ -158,9 +158,14 @@ class AccumulatePass:
                                   layout.lights)
 
     def run(self, mesh, layout, shadow_atlas: moderngl.Texture, ior: float, centre,
-            bands: range | None = None):
-        """Fill the atlas bands of ``bands`` (contiguous light indices; None = all)."""
-        n = self.param.settings.cube_face_size
+            bands: range | None = None, face_size: int | None = None,
+            proxy_triangles: int | None = None):
+        """Fill the atlas bands of ``bands`` (contiguous light indices; None = all) with
+        cube faces of ``face_size``² texels (default ``cubeFaceSize``), drawing the prim's
+        proxy of ``proxy_triangles`` (default ``proxyTriangles``)."""
+        n = face_size or self.param.settings.cube_face_size
+        budget = self.param.settings.proxy_triangles if proxy_triangles is None \
+            else proxy_triangles
         band_count = max(len(layout.lights), 1)
         bands = bands if bands is not None else range(band_count)
         self._target.ensure(6 * n, n * band_count)
@@ -178,7 +183,7 @@ class AccumulatePass:
             "u_shadow_bias_texels": self.param.settings.shadow_bias_texels,
             "u_shadow_pcf": self.param.settings.shadow_pcf})
         set_uniforms(prog, uniforms)
-        proxy = mesh.ensure_proxy(self.param, self.param.settings.proxy_triangles)
+        proxy = mesh.ensure_proxy(self.param, budget)
         with self.param.timed_pass("accumulate"), tile_clipping(ctx):
             self._target.fbo.use()
             self._target.fbo.viewport = (0, 0, 6 * n, n * band_count)

@@ -8,7 +8,7 @@ round before the box filter, and RGBA16F targets measured slower on llvmpipe (40
 362 ms for a 512² default bunny frame: the conversion on every write). The resolved
 targets, the readback and the Frame are half for a half output (``passes/resolve.py``). Every light is shaded in one pass
 (``glsl/include/light_loop.glsl``); the per-light translucency term is chosen from the
-registry in ``passes/translucency_terms.py``.
+registry in ``translucency/terms.py``.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from ..shading.sh import SH_COEFFICIENT_COUNT
 from ..snapshot import Projection
 from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
 from .thickness_peel import THICKNESS_ATLAS_UNIT
-from .translucency_terms import term_defines, term_for
+from ..translucency.terms import term_defines, term_for
 
 SH_COEFFICIENTS_BINDING = 1     # uniform block of the drawn prim's SH coefficients
 # shading=auto lights a one-light shadowed frame deferred from this many samples per tile
@@ -45,6 +45,7 @@ class ForwardPass:
         self._empty_sh = None
         self.tsm = None                        # the frame's TsmState (Renderer sets it)
         self.tsm_glow: dict = {}               # prim → per-slot vertex glow (passes/tsm_vertex_glow)
+        self.transmission: set = set()         # prims of the transmission tier (Renderer sets it)
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
     def layout(self, aovs) -> tuple[str, ...]:
@@ -73,7 +74,11 @@ class ForwardPass:
         ordered = _blended_last(draws, view)
         # prims whose tsm glow was gathered at their vertices: forward, walk compiled out
         at_vertices = [d for d in ordered if d[0].prim_path in self.tsm_glow and not _blended(d)]
-        ordered = [d for d in ordered if d[0].prim_path not in self.tsm_glow or _blended(d)]
+        # prims of the plan's transmission tier: forward, with the transmission term for
+        # every light (translucency/tiers.py)
+        local = [d for d in ordered if d[0].prim_path in self.transmission and not _blended(d)]
+        ordered = [d for d in ordered if _blended(d) or (d[0].prim_path not in self.tsm_glow
+                                                         and d[0].prim_path not in self.transmission)]
         opaque = [d for d in ordered if not _blended(d)]
         deferred = self._deferred_for(opaque, layout)
         with self.param.timed_pass("forward"):
@@ -93,8 +98,16 @@ class ForwardPass:
                 for mesh, material, sh_buffer in at_vertices:
                     self.draw_mesh(vprog, mesh, material, sh_buffer,
                                    glow=self.tsm_glow[mesh.prim_path])
+            tprog = None
+            if self.transmission:
+                tprog = self.param.programs.program("forward.vert", "forward.frag",
+                                                    transmission_defines(defines, layout))
+                set_uniforms(tprog, uniforms)
+            for mesh, material, sh_buffer in local:
+                self.draw_mesh(tprog, mesh, material, sh_buffer)
             for mesh, material, sh_buffer in ordered:
-                self.draw_mesh(prog, mesh, material, sh_buffer)
+                self.draw_mesh(tprog if mesh.prim_path in self.transmission else prog, mesh,
+                               material, sh_buffer)
             ctx.disable(moderngl.CULL_FACE)
             ctx.disable(moderngl.BLEND)
             ctx.depth_mask = True
@@ -152,6 +165,7 @@ class ForwardPass:
             # cube_texel "radiance": texels hold (1−F)·E·cos/π (see settings.py)
             "u_translucency_scale": st.translucency_scale
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
+            "u_translucency_artistic": st.translucency_scale,
             **(self.tsm.uniforms() if self.tsm is not None else {}),
         }
 
@@ -231,6 +245,15 @@ def material_uniforms(mesh, material, sh_buffer, translucency: bool = True) -> d
                   "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                   "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
     return u
+
+
+def transmission_defines(defines: dict, layout) -> dict:
+    """The forward program of the transmission tier: the ``transmission`` term for every
+    light, no light served by the translucent shadow map."""
+    d = {**defines, **term_defines("transmission")}
+    for k in range(max(len(layout.lights), 1)):
+        d[f"LIGHT{k}_TSM"] = -1
+    return d
 
 
 def _blended(draw) -> bool:

@@ -34,8 +34,11 @@ GROUP = 64                    # = TSM_GLOW_GROUP
 GLOW_BYTES_PER_SLOT = 32      # per vertex and slot, two vec4: M, bounce
 VERTEX_EDGE_FRACTION = 0.5    # mean edge ≤ this × 1/σ_tr,min (world units)
 GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT = 14, 15, 16   # after the capture's
+BATCH_VERTICES = 4096         # prims up to this many vertices gather in their material's batch
+IDENTITY = np.eye(4, dtype="f4").tobytes()
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
 GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
+GL_BUFFER_UPDATE_BARRIER_BIT = 0x200       # before copying a buffer compute wrote
 
 
 @dataclass
@@ -54,12 +57,72 @@ class _Entry:
     areas: object = None         # per-vertex world area (the glow splat's), and its versions
     areas_key: tuple = None
     splat: dict = None           # slot → the splat program's vertex array
+    pending: tuple = None        # the key it is being gathered for this frame
 
     def release(self):
         self.mesh.drop_vaos()
         for obj in (*(self.splat or {}).values(), self.areas, *self.buffers):
             if obj is not None:
                 obj.release()
+
+
+@dataclass
+class _Batch:
+    """Small prims of one material gathered as one: their world positions, normals and
+    vertex areas back to back, one glow buffer per slot, copied into each prim's own
+    buffers (which the forward pass reads) after the gather and bounce."""
+    key: tuple
+    positions: object
+    normals: object
+    areas: object
+    glow: list
+    ranges: list                 # per prim (first vertex, count), in key order
+    count: int
+    material: object = None
+    entries: list = None
+    splat: dict = None
+
+    @classmethod
+    def build(cls, ctx, key, items, slots: int) -> "_Batch":
+        pos, nrm, area, ranges, first = [], [], [], [], 0
+        for g, _, _ in items:
+            d = g.data
+            m = np.asarray(g.first_instance_world(), np.float64)
+            p = np.asarray(d.points, np.float64) @ m[:3, :3].T + m[:3, 3]
+            n = np.asarray(d.normals, np.float64) @ np.linalg.inv(m[:3, :3])
+            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+            pos.append(p)
+            nrm.append(n)
+            area.append(vertex_areas(d.points, d.indices, m))
+            ranges.append((first, len(p)))
+            first += len(p)
+        buf = lambda a: ctx.buffer(np.ascontiguousarray(np.concatenate(a), np.float32).tobytes())
+        return cls(key, buf(pos), buf(nrm), buf(area),
+                   [ctx.buffer(reserve=first * GLOW_BYTES_PER_SLOT) for _ in range(slots)],
+                   ranges, first, splat={})
+
+    def source(self):
+        return self.positions, self.normals, self.count, IDENTITY, IDENTITY
+
+    def splat_vao(self, ctx, prog, slot: int):
+        if slot not in self.splat:
+            self.splat[slot] = ctx.vertex_array(prog, [
+                (self.positions, "3f", "in_position"), (self.normals, "3f", "in_normal"),
+                (self.glow[slot], "4f 4f", "in_tsm_glow", "in_tsm_bounce"),
+                (self.areas, "f", "in_area")])
+        return self.splat[slot]
+
+    def scatter(self, ctx, slots: int):
+        """Each prim's range of the batch's glow into its own buffers."""
+        for slot in range(slots):
+            for entry, (first, count) in zip(self.entries, self.ranges):
+                ctx.copy_buffer(entry.buffers[slot], self.glow[slot],
+                                count * GLOW_BYTES_PER_SLOT, first * GLOW_BYTES_PER_SLOT, 0)
+
+    def release(self):
+        for obj in (*(self.splat or {}).values(), self.positions, self.normals, self.areas,
+                    *self.glow):
+            obj.release()
 
 
 def dense_enough(edge: float, sigma_s, sigma_a) -> bool:
@@ -78,6 +141,7 @@ class TsmVertexGlowPass:
     def __init__(self, param):
         self.param = param
         self._entries: dict[str, _Entry] = {}
+        self._batches: dict[str, _Batch] = {}  # material → its small prims gathered as one
         self._shapes: dict[str, _Shape] = {}
         # the glow capture, one target per capture slot: one target reused for a second
         # slot in the same frame kept the first slot's contents on llvmpipe (its clear and
@@ -92,29 +156,101 @@ class TsmVertexGlowPass:
         st = self.param.settings
         if state is None or st.tsm_vertex_glow == "off":
             self._drop(set())
+            self._drop_batches(set())
             return {}
-        out, drawn, fresh = {}, [], False
+        drawn, fresh = [], []
         for g, material in prims:
-            if not self._qualifies(g, material):
+            if not self.qualifies(g, material):
                 continue
             key = (capture_version, g.geometry_version, g.transform_version,
                    material_versions.get(material.prim_path), st.tsm_glow_bounce)
-            entry = self._entries.get(g.prim_path)
-            if entry is None or entry.key != key:
-                entry = self._gather(g, material, state, key, entry)
-                self._entries[g.prim_path] = entry
-                fresh = True
-            out[g.prim_path] = tuple(entry.buffers)
+            entry = self._entry(g, state, key)
             drawn.append((g, material, entry))
+            if entry.key != key:
+                fresh.append((g, material, entry))
+            entry.pending = key
+        out = {g.prim_path: tuple(e.buffers) for g, _, e in drawn}
         self._drop(set(out))
         seen = {g.prim_path for g, _ in prims}
         self._shapes = {p: v for p, v in self._shapes.items() if p in seen}
-        if fresh and drawn and st.tsm_glow_bounce and not (
-                len(drawn) == 1 and self._convex(drawn[0][0])):
-            self._glow_bounce(drawn, state)
+        if fresh:
+            bounce = st.tsm_glow_bounce and not (len(drawn) == 1 and self.convex(drawn[0][0]))
+            # the bounce couples the prims: every one is gathered again with the fresh ones
+            gathered = drawn if bounce else fresh
+            singles, batches = self._batched(gathered)
+            with self.param.timed_pass("tsm_vertex_glow"):
+                for g, material, entry in singles:
+                    for slot in range(len(state.clip_from_world)):
+                        self._dispatch(*self._source(g), entry.buffers[slot], material,
+                                       state, slot, {})
+                for batch in batches:
+                    for slot in range(len(state.clip_from_world)):
+                        self._dispatch(*batch.source(), batch.glow[slot], batch.material,
+                                       state, slot, {})
+                self._barrier()
+            if bounce:
+                self._glow_bounce(singles, batches, state)
+            for batch in batches:
+                batch.scatter(self.param.ctx, len(state.clip_from_world))
+            for _, _, entry in gathered:
+                entry.key = entry.pending
         return out
 
-    def _qualifies(self, g, material) -> bool:
+    def _entry(self, g, state, key) -> "_Entry":
+        size = len(g.data.points) * GLOW_BYTES_PER_SLOT
+        slots = len(state.clip_from_world)
+        entry = self._entries.get(g.prim_path)
+        if entry is None or len(entry.buffers) != slots or entry.buffers[0].size != size:
+            if entry is not None:
+                entry.release()
+            entry = self._entries[g.prim_path] = _Entry(
+                None, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g)
+        return entry
+
+    def _source(self, g):
+        """(positions, normals, vertex count, world matrix, normal matrix) of one prim."""
+        position, normals = g.vertex_buffers()
+        world, normal = g.first_instance_matrices()
+        return position, normals, len(g.data.points), world, normal
+
+    def _batched(self, gathered):
+        """Prims of one material with at most BATCH_VERTICES vertices each, two or more of
+        them, are gathered as one batch (one dispatch per slot instead of one per prim:
+        on llvmpipe each dispatch costs ~0.4 ms whatever its size); the rest one by one."""
+        groups: dict[str, list] = {}
+        singles = []
+        for item in gathered:
+            g, material, _ = item
+            if len(g.data.points) <= BATCH_VERTICES:
+                groups.setdefault(material.prim_path, []).append(item)
+            else:
+                singles.append(item)
+        batches = []
+        for path, items in groups.items():
+            if len(items) < 2:
+                singles.extend(items)
+                continue
+            batch = self._batches.get(path)
+            key = tuple((g.prim_path, g.geometry_version, g.transform_version)
+                        for g, _, _ in items)
+            slots = len(items[0][2].buffers)
+            if batch is None or batch.key != key or len(batch.glow) != slots:
+                if batch is not None:
+                    batch.release()
+                batch = self._batches[path] = _Batch.build(self.param.ctx, key, items, slots)
+            batch.material = items[0][1]
+            batch.entries = [e for _, _, e in items]
+            batches.append(batch)
+        self._drop_batches({b.material.prim_path for b in batches} |
+                           {p for p in self._batches if p in groups})
+        return singles, batches
+
+    def _drop_batches(self, keep: set):
+        for path in [p for p in self._batches if p not in keep]:
+            self._batches.pop(path).release()
+
+    def qualifies(self, g, material) -> bool:
+        """Whether the prim's vertices can carry its glow (see the module doc)."""
         d, trans, surf = g.data, material.translucent, material.surface
         if trans is None or d.instance_count != 1 or d.double_sided:
             return False
@@ -130,7 +266,7 @@ class TsmVertexGlowPass:
                 g.data.points, g.data.indices, g.first_instance_world()))
         return shape
 
-    def _convex(self, g) -> bool:
+    def convex(self, g) -> bool:
         """Whether the prim is convex: then no part of it faces another and, alone, its
         glow has nothing to bounce to."""
         shape = self._shape(g)
@@ -138,45 +274,37 @@ class TsmVertexGlowPass:
             shape.convex = is_convex(g.data.points, g.data.indices)
         return shape.convex
 
-    def _gather(self, g, material, state, key, entry) -> _Entry:
-        size = len(g.data.points) * GLOW_BYTES_PER_SLOT
-        slots = len(state.clip_from_world)
-        if entry is None or len(entry.buffers) != slots or entry.buffers[0].size != size:
-            if entry is not None:
-                entry.release()
-            entry = _Entry(key, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g)
-        with self.param.timed_pass("tsm_vertex_glow"):
-            for slot in range(slots):
-                self._dispatch(g, material, state, entry, slot, {})
-        entry.key = key
-        return entry
-
-    def _dispatch(self, g, material, state, entry, slot: int, extra: dict, defines=None):
-        """One run of tsm_vertex_glow.comp over the mesh's vertices for one capture slot."""
-        count = len(g.data.points)
+    def _dispatch(self, position, normals, count: int, world, normal, out, material, state,
+                  slot: int, extra: dict, defines=None):
+        """One run of tsm_vertex_glow.comp over ``count`` vertices (3 floats each in
+        ``position`` and ``normals``, placed by ``world``/``normal``) for one capture slot,
+        into ``out``."""
         prog = self.param.programs.compute(SHADER, {
             "TSM_SIZE": state.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS, **(defines or {})})
         trans = material.translucent
-        world, normal = g.first_instance_matrices()
         set_uniforms(prog, {**state.uniforms(), "u_world_from_object": world,
                             "u_normal_from_object": normal, "u_vertex_count": count,
                             "u_slot": slot,
                             "u_to_light": tuple(float(x) for x in state.to_light[slot]),
                             "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                             "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene), **extra})
-        position, normals = g.vertex_buffers()
         position.bind_to_storage_buffer(0)
         normals.bind_to_storage_buffer(1)
-        entry.buffers[slot].bind_to_storage_buffer(2)
+        out.bind_to_storage_buffer(2)
         prog.run((count + GROUP - 1) // GROUP, 1, 1)
-        self.param.ctx.memory_barrier(GL_SHADER_STORAGE_BARRIER_BIT
-                                      | GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT)
 
-    def _glow_bounce(self, drawn, state):
+    def _barrier(self):
+        """After a batch of dispatches (each writes only its own prim's buffer), before
+        anything reads them as storage or vertex attributes."""
+        self.param.ctx.memory_barrier(GL_SHADER_STORAGE_BARRIER_BIT
+                                      | GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT
+                                      | GL_BUFFER_UPDATE_BARRIER_BIT)
+
+    def _glow_bounce(self, drawn, batches, state):
         """Per capture slot: the glow capture from that light's far side (every vertex
         facing away from it splatted with the power it sends out, tsm_glow_splat.vert),
         then its bounce added at every qualifying prim's vertices (translucency_tsm.glsl
-        tsm_glow_bounce)."""
+        tsm_glow_bounce). ``batches`` splat and gather as one draw and one dispatch each."""
         ctx, size = self.param.ctx, state.size
         prog = self.param.programs.program("tsm_glow_splat.vert", "tsm_glow_splat.frag")
         units = (GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT)
@@ -201,6 +329,12 @@ class TsmVertexGlowPass:
                                         "u_world_from_object": world,
                                         "u_normal_from_object": normal})
                     self._splat_vao(g, entry, prog, slot).render(moderngl.POINTS)
+                for batch in batches:
+                    set_uniforms(prog, {"u_albedo": tuple(float(x) for x in batch.material
+                                                          .translucent.surface_albedo),
+                                        "u_world_from_object": IDENTITY,
+                                        "u_normal_from_object": IDENTITY})
+                    batch.splat_vao(ctx, prog, slot).render(moderngl.POINTS)
                 ctx.disable(moderngl.BLEND)
                 self._mips.build(target.textures)
                 for tex, unit in zip(target.textures, units):
@@ -211,8 +345,12 @@ class TsmVertexGlowPass:
                          "u_tsm_glow_clip_from_world": mat4_bytes(clip),
                          "u_tsm_glow_texel": float(state.texel)}
                 for g, material, entry in drawn:
-                    self._dispatch(g, material, state, entry, slot, extra,
-                                   {"TSM_GLOW_BOUNCE": 1})
+                    self._dispatch(*self._source(g), entry.buffers[slot], material, state,
+                                   slot, extra, {"TSM_GLOW_BOUNCE": 1})
+                for batch in batches:
+                    self._dispatch(*batch.source(), batch.glow[slot], batch.material, state,
+                                   slot, extra, {"TSM_GLOW_BOUNCE": 1})
+                self._barrier()
 
     def _splat_vao(self, g, entry, prog, slot: int):
         """The splat's vertex array reading one slot's glow buffer (areas rebuilt when the
@@ -249,6 +387,7 @@ class TsmVertexGlowPass:
 
     def release(self):
         self._drop(set())
+        self._drop_batches(set())
         self._shapes.clear()
         self._mips.release()
         for target in self._glow:

@@ -10,6 +10,11 @@ Cache: ``<cache_dir>/<key>.exr`` with channels R G B (mean), ``halfA.R/G/B`` and
 header records the description, spp, variant and render time. ``refresh=True`` (the CLI's
 ``--refresh-references``) re-renders; ``allow_render=False`` raises
 :class:`MissingReference` instead of path tracing (CI uses the committed references).
+
+``chunk_spp`` renders a long reference in chunks (seeds 2, 3, …; even chunks sum into half
+A, odd into half B) and keeps the running sums in ``<key>.partial.exr`` after every chunk,
+so a render that is stopped resumes where it was (the figure references take hours on 2
+cores).
 """
 
 from __future__ import annotations
@@ -90,7 +95,8 @@ def cache_key(scene: MitsubaScene, spp: int) -> str:
 
 
 def render_reference(scene: MitsubaScene, spp: int, cache_dir: os.PathLike | None = None,
-                     refresh: bool = False, allow_render: bool = True) -> Reference:
+                     refresh: bool = False, allow_render: bool = True,
+                     chunk_spp: int | None = None, pixel_type: str = "float") -> Reference:
     cache_dir = Path(cache_dir or DEFAULT_CACHE)
     path = cache_dir / f"{cache_key(scene, spp)}.exr"
     if path.exists() and not refresh:
@@ -98,12 +104,53 @@ def render_reference(scene: MitsubaScene, spp: int, cache_dir: os.PathLike | Non
     if not allow_render:
         raise MissingReference(f"reference {path} is missing: regenerate it with "
                                f"`python scenes/reference/make_references.py` (or --refresh-references)")
-    t0 = time.perf_counter()
-    halves = render_halves(scene, spp)
-    elapsed = time.perf_counter() - t0
-    ref = Reference((halves[0] + halves[1]) / 2.0, halves[0], halves[1], spp, path, elapsed)
     cache_dir.mkdir(parents=True, exist_ok=True)
-    _save(ref, scene, path)
+    if chunk_spp and 2 * chunk_spp < spp:
+        ref = _render_chunked(scene, spp, chunk_spp, path, refresh)
+    else:
+        t0 = time.perf_counter()
+        halves = render_halves(scene, spp)
+        ref = Reference((halves[0] + halves[1]) / 2.0, halves[0], halves[1], spp, path,
+                        time.perf_counter() - t0)
+    _save(ref, scene, path, pixel_type)
+    return ref
+
+
+def _render_chunked(scene: MitsubaScene, spp: int, chunk_spp: int, path: Path,
+                    refresh: bool) -> Reference:
+    chunks = max(2, -(-spp // chunk_spp) // 2 * 2)      # even, so the halves are equal
+    per = spp // chunks
+    partial = path.with_suffix(".partial.exr")
+    sums, done, spent = None, 0, 0.0
+    if partial.exists() and not refresh:
+        prev = load_reference(partial)
+        chans, header = read_exr(partial)
+        if int(header.get("hdjade:chunkSpp", 0)) == per:
+            sums = [prev.half_a, prev.half_b]
+            done = int(header.get("hdjade:chunksDone", 0))
+            spent = float(header.get("hdjade:renderSeconds", 0.0))
+    mi = mitsuba()
+    with tempfile.TemporaryDirectory(prefix="hdjade_mi_") as tmp:
+        loaded = mi.load_dict(_resolve(scene, Path(tmp), mi))
+        while done < chunks:
+            t0 = time.perf_counter()
+            img = np.array(mi.render(loaded, spp=per, seed=2 + done), dtype=np.float32)[..., :3]
+            spent += time.perf_counter() - t0
+            if sums is None:
+                sums = [np.zeros_like(img), np.zeros_like(img)]
+            sums[done % 2] += img
+            done += 1
+            k = [(done + 1) // 2, done // 2]               # chunks in half A, half B
+            a = sums[0] / max(k[0], 1)
+            b = sums[1] / max(k[1], 1) if k[1] else a
+            state = Reference((a + b) / 2, sums[0], sums[1], per * done, partial, spent)
+            if done < chunks:
+                _save(state, scene, partial, "float",
+                      {"hdjade:chunkSpp": per, "hdjade:chunksDone": done})
+    half = chunks // 2
+    a, b = sums[0] / half, sums[1] / half
+    ref = Reference((a + b) / 2, a, b, spp, path, spent)
+    partial.unlink(missing_ok=True)
     return ref
 
 
@@ -125,14 +172,15 @@ def load_reference(path: os.PathLike) -> Reference:
                      Path(path))
 
 
-def _save(ref: Reference, scene: MitsubaScene, path: Path):
+def _save(ref: Reference, scene: MitsubaScene, path: Path, pixel_type: str = "float",
+          extra: dict | None = None):
     h, w = ref.image.shape[:2]
     color = np.concatenate([ref.image, np.ones((h, w, 1), np.float32)], axis=-1)
     meta = {"hdjade:spp": int(ref.spp), "hdjade:renderSeconds": round(ref.render_s, 3),
             "hdjade:variant": str(mitsuba().variant()),
-            "hdjade:scene": json.dumps(scene.description, sort_keys=True)}
+            "hdjade:scene": json.dumps(scene.description, sort_keys=True), **(extra or {})}
     frame = Frame(w, h, {"color": color, "halfA": ref.half_a, "halfB": ref.half_b}, meta)
-    write_exr(path, frame, pixel_type="float", compression="zip")
+    write_exr(path, frame, pixel_type=pixel_type, compression="zip")
 
 
 def _resolve(scene: MitsubaScene, folder: Path, mi) -> dict:

@@ -142,12 +142,14 @@ class GpuMesh:
                                            index_element_size=4)
             self._vaos[key] = vao
         single = self.data.instance_count == 1
-        if "u_single_instance" in program:       # glsl/include/instances.glsl
-            program["u_single_instance"] = single
+        flag = program.get("u_single_instance", None)   # (``in`` walks every member)
+        if flag is not None:                     # glsl/include/instances.glsl
+            flag.value = single
             for name, part in (("u_world_from_object", self._instance0[:64]),
                                ("u_normal_from_object", self._instance0[64:128])):
-                if single and name in program:   # the shadow pass needs no normals
-                    program[name].write(part)
+                member = program.get(name, None) if single else None
+                if member is not None:           # the shadow pass needs no normals
+                    member.write(part)
         self._buffers["instances"].bind_to_storage_buffer(0)
         vao.render(moderngl.TRIANGLES, instances=instances * self.data.instance_count)
 

@@ -38,6 +38,9 @@ from .camera_math import camera_from_world, clip_from_camera, image_size
 from .frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
 from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
                              store_tile)
+from ..translucency.cache import TranslucencyCache
+from ..translucency.planner import TranslucencyPlanner
+from ..translucency.tiers import TIERS
 from .light_cache import LightPassCache
 from .light_layout import layout_lights, shadowless_local_lights
 from .param import RenderParam
@@ -101,6 +104,8 @@ class Renderer:
         self.tsm_capture = TsmCapturePass(self.param)
         self.tsm_vertex_glow = TsmVertexGlowPass(self.param)
         self.lights = LightPassCache(self)
+        self.translucency = TranslucencyCache(self)
+        self.planner = TranslucencyPlanner(self)
         self._warned: set[str] = set()          # lights already warned about
 
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
@@ -167,16 +172,39 @@ class Renderer:
                                self.settings.shadow_map_size)
         shadow_atlas = self.lights.shadows(layout, drawn)
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
-        sh = self.lights.translucency(snapshot, layout, in_view, shadow_atlas)
-        self.forward.tsm = self.lights.capture(snapshot, layout, in_view, shadow_atlas)
+        sh, plans = self._translucency(snapshot, layout, in_view, shadow_atlas, view)
         draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
-        self.forward.tsm_glow = self.tsm_vertex_glow.run(
-            [(g, m) for g, m, _ in draws if m is not None and m.translucent is not None],
-            self.forward.tsm, self.tsm_capture.version, self.index.material_versions)
         self._warn_untranslucent(layout, draws)
         job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
         return job, _Scene(view, layout, shadow_atlas, draws, tiles)
+
+    def _translucency(self, snapshot, layout, in_view, shadow_atlas, view):
+        """Ask the plan what each translucent prim in view needs, run what its tier asks
+        (delegate/translucency): the capture and the SH accumulation for the glow tiers,
+        the vertex gather for the vertex tier. Returns (prim → SH buffer, the plans);
+        opaque-tier prims get no buffer (no light crosses them), transmission-tier prims
+        the empty one (their term reads no SH)."""
+        st = self.settings
+        prims = [(g, m) for g in in_view for m in [snapshot.material_of(g.data)]
+                 if m is not None and m.translucent is not None]
+        plans = self.planner.plan(snapshot, layout, prims, view) if st.translucency else {}
+        tier = {path: TIERS[plan.tier] for path, plan in plans.items()}
+        glow = [(g, m) for g, m in prims if tier.get(g.prim_path, TIERS["opaque"]).glow]
+        sh = self.translucency.sh_buffers(layout, glow, shadow_atlas, self.lights.tile_keys,
+                                          plans) if st.translucency else {}
+        self.forward.tsm = self.translucency.capture(layout, glow, shadow_atlas,
+                                                     self.lights.tile_keys,
+                                                     self.index.material_versions)
+        self.forward.tsm_glow = self.tsm_vertex_glow.run(
+            [(g, m) for g, m in glow if tier[g.prim_path].vertex], self.forward.tsm,
+            self.tsm_capture.version, self.index.material_versions)
+        self.forward.transmission = {p for p, t in tier.items() if t.term == "transmission"}
+        if self.forward.transmission and any(t >= 0 for t in layout.first_tile):
+            empty = self.forward.empty_sh_buffer()
+            sh.update({p: empty for p in self.forward.transmission})
+        self.param.stats.plans = plans
+        return sh, plans
 
     def _plan(self, width, height, aovs, half, banded) -> list[Tile]:
         s = self.settings.pixel_samples
@@ -232,6 +260,8 @@ class Renderer:
         make_current(self.ctx)
         park_framebuffer(self.ctx)
         self.lights.release()
+        self.translucency.release()
+        self.planner.release()
         self.tsm_vertex_glow.release()          # before the meshes whose VAOs name its buffers
         self.index.finalize(self.param)
         for p in (self.shadow, self.thickness_peel, self.tsm_capture, self.accumulate, self.sh_project,

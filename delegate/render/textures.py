@@ -126,7 +126,8 @@ def fit_arrays(program, uniforms: dict) -> dict:
     uniform array may be optimised away)."""
     out = {}
     for name, value in uniforms.items():
-        if name in program and isinstance(value, list):
-            value = value[:max(program[name].array_length, 1)]
+        member = program.get(name, None) if isinstance(value, list) else None
+        if member is not None:
+            value = value[:max(member.array_length, 1)]
         out[name] = value
     return out

@@ -10,6 +10,7 @@ uniform vec3 u_sigma_a;             // 1/world unit
 uniform int u_attenuation_mode;
 uniform int u_refraction_mode;
 uniform float u_translucency_scale;
+uniform float u_translucency_artistic;  // translucencyScale (no cube-texel convention)
 uniform bool u_exit_cosine;         // weight by max(−n·L, 0): the entry cosine of a chord
 
 // The pass defines these from the settings (the functions fold to the chosen mode);

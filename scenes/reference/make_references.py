@@ -7,9 +7,10 @@ or render the big figure references into the user cache.
 Files are named by the reference cache key (``delegate.reference.render.cache_key``): any
 change to a test scene or to the exporter changes the key, so stale files are never read;
 ``--prune`` deletes the files no test case names any more. ``--figures`` renders the
-figure references (delegate/bench/figures.py, 256², ≥ 4096 spp: minutes each, not
-committed) into ~/.cache/hdjade/references in ``figures.REFERENCE_ORDER``, skipping those
-already cached, and logs each one's time and noise relMSE.
+figure references (delegate/bench/figures.py, 256², ≥ 4096 spp: 10 min – 2 h each) into
+scenes/reference/figure_refs in ``figures.REFERENCE_ORDER``, skipping those already there,
+resuming one that was stopped (its ``.partial.exr``), and logs each one's time and noise
+relMSE.
 """
 
 from __future__ import annotations

@@ -10,6 +10,9 @@ import pytest
 
 from delegate.bench import scenes as S
 
+# the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
+RENDER_DEFAULTS = {"quality": "final"}
+
 
 pytestmark = pytest.mark.gl
 GLOW_MAX_CHANGE = 0.10          # the bar: ≤ 10% between the settings compared

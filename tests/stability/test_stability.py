@@ -14,6 +14,9 @@ from delegate.shading.sh import project_cubemap_atlas, sh_irradiance, fibonacci_
 
 from .stability_scenes import (object_mean, point_light, slab, with_ior, with_sigma)
 
+# the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
+RENDER_DEFAULTS = {"quality": "final"}
+
 pytestmark = pytest.mark.gl
 
 # Largest change of the object-mean colour between two light directions 1° apart, as a
@@ -149,7 +152,7 @@ def rotating_sphere_flicker(renderer_factory, frames=8, **settings):
         snap = S.suite_snapshot(dataclasses.replace(scene, mesh=mesh), S.light_towards(120.0), mat)
         means.append(object_mean(r.render(snap, scene.camera, aovs=("color", "translucency"))))
         if seed:
-            buf = r.lights.sh[mesh.prim_path].buffer   # the prim's SH coefficients (L × 9 vec4)
+            buf = r.translucency.sh[mesh.prim_path].buffer   # the prim's SH coefficients (L × 9 vec4)
             dc.append(np.frombuffer(buf.read(), np.float32).reshape(-1, 4)[0, :3])
         else:
             dc.append(np.ones(3))

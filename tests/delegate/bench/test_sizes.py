@@ -11,6 +11,9 @@ from delegate.reference import metrics as M
 from delegate.reference.cases import case_snapshot
 from delegate.settings import RenderSettings
 
+# the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
+RENDER_DEFAULTS = {"quality": "final"}
+
 CASE = "sphere_20mm_back_marble"
 
 

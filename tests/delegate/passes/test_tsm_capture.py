@@ -11,6 +11,9 @@ from delegate.passes.tsm_capture import KERNEL_EXTENT, gather_levels
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import distant_light, ortho_camera, snapshot, sphere
 
+# the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
+RENDER_DEFAULTS = {"quality": "final"}
+
 pytestmark = pytest.mark.gl
 RADIUS, E = 1.0, 2.5
 

@@ -15,6 +15,9 @@ from delegate.shading.medium import medium_albedo
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import distant_light, ortho_camera, snapshot, sphere
 
+# the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
+RENDER_DEFAULTS = {"quality": "final"}
+
 pytestmark = pytest.mark.gl
 AOVS = ("color", "translucency")
 

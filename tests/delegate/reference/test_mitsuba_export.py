@@ -66,3 +66,38 @@ def test_lambert_sphere_agrees_with_analytic_and_rasterizer(cached_reference, re
         assert np.allclose(ratio, 1.0, atol=AGREEMENT), (name, ratio)
     assert np.allclose(M.mean_ratio(ours, ref.image, lit), 1.0, atol=AGREEMENT)
     assert M.relmse(ours, ref.image, lit) < AGREEMENT ** 2
+
+
+def test_chunked_reference_resumes_to_the_same_image(tmp_path, monkeypatch):
+    """A chunked render stopped after two of four chunks resumes from its .partial.exr and
+    ends equal (to half-float precision) to one run straight through; halves = mean of
+    their chunks (seeds 2, 4 | 3, 5)."""
+    pytest.importorskip("mitsuba")
+    from delegate.reference import render as R
+    snap, cam, _ = case_snapshot("lambert_sphere")
+    scene = export_scene(snap, cam, 16)
+    straight = R.render_reference(scene, 16, tmp_path / "a", chunk_spp=4, pixel_type="half")
+    mi = R.mitsuba()
+    real, calls = mi.render, []
+
+    def stopping(*a, **k):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(k["seed"])
+        return real(*a, **k)
+    monkeypatch.setattr(mi, "render", stopping)
+    with pytest.raises(KeyboardInterrupt):
+        R.render_reference(scene, 16, tmp_path / "b", chunk_spp=4, pixel_type="half")
+    partial = next((tmp_path / "b").glob("*.partial.exr"))
+    assert not list((tmp_path / "b").glob("*[0-9a-f].exr"))          # no final file yet
+    monkeypatch.setattr(mi, "render", lambda *a, **k: calls.append(k["seed"]) or real(*a, **k))
+    resumed = R.render_reference(scene, 16, tmp_path / "b", chunk_spp=4, pixel_type="half")
+    assert calls == [2, 3, 4, 5] and not partial.exists()
+    assert resumed.spp == straight.spp == 16
+    for x, y in ((resumed.image, straight.image), (resumed.half_a, straight.half_a),
+                 (resumed.half_b, straight.half_b)):
+        np.testing.assert_allclose(x, y, rtol=2e-3, atol=1e-4)
+    assert np.abs(resumed.half_a - resumed.half_b).max() > 0          # independent halves
+    reread = R.load_reference(resumed.path)
+    np.testing.assert_allclose(reread.image, (reread.half_a + reread.half_b) / 2,
+                               rtol=2e-3, atol=1e-4)

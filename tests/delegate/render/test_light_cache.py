@@ -20,12 +20,13 @@ def scene(key_direction):
 
 
 def sh_of(r):
-    return np.frombuffer(r.lights.sh["/World/s"].buffer.read(), np.float32).reshape(-1, 9, 4)[:3]
+    return np.frombuffer(r.translucency.sh["/World/s"].buffer.read(), np.float32).reshape(-1, 9, 4)[:3]
 
 
 def test_moving_one_light_redoes_only_its_passes(ctx):
     cam = perspective_camera([0, 0, 5], [0, 0, 0], focal=4.0)
-    settings = RenderSettings(width=48, height=48, shadow_map_size=128, cube_face_size=16)
+    settings = RenderSettings(width=48, height=48, shadow_map_size=128, cube_face_size=16,
+                              quality="final")
     warm = Renderer(settings, ctx=ctx)
     try:
         warm.render(scene([0.3, 0.5, 1.0]), cam, aovs=("color", "translucency"))

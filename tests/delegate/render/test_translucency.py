@@ -25,7 +25,7 @@ def backlit_sphere_stage(material="translucent", radius=1.0, **preset):
 
 def test_thickness_aov_is_diameter_at_centre_and_zero_on_lit_side(ctx):
     size = 512
-    settings = RenderSettings(width=33, shadow_map_size=size, pixel_samples=1)
+    settings = RenderSettings(quality="final", width=33, shadow_map_size=size, pixel_samples=1)
     stage = backlit_sphere_stage()
     back = render(stage, settings, aovs=AOVS, ctx=ctx)
     # shadow texel: the distant light's orthographic tile spans the casters' bounding sphere
@@ -46,7 +46,7 @@ THIN_MEDIUM = dict(sigma_s=(0.1, 0.1, 0.1), sigma_a=(0.01, 0.01, 0.01))
 
 
 def test_backlit_translucent_sphere_glows_where_opaque_is_dark(ctx):
-    settings = RenderSettings(width=32, shadow_map_size=256)
+    settings = RenderSettings(quality="final", width=32, shadow_map_size=256)
     jade = render(backlit_sphere_stage("translucent", **THIN_MEDIUM), settings, aovs=AOVS, ctx=ctx)
     opaque = render(backlit_sphere_stage("opaque"), settings, aovs=AOVS, ctx=ctx)
     centre = (slice(12, 20), slice(12, 20))
@@ -61,7 +61,7 @@ def test_backlit_translucent_sphere_glows_where_opaque_is_dark(ctx):
 @pytest.mark.parametrize("ior", [1.0, 1.5, 2.5])
 @pytest.mark.parametrize("sigma", [0.0, 1e4])
 def test_no_nan_or_inf_over_extreme_coefficients(ctx, ior, sigma):
-    settings = RenderSettings(width=16, shadow_map_size=128, cube_face_size=8)
+    settings = RenderSettings(quality="final", width=16, shadow_map_size=128, cube_face_size=8)
     stage = backlit_sphere_stage(sigma_s=(sigma,) * 3, sigma_a=(sigma,) * 3, ior=ior)
     frame = render(stage, settings, aovs=AOVS, ctx=ctx)
     for name in AOVS:
@@ -71,7 +71,7 @@ def test_no_nan_or_inf_over_extreme_coefficients(ctx, ior, sigma):
 @pytest.mark.parametrize("model,passes", [("tsm", ("tsm_capture",)),
                                           ("banterle", ("accumulate", "sh_project"))])
 def test_stats_show_no_translucency_passes_without_translucent_prims(ctx, model, passes):
-    settings = RenderSettings(width=16, shadow_map_size=128, translucency_model=model)
+    settings = RenderSettings(quality="final", width=16, shadow_map_size=128, translucency_model=model)
     opaque = render(backlit_sphere_stage("opaque"), settings, ctx=ctx)
     for p in ("accumulate", "sh_project", "tsm_capture"):
         assert opaque.stats["passes"].get(p, 0) == 0
@@ -90,17 +90,17 @@ def test_each_translucent_prim_accumulates_once_and_offscreen_prims_are_skipped(
         add_translucent(stage, p)
     scenes.distant_light(stage, "/World/back", [0, 0, -1], 3.0)
     scenes.camera(stage, [0, 0, 10], [0, 0, 0], aperture_mm=(20.0, 10.0))
-    frame = render(stage, RenderSettings(width=32, shadow_map_size=256,
+    frame = render(stage, RenderSettings(quality="final", width=32, shadow_map_size=256,
                                          translucency_model="banterle"), ctx=ctx)
     assert frame.stats["passes"]["accumulate"] == 2
     assert frame.stats["passes"]["sh_project"] == 2
     # the tsm capture draws the prims in view once per light, all in one tile
-    frame = render(stage, RenderSettings(width=32, shadow_map_size=256), ctx=ctx)
+    frame = render(stage, RenderSettings(quality="final", width=32, shadow_map_size=256), ctx=ctx)
     assert frame.stats["passes"]["tsm_capture"] == 1
 
 
 def test_two_lights_each_contribute_translucency(ctx):
-    settings = RenderSettings(width=24, shadow_map_size=256)
+    settings = RenderSettings(quality="final", width=24, shadow_map_size=256)
     def one(*lights):
         stage = new_stage()
         add_sphere(stage, subdivisions=4)
@@ -121,7 +121,7 @@ def test_shadowless_and_camera_lights_glow_as_a_shadowed_light_does(ctx):
     convex prim: no other caster to shadow it), and a stage without lights lit by the
     camera light glows where the light leaves through thin parts."""
     from pxr import UsdLux
-    settings = RenderSettings(width=32, shadow_map_size=256)
+    settings = RenderSettings(quality="final", width=32, shadow_map_size=256)
     shadowed = render(backlit_sphere_stage("translucent", **THIN_MEDIUM), settings, aovs=AOVS,
                       ctx=ctx)
     stage = backlit_sphere_stage("translucent", **THIN_MEDIUM)

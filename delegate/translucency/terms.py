@@ -1,4 +1,5 @@
-"""Registry of the forward pass's per-light translucency terms.
+"""Registry of the forward pass's per-light translucency terms (tiers.py says which tier
+uses which).
 
 A term is one GLSL function in one include file,
 ``vec3 f(int light, SurfacePoint sp, vec3 to_light, float thickness)`` (outgoing radiance
@@ -27,12 +28,17 @@ TERMS: dict[str, TranslucencyTerm] = {t.name: t for t in (
     TranslucencyTerm("banterle", "include/translucency_banterle.glsl", "translucency_banterle",
                      ("delegate.shading.sh", "delegate.shading.optics",
                       "delegate.shading.attenuation")),
+    # the light that crosses the prim straight through, exiting where it is seen (no
+    # lateral transport, no extra pass): the transmission tier
+    TranslucencyTerm("transmission", "include/translucency_transmission.glsl",
+                     "translucency_transmission",
+                     ("delegate.shading.medium", "delegate.translucency.plan")),
 )}
 DEFAULT_TERM = "banterle"
 
 
 def term_for(settings) -> str:
-    """The term these settings select (one model today)."""
+    """The term these settings select for prims the plan gives the SH accumulation."""
     return DEFAULT_TERM
 
 

@@ -1,0 +1,218 @@
+"""What one translucent prim needs (GL-free): the cheapest tier whose estimated error stays
+within the error budget, from what the scene says.
+
+Inputs (:class:`PrimInputs`, gathered by ``planner.py``):
+
+* the medium: σ_s′, σ_a per world unit → the diffusion length ℓ = 1/σ_tr of the clearest
+  channel, and the 1-D slab shares of the surface model (``shading/medium.py``);
+* the prim's thickness distribution: chords along the inward normal from area-weighted
+  surface points (``geometry/measure.inward_chords``), with their normals;
+* its size: bounding radius (world), the lateral half-size of the part at each sample
+  (``widths``), and pixels per world unit at its distance;
+* the lights that can give it translucency (direction, share of the irradiance);
+* the view direction, and whether its vertices can carry the glow (dense, closed).
+
+Error estimates (relMSE against the most accurate tier, per visible surface sample, averaged
+over the lights by irradiance share; each term is a squared relative radiance error):
+
+* a part of thickness d seen on its unlit side shows the light it passes, T(d) of a lit
+  face's (``slab_transmission_factor``): opaque misses T², transmission gets it but not its
+  lateral spread over min(d, ℓ), a share min(d, ℓ)/w of the part's half-width w;
+* a lit part of thickness d reflects K(d) of a thick one (``slab_reflectance_factor``):
+  opaque and transmission keep the thick value, error (1 − K)²;
+* within a transport mean free path of the terminator (|n·L| < (1/σ_t′)/w) light
+  diffuses across into the shadow, BAND_SHARE of the lit radiance there: every tier below
+  ``walk`` misses it;
+* the lateral terms vanish where ℓ is below PIXEL_FRACTION of a pixel (nothing to see).
+
+``walk`` and ``vertex`` gather the same glow (the vertex gather interpolates it); ``vertex``
+adds the far-side bounce and costs nothing while only the camera moves, so it is taken
+wherever the prim's vertices carry the glow (``passes/tsm_vertex_glow``'s rule).
+
+A tier must also keep the light it shows: its estimated gain or loss of the prim's
+radiance (``<tier>_energy``, the share of Σ L over the visible samples, worst channel) stays
+within √(2·budget) — relMSE alone would let a dim glow vanish (a back-lit prim whose glow
+is below the metric's ε), and with it the image's mean ratio to the reference.
+
+Hysteresis: a prim moves down a tier only when that tier's estimate is below
+HYSTERESIS × budget; it moves up as soon as its tier's estimate exceeds the budget. Inputs
+are what the scene says, so a slow dolly or light sweep moves the estimates smoothly and
+the tier switches once, where its estimate crosses the band.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..shading.medium import slab_reflectance_factor, slab_transmission_factor
+from .tiers import TIERS, tier_names
+
+SPREAD_RESIDUAL = 0.5         # share of a thin part's glow the local term misplaces
+BAND_SHARE = 0.8              # glow across the terminator / (E/π · A · reach): measured on
+                              # spheres of skin, ketchup and marble, 1–60 mm (README)
+PIXEL_FRACTION = 0.5          # ℓ below this many pixels: lateral transport is invisible
+HYSTERESIS = 0.7              # a cheaper tier must estimate below this × budget
+RELMSE_EPSILON = 0.01         # = reference.metrics.RELMSE_EPSILON (the metric the budget is
+                              # in; not imported: record loads no reference code)
+
+
+@dataclass(frozen=True)
+class PrimInputs:
+    sigma_s: tuple                 # σ_s′ per world unit (3)
+    sigma_a: tuple                 # σ_a per world unit (3)
+    chords: np.ndarray             # (K,) world units (∞: no far surface)
+    normals: np.ndarray            # (K, 3) world, outward
+    radius: float                  # bounding-sphere radius, world units
+    px_per_unit: float             # pixels per world unit at the prim's distance
+    lights: tuple = ()             # ((to_light (3,), irradiance W/m²), …) that can cross it
+    albedo: tuple = (0.5, 0.5, 0.5)  # the surface term's albedo (the medium's reflectance)
+    to_eye: tuple = (0.0, 0.0, 1.0)  # unit, prim centre → camera
+    vertex_ok: bool = False        # the vertex gather qualifies (dense, closed, one instance)
+    widths: np.ndarray | None = None  # (K,) lateral half-size of the part at each sample
+                                   # (world; None: the prim's radius everywhere)
+    deforming: bool = False
+
+    @property
+    def diffusion_length(self) -> float:
+        s, a = np.asarray(self.sigma_s, float), np.asarray(self.sigma_a, float)
+        tr = float(np.min(np.sqrt(3.0 * a * (s + a))))
+        return np.inf if tr <= 0.0 else 1.0 / tr
+
+    @property
+    def radius_px(self) -> float:
+        return self.radius * self.px_per_unit
+
+
+@dataclass(frozen=True)
+class PrimPlan:
+    tier: str
+    cube: int = 0                  # accumulation cube N (walk/vertex tiers, local lights)
+    proxy: int = 0                 # cube-pass proxy triangle budget (0 = the mesh)
+    estimates: dict = field(default_factory=dict, compare=False)
+    why: str = ""
+
+    def as_dict(self) -> dict:
+        return {"tier": self.tier, "cube": self.cube, "proxy": self.proxy,
+                "estimates": {k: round(v, 5) for k, v in self.estimates.items()},
+                "why": self.why}
+
+
+def estimate_errors(p: PrimInputs) -> dict[str, float]:
+    """Estimated relMSE of each tier against ``vertex`` (see the module doc), in the
+    metric's own terms: per visible surface sample (weighted by its projected area) and
+    channel, ΔL² / (L² + ε) with L the radiance the most accurate tier shows there."""
+    if not p.lights or len(p.chords) == 0:
+        return {**{name: 0.0 for name in tier_names()}, "opaque_energy": 0.0,
+                "transmission_energy": 0.0}
+    ell = p.diffusion_length
+    n = np.asarray(p.normals, float)
+    unknown = ~np.isfinite(p.chords)           # no far surface found: an open mesh
+    chords = np.where(unknown, 1e30, p.chords)
+    widths = np.full(len(chords), p.radius) if p.widths is None else \
+        np.minimum(np.where(np.isfinite(p.widths), p.widths, p.radius), p.radius)
+    w = np.maximum(n @ np.asarray(p.to_eye, float), 0.0)      # projected area
+    if not (w > 0).any():
+        w = np.ones(len(n))
+    keep = w > 0
+    n, chords, w, unknown = n[keep], chords[keep], w[keep] / w[keep].sum(), unknown[keep]
+    r = np.maximum(widths[keep], 1e-30)[:, None]          # the local part's half-size
+    T = slab_transmission_factor(chords[:, None], p.sigma_s, p.sigma_a)     # (K, 3)
+    K = slab_reflectance_factor(chords[:, None], p.sigma_s, p.sigma_a)
+    A = np.asarray(p.albedo, float)[None, :]
+    lateral = ell * p.px_per_unit >= PIXEL_FRACTION
+    # light entering within a transport mean free path 1/σ_t′ of the terminator crosses
+    # it (the bulk of the diffusion profile lies that close to the entry point); the
+    # terminator curves with the part it lies on
+    sigma_t = np.asarray(p.sigma_s, float) + np.asarray(p.sigma_a, float)
+    mfp = 1.0 / np.maximum(sigma_t, 1e-30)[None, :]
+    reach = np.minimum(1.0, mfp / r) if lateral else np.zeros((1, 3))
+    # the local term puts a part's glow where the light crossed it; the diffusion spreads
+    # it over min(d, ℓ), against the part's width, over which the lit pattern changes
+    spread = SPREAD_RESIDUAL * np.minimum(1.0, np.minimum(chords[:, None], ell) / r) \
+        if lateral else 0.0
+    out = {"opaque": 0.0, "transmission": 0.0, "walk": 0.0, "vertex": 0.0}
+    shown = np.zeros(3)                                       # Σ w·L of the accurate tier
+    moved = {"opaque": np.zeros(3), "transmission": np.zeros(3)}   # Σ w·ΔL
+    for to_light, irradiance in p.lights:
+        e = irradiance / np.pi
+        cos = (n @ np.asarray(to_light, float))[:, None]
+        lit = cos > 0.0
+        surface = e * A * np.maximum(cos, 0.0)
+        glow = e * A * T * np.abs(cos)                        # through a part, unlit side
+        band = e * A * BAND_SHARE * reach                     # diffused across the terminator
+        in_band = np.abs(cos) < reach
+        thin = np.where(lit, _rel(surface * (1.0 - K), surface), 0.0)
+        across = np.where(in_band, _rel(band, band), 0.0)
+        opaque = np.where(lit, 0.0, _rel(glow, glow)) + thin + across
+        trans = np.where(lit, 0.0, _rel(glow * spread, glow)) + thin + across
+        # where the thickness is unknown, assume the worst
+        opaque = np.where(unknown[:, None], 1.0, np.minimum(opaque, 1.0))
+        trans = np.where(unknown[:, None], 1.0, np.minimum(trans, 1.0))
+        out["opaque"] += float(w @ opaque.mean(axis=1))
+        out["transmission"] += float(w @ trans.mean(axis=1))
+        kept = np.where(lit, surface * (1.0 - K), 0.0) - np.where(in_band, band, 0.0)
+        shown += w @ (np.where(lit, surface * K, glow) + np.where(in_band, band, 0.0))
+        moved["opaque"] += w @ (kept - np.where(lit, 0.0, glow))
+        moved["transmission"] += w @ (kept - np.where(lit, 0.0, glow * spread))
+    for name, delta in moved.items():           # the share of the light it gains or loses
+        share = np.abs(delta) / np.maximum(shown, 1e-30)
+        out[f"{name}_energy"] = 1.0 if unknown.any() and name == "opaque" else \
+            float(np.max(np.where(shown > 0, share, 0.0)))
+    return out
+
+
+def _rel(delta, value):
+    """The metric's per-pixel term ΔL² / (L² + ε)."""
+    return delta ** 2 / (value ** 2 + RELMSE_EPSILON)
+
+
+def choose(p: PrimInputs, budget: float, previous: str | None = None,
+           allowed: tuple[str, ...] | None = None, cube_max: int = 64,
+           proxy_max: int = 5000, estimates: dict | None = None) -> PrimPlan:
+    """The cheapest allowed tier within ``budget`` (0: the most accurate allowed), with
+    hysteresis against ``previous``; cube N and proxy budget for the SH accumulation of its
+    local lights. ``estimates``: :func:`estimate_errors` of ``p`` when already known (prims
+    of one shape, material and size share them)."""
+    allowed = tuple(t for t in tier_names() if allowed is None or t in allowed)
+    est = estimates if estimates is not None else estimate_errors(p)
+    prev_rank = TIERS[previous].rank if previous in TIERS else None
+    if budget > 0.0:
+        for name in allowed:
+            if TIERS[name].glow:
+                break
+            bound = budget * (HYSTERESIS if prev_rank is not None and TIERS[name].rank < prev_rank
+                              else 1.0)
+            energy = np.sqrt(2.0 * bound)        # and the light it gains or loses
+            if est[name] <= bound and est.get(f"{name}_energy", 0.0) <= energy:
+                return PrimPlan(name, 0, 0, est,
+                                f"{name}: estimated relMSE {est[name]:.4f} ≤ {bound:.4f}, "
+                                f"energy {est.get(f'{name}_energy', 0.0):.3f} ≤ {energy:.3f}")
+    best, why = _glow_tier(p, allowed, est, budget)
+    cube, proxy = _cube(p, cube_max, proxy_max) if TIERS[best].glow else (0, 0)
+    return PrimPlan(best, cube, proxy, est, why)
+
+
+def _glow_tier(p: PrimInputs, allowed, est, budget) -> tuple[str, str]:
+    """The glow tiers gather the same glow; the vertex gather adds the bounce and costs
+    nothing while only the camera moves, so it is taken wherever the vertices carry it."""
+    cheaper = ", ".join(f"{k} {est[k]:.4f} / energy {est.get(k + '_energy', 0.0):.3f}"
+                        for k in ("opaque", "transmission") if k in allowed)
+    over = f"over budget {budget:.4f} ({cheaper})" if budget > 0 else "budget 0 (final)"
+    if "vertex" in allowed and p.vertex_ok:
+        return "vertex", f"vertex: {over}; its vertices carry the glow"
+    if "walk" in allowed:
+        reason = "its vertices are too coarse for the glow" if not p.vertex_ok else \
+            "the vertex gather is off"
+        return "walk", f"walk: {over}; {reason}"
+    return allowed[-1], f"{allowed[-1]}: the only tier allowed"
+
+
+def _cube(p: PrimInputs, cube_max: int, proxy_max: int) -> tuple[int, int]:
+    """Cube N: its texels need not be finer than the prim's pixels (radius / 2 per face
+    side, at least 8: the 9 SH coefficients are band-limited); proxy: two triangles per
+    cube texel (finer ones are sub-texel)."""
+    n = int(min(cube_max, max(8, 2 ** int(np.ceil(np.log2(max(p.radius_px / 2.0, 1.0)))))))
+    proxy = int(min(proxy_max, 12 * n * n)) if proxy_max > 0 else 0
+    return n, proxy

@@ -1,0 +1,265 @@
+"""The per-prim translucency plans of a Renderer (the Hydra analogue: decided at sync from
+what the scene says, cached with the prim's versions, re-decided only when an input moved).
+
+Per translucent prim in view the planner gathers :class:`plan.PrimInputs`:
+
+* the thickness distribution (``geometry/measure.inward_chords``) once per topology, in
+  object units (a deforming mesh keeps its rest measure), placed in the world per frame;
+* σ from the material (per world unit), the bounding radius, pixels per world unit at its
+  distance (perspective or orthographic), the view direction;
+* the lights that can cross it: shadowed distant lights (the capture) and shadowed local
+  lights (the SH accumulation), each with its share of the irradiance at the prim;
+* whether its vertices can carry the glow (``passes/tsm_vertex_glow``'s rule).
+
+Explicit settings win: ``tsmVertexGlow=off`` takes the vertex tier away, an explicit
+``cubeFaceSize`` or ``proxyTriangles`` replaces the plan's, ``translucencyModel=banterle``
+has no capture (its walk tier is the SH accumulation for every light).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry.measure import inward_chords
+from ..passes.tsm_capture import tsm_lights
+from ..snapshot import LightType
+from .plan import PrimInputs, PrimPlan, choose, estimate_errors
+from .tiers import TIERS, tier_names
+
+PIXEL_STEP = 2 ** 0.125        # pixels per unit re-decide after moving by this factor
+DIRECTION_STEP = np.radians(0.5)  # light directions re-decide after this turn
+VIEW_STEP = np.radians(4.0)    # the view direction after this one (a prim's estimate
+                               # barely moves with it; prims spread over the frame share)
+
+
+@dataclass
+class _Shape:
+    topology: int
+    chords: np.ndarray             # object units
+    normals: np.ndarray            # object space, outward
+    widths: np.ndarray             # object units: the part's lateral half-size
+    digest: str = ""               # of the measured mesh (equal meshes share estimates)
+
+
+@dataclass
+class _FrameInputs:
+    """What moves per frame, for all prims at once: centres, radii, pixels per unit, view
+    directions, and per light its direction and irradiance at each prim."""
+    radius: np.ndarray
+    px: np.ndarray
+    to_eye: np.ndarray
+    to_light: list              # per light (N, 3)
+    irradiance: list            # per light (N,)
+    bins: list
+
+    @classmethod
+    def of(cls, view, placements, lights) -> "_FrameInputs":
+        c = np.array([p[0] for p in placements], float).reshape(-1, 3)
+        radius = np.array([p[1] for p in placements], float)
+        cam = view.camera
+        eye, back = cam.world_from_camera[:3, 3], _unit(cam.world_from_camera[:3, 2])
+        if cam.projection.name == "ORTHOGRAPHIC":
+            px = np.full(len(c), view.width / max(cam.horizontal_aperture, 1e-30))
+            to_eye = np.repeat(back[None], len(c), axis=0)
+        else:
+            depth = np.maximum((c - eye) @ -back, max(cam.near, 1e-30))
+            px = view.width * cam.focal_length / max(cam.horizontal_aperture, 1e-30) / depth
+            to_eye = _units(eye - c)
+        to_light, irradiance = [], []
+        for light in lights:
+            if light.light_type in (LightType.DISTANT, LightType.CAMERA):
+                to_light.append(np.repeat(_unit(light.to_light)[None], len(c), axis=0))
+                irradiance.append(np.full(len(c), float(np.mean(light.irradiance))))
+            else:
+                to = np.asarray(light.position, float) - c
+                r2 = np.maximum((to * to).sum(axis=1), 1e-30)
+                to_light.append(_units(to))
+                irradiance.append(float(np.mean(light.intensity)) / r2)
+        bins = [np.round(np.log(np.maximum(px, 1e-30)) / np.log(PIXEL_STEP)).astype(int)
+                .tolist(), [tuple(b) for b in np.round(to_eye / VIEW_STEP).astype(int).tolist()]]
+        for d, e in zip(to_light, irradiance):
+            bins.append([tuple(b) for b in np.round(d / DIRECTION_STEP).astype(int).tolist()])
+            bins.append(_two_figures(e).tolist())
+        return cls(radius, px, to_eye, to_light, irradiance, bins)
+
+    def key(self, k: int) -> tuple:
+        return tuple(b[k] for b in self.bins)
+
+
+class TranslucencyPlanner:
+    def __init__(self, renderer):
+        self.renderer = renderer
+        self._shapes: dict[str, _Shape] = {}
+        self._radii: dict[str, tuple] = {}
+        self._facts: dict[str, tuple] = {}
+        self._plans: dict[str, tuple[tuple, PrimPlan]] = {}
+        self._estimates: dict[tuple, dict] = {}   # shared by prims of one shape and size
+        self.decided = 0               # plans (re)decided since creation (tests, stats)
+
+    def plan(self, snapshot, layout, prims, view) -> dict[str, PrimPlan]:
+        """``prims``: (GpuMesh, MaterialData) of the translucent prims in view. What moves
+        per frame (distance, view and light directions) is computed for all prims at once;
+        a prim is re-decided only when its key changed."""
+        st = self.renderer.settings
+        budget = st.plan_budget
+        allowed = self._allowed(layout)
+        if st.translucency_tier != "auto":          # one tier for every prim (as set)
+            forced = st.translucency_tier if st.translucency_tier in allowed else allowed[-1]
+            allowed, budget = (forced,), 0.0
+        out = {}
+        if not prims:
+            return out
+        frame = _FrameInputs.of(view, [self._placement(g) for g, _ in prims],
+                                [light for _, light in self._light_dirs(layout)])
+        common = (budget, allowed, st.tsm_vertex_glow, st.translucency_model)
+        versions = self.renderer.index.material_versions
+        for k, (g, material) in enumerate(prims):
+            key = (g.topology_version, g.transform_version, versions.get(material.prim_path),
+                   frame.key(k), common)
+            cached = self._plans.get(g.prim_path)
+            if cached is not None and cached[0] == key:
+                out[g.prim_path] = cached[1]
+                continue
+            previous = cached[1].tier if cached is not None else None
+            shape = self._shape(g)
+            m = g.first_instance_world()[:3, :3]
+            shared = (material.prim_path, key[2:], shape.digest, _rounded(m))
+            est = self._estimates.get(shared)
+            p = self._inputs(g, material, frame, k, measured=est is None)
+            if est is None:
+                est = self._estimates[shared] = estimate_errors(p)
+            plan = choose(p, budget, previous, allowed, cube_max=st.cube_face_size,
+                          proxy_max=st.proxy_triangles, estimates=est)
+            if st.is_explicit("cube_face_size") or st.is_explicit("proxy_triangles"):
+                plan = PrimPlan(plan.tier, st.cube_face_size if TIERS[plan.tier].glow else 0,
+                                st.proxy_triangles if TIERS[plan.tier].glow else 0,
+                                plan.estimates, plan.why + " (cube and proxy as set)")
+            self._plans[g.prim_path] = (key, plan)
+            self.decided += 1
+            out[g.prim_path] = plan
+        if len(self._estimates) > 4 * max(len(prims), 64):
+            self._estimates.clear()                # lights and views that have moved on
+        seen = {g.prim_path for g, _ in prims}
+        for path in [p for p in self._plans if p not in seen and p not in
+                     self.renderer.index.meshes]:
+            self._plans.pop(path)
+            self._shapes.pop(path, None)
+            self._radii.pop(path, None)
+            self._facts.pop(path, None)
+        return out
+
+    def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
+        """``measured`` False: without the thickness samples (the estimates are shared)."""
+        chords, nw, widths = np.zeros(0), np.zeros((0, 3)), None
+        if measured:
+            shape = self._shape(g)
+            m = g.first_instance_world()[:3, :3]
+            nw = shape.normals @ np.linalg.inv(m)
+            nw /= np.maximum(np.linalg.norm(nw, axis=1, keepdims=True), 1e-30)
+            stretch = np.linalg.norm(shape.normals @ m.T, axis=1)   # chord along −n, world
+            chords = np.where(np.isfinite(shape.chords), shape.chords * stretch, np.inf)
+            widths = shape.widths * abs(float(np.linalg.det(m))) ** (1.0 / 3.0)
+        trans = material.translucent
+        lights = tuple((frame.to_light[j][k], float(frame.irradiance[j][k]))
+                       for j in range(len(frame.to_light)) if frame.irradiance[j][k] > 0.0)
+        return PrimInputs(tuple(trans.sigma_s_scene), tuple(trans.sigma_a_scene), chords, nw,
+                          float(frame.radius[k]), float(frame.px[k]), lights,
+                          tuple(float(x) for x in trans.surface_albedo),
+                          tuple(frame.to_eye[k]), self._vertex_ok(g, material), widths)
+
+    def _placement(self, g) -> tuple[np.ndarray, float]:
+        """(box centre, bounding-sphere radius about it), world, per geometry and placement."""
+        key = (g.geometry_version, g.transform_version)
+        hit = self._radii.get(g.prim_path)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        lo, hi = g.data.world_bounds()
+        centre = (lo + hi) / 2.0
+        d = g.data
+        if d.instance_transforms is None and len(d.points):
+            m = d.world_from_object
+            pts = np.asarray(d.points, float) @ m[:3, :3].T + m[:3, 3]
+            radius = float(np.sqrt(((pts - centre) ** 2).sum(axis=1).max()))
+        else:
+            radius = float(np.linalg.norm(hi - lo)) / 2.0
+        value = (centre, max(radius, 1e-12))
+        self._radii[g.prim_path] = (key, value)
+        return value
+
+    def _allowed(self, layout) -> tuple[str, ...]:
+        st = self.renderer.settings
+        names = list(tier_names())
+        if st.translucency_model != "tsm" or not tsm_lights(layout) or \
+                st.tsm_vertex_glow == "off":
+            names.remove("vertex")
+        return tuple(names)
+
+    def _light_dirs(self, layout):
+        """(light index, LightData) of the lights that can cross a prim: shadowed ones
+        (thickness from their shadow map) and those the capture serves."""
+        tsm = set(tsm_lights(layout)) if self.renderer.settings.translucency_model == "tsm" \
+            else set()
+        return [(i, light) for i, light in enumerate(layout.lights)
+                if i in tsm or layout.first_tile[i] >= 0]
+
+    def _vertex_ok(self, g, material) -> bool:
+        """Whether the vertex gather qualifies, cached per geometry and material."""
+        key = (g.geometry_version, g.transform_version,
+               self.renderer.index.material_versions.get(material.prim_path))
+        hit = self._facts.get(g.prim_path)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        ok = self.renderer.tsm_vertex_glow.qualifies(g, material)
+        self._facts[g.prim_path] = (key, ok)
+        return ok
+
+    def _shape(self, g) -> _Shape:
+        shape = self._shapes.get(g.prim_path)
+        if shape is None or shape.topology != g.topology_version:
+            import hashlib
+            d = g.data
+            digest = hashlib.sha1(np.ascontiguousarray(d.points).tobytes()
+                                  + np.ascontiguousarray(d.indices).tobytes()).hexdigest()
+            for other in self._shapes.values():     # an equal mesh was measured already
+                if other.digest == digest:
+                    shape = self._shapes[g.prim_path] = _Shape(
+                        g.topology_version, other.chords, other.normals, other.widths, digest)
+                    return shape
+            chords, normals, _, widths = inward_chords(d.points, d.indices)
+            shape = self._shapes[g.prim_path] = _Shape(g.topology_version, chords, normals,
+                                                       widths, digest)
+        return shape
+
+    def stats(self, plans: dict[str, PrimPlan]) -> dict:
+        return {path: plan.as_dict() for path, plan in sorted(plans.items())}
+
+    def release(self):
+        self._plans.clear()
+        self._shapes.clear()
+        self._radii.clear()
+        self._facts.clear()
+        self._estimates.clear()
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, float)
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else np.array([0.0, 0.0, 1.0])
+
+
+def _units(v) -> np.ndarray:
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(n > 0, v / np.where(n > 0, n, 1.0), np.array([[0.0, 0.0, 1.0]]))
+
+
+def _two_figures(x) -> np.ndarray:
+    """``x`` rounded to two significant figures (irradiance bins)."""
+    x = np.asarray(x, float)
+    e = np.floor(np.log10(np.maximum(np.abs(x), 1e-300)))
+    return np.round(x / 10.0 ** (e - 1)) * 10.0 ** (e - 1)
+
+
+def _rounded(m) -> tuple:
+    return tuple(float(f"{x:.3g}") for x in np.asarray(m, float).ravel())
