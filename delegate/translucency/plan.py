@@ -23,7 +23,7 @@ over the lights by irradiance share; each term is a squared relative radiance er
 * within a transport mean free path of the terminator (|n·L| < (1/σ_t′)/w) light
   diffuses across into the shadow, BAND_SHARE of the lit radiance there: every tier below
   ``walk`` misses it;
-* the lateral terms vanish where ℓ is below PIXEL_FRACTION of a pixel (nothing to see).
+* the lateral terms fade out as ℓ falls below PIXEL_FRACTION of a pixel (nothing to see).
 
 ``walk`` and ``vertex`` gather the same glow (the vertex gather interpolates it); ``vertex``
 adds the far-side bounce and costs nothing while only the camera moves, so it is taken
@@ -50,9 +50,11 @@ from ..shading.medium import slab_reflectance_factor, slab_transmission_factor
 from .tiers import TIERS, tier_names
 
 SPREAD_RESIDUAL = 0.5         # share of a thin part's glow the local term misplaces
-BAND_SHARE = 0.8              # glow across the terminator / (E/π · A · reach): measured on
+BAND_SHARE = 0.3              # glow at the terminator / (E/π · A): measured on spheres of skin,
                               # spheres of skin, ketchup and marble, 1–60 mm (README)
 PIXEL_FRACTION = 0.5          # ℓ below this many pixels: lateral transport is invisible
+FLOOR = 0.001                 # what the glow tiers change on a lit surface however large:
+                              # 0.0005–0.0011 on 6–12 cm spheres of skin, ketchup, marble
 HYSTERESIS = 0.7              # a cheaper tier must estimate below this × budget
 RELMSE_EPSILON = 0.01         # = reference.metrics.RELMSE_EPSILON (the metric the budget is
                               # in; not imported: record loads no reference code)
@@ -121,17 +123,20 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     T = slab_transmission_factor(chords[:, None], p.sigma_s, p.sigma_a)     # (K, 3)
     K = slab_reflectance_factor(chords[:, None], p.sigma_s, p.sigma_a)
     A = np.asarray(p.albedo, float)[None, :]
-    lateral = ell * p.px_per_unit >= PIXEL_FRACTION
-    # light entering within a transport mean free path 1/σ_t′ of the terminator crosses
-    # it (the bulk of the diffusion profile lies that close to the entry point); the
-    # terminator curves with the part it lies on
+    # lateral transport fades in between half and one and a half PIXEL_FRACTION of ℓ on
+    # screen (a ramp, not a step: a dolly moves the estimate smoothly)
+    lateral = float(np.clip(ell * p.px_per_unit / PIXEL_FRACTION - 0.5, 0.0, 1.0))
+    # light crosses the terminator into the shadow over λ = √(ℓ/σ_t′) (the geometric mean
+    # of the diffusion length and the transport mean free path: measured on spheres of
+    # skin, ketchup and marble, 8–60 mm, to set how far the glow reaches), at BAND_SHARE
+    # of E/π·A; the band curves with the part it lies on
     sigma_t = np.asarray(p.sigma_s, float) + np.asarray(p.sigma_a, float)
-    mfp = 1.0 / np.maximum(sigma_t, 1e-30)[None, :]
-    reach = np.minimum(1.0, mfp / r) if lateral else np.zeros((1, 3))
+    sigma_tr = np.sqrt(3.0 * np.asarray(p.sigma_a, float) * sigma_t)
+    lam = np.sqrt(1.0 / np.maximum(sigma_t * sigma_tr, 1e-30))[None, :]
+    reach = np.maximum(np.minimum(1.0, lam / r) * lateral, 1e-30)
     # the local term puts a part's glow where the light crossed it; the diffusion spreads
     # it over min(d, ℓ), against the part's width, over which the lit pattern changes
-    spread = SPREAD_RESIDUAL * np.minimum(1.0, np.minimum(chords[:, None], ell) / r) \
-        if lateral else 0.0
+    spread = SPREAD_RESIDUAL * np.minimum(1.0, np.minimum(chords[:, None], ell) / r) * lateral
     out = {"opaque": 0.0, "transmission": 0.0, "walk": 0.0, "vertex": 0.0}
     shown = np.zeros(3)                                       # Σ w·L of the accurate tier
     moved = {"opaque": np.zeros(3), "transmission": np.zeros(3)}   # Σ w·ΔL
@@ -141,10 +146,12 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         lit = cos > 0.0
         surface = e * A * np.maximum(cos, 0.0)
         glow = e * A * T * np.abs(cos)                        # through a part, unlit side
-        band = e * A * BAND_SHARE * reach                     # diffused across the terminator
-        in_band = np.abs(cos) < reach
+        # diffused across the terminator, falling off as e^(−x/λ), x ≈ −cosθ·w its
+        # distance into the shadow
+        band = e * A * BAND_SHARE * np.exp(np.minimum(cos, 0.0) / reach) * (reach > 1e-20)
+        in_band = (cos <= 0.0) & (band > 1e-6 * e)
         thin = np.where(lit, _rel(surface * (1.0 - K), surface), 0.0)
-        across = np.where(in_band, _rel(band, band), 0.0)
+        across = np.where(in_band, _rel(band, band + np.where(lit, 0.0, glow)), 0.0)
         opaque = np.where(lit, 0.0, _rel(glow, glow)) + thin + across
         trans = np.where(lit, 0.0, _rel(glow * spread, glow)) + thin + across
         # where the thickness is unknown, assume the worst
@@ -156,6 +163,8 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         shown += w @ (np.where(lit, surface * K, glow) + np.where(in_band, band, 0.0))
         moved["opaque"] += w @ (kept - np.where(lit, 0.0, glow))
         moved["transmission"] += w @ (kept - np.where(lit, 0.0, glow * spread))
+    out["opaque"] += FLOOR
+    out["transmission"] += FLOOR
     for name, delta in moved.items():           # the share of the light it gains or loses
         share = np.abs(delta) / np.maximum(shown, 1e-30)
         out[f"{name}_energy"] = 1.0 if unknown.any() and name == "opaque" else \

@@ -48,7 +48,7 @@ def test_a_sphere_many_diffusion_lengths_across_is_opaque_and_a_small_one_glows(
     assert big.estimates["opaque"] < BUDGET
     small = P.choose(inputs(sphere(4.0), px_per_mm=30.0), BUDGET)
     assert TIERS[small.tier].glow, small
-    assert small.estimates["opaque"] > 10 * BUDGET
+    assert small.estimates["opaque"] > 2 * BUDGET
     # the estimate falls with size, every material
     for preset in ("skin1", "ketchup", "marble"):
         est = [P.estimate_errors(inputs(sphere(r), preset))["opaque"] for r in (1, 4, 15, 60)]
@@ -56,16 +56,19 @@ def test_a_sphere_many_diffusion_lengths_across_is_opaque_and_a_small_one_glows(
 
 
 def test_a_thin_backlit_fin_takes_the_transmission_tier():
-    fin = trimesh.creation.box((100.0, 100.0, 0.6))         # 0.6 mm of skin, 10 cm across
-    plan = P.choose(inputs(fin, light_deg=180.0, px_per_mm=2.0), BUDGET)
+    fin = trimesh.creation.box((200.0, 200.0, 0.3))         # 0.3 mm of skin, 20 cm across
+    plan = P.choose(inputs(fin, light_deg=180.0, px_per_mm=1.0), BUDGET)
     assert plan.tier == "transmission", plan
     assert plan.estimates["opaque"] > BUDGET >= plan.estimates["transmission"]
 
 
 def test_prims_small_on_screen_need_no_glow_pass():
-    grape = sphere(3.0)
-    near = P.choose(inputs(grape, "apple", px_per_mm=20.0, light_deg=150.0), BUDGET)
-    far = P.choose(inputs(grape, "apple", px_per_mm=0.05, light_deg=150.0), BUDGET)
+    """A 6 cm ball of skin: seen from afar the glow around its terminator is below a
+    pixel; up close it is not. (A thin part needs its glow whatever its size on screen:
+    it reflects less than a thick one, the light passing through.)"""
+    ball = sphere(30.0)
+    near = P.choose(inputs(ball, px_per_mm=20.0, light_deg=150.0), BUDGET)
+    far = P.choose(inputs(ball, px_per_mm=0.05, light_deg=150.0), BUDGET)
     assert TIERS[near.tier].glow and not TIERS[far.tier].glow, (near, far)
     assert far.cube == 0 and far.proxy == 0                 # no accumulation either
 
