@@ -129,10 +129,17 @@ def evaluate(ctx, base, spec, snap, scene, light, ref):
            "noise_floor": {reg: {"relmse": v["relmse"] / 4.0, "flip": v["flip"]}
                            for reg, v in noise.items()},
            "k_fit": k, "relmse_fit": fit}
+    rec["tiers"] = plan_tiers(frame.stats)
     obj = metrics.get("object", {})
     rec.update(relmse=obj.get("relmse"), flip=obj.get("flip"), bias=obj.get("bias"),
                relmse_backlit=metrics.get("backlit", {}).get("relmse"))
     return rec, img.astype(np.float32)
+
+
+def plan_tiers(stats: dict) -> dict:
+    """How many prims of a frame took each translucency tier (its stats' plans)."""
+    from collections import Counter
+    return dict(Counter(p["tier"] for p in stats.get("plans", {}).values()))
 
 
 def fit_scale(base_img, trans, ref, mask):
@@ -166,7 +173,8 @@ BIN_PX = 8                 # binned relMSE: mean over 8×8-pixel blocks first (n
 FIGURE_PIXEL_SAMPLES = 2
 # method → (settings overrides, the stage's colorSource or None)
 FIGURE_METHODS = {
-    "default": ({}, None),
+    "default": ({}, None),                          # quality=auto: the per-prim plan
+    "final": ({"quality": "final"}, None),          # the most accurate tier everywhere
     "seed": (methods_mod.SEED, "diffuseColor"),   # as the seed shipped
     "seed+medium": (methods_mod.SEED, None),
     "direct": ({"translucency": False}, None),     # opaque surface, the medium's albedo
@@ -221,8 +229,9 @@ def method_overrides(base: RenderSettings, overrides: dict) -> RenderSettings:
 
 
 def render_figure(ctx, case, settings, color_source, stage_dir=None):
-    """(RGBA image, ms of the warm second frame with the light nudged, ms static) of the
-    figure case's stage (written to ``stage_dir``) through ``api.StageRenderer``."""
+    """(RGBA image, ms of the warm second frame with the light nudged, ms static, the
+    plan's tiers) of the figure case's stage (written to ``stage_dir``) through
+    ``api.StageRenderer``."""
     from ..api import StageRenderer
     from .figures import CAMERA_PATH, figure_case
     stage_path = figure_case(*case, color_source=color_source, cache_dir=stage_dir)[0]
@@ -235,7 +244,7 @@ def render_figure(ctx, case, settings, color_source, stage_dir=None):
         t0 = time.perf_counter()
         r.render(aovs=("color",))
         ms_static = (time.perf_counter() - t0) * 1e3
-    return frame["color"].astype(np.float64), ms, ms_static
+    return frame["color"].astype(np.float64), ms, ms_static, plan_tiers(frame.stats)
 
 
 def _nudge_light(stage, radians: float = 1e-6):
@@ -272,7 +281,8 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
                 try:
                     ref = figure_reference(*case, spp=s, cache_dir=cache_dir, refresh=refresh,
                                            boundary=boundary,
-                                           allow_render=allow_render and k == len(options) - 1)
+                                           allow_render=allow_render and k == len(options) - 1,
+                                           partial=not allow_render)
                     break
                 except MissingReference as e:
                     missing = e
@@ -294,11 +304,12 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
                     log(f"  {method}: {e}")
                     records.append(rec)
                     continue
-                rgba, ms, ms_static = render_figure(ctx, case, settings, color_source,
-                                                    out / "stages")
+                rgba, ms, ms_static, tiers = render_figure(ctx, case, settings,
+                                                           color_source, out / "stages")
                 img = rgba[..., :3]
                 rec.update(score_figure(img, ref, rgba[..., 3]), ms_per_frame=round(ms, 2),
-                           ms_static=round(ms_static, 2))
+                           ms_static=round(ms_static, 2),
+                           tiers=tiers)
                 log(f"  {method}: relMSE {rec['relmse']:.4f} (binned {rec['relmse_binned']:.4f}, "
                     f"object {rec['relmse_object']:.4f}),"
                     f" FLIP {rec['flip']:.3f}, Σours/Σref "

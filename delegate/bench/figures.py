@@ -235,15 +235,16 @@ CHUNK_SPP = 256
 
 def figure_reference(name: str, light: str, material: str, spp: int = REFERENCE_SPP,
                      boundary: str = "null", cache_dir=None, allow_render: bool = True,
-                     refresh: bool = False):
+                     refresh: bool = False, partial: bool = False):
     """The Mitsuba ``volpathmis`` reference (isotropic phase) of a figure case, from
     ``cache_dir`` (default :data:`FIGURE_REFERENCES`), rendered there in resumable chunks of
-    :data:`CHUNK_SPP` when missing."""
+    :data:`CHUNK_SPP` when missing. ``partial``: without rendering, a render in progress
+    serves at the samples it has (its ``spp`` says how many)."""
     from ..reference.render import render_reference
     _, snapshot, camera, _ = figure_case(name, light, material)
     return render_reference(reference_scene(snapshot, camera, boundary), spp,
                             cache_dir or FIGURE_REFERENCES, refresh, allow_render,
-                            chunk_spp=CHUNK_SPP, pixel_type="half")
+                            chunk_spp=CHUNK_SPP, pixel_type="half", partial=partial)
 
 
 # the order the references are rendered in (make_references.py --figures)

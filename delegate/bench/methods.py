@@ -38,7 +38,10 @@ def quick_methods() -> dict[str, dict]:
         "thickness": {"translucency": False, "_post": "thickness"},
         "paper": {**SEED, "attenuation": "paper", "refraction": "paper",
                   "cube_texel": "irradiance", "exit_cosine": False},
-        "default": {},
+        "default": {},                              # quality=auto (the per-prim plan)
+        "final": {"quality": "final"},              # the most accurate tier everywhere
+        "draft": {"quality": "draft"},
+        **{f"tier={t}": {"translucency_tier": t} for t in ("opaque", "transmission", "walk")},
         "tsm_size=128": {"tsm_size": 128},
         "tsm_size=512": {"tsm_size": 512},
         "seed": dict(SEED),

@@ -18,7 +18,8 @@ BenchEntry = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[arg
 BENCHES: dict[str, BenchEntry] = {}
 # Modules that declare more sub-benches (their ``BENCH``). Missing modules are skipped.
 OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery",
-                          "delegate.bench.subsurface", "delegate.bench.skinning")
+                          "delegate.bench.subsurface", "delegate.bench.skinning",
+                          "delegate.bench.plan")
 
 
 def register_bench(name: str, help: str, add_arguments, run):

@@ -88,8 +88,8 @@ def is_convex(points, triangles) -> bool:
     return True
 
 
-CHORD_SAMPLES = 256           # surface points per mesh
-CHORD_MAX_TRIANGLES = 4000    # rays are cast against a decimated copy above this
+CHORD_SAMPLES = 160           # surface points per mesh
+CHORD_MAX_TRIANGLES = 1500    # rays are cast against a decimated copy above this
 CHORD_CHUNK = 2048            # triangles per numpy block
 
 

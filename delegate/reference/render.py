@@ -96,11 +96,15 @@ def cache_key(scene: MitsubaScene, spp: int) -> str:
 
 def render_reference(scene: MitsubaScene, spp: int, cache_dir: os.PathLike | None = None,
                      refresh: bool = False, allow_render: bool = True,
-                     chunk_spp: int | None = None, pixel_type: str = "float") -> Reference:
+                     chunk_spp: int | None = None, pixel_type: str = "float",
+                     partial: bool = False) -> Reference:
     cache_dir = Path(cache_dir or DEFAULT_CACHE)
     path = cache_dir / f"{cache_key(scene, spp)}.exr"
     if path.exists() and not refresh:
         return load_reference(path)
+    staged = path.with_suffix(".partial.exr")
+    if partial and not refresh and staged.exists():
+        return _load_partial(staged)
     if not allow_render:
         raise MissingReference(f"reference {path} is missing: regenerate it with "
                                f"`python scenes/reference/make_references.py` (or --refresh-references)")
@@ -114,6 +118,19 @@ def render_reference(scene: MitsubaScene, spp: int, cache_dir: os.PathLike | Non
                         time.perf_counter() - t0)
     _save(ref, scene, path, pixel_type)
     return ref
+
+
+def _load_partial(path: Path) -> Reference:
+    """A chunked render in progress as a reference at the samples it has."""
+    sums = load_reference(path)
+    _, header = read_exr(path)
+    done = int(header.get("hdjade:chunksDone", 0))
+    per = int(header.get("hdjade:chunkSpp", 0))
+    ka, kb = (done + 1) // 2, done // 2
+    if kb == 0:
+        raise MissingReference(f"{path}: one chunk only, no noise estimate yet")
+    a, b = sums.half_a / ka, sums.half_b / kb
+    return Reference((a * ka + b * kb) / done, a, b, per * done, path)
 
 
 def _render_chunked(scene: MitsubaScene, spp: int, chunk_spp: int, path: Path,

@@ -58,3 +58,32 @@ def store(points, indices, max_triangles, vertex_map, faces, error: float):
         os.replace(tmp, folder / f"{_key(points, indices, max_triangles)}.npz")
     except OSError as e:
         log.debug("proxy cache not written (%s)", e)
+
+
+# --- the translucency plan's thickness measure (geometry/measure.inward_chords) ----------
+MEASURE_FORMAT = 1   # bump when inward_chords changes
+
+
+def measure_key(points, indices) -> str:
+    return _key(np.asarray(points), np.asarray(indices), -1000 - MEASURE_FORMAT)
+
+
+def load_measure(key: str) -> dict | None:
+    """{chords, normals, widths} or None."""
+    try:
+        with np.load(cache_dir() / f"measure_{key}.npz") as z:
+            return {k: z[k] for k in ("chords", "normals", "widths")}
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def store_measure(key: str, **arrays):
+    folder = cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp.npz")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **{k: np.asarray(v, np.float64) for k, v in arrays.items()})
+        os.replace(tmp, folder / f"measure_{key}.npz")
+    except OSError as e:
+        log.debug("measure cache not written (%s)", e)

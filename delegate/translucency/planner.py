@@ -216,18 +216,25 @@ class TranslucencyPlanner:
         return ok
 
     def _shape(self, g) -> _Shape:
+        """The thickness measure of the prim's mesh, once per topology: shared by equal
+        meshes, and kept on disk (``render/proxy_cache.py``) for the next process."""
         shape = self._shapes.get(g.prim_path)
         if shape is None or shape.topology != g.topology_version:
-            import hashlib
+            from ..render import proxy_cache
             d = g.data
-            digest = hashlib.sha1(np.ascontiguousarray(d.points).tobytes()
-                                  + np.ascontiguousarray(d.indices).tobytes()).hexdigest()
+            digest = proxy_cache.measure_key(d.points, d.indices)
             for other in self._shapes.values():     # an equal mesh was measured already
                 if other.digest == digest:
                     shape = self._shapes[g.prim_path] = _Shape(
                         g.topology_version, other.chords, other.normals, other.widths, digest)
                     return shape
-            chords, normals, _, widths = inward_chords(d.points, d.indices)
+            m = proxy_cache.load_measure(digest)
+            if m is None:
+                chords, normals, _, widths = inward_chords(d.points, d.indices)
+                proxy_cache.store_measure(digest, chords=chords, normals=normals,
+                                          widths=widths)
+            else:
+                chords, normals, widths = m["chords"], m["normals"], m["widths"]
             shape = self._shapes[g.prim_path] = _Shape(g.topology_version, chords, normals,
                                                        widths, digest)
         return shape

@@ -1,0 +1,163 @@
+"""``hdjade bench plan``: the per-prim translucency plan (issue 11) against the most accurate
+tier, on what it has to hold.
+
+* **crowd** — ``crowd.py``'s 400 grapes, each its own prim: warm frames with the light
+  turning 1°/frame (every light-dependent pass reruns) and static ones (cached), for
+  ``quality=auto`` and ``final``, interleaved, medians; the tiers the plan took.
+* **suite** — the accuracy suite (``--suite quick|full``) with methods ``final``, ``auto``
+  and ``draft``: per case each one's relMSE against its Mitsuba reference and its ms; the
+  share of cases where auto's relMSE ≤ final's + the budget, and auto's ms ÷ final's on
+  the median case.
+* **figures** (``--figures``) — the same on the scanned figures, with their references as
+  far as they are rendered (``--spp``, partial renders included).
+
+Ratios come from one process and one warm context, so they hold on any machine.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import time
+from collections import Counter
+from pathlib import Path
+
+from ..settings import QUALITY_PRESETS, RenderSettings
+
+PLAN_METHODS = {"final": {"quality": "final"}, "auto": {}, "draft": {"quality": "draft"}}
+
+
+def run_crowd(count: int = 400, size: int = 512, frames: int = 4,
+              pixel_samples: int = 2) -> dict:
+    from ..render.renderer import Renderer
+    from .crowd import crowd_snapshot
+    from .speed import _frame_snapshot
+    snap, cam = crowd_snapshot(count)
+    base = RenderSettings(width=size, height=size, pixel_samples=pixel_samples)
+    variants = {"auto": base, "final": base.replace(quality="final")}
+    owner = Renderer(base)
+    renderers = {k: Renderer(st, ctx=owner.ctx) for k, st in variants.items()}
+    out = {"prims": count, "size": size, "frames": frames, "modes": {}}
+    try:
+        walls = {k: {"moving light": [], "static": []} for k in renderers}
+        tiers = {}
+        for k, r in renderers.items():
+            f = r.render(_frame_snapshot(snap, -1, True), cam)
+            tiers[k] = dict(Counter(p["tier"] for p in f.stats["plans"].values()))
+        for regime, moving in (("moving light", True), ("static", False)):
+            for i in range(frames):
+                s = _frame_snapshot(snap, i if moving else frames, moving)
+                for k, r in renderers.items():
+                    t0 = time.perf_counter()
+                    r.render(s, cam)
+                    walls[k][regime].append((time.perf_counter() - t0) * 1e3)
+        for k in renderers:
+            m = {g: round(statistics.median(v), 1) for g, v in walls[k].items()}
+            m["moving / static"] = round(m["moving light"] / m["static"], 3)
+            m["tiers"] = tiers[k]
+            out["modes"][k] = m
+    finally:
+        for r in renderers.values():
+            r.close()
+        owner.close()
+    return out
+
+
+def summarize(records: list[dict], key=("scene", "light", "material"),
+              budget: float = QUALITY_PRESETS["auto"]) -> dict:
+    """Per case auto vs final: within budget?, ms ratio; the share and the median."""
+    cases: dict[tuple, dict] = {}
+    for r in records:
+        if r.get("relmse") is None:
+            continue
+        cases.setdefault(tuple(r[k] for k in key), {})[r["method"]] = r
+    rows, within, ratios = [], 0, []
+    for case, m in sorted(cases.items()):
+        if "auto" not in m or "final" not in m:
+            continue
+        a, f = m["auto"], m["final"]
+        ok = a["relmse"] <= f["relmse"] + budget
+        within += ok
+        ratio = a["ms_per_frame"] / max(f["ms_per_frame"], 1e-9)
+        ratios.append(ratio)
+        rows.append({"case": "/".join(case), "relmse_final": round(f["relmse"], 5),
+                     "relmse_auto": round(a["relmse"], 5),
+                     "relmse_draft": round(m["draft"]["relmse"], 5) if "draft" in m else None,
+                     "ms_final": f["ms_per_frame"], "ms_auto": a["ms_per_frame"],
+                     "ms_ratio": round(ratio, 3), "within_budget": bool(ok),
+                     "tiers": a.get("tiers")})
+    return {"cases": rows, "within_budget": within, "of": len(rows),
+            "median_ms_ratio": round(statistics.median(ratios), 3) if ratios else None}
+
+
+def run_plan_bench(out: Path, suite: str = "quick", figures: bool = False, spp=(4096,),
+                   crowd: int = 400, size: int = 512, frames: int = 4,
+                   log=lambda m: None) -> dict:
+    from . import methods as methods_mod
+    from .accuracy import SuiteConfig, run_figures, run_suite
+    out.mkdir(parents=True, exist_ok=True)
+    result = {}
+    if crowd:
+        log(f"crowd: {crowd} prims at {size}²")
+        result["crowd"] = run_crowd(crowd, size, frames)
+    config = SuiteConfig.quick() if suite == "quick" else SuiteConfig.full()
+    config = SuiteConfig(config.scenes, config.lights, config.materials, config.width,
+                         config.spp, config.pixel_samples, dict(PLAN_METHODS), config.assets,
+                         config.asset_lights, config.asset_materials)
+    records = run_suite(config, out / "suite", log=log)
+    result["suite"] = summarize(records)
+    if figures:
+        from .accuracy import FIGURE_METHODS
+        methods = {k: (v, FIGURE_METHODS["default"][1]) for k, v in PLAN_METHODS.items()}
+        recs = run_figures(out / "figures", spp=spp, methods=methods, allow_render=False,
+                           log=log)
+        result["figures"] = summarize(recs, key=("figure", "light", "material"))
+    (out / "plan.json").write_text(json.dumps(result, indent=1, default=float))
+    return result
+
+
+def format_plan(result: dict) -> str:
+    lines = []
+    c = result.get("crowd")
+    if c:
+        lines += [f"crowd: {c['prims']} separate prims, {c['size']}², medians of "
+                  f"{c['frames']} frames", "",
+                  "| quality | moving light ms | static ms | moving / static | tiers |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {k} | {m['moving light']} | {m['static']} | {m['moving / static']} | "
+                  f"{m['tiers']} |" for k, m in c["modes"].items()]
+        lines.append("")
+    for part in ("suite", "figures"):
+        s = result.get(part)
+        if not s:
+            continue
+        lines += [f"{part}: auto within its budget of final in {s['within_budget']} of "
+                  f"{s['of']} cases; median ms auto/final {s['median_ms_ratio']}", "",
+                  "| case | relMSE final | auto | draft | ms final | ms auto | ratio |",
+                  "|---|---|---|---|---|---|---|"]
+        lines += [f"| {r['case']} | {r['relmse_final']} | {r['relmse_auto']} | "
+                  f"{r['relmse_draft']} | {r['ms_final']} | {r['ms_auto']} | {r['ms_ratio']} |"
+                  for r in s["cases"]]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _args(p):
+    p.add_argument("--suite", choices=("quick", "full"), default="quick")
+    p.add_argument("--figures", action="store_true", help="the scanned figures too")
+    p.add_argument("--spp", type=lambda v: tuple(int(x) for x in v.split(",")),
+                   default=(4096,), help="--figures: reference spp, first cached wins")
+    p.add_argument("--crowd", type=int, default=400, help="prims of the crowd (0: none)")
+    p.add_argument("--size", type=int, default=512, help="crowd image side")
+    p.add_argument("--frames", type=int, default=4)
+    p.add_argument("--out", type=Path, default=Path("bench_out/plan"))
+
+
+def _run(args) -> str:
+    return format_plan(run_plan_bench(args.out, args.suite, args.figures, args.spp,
+                                      args.crowd, args.size, args.frames))
+
+
+# (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)
+BENCH = ("plan", "the per-prim translucency plan: auto vs final on the crowd, the suite "
+         "and the figures", _args, _run)
