@@ -94,14 +94,18 @@ CHORD_CHUNK = 2048            # triangles per numpy block
 
 
 def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0):
-    """(chords (K,), normals (K,3), positions (K,3), radii (K,)) in the mesh's own units: K
-    area-weighted surface points, their outward face normals (counter-clockwise), the
-    distance along −normal to the next surface (∞ where none: an open mesh) and the local
-    radius of curvature (``local_radii``). Meshes above CHORD_MAX_TRIANGLES are decimated
-    first (fast-simplification; the chords of a scan do not need its pores)."""
+    """(chords (F,), normals (F,3), centres (F,3), widths (F,), areas (F,)) per face of the
+    mesh (decimated to CHORD_MAX_TRIANGLES first: fast-simplification; the chords of a scan
+    do not need its pores), in the mesh's own units: outward normals (counter-clockwise),
+    areas, and, measured at ``samples`` area-weighted surface points and given to each face
+    from its nearest one, the distance along −normal to the next surface (∞ where none: an
+    open mesh) and the part's lateral half-size (``lateral_radii``). Every face carries its
+    area, so sums over them are the surface's integrals (no sampling noise in what depends
+    on the normal alone)."""
+    empty = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
     p, tri = weld(points, triangles)
     if len(tri) == 0:
-        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        return empty
     if len(tri) > CHORD_MAX_TRIANGLES:
         import fast_simplification
         p, tri = fast_simplification.simplify(p, tri, target_reduction=1.0 - CHORD_MAX_TRIANGLES
@@ -112,9 +116,10 @@ def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0
     area = np.linalg.norm(cross, axis=1)
     keep = area > 0
     if not keep.any():
-        return np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        return empty
+    a, b, c, cross, area = a[keep], b[keep], c[keep], cross[keep], area[keep]
     rng = np.random.default_rng(seed)
-    face = rng.choice(np.flatnonzero(keep), size=samples, p=area[keep] / area[keep].sum())
+    face = rng.choice(len(area), size=samples, p=area / area.sum())
     u, v = rng.random(samples), rng.random(samples)
     flip = u + v > 1
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
@@ -123,12 +128,19 @@ def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0
     extent = float(np.max(np.ptp(p, axis=0))) or 1.0
     best = np.full(samples, np.inf)
     d = -normal
-    for lo in range(0, len(tri), CHORD_CHUNK):
+    for lo in range(0, len(a), CHORD_CHUNK):
         best = np.minimum(best, _ray_hits(origin, d, a[lo:lo + CHORD_CHUNK],
                                           b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
                                           1e-6 * extent))
-    radii = lateral_radii(origin, normal, best, a, b, c, extent)
-    return best, normal, origin, radii
+    widths = lateral_radii(origin, normal, best, a, b, c, extent)
+    from scipy.spatial import cKDTree
+    centres = (a + b + c) / 3.0
+    normals = cross / area[:, None]
+    # each face takes the nearest sample that faces the same way (a thin part's two sides
+    # are close in space, not in normal)
+    _, near = cKDTree(np.hstack([origin, normal * extent])).query(
+        np.hstack([centres, normals * extent]))
+    return best[near], normals, centres, widths[near], area / 2.0
 
 
 def weld(points, triangles) -> tuple[np.ndarray, np.ndarray]:

@@ -50,12 +50,14 @@ from ..shading.medium import slab_reflectance_factor, slab_transmission_factor
 from .tiers import TIERS, tier_names
 
 SPREAD_RESIDUAL = 0.5         # share of a thin part's glow the local term misplaces
-BAND_SHARE = 0.3              # glow at the terminator / (E/π · A): measured on spheres of skin,
+BAND_REACH = 1.0              # the band's e-folding width in λ (fitted with BAND_SHARE)
+REACH_MAX = 0.5               # in −cosθ: a part narrower than 2λ glows through (T), not across
+BAND_SHARE = 0.2              # glow at the terminator / (E/π · A): measured on spheres of skin,
                               # spheres of skin, ketchup and marble, 1–60 mm (README)
 PIXEL_FRACTION = 0.5          # ℓ below this many pixels: lateral transport is invisible
 FLOOR = 0.001                 # what the glow tiers change on a lit surface however large:
                               # 0.0005–0.0011 on 6–12 cm spheres of skin, ketchup, marble
-HYSTERESIS = 0.7              # a cheaper tier must estimate below this × budget
+HYSTERESIS = 0.6              # a cheaper tier must estimate below this × budget
 RELMSE_EPSILON = 0.01         # = reference.metrics.RELMSE_EPSILON (the metric the budget is
                               # in; not imported: record loads no reference code)
 
@@ -74,6 +76,7 @@ class PrimInputs:
     vertex_ok: bool = False        # the vertex gather qualifies (dense, closed, one instance)
     widths: np.ndarray | None = None  # (K,) lateral half-size of the part at each sample
                                    # (world; None: the prim's radius everywhere)
+    areas: np.ndarray | None = None   # (K,) each sample's share of the surface (None: equal)
     deforming: bool = False
 
     @property
@@ -114,9 +117,10 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     chords = np.where(unknown, 1e30, p.chords)
     widths = np.full(len(chords), p.radius) if p.widths is None else \
         np.minimum(np.where(np.isfinite(p.widths), p.widths, p.radius), p.radius)
-    w = np.maximum(n @ np.asarray(p.to_eye, float), 0.0)      # projected area
+    area = np.ones(len(chords)) if p.areas is None else np.asarray(p.areas, float)
+    w = area * np.maximum(n @ np.asarray(p.to_eye, float), 0.0)   # projected area
     if not (w > 0).any():
-        w = np.ones(len(n))
+        w = area.copy()
     keep = w > 0
     n, chords, w, unknown = n[keep], chords[keep], w[keep] / w[keep].sum(), unknown[keep]
     r = np.maximum(widths[keep], 1e-30)[:, None]          # the local part's half-size
@@ -133,7 +137,14 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     sigma_t = np.asarray(p.sigma_s, float) + np.asarray(p.sigma_a, float)
     sigma_tr = np.sqrt(3.0 * np.asarray(p.sigma_a, float) * sigma_t)
     lam = np.sqrt(1.0 / np.maximum(sigma_t * sigma_tr, 1e-30))[None, :]
-    reach = np.maximum(np.minimum(1.0, lam / r) * lateral, 1e-30)
+    reach = np.maximum(np.minimum(REACH_MAX, BAND_REACH * lam / r) * lateral, 1e-30)
+    # a band narrower than the samples' spacing in normal (~√(4π/K) rad) is widened to
+    # it, its height lowered to keep its light: the estimate then moves smoothly as the
+    # light turns instead of jumping as the band crosses rows of faces
+    spacing = np.sqrt(4.0 * np.pi / max(len(p.chords), 1))
+    wide = np.sqrt(reach ** 2 + spacing ** 2)
+    height = np.where(reach > 1e-20, reach / wide, 0.0)
+    reach = np.where(reach > 1e-20, wide, reach)
     # the local term puts a part's glow where the light crossed it; the diffusion spreads
     # it over min(d, ℓ), against the part's width, over which the lit pattern changes
     spread = SPREAD_RESIDUAL * np.minimum(1.0, np.minimum(chords[:, None], ell) / r) * lateral
@@ -148,19 +159,25 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         glow = e * A * T * np.abs(cos)                        # through a part, unlit side
         # diffused across the terminator, falling off as e^(−x/λ), x ≈ −cosθ·w its
         # distance into the shadow
-        band = e * A * BAND_SHARE * np.exp(np.minimum(cos, 0.0) / reach) * (reach > 1e-20)
-        in_band = (cos <= 0.0) & (band > 1e-6 * e)
-        thin = np.where(lit, _rel(surface * (1.0 - K), surface), 0.0)
-        across = np.where(in_band, _rel(band, band + np.where(lit, 0.0, glow)), 0.0)
-        opaque = np.where(lit, 0.0, _rel(glow, glow)) + thin + across
-        trans = np.where(lit, 0.0, _rel(glow * spread, glow)) + thin + across
+        # ... and the lit side near it loses light to it (e^(−x/λ) again)
+        band = e * A * BAND_SHARE * height * np.exp(-np.abs(cos) / reach)
+        gain = np.where(lit, 0.0, band)                       # shadow side
+        loss = np.where(lit, np.minimum(band, surface * K), 0.0)   # lit side
+        accurate = np.where(lit, surface * K - loss, glow + gain)  # what `vertex` shows
+        thin = np.where(lit, _rel(surface * (1.0 - K) + loss, accurate), 0.0)
+        across = np.where(lit, 0.0, _rel(gain, accurate))
+        opaque = np.where(lit, 0.0, _rel(glow, accurate)) + thin + across
+        trans = np.where(lit, 0.0, _rel(glow * spread, accurate)) + thin + across
         # where the thickness is unknown, assume the worst
         opaque = np.where(unknown[:, None], 1.0, np.minimum(opaque, 1.0))
         trans = np.where(unknown[:, None], 1.0, np.minimum(trans, 1.0))
         out["opaque"] += float(w @ opaque.mean(axis=1))
         out["transmission"] += float(w @ trans.mean(axis=1))
-        kept = np.where(lit, surface * (1.0 - K), 0.0) - np.where(in_band, band, 0.0)
-        shown += w @ (np.where(lit, surface * K, glow) + np.where(in_band, band, 0.0))
+        # the light it shows: the lit side's loss is spread over all of it (where light
+        # entered), the shadow side's gain is where it is seen; measured on the spheres, the
+        # gain alone predicts the visible balance
+        kept = np.where(lit, surface * (1.0 - K), 0.0) - gain
+        shown += w @ np.where(lit, surface * K, glow + gain)
         moved["opaque"] += w @ (kept - np.where(lit, 0.0, glow))
         moved["transmission"] += w @ (kept - np.where(lit, 0.0, glow * spread))
     out["opaque"] += FLOOR

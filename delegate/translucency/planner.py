@@ -40,6 +40,7 @@ class _Shape:
     chords: np.ndarray             # object units
     normals: np.ndarray            # object space, outward
     widths: np.ndarray             # object units: the part's lateral half-size
+    areas: np.ndarray = None       # object units²
     digest: str = ""               # of the measured mesh (equal meshes share estimates)
 
 
@@ -152,7 +153,7 @@ class TranslucencyPlanner:
 
     def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
         """``measured`` False: without the thickness samples (the estimates are shared)."""
-        chords, nw, widths = np.zeros(0), np.zeros((0, 3)), None
+        chords, nw, widths, areas = np.zeros(0), np.zeros((0, 3)), None, None
         if measured:
             shape = self._shape(g)
             m = g.first_instance_world()[:3, :3]
@@ -160,14 +161,15 @@ class TranslucencyPlanner:
             nw /= np.maximum(np.linalg.norm(nw, axis=1, keepdims=True), 1e-30)
             stretch = np.linalg.norm(shape.normals @ m.T, axis=1)   # chord along −n, world
             chords = np.where(np.isfinite(shape.chords), shape.chords * stretch, np.inf)
-            widths = shape.widths * abs(float(np.linalg.det(m))) ** (1.0 / 3.0)
+            scale = abs(float(np.linalg.det(m))) ** (1.0 / 3.0)
+            widths, areas = shape.widths * scale, shape.areas * scale ** 2
         trans = material.translucent
         lights = tuple((frame.to_light[j][k], float(frame.irradiance[j][k]))
                        for j in range(len(frame.to_light)) if frame.irradiance[j][k] > 0.0)
         return PrimInputs(tuple(trans.sigma_s_scene), tuple(trans.sigma_a_scene), chords, nw,
                           float(frame.radius[k]), float(frame.px[k]), lights,
                           tuple(float(x) for x in trans.surface_albedo),
-                          tuple(frame.to_eye[k]), self._vertex_ok(g, material), widths)
+                          tuple(frame.to_eye[k]), self._vertex_ok(g, material), widths, areas)
 
     def _placement(self, g) -> tuple[np.ndarray, float]:
         """(box centre, bounding-sphere radius about it), world, per geometry and placement."""
@@ -226,17 +228,17 @@ class TranslucencyPlanner:
             for other in self._shapes.values():     # an equal mesh was measured already
                 if other.digest == digest:
                     shape = self._shapes[g.prim_path] = _Shape(
-                        g.topology_version, other.chords, other.normals, other.widths, digest)
+                        g.topology_version, other.chords, other.normals, other.widths,
+                        other.areas, digest)
                     return shape
             m = proxy_cache.load_measure(digest)
             if m is None:
-                chords, normals, _, widths = inward_chords(d.points, d.indices)
-                proxy_cache.store_measure(digest, chords=chords, normals=normals,
-                                          widths=widths)
-            else:
-                chords, normals, widths = m["chords"], m["normals"], m["widths"]
-            shape = self._shapes[g.prim_path] = _Shape(g.topology_version, chords, normals,
-                                                       widths, digest)
+                chords, normals, _, widths, areas = inward_chords(d.points, d.indices)
+                m = dict(chords=chords, normals=normals, widths=widths, areas=areas)
+                proxy_cache.store_measure(digest, **m)
+            shape = self._shapes[g.prim_path] = _Shape(g.topology_version, m["chords"],
+                                                       m["normals"], m["widths"], m["areas"],
+                                                       digest)
         return shape
 
     def stats(self, plans: dict[str, PrimPlan]) -> dict:

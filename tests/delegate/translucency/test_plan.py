@@ -19,7 +19,7 @@ def inputs(mesh, preset="skin1", mm_per_unit=1.0, px_per_mm=2.0, light_deg=30.0,
            vertex_ok=True):
     """PrimInputs of ``mesh`` (in units of ``mm_per_unit`` mm) lit by a distant light
     ``light_deg`` from the view (+Z) about +Y."""
-    chords, normals, _, widths = inward_chords(mesh.vertices, mesh.faces)
+    chords, normals, _, widths, areas = inward_chords(mesh.vertices, mesh.faces)
     p = PRESETS[preset]
     a = np.radians(light_deg)
     radius = float(np.linalg.norm(mesh.vertices - mesh.bounds.mean(axis=0), axis=1).max())
@@ -28,7 +28,7 @@ def inputs(mesh, preset="skin1", mm_per_unit=1.0, px_per_mm=2.0, light_deg=30.0,
                         tuple(np.array(p.sigma_a) * mm_per_unit), chords, normals, radius,
                         px_per_mm * mm_per_unit, ((np.array([np.sin(a), 0, np.cos(a)]), E),),
                         tuple(medium_albedo(p.sigma_s, p.sigma_a)), (0.0, 0.0, 1.0),
-                        vertex_ok, widths * mm_per_unit / mm_per_unit)
+                        vertex_ok, widths, areas)
 
 
 def sphere(radius):
@@ -113,7 +113,7 @@ def test_hysteresis_holds_the_tier_under_a_one_degree_sweep(monkeypatch):
     """A light sweeping 1°/frame across the angle where the estimate crosses the budget,
     then rocking ±1° about it: with hysteresis the tier switches once; without it, every
     other frame."""
-    mesh, preset, px = sphere(12.0), "skin1", 2.0
+    mesh, preset, px = sphere(40.0), "skin1", 1.0
     deg = _switch_angle(mesh, preset, px)
     assert deg is not None
     frames = list(range(deg - 10, deg + 3)) + [deg + (1 if k % 2 else -1) for k in range(20)]

@@ -154,9 +154,10 @@ def test_a_far_prim_costs_no_accumulation_pass(renderer_factory):
 
 def test_a_tier_switch_under_a_light_sweep_changes_the_image_within_the_budget(
         renderer_factory):
-    """A 24 mm skin ball, the light sweeping 1°/frame from front to back: the tier
+    """An 8 cm skin ball, the light sweeping 1°/frame from front to back: the tier
     switches once, and at that frame the two tiers' images differ by ≤ the budget."""
-    snap, cam = spheres([12.0], [(0, 0, 0)], light_deg=0.0, half_width_mm=16.0)
+    snap, cam = spheres([40.0], [(0, 0, 0)], light_deg=0.0, half_width_mm=50.0,
+                        subdivisions=4)
     r = renderer_factory(width=64, pixel_samples=1)
     tiers = []
     for deg in range(0, 181, 1):
