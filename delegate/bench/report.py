@@ -31,6 +31,10 @@ def pareto_front(points):
     return front
 
 
+# the per-prim plan's presets, named as the user sets them (quality=…)
+PLAN_LABELS = {"default": "auto (default)", "final": "final", "draft": "draft"}
+
+
 def chart_pareto(records, out: Path) -> list[str]:
     import matplotlib
     matplotlib.use("Agg")
@@ -46,7 +50,13 @@ def chart_pareto(records, out: Path) -> list[str]:
             pts = [(r["ms_per_frame"], r["relmse"]) for r in sub]
             ax.scatter(*zip(*pts), label=material, s=18)
             for r, p in zip(sub, pts):
-                ax.annotate(r["method"], p, fontsize=5, alpha=0.7)
+                plan = r["method"] in PLAN_LABELS          # the plan's presets stand out
+                ax.annotate(PLAN_LABELS.get(r["method"], r["method"]), p,
+                            fontsize=7 if plan else 5, alpha=1.0 if plan else 0.7,
+                            weight="bold" if plan else "normal")
+            marked = [p for r, p in zip(sub, pts) if r["method"] in PLAN_LABELS]
+            if marked:
+                ax.scatter(*zip(*marked), s=60, facecolors="none", edgecolors="k", lw=0.8)
             front = [pts[i] for i in pareto_front(pts)]
             ax.plot(*zip(*front), lw=0.8)
         ax.set_yscale("log")
