@@ -63,6 +63,72 @@ def run_crowd(count: int = 400, size: int = 512, frames: int = 4,
     return out
 
 
+def run_calibration(radii_mm=(8, 15, 60), presets=("skin1", "ketchup", "marble"),
+                    angles=(30.0, 100.0, 150.0), width: int = 96,
+                    budget: float = QUALITY_PRESETS["auto"]) -> dict:
+    """The error model against measurement: spheres of each radius × medium × light angle,
+    the opaque and transmission tiers' relMSE and light share against the vertex tier's
+    image, beside the plan's estimates. ``unsafe``: cases the estimate passes at
+    ``budget`` (relMSE ≤ budget, share ≤ √(2·budget)) that measure over it."""
+    import itertools
+
+    import trimesh
+
+    from ..gl.context import create_context
+    from ..reference.metrics import mean_ratio, relmse
+    from ..render.renderer import Renderer
+    from . import scenes as S
+    mesh = S.triangle_mesh("/World/s", trimesh.creation.icosphere(subdivisions=4))
+    cam = S.camera()
+    ctx = create_context()
+    rows = []
+    energy = (2.0 * budget) ** 0.5
+    try:
+        for r_mm, preset, angle in itertools.product(radii_mm, presets, angles):
+            snap = S.suite_snapshot(S.SuiteScene("s", mesh, cam, float(r_mm)),
+                                    S.light_towards(angle), S.translucent_material(preset))
+            images = {}
+            for tier in ("opaque", "transmission", "vertex"):
+                st = RenderSettings(width=width, height=width, pixel_samples=1,
+                                    translucency_tier=tier)
+                with Renderer(st, ctx=ctx) as r:
+                    f = r.render(snap, cam, aovs=("color",))
+                images[tier] = f["color"]
+                if tier == "vertex":
+                    est = f.stats["plans"]["/World/s"]["estimates"]
+            ref = images["vertex"]
+            mask = ref[..., 3] > 0.5
+            row = {"case": f"{2 * r_mm} mm {preset} {angle:g}°"}
+            for tier in ("opaque", "transmission"):
+                meas = relmse(images[tier][..., :3], ref[..., :3], mask)
+                share = max(abs(1.0 - x) for x in mean_ratio(images[tier][..., :3],
+                                                               ref[..., :3], mask))
+                passes = est[tier] <= budget and est[f"{tier}_energy"] <= energy
+                row[tier] = {"estimate": round(est[tier], 5), "measured": round(meas, 5),
+                             "energy_estimate": round(est[f"{tier}_energy"], 4),
+                             "energy_measured": round(share, 4), "passes": passes,
+                             "unsafe": passes and (meas > budget or share > energy)}
+            rows.append(row)
+    finally:
+        ctx.release()
+    unsafe = sum(r[t]["unsafe"] for r in rows for t in ("opaque", "transmission"))
+    return {"budget": budget, "cases": rows, "unsafe": unsafe,
+            "passed": sum(r[t]["passes"] for r in rows for t in ("opaque", "transmission"))}
+
+
+def format_calibration(c: dict) -> str:
+    lines = [f"error model vs measurement (budget {c['budget']}): {c['passed']} tier choices "
+             f"pass, {c['unsafe']} of them measure over the budget", "",
+             "| case | opaque relMSE est / meas | light share est / meas | transmission relMSE "
+             "est / meas | light share est / meas |", "|---|---|---|---|---|"]
+    for r in c["cases"]:
+        o, t = r["opaque"], r["transmission"]
+        lines.append(f"| {r['case']} | {o['estimate']} / {o['measured']} | "
+                     f"{o['energy_estimate']} / {o['energy_measured']} | {t['estimate']} / "
+                     f"{t['measured']} | {t['energy_estimate']} / {t['energy_measured']} |")
+    return "\n".join(lines)
+
+
 def summarize(records: list[dict], key=("scene", "light", "material"),
               budget: float = QUALITY_PRESETS["auto"]) -> dict:
     """Per case auto vs final: within budget?, ms ratio; the share and the median."""
@@ -151,9 +217,17 @@ def _args(p):
     p.add_argument("--size", type=int, default=512, help="crowd image side")
     p.add_argument("--frames", type=int, default=4)
     p.add_argument("--out", type=Path, default=Path("bench_out/plan"))
+    p.add_argument("--calibrate", action="store_true",
+                   help="instead: the error model against measured tier differences on "
+                        "spheres (16–120 mm; skin1, ketchup, marble; 30°, 100°, 150°)")
 
 
 def _run(args) -> str:
+    if args.calibrate:
+        result = run_calibration()
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "calibration.json").write_text(json.dumps(result, indent=1))
+        return format_calibration(result)
     return format_plan(run_plan_bench(args.out, args.suite, args.figures, args.spp,
                                       args.crowd, args.size, args.frames))
 

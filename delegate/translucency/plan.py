@@ -5,24 +5,25 @@ Inputs (:class:`PrimInputs`, gathered by ``planner.py``):
 
 * the medium: σ_s′, σ_a per world unit → the diffusion length ℓ = 1/σ_tr of the clearest
   channel, and the 1-D slab shares of the surface model (``shading/medium.py``);
-* the prim's thickness distribution: chords along the inward normal from area-weighted
-  surface points (``geometry/measure.inward_chords``), with their normals;
+* the prim's thickness distribution: per face (normal, area) the chord along the inward
+  normal and the part's width there (``geometry/measure.inward_chords``);
 * its size: bounding radius (world), the lateral half-size of the part at each sample
   (``widths``), and pixels per world unit at its distance;
-* the lights that can give it translucency (direction, share of the irradiance);
+* the lights that can give it translucency (direction, irradiance at the prim);
 * the view direction, and whether its vertices can carry the glow (dense, closed).
 
-Error estimates (relMSE against the most accurate tier, per visible surface sample, averaged
-over the lights by irradiance share; each term is a squared relative radiance error):
+Error estimates (relMSE against the most accurate tier, per visible face weighted by its
+projected area, summed over the lights; each term is ΔL² / (L² + ε), the metric's own):
 
 * a part of thickness d seen on its unlit side shows the light it passes, T(d) of a lit
   face's (``slab_transmission_factor``): opaque misses T², transmission gets it but not its
   lateral spread over min(d, ℓ), a share min(d, ℓ)/w of the part's half-width w;
 * a lit part of thickness d reflects K(d) of a thick one (``slab_reflectance_factor``):
   opaque and transmission keep the thick value, error (1 − K)²;
-* within a transport mean free path of the terminator (|n·L| < (1/σ_t′)/w) light
-  diffuses across into the shadow, BAND_SHARE of the lit radiance there: every tier below
-  ``walk`` misses it;
+* light diffuses across the terminator into the shadow, BAND_SHARE · E/π · A falling off
+  as e^(−x/λ), x ≈ |cosθ|·w its distance from the terminator and λ = √(ℓ/σ_t′); the lit
+  side next to it loses light the same way: every tier below ``walk`` misses both (λ and
+  BAND_SHARE fitted to 22 measured sphere cases, README: the per-prim plan);
 * the lateral terms fade out as ℓ falls below PIXEL_FRACTION of a pixel (nothing to see).
 
 ``walk`` and ``vertex`` gather the same glow (the vertex gather interpolates it); ``vertex``
@@ -52,8 +53,8 @@ from .tiers import TIERS, tier_names
 SPREAD_RESIDUAL = 0.5         # share of a thin part's glow the local term misplaces
 BAND_REACH = 1.0              # the band's e-folding width in λ (fitted with BAND_SHARE)
 REACH_MAX = 0.5               # in −cosθ: a part narrower than 2λ glows through (T), not across
-BAND_SHARE = 0.2              # glow at the terminator / (E/π · A): measured on spheres of skin,
-                              # spheres of skin, ketchup and marble, 1–60 mm (README)
+BAND_SHARE = 0.2              # glow at the terminator / (E/π · A): fitted on spheres of skin,
+                              # ketchup and marble, 16–120 mm across (README)
 PIXEL_FRACTION = 0.5          # ℓ below this many pixels: lateral transport is invisible
 FLOOR = 0.001                 # what the glow tiers change on a lit surface however large:
                               # 0.0005–0.0011 on 6–12 cm spheres of skin, ketchup, marble
