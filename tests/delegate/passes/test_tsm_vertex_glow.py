@@ -170,3 +170,42 @@ def test_convexity_decides_whether_a_lone_prims_glow_can_bounce():
     v[np.abs(v[:, 2]) > 0.9] *= 0.5                         # both poles pushed in
     for v_, f in ((torus.vertices, torus.faces), (v, dented.faces)):
         assert not is_convex(v_, f)
+
+
+@pytest.mark.parametrize("bounce", [False, True])
+def test_small_prims_gathered_as_one_batch_equal_one_by_one(renderer_factory, monkeypatch,
+                                                            bounce):
+    """Small prims of one material run one dispatch per slot (and one splat draw): their
+    glow (and its bounce) equals the per-prim dispatches' within float rounding."""
+    import delegate.passes.tsm_vertex_glow as V
+    snap = _pair(3)
+    batched = _vertex_glow(renderer_factory, snap, bounce)
+    monkeypatch.setattr(V, "BATCH_VERTICES", 0)
+    single = _vertex_glow(renderer_factory, snap, bounce)
+    for (m1, b1), (m2, b2) in zip(batched, single):
+        scale = float(np.abs(m2).max())
+        np.testing.assert_allclose(m1, m2, atol=1e-5 * scale)
+        np.testing.assert_allclose(b1, b2, atol=1e-5 * scale)
+    assert np.abs(batched[0][1]).max() > 0 if bounce else True
+
+
+def test_moving_one_prim_regathers_every_prim_its_bounce_reaches(renderer_factory):
+    """After one of two glowing spheres moves, the warm renderer's glow of both (each one's
+    bounce comes from the other) equals a fresh renderer's: nothing of the old bounce is
+    kept or added twice."""
+    cam = ortho_camera([0, 0, 6], [0, 0, 0], aperture=(6.0, 6.0))
+    snap = _pair(3)
+    warm = renderer_factory(width=48, pixel_samples=2)
+    warm.render(snap, cam, aovs=AOVS)
+    moved = snap.meshes[1]
+    m = moved.world_from_object.copy()
+    m[:3, 3] += (0.3, 0.0, 0.0)
+    snap2 = replace(snap, meshes=(snap.meshes[0], replace(moved, world_from_object=m)))
+    warm.render(snap2, cam, aovs=AOVS)
+    fresh = renderer_factory(width=48, pixel_samples=2)
+    fresh.render(snap2, cam, aovs=AOVS)
+    for path in ("/World/s0", "/World/s1"):
+        (mw, bw), (mf, bf) = warm.tsm_vertex_glow.read(path), fresh.tsm_vertex_glow.read(path)
+        scale = float(np.abs(mf).max())
+        np.testing.assert_allclose(mw, mf, atol=1e-5 * scale)
+        np.testing.assert_allclose(bw, bf, atol=1e-5 * scale)
