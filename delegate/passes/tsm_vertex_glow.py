@@ -81,6 +81,7 @@ class _Batch:
     material: object = None
     entries: list = None
     splat: dict = None
+    bounces: bool = True
 
     @classmethod
     def build(cls, ctx, key, items, slots: int) -> "_Batch":
@@ -141,7 +142,7 @@ class TsmVertexGlowPass:
     def __init__(self, param):
         self.param = param
         self._entries: dict[str, _Entry] = {}
-        self._batches: dict[str, _Batch] = {}  # material → its small prims gathered as one
+        self._batches: dict[tuple, _Batch] = {}  # (material, bounces) → its small prims
         self._shapes: dict[str, _Shape] = {}
         # the glow capture, one target per capture slot: one target reused for a second
         # slot in the same frame kept the first slot's contents on llvmpipe (its clear and
@@ -149,10 +150,12 @@ class TsmVertexGlowPass:
         self._glow: list[RenderTarget] = []
         self._mips = BoxMips(param.ctx, param.programs)
 
-    def run(self, prims, state, capture_version: int, material_versions) -> dict:
+    def run(self, prims, state, capture_version: int, material_versions,
+            bouncing: set | None = None) -> dict:
         """``prims``: (GpuMesh, MaterialData) of the frame's translucent prims in view;
-        ``state``: the capture's TsmState. Returns prim path → its glow buffers (one per
-        capture slot)."""
+        ``state``: the capture's TsmState; ``bouncing``: the prims whose glow bounces
+        (their plans'; None: all). Returns prim path → its glow buffers (one per capture
+        slot)."""
         st = self.param.settings
         if state is None or st.tsm_vertex_glow == "off":
             self._drop(set())
@@ -162,8 +165,9 @@ class TsmVertexGlowPass:
         for g, material in prims:
             if not self.qualifies(g, material):
                 continue
+            bounces = st.tsm_glow_bounce and (bouncing is None or g.prim_path in bouncing)
             key = (capture_version, g.geometry_version, g.transform_version,
-                   material_versions.get(material.prim_path), st.tsm_glow_bounce)
+                   material_versions.get(material.prim_path), bounces)
             entry = self._entry(g, state, key)
             drawn.append((g, material, entry))
             if entry.key != key:
@@ -174,7 +178,8 @@ class TsmVertexGlowPass:
         seen = {g.prim_path for g, _ in prims}
         self._shapes = {p: v for p, v in self._shapes.items() if p in seen}
         if fresh:
-            bounce = st.tsm_glow_bounce and not (len(drawn) == 1 and self.convex(drawn[0][0]))
+            group = [d for d in drawn if d[2].pending[-1]]       # the prims that bounce
+            bounce = bool(group) and not (len(group) == 1 and self.convex(group[0][0]))
             # the bounce couples the prims: every one is gathered again with the fresh ones
             gathered = drawn if bounce else fresh
             singles, batches = self._batched(gathered)
@@ -189,7 +194,8 @@ class TsmVertexGlowPass:
                                        state, slot, {})
                 self._barrier()
             if bounce:
-                self._glow_bounce(singles, batches, state)
+                self._glow_bounce([d for d in singles if d[2].pending[-1]],
+                                  [b for b in batches if b.bounces], state)
             for batch in batches:
                 batch.scatter(self.param.ctx, len(state.clip_from_world))
             for _, _, entry in gathered:
@@ -217,12 +223,12 @@ class TsmVertexGlowPass:
         """Prims of one material with at most BATCH_VERTICES vertices each, two or more of
         them, are gathered as one batch (one dispatch per slot instead of one per prim:
         on llvmpipe each dispatch costs ~0.4 ms whatever its size); the rest one by one."""
-        groups: dict[str, list] = {}
+        groups: dict[tuple, list] = {}
         singles = []
         for item in gathered:
-            g, material, _ = item
+            g, material, entry = item
             if len(g.data.points) <= BATCH_VERTICES:
-                groups.setdefault(material.prim_path, []).append(item)
+                groups.setdefault((material.prim_path, entry.pending[-1]), []).append(item)
             else:
                 singles.append(item)
         batches = []
@@ -238,11 +244,10 @@ class TsmVertexGlowPass:
                 if batch is not None:
                     batch.release()
                 batch = self._batches[path] = _Batch.build(self.param.ctx, key, items, slots)
-            batch.material = items[0][1]
+            batch.material, batch.bounces = items[0][1], path[1]
             batch.entries = [e for _, _, e in items]
             batches.append(batch)
-        self._drop_batches({b.material.prim_path for b in batches} |
-                           {p for p in self._batches if p in groups})
+        self._drop_batches(set(groups))
         return singles, batches
 
     def _drop_batches(self, keep: set):

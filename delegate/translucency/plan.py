@@ -58,6 +58,7 @@ BAND_SHARE = 0.2              # glow at the terminator / (E/π · A): fitted on 
 PIXEL_FRACTION = 0.5          # ℓ below this many pixels: lateral transport is invisible
 FLOOR = 0.001                 # what the glow tiers change on a lit surface however large:
                               # 0.0005–0.0011 on 6–12 cm spheres of skin, ketchup, marble
+BOUNCE_MIN_LENGTHS = 2.0      # the vertex tier bounces from this radius in diffusion lengths
 HYSTERESIS = 0.6              # a cheaper tier must estimate below this × budget
 RELMSE_EPSILON = 0.01         # = reference.metrics.RELMSE_EPSILON (the metric the budget is
                               # in; not imported: record loads no reference code)
@@ -98,9 +99,11 @@ class PrimPlan:
     proxy: int = 0                 # cube-pass proxy triangle budget (0 = the mesh)
     estimates: dict = field(default_factory=dict, compare=False)
     why: str = ""
+    bounce: bool = False           # vertex tier: its far-side glow bounces (see _bounces)
 
     def as_dict(self) -> dict:
         return {"tier": self.tier, "cube": self.cube, "proxy": self.proxy,
+                "bounce": self.bounce,
                 "estimates": {k: round(v, 5) for k, v in self.estimates.items()},
                 "why": self.why}
 
@@ -218,7 +221,11 @@ def choose(p: PrimInputs, budget: float, previous: str | None = None,
                                 f"energy {est.get(f'{name}_energy', 0.0):.3f} ≤ {energy:.3f}")
     best, why = _glow_tier(p, allowed, est, budget)
     cube, proxy = _cube(p, cube_max, proxy_max) if TIERS[best].glow else (0, 0)
-    return PrimPlan(best, cube, proxy, est, why)
+    bounce = best == "vertex" and _bounces(p)
+    if best == "vertex":
+        why += "; its glow bounces" if bounce else \
+            f"; no bounce (radius < {BOUNCE_MIN_LENGTHS:g} diffusion lengths)"
+    return PrimPlan(best, cube, proxy, est, why, bounce)
 
 
 def _glow_tier(p: PrimInputs, allowed, est, budget) -> tuple[str, str]:
@@ -234,6 +241,16 @@ def _glow_tier(p: PrimInputs, allowed, est, budget) -> tuple[str, str]:
             "the vertex gather is off"
         return "walk", f"walk: {over}; {reason}"
     return allowed[-1], f"{allowed[-1]}: the only tier allowed"
+
+
+def _bounces(p: PrimInputs) -> bool:
+    """The far-side bounce adds the glow that leaves one part and crosses air into another.
+    The capture's kernel already carries light across gaps within its reach (it gathers by
+    distance, not along paths), so on a prim not much larger than its diffusion length —
+    where every gap is within reach — the bounce would count that light twice (measured:
+    a 2 mm marble torus front-lit, relMSE 0.285 with it against 0.218 without; the
+    centimetre figures gain from it)."""
+    return p.radius >= BOUNCE_MIN_LENGTHS * p.diffusion_length
 
 
 def _cube(p: PrimInputs, cube_max: int, proxy_max: int) -> tuple[int, int]:

@@ -136,7 +136,8 @@ class TranslucencyPlanner:
             if st.is_explicit("cube_face_size") or st.is_explicit("proxy_triangles"):
                 plan = PrimPlan(plan.tier, st.cube_face_size if TIERS[plan.tier].glow else 0,
                                 st.proxy_triangles if TIERS[plan.tier].glow else 0,
-                                plan.estimates, plan.why + " (cube and proxy as set)")
+                                plan.estimates, plan.why + " (cube and proxy as set)",
+                                plan.bounce)
             self._plans[g.prim_path] = (key, plan)
             self.decided += 1
             out[g.prim_path] = plan

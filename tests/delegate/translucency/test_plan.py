@@ -128,3 +128,14 @@ def test_hysteresis_holds_the_tier_under_a_one_degree_sweep(monkeypatch):
     assert switches() <= 1
     monkeypatch.setattr(P, "HYSTERESIS", 1.0)
     assert switches() >= 10
+
+
+def test_the_vertex_tier_bounces_only_prims_much_larger_than_their_glow():
+    """Marble's diffusion length is 8.5 mm: a 4 mm bead's gaps are all within the
+    capture kernel's reach (a bounce would count that light twice); a 10 cm figure's are
+    not."""
+    bead = P.choose(inputs(sphere(2.0), "marble", px_per_mm=40.0, light_deg=150.0), BUDGET)
+    figure = P.choose(inputs(sphere(50.0), "marble", px_per_mm=2.0, light_deg=150.0), BUDGET)
+    assert (bead.tier, bead.bounce) == ("vertex", False), bead
+    assert (figure.tier, figure.bounce) == ("vertex", True), figure
+    assert "no bounce" in bead.why and "bounces" in figure.why
