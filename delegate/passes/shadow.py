@@ -15,6 +15,7 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
+from ..render.batches import MergedMeshes
 from ..render.light_layout import LightLayout
 from ..snapshot import LightType
 
@@ -29,6 +30,7 @@ class ShadowPass:
         self.param = param
         self._target = RenderTarget(param.ctx, (1,))
         self._dummy = None
+        self._batches = MergedMeshes(param, "shadow")   # small casters drawn as one
 
     @property
     def atlas(self) -> moderngl.Texture | None:
@@ -64,7 +66,7 @@ class ShadowPass:
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = "<"
             drawn = list(range(len(layout.tiles))) if tiles is None else list(tiles)
-            for mesh in casters:
+            for mesh in self._batches.draws(casters):
                 proxy, proxied = self._proxy_tiles(mesh, layout, drawn)
                 groups = ((proxy.budget if proxy else 0, proxied),
                           (0, [t for t in drawn if t not in proxied]))
@@ -77,6 +79,8 @@ class ShadowPass:
 
     def _proxy_tiles(self, mesh, layout: LightLayout, tiles: list[int]):
         """(the caster's shadow proxy or None, the tiles whose footprint allows it)."""
+        if self._batches.merged(mesh):
+            return None, []                     # small prims, merged: no decimated level
         proxy = mesh.ensure_proxy(self.param, self.param.settings.shadow_proxy_triangles)
         if proxy is None:
             return None, []
@@ -95,6 +99,7 @@ class ShadowPass:
         return proxy, allowed
 
     def release(self):
+        self._batches.release()
         self._target.release()
         if self._dummy is not None:
             self._dummy.release()

@@ -19,6 +19,7 @@ import numpy as np
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..render.batches import MergedMeshes
 from ..render.light_layout import MAX_LIGHTS, distant_clip
 from ..snapshot import LightType
 
@@ -70,6 +71,11 @@ class TsmState:
         return d
 
 
+def _medium_key(trans) -> tuple:
+    return (tuple(float(x) for x in trans.sigma_s_scene),
+            tuple(float(x) for x in trans.sigma_a_scene))
+
+
 def interleave(pixel_samples: int) -> int:
     """Texels of each walk block one sample visits out of four: 4 when every pixel's
     samples tile 2×2 blocks (pixelSamples even), else 1 (every sample walks all)."""
@@ -107,6 +113,7 @@ class TsmCapturePass:
         self._front = RenderTarget(param.ctx, (4, 4, 4, 4))
         self._back = RenderTarget(param.ctx, (1,))
         self._mips = BoxMips(param.ctx, param.programs)
+        self._batches = MergedMeshes(param, "capture")   # small prims drawn as one
         self._key = None
         self.state: TsmState | None = None
         self.version = 0            # counts the captures drawn (what depends on it keys on it)
@@ -144,6 +151,9 @@ class TsmCapturePass:
                                 "u_shadow_bias_texels": st.shadow_bias_texels,
                                 "u_shadow_pcf": st.shadow_pcf})
         clips = []
+        # small single-sided prims of one medium draw as one mesh (render/batches.py)
+        drawn = self._batches.draws(prims, group_of=lambda item: _medium_key(item[1]),
+                                    include=lambda g: not g.data.double_sided)
         with self.param.timed_pass("tsm_capture"):
             shadow_atlas.use(0)
             self._front.begin((0.0, 0.0, 0.0, 0.0), 1.0)
@@ -168,12 +178,12 @@ class TsmCapturePass:
                 # back faces first: the front draw reads their metric for the chord
                 self._back.fbo.use()
                 self._back.fbo.viewport = viewport
-                for g, _ in prims:
+                for g, _ in drawn:
                     self._draw(back, g, "front")
                 self._back.textures[0].use(TSM_BACK_INPUT_UNIT)
                 self._front.fbo.use()
                 self._front.fbo.viewport = viewport
-                for g, trans in prims:
+                for g, trans in drawn:
                     set_uniforms(front, {"u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                                          "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
                     self._draw(front, g, "back")
@@ -217,6 +227,7 @@ class TsmCapturePass:
         return (*self._front.textures, *self._back.textures)
 
     def release(self):
+        self._batches.release()
         self._mips.release()
         self._front.release()
         self._back.release()

@@ -97,6 +97,8 @@ class TranslucencyPlanner:
         self._facts: dict[str, tuple] = {}
         self._plans: dict[str, tuple[tuple, PrimPlan]] = {}
         self._estimates: dict[tuple, dict] = {}   # shared by prims of one shape and size
+        self._decisions: dict[tuple, PrimPlan] = {}
+        self._rotations: dict[str, tuple] = {}
         self.decided = 0               # plans (re)decided since creation (tests, stats)
 
     def plan(self, snapshot, layout, prims, view) -> dict[str, PrimPlan]:
@@ -125,14 +127,20 @@ class TranslucencyPlanner:
                 continue
             previous = cached[1].tier if cached is not None else None
             shape = self._shape(g)
-            m = g.first_instance_world()[:3, :3]
-            shared = (material.prim_path, key[2:], shape.digest, _rounded(m))
-            est = self._estimates.get(shared)
-            p = self._inputs(g, material, frame, k, measured=est is None)
-            if est is None:
-                est = self._estimates[shared] = estimate_errors(p)
-            plan = choose(p, budget, previous, allowed, cube_max=st.cube_face_size,
-                          proxy_max=st.proxy_triangles, estimates=est)
+            shared = (material.prim_path, key[2:], shape.digest, self._rounded(g))
+            # prims of one shape, material, size and view share the estimate, and with the
+            # same previous tier the decision (a crowd of equal prims decides once)
+            decision = (shared, previous, self._vertex_ok(g, material),
+                        round(8.0 * np.log2(max(frame.radius[k] * frame.px[k], 1e-30))))
+            plan = self._decisions.get(decision)
+            if plan is None:
+                est = self._estimates.get(shared)
+                p = self._inputs(g, material, frame, k, measured=est is None)
+                if est is None:
+                    est = self._estimates[shared] = estimate_errors(p)
+                plan = self._decisions[decision] = choose(
+                    p, budget, previous, allowed, cube_max=st.cube_face_size,
+                    proxy_max=st.proxy_triangles, estimates=est)
             if st.is_explicit("cube_face_size") or st.is_explicit("proxy_triangles"):
                 plan = PrimPlan(plan.tier, st.cube_face_size if TIERS[plan.tier].glow else 0,
                                 st.proxy_triangles if TIERS[plan.tier].glow else 0,
@@ -143,6 +151,8 @@ class TranslucencyPlanner:
             out[g.prim_path] = plan
         if len(self._estimates) > 4 * max(len(prims), 64):
             self._estimates.clear()                # lights and views that have moved on
+        if len(self._decisions) > 4 * max(len(prims), 64):
+            self._decisions.clear()
         seen = {g.prim_path for g, _ in prims}
         for path in [p for p in self._plans if p not in seen and p not in
                      self.renderer.index.meshes]:
@@ -150,6 +160,7 @@ class TranslucencyPlanner:
             self._shapes.pop(path, None)
             self._radii.pop(path, None)
             self._facts.pop(path, None)
+            self._rotations.pop(path, None)
         return out
 
     def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
@@ -207,6 +218,15 @@ class TranslucencyPlanner:
         return [(i, light) for i, light in enumerate(layout.lights)
                 if i in tsm or layout.first_tile[i] >= 0]
 
+    def _rounded(self, g) -> tuple:
+        """The first instance's rotation and scale, rounded (equal prims share estimates),
+        per placement."""
+        hit = self._rotations.get(g.prim_path)
+        if hit is None or hit[0] != g.transform_version:
+            hit = self._rotations[g.prim_path] = (g.transform_version,
+                                                  _rounded(g.first_instance_world()[:3, :3]))
+        return hit[1]
+
     def _vertex_ok(self, g, material) -> bool:
         """Whether the vertex gather qualifies, cached per geometry and material."""
         key = (g.geometry_version, g.transform_version,
@@ -251,6 +271,8 @@ class TranslucencyPlanner:
         self._radii.clear()
         self._facts.clear()
         self._estimates.clear()
+        self._decisions.clear()
+        self._rotations.clear()
 
 
 def _unit(v) -> np.ndarray:
