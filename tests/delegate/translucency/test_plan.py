@@ -139,3 +139,21 @@ def test_the_vertex_tier_bounces_only_prims_much_larger_than_their_glow():
     assert (bead.tier, bead.bounce) == ("vertex", False), bead
     assert (figure.tier, figure.bounce) == ("vertex", True), figure
     assert "no bounce" in bead.why and "bounces" in figure.why
+
+
+def test_quality_settings_resolve_and_remember_what_was_given():
+    from delegate.errors import SettingsError
+    from delegate.settings import RenderSettings
+    s = RenderSettings()
+    assert (s.quality, s.plan_budget, s.explicit) == ("auto", 0.005, frozenset())
+    draft = s.with_overrides({"quality": "draft"})
+    assert draft.plan_budget == 0.02
+    assert draft.with_overrides({"errorBudget": "0.001"}).plan_budget == 0.001  # given wins
+    assert s.with_overrides({"quality": "final", "errorBudget": "0.1"}).plan_budget == 0.0
+    assert s.replace(cube_face_size=64).is_explicit("cube_face_size")       # even = default
+    assert RenderSettings(cube_face_size=16).is_explicit("cube_face_size")
+    assert not s.is_explicit("cube_face_size")
+    assert "explicit" not in s.as_dict() and s.as_dict()["translucencyTier"] == "auto"
+    for bad in ({"quality": "best"}, {"errorBudget": "-1"}, {"translucencyTier": "glow"}):
+        with pytest.raises(SettingsError, match=next(iter(bad))):
+            s.with_overrides(bad)
