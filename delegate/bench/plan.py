@@ -166,6 +166,9 @@ def run_plan_bench(out: Path, suite: str = "quick", figures: bool = False, spp=(
     if crowd:
         log(f"crowd: {crowd} prims at {size}²")
         result["crowd"] = run_crowd(crowd, size, frames)
+    if suite == "none":
+        (out / "plan.json").write_text(json.dumps(result, indent=1, default=float))
+        return result
     config = SuiteConfig.quick() if suite == "quick" else SuiteConfig.full()
     config = SuiteConfig(config.scenes, config.lights, config.materials, config.width,
                          config.spp, config.pixel_samples, dict(PLAN_METHODS), config.assets,
@@ -209,7 +212,7 @@ def format_plan(result: dict) -> str:
 
 
 def _args(p):
-    p.add_argument("--suite", choices=("quick", "full"), default="quick")
+    p.add_argument("--suite", choices=("quick", "full", "none"), default="quick")
     p.add_argument("--figures", action="store_true", help="the scanned figures too")
     p.add_argument("--spp", type=lambda v: tuple(int(x) for x in v.split(",")),
                    default=(4096,), help="--figures: reference spp, first cached wins")
