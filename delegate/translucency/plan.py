@@ -79,6 +79,7 @@ class PrimInputs:
     widths: np.ndarray | None = None  # (K,) lateral half-size of the part at each sample
                                    # (world; None: the prim's radius everywhere)
     areas: np.ndarray | None = None   # (K,) each sample's share of the surface (None: equal)
+    slabs: tuple | None = None     # (T, K) (K, 3) of the chords when already known
     deforming: bool = False
 
     @property
@@ -126,10 +127,10 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     if not (w > 0).any():
         w = area.copy()
     keep = w > 0
+    T, K = p.slabs if p.slabs is not None else slab_factors(chords, p.sigma_s, p.sigma_a)
     n, chords, w, unknown = n[keep], chords[keep], w[keep] / w[keep].sum(), unknown[keep]
+    T, K = T[keep], K[keep]
     r = np.maximum(widths[keep], 1e-30)[:, None]          # the local part's half-size
-    T = slab_transmission_factor(chords[:, None], p.sigma_s, p.sigma_a)     # (K, 3)
-    K = slab_reflectance_factor(chords[:, None], p.sigma_s, p.sigma_a)
     A = np.asarray(p.albedo, float)[None, :]
     # lateral transport fades in between half and one and a half PIXEL_FRACTION of ℓ on
     # screen (a ramp, not a step: a dolly moves the estimate smoothly)
@@ -191,6 +192,14 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         out[f"{name}_energy"] = 1.0 if unknown.any() and name == "opaque" else \
             float(np.max(np.where(shown > 0, share, 0.0)))
     return out
+
+
+def slab_factors(chords, sigma_s, sigma_a) -> tuple[np.ndarray, np.ndarray]:
+    """(T, K) per chord and channel: the 1-D slab's transmitted and kept shares (the
+    light-independent part of the estimate; ∞ chords as thick)."""
+    c = np.where(np.isfinite(chords), chords, 1e30)[:, None]
+    return (slab_transmission_factor(c, sigma_s, sigma_a),
+            slab_reflectance_factor(c, sigma_s, sigma_a))
 
 
 def _rel(delta, value):

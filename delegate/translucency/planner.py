@@ -25,12 +25,12 @@ import numpy as np
 from ..geometry.measure import inward_chords
 from ..passes.tsm_capture import tsm_lights
 from ..snapshot import LightType
-from .plan import PrimInputs, PrimPlan, choose, estimate_errors
+from .plan import PrimInputs, PrimPlan, choose, estimate_errors, slab_factors
 from .tiers import TIERS, tier_names
 
 PIXEL_STEP = 2 ** 0.125        # pixels per unit re-decide after moving by this factor
 DIRECTION_STEP = np.radians(0.5)  # light directions re-decide after this turn
-VIEW_STEP = np.radians(4.0)    # the view direction after this one (a prim's estimate
+VIEW_STEP = np.radians(8.0)    # the view direction after this one (a prim's estimate
                                # barely moves with it; prims spread over the frame share)
 
 
@@ -98,6 +98,7 @@ class TranslucencyPlanner:
         self._plans: dict[str, tuple[tuple, PrimPlan]] = {}
         self._estimates: dict[tuple, dict] = {}   # shared by prims of one shape and size
         self._decisions: dict[tuple, PrimPlan] = {}
+        self._placed: dict[tuple, tuple] = {}
         self._rotations: dict[str, tuple] = {}
         self.decided = 0               # plans (re)decided since creation (tests, stats)
 
@@ -165,8 +166,25 @@ class TranslucencyPlanner:
 
     def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
         """``measured`` False: without the thickness samples (the estimates are shared)."""
-        chords, nw, widths, areas = np.zeros(0), np.zeros((0, 3)), None, None
+        chords, nw, widths, areas, slabs = np.zeros(0), np.zeros((0, 3)), None, None, None
+        trans = material.translucent
         if measured:
+            chords, nw, widths, areas, slabs = self._placed_shape(g, material)
+        lights = tuple((frame.to_light[j][k], float(frame.irradiance[j][k]))
+                       for j in range(len(frame.to_light)) if frame.irradiance[j][k] > 0.0)
+        return PrimInputs(tuple(trans.sigma_s_scene), tuple(trans.sigma_a_scene), chords, nw,
+                          float(frame.radius[k]), float(frame.px[k]), lights,
+                          tuple(float(x) for x in trans.surface_albedo),
+                          tuple(frame.to_eye[k]), self._vertex_ok(g, material), widths, areas,
+                          slabs)
+
+    def _placed_shape(self, g, material):
+        """The measure in the world (chords, normals, widths, areas) and its slab factors,
+        per shape, placement and material: all that does not move with light or view."""
+        key = (self._shape(g).digest, self._rounded(g), material.prim_path,
+               self.renderer.index.material_versions.get(material.prim_path))
+        hit = self._placed.get(key)
+        if hit is None:
             shape = self._shape(g)
             m = g.first_instance_world()[:3, :3]
             nw = shape.normals @ np.linalg.inv(m)
@@ -174,14 +192,14 @@ class TranslucencyPlanner:
             stretch = np.linalg.norm(shape.normals @ m.T, axis=1)   # chord along −n, world
             chords = np.where(np.isfinite(shape.chords), shape.chords * stretch, np.inf)
             scale = abs(float(np.linalg.det(m))) ** (1.0 / 3.0)
-            widths, areas = shape.widths * scale, shape.areas * scale ** 2
-        trans = material.translucent
-        lights = tuple((frame.to_light[j][k], float(frame.irradiance[j][k]))
-                       for j in range(len(frame.to_light)) if frame.irradiance[j][k] > 0.0)
-        return PrimInputs(tuple(trans.sigma_s_scene), tuple(trans.sigma_a_scene), chords, nw,
-                          float(frame.radius[k]), float(frame.px[k]), lights,
-                          tuple(float(x) for x in trans.surface_albedo),
-                          tuple(frame.to_eye[k]), self._vertex_ok(g, material), widths, areas)
+            trans = material.translucent
+            hit = self._placed[key] = (chords, nw, shape.widths * scale,
+                                       shape.areas * scale ** 2,
+                                       slab_factors(chords, trans.sigma_s_scene,
+                                                    trans.sigma_a_scene))
+            if len(self._placed) > 4096:
+                self._placed.clear()
+        return hit
 
     def _placement(self, g) -> tuple[np.ndarray, float]:
         """(box centre, bounding-sphere radius about it), world, per geometry and placement."""
@@ -273,6 +291,7 @@ class TranslucencyPlanner:
         self._estimates.clear()
         self._decisions.clear()
         self._rotations.clear()
+        self._placed.clear()
 
 
 def _unit(v) -> np.ndarray:
