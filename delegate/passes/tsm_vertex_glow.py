@@ -47,6 +47,7 @@ class _Shape:
     versions: tuple
     edge: float                  # mean edge, world units
     convex: bool | None = None   # measured when asked (a lone prim's glow bounce)
+    qualifies: tuple | None = None  # (the MaterialData it was decided for, the answer)
 
 
 @dataclass
@@ -256,12 +257,15 @@ class TsmVertexGlowPass:
 
     def qualifies(self, g, material) -> bool:
         """Whether the prim's vertices can carry its glow (see the module doc)."""
+        shape = self._shape(g)
+        if shape.qualifies is not None and shape.qualifies[0] is material:
+            return shape.qualifies[1]                  # per geometry, placement, material
         d, trans, surf = g.data, material.translucent, material.surface
-        if trans is None or d.instance_count != 1 or d.double_sided:
-            return False
-        if surf is not None and surf.texture("normal") is not None:
-            return False
-        return dense_enough(self._shape(g).edge, trans.sigma_s_scene, trans.sigma_a_scene)
+        ok = not (trans is None or d.instance_count != 1 or d.double_sided
+                  or (surf is not None and surf.texture("normal") is not None)) and \
+            dense_enough(shape.edge, trans.sigma_s_scene, trans.sigma_a_scene)
+        shape.qualifies = (material, ok)
+        return ok
 
     def _shape(self, g) -> _Shape:
         versions = (g.geometry_version, g.transform_version)
