@@ -4,12 +4,16 @@ what the scene says, cached with the prim's versions, re-decided only when an in
 Per translucent prim in view the planner gathers :class:`plan.PrimInputs`:
 
 * the thickness distribution (``geometry/measure.inward_chords``) once per topology, in
-  object units (a deforming mesh keeps its rest measure), placed in the world per frame;
+  object units (a deforming mesh keeps its rest measure; equal meshes share it; kept on
+  disk beside the proxies), placed in the world once per placement;
 * σ from the material (per world unit), the bounding radius, pixels per world unit at its
   distance (perspective or orthographic), the view direction;
 * the lights that can cross it: shadowed distant lights (the capture) and shadowed local
-  lights (the SH accumulation), each with its share of the irradiance at the prim;
+  lights (the SH accumulation), each with its irradiance at the prim;
 * whether its vertices can carry the glow (``passes/tsm_vertex_glow``'s rule).
+
+Prims of one shape, material, size and view bin share the estimate and, with the same
+previous tier, the decision: a crowd of equal prims is decided once per bin.
 
 Explicit settings win: ``tsmVertexGlow=off`` takes the vertex tier away, an explicit
 ``cubeFaceSize`` or ``proxyTriangles`` replaces the plan's, ``translucencyModel=banterle``
