@@ -179,16 +179,22 @@ def lateral_radii(origin, normal, chords, a, b, c, extent: float) -> np.ndarray:
 
 def _ray_hits(o, d, a, b, c, t_min: float) -> np.ndarray:
     """Nearest hit distance > t_min of each ray (o, d) against triangles (a, b, c), ∞ when
-    none (Möller–Trumbore, both faces)."""
-    e1, e2 = b - a, c - a                                  # (T,3)
-    pv = np.cross(d[:, None, :], e2[None, :, :])           # (R,T,3)
-    det = np.einsum("rtk,tk->rt", pv, e1)
+    none (Möller–Trumbore, both faces; written out per component on (rays, triangles)
+    arrays: numpy's broadcast ``cross`` costs several times more)."""
+    f = np.float32
+    e1, e2 = (b - a).astype(f), (c - a).astype(f)
+    d, o, a = d.astype(f), o.astype(f), a.astype(f)
+    dx, dy, dz = (d[:, k:k + 1] for k in range(3))
+    e1x, e1y, e1z = e1[:, 0], e1[:, 1], e1[:, 2]
+    e2x, e2y, e2z = e2[:, 0], e2[:, 1], e2[:, 2]
+    px, py, pz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
+    det = e1x * px + e1y * py + e1z * pz
     ok = np.abs(det) > 1e-20
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tv = o[:, None, :] - a[None, :, :]
-    u = np.einsum("rtk,rtk->rt", tv, pv) * inv
-    qv = np.cross(tv, e1[None, :, :])
-    v = np.einsum("rk,rtk->rt", d, qv) * inv
-    t = np.einsum("rtk,tk->rt", qv, e2) * inv
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0).astype(f)
+    tx, ty, tz = (o[:, k:k + 1] - a[:, k] for k in range(3))
+    u = (tx * px + ty * py + tz * pz) * inv
+    qx, qy, qz = ty * e1z - tz * e1y, tz * e1x - tx * e1z, tx * e1y - ty * e1x
+    v = (dx * qx + dy * qy + dz * qz) * inv
+    t = (e2x * qx + e2y * qy + e2z * qz) * inv
     hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > t_min)
-    return np.where(hit, t, np.inf).min(axis=1)
+    return np.where(hit, t, np.inf).min(axis=1).astype(np.float64)

@@ -61,7 +61,7 @@ def store(points, indices, max_triangles, vertex_map, faces, error: float):
 
 
 # --- the translucency plan's thickness measure (geometry/measure.inward_chords) ----------
-MEASURE_FORMAT = 2   # bump when inward_chords changes
+MEASURE_FORMAT = 3   # bump when inward_chords changes
 
 
 def measure_key(points, indices) -> str:
