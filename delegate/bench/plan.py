@@ -218,7 +218,7 @@ def _args(p):
                    default=(4096,), help="--figures: reference spp, first cached wins")
     p.add_argument("--crowd", type=int, default=400, help="prims of the crowd (0: none)")
     p.add_argument("--size", type=int, default=512, help="crowd image side")
-    p.add_argument("--frames", type=int, default=4)
+    p.add_argument("--frames", type=int, default=16, help="crowd frames per regime (medians)")
     p.add_argument("--out", type=Path, default=Path("bench_out/plan"))
     p.add_argument("--calibrate", action="store_true",
                    help="instead: the error model against measured tier differences on "
