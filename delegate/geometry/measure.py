@@ -94,15 +94,18 @@ CHORD_CHUNK = 2048            # triangles per numpy block
 
 
 def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0):
-    """(chords (F,), normals (F,3), centres (F,3), widths (F,), areas (F,)) per face of the
+    """(chords (F,), normals (F,3), centres (F,3), widths (F,), areas (F,), seen (F,)) per
+    face of the
     mesh (decimated to CHORD_MAX_TRIANGLES first: fast-simplification; the chords of a scan
     do not need its pores), in the mesh's own units: outward normals (counter-clockwise),
     areas, and, measured at ``samples`` area-weighted surface points and given to each face
     from its nearest one, the distance along −normal to the next surface (∞ where none: an
-    open mesh) and the part's lateral half-size (``lateral_radii``). Every face carries its
+    open mesh), the part's lateral half-size (``lateral_radii``) and how much of its outward
+    hemisphere sees the mesh itself (``self_view``). Every face carries its
     area, so sums over them are the surface's integrals (no sampling noise in what depends
     on the normal alone)."""
-    empty = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    empty = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0),
+             np.zeros(0))
     p, tri = weld(points, triangles)
     if len(tri) == 0:
         return empty
@@ -133,6 +136,7 @@ def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0
                                           b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
                                           1e-6 * extent))
     widths = lateral_radii(origin, normal, best, a, b, c, extent)
+    seen = self_view(origin, normal, a, b, c, extent)
     from scipy.spatial import cKDTree
     centres = (a + b + c) / 3.0
     normals = cross / area[:, None]
@@ -140,7 +144,32 @@ def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0
     # are close in space, not in normal)
     _, near = cKDTree(np.hstack([origin, normal * extent])).query(
         np.hstack([centres, normals * extent]))
-    return best[near], normals, centres, widths[near], area / 2.0
+    return best[near], normals, centres, widths[near], area / 2.0, seen[near]
+
+
+SELF_VIEW_TILT = np.radians(50.0)   # the tilted rays of self_view, from the normal
+
+
+def self_view(origin, normal, a, b, c, extent: float) -> np.ndarray:
+    """The share of each sample's outward hemisphere that sees the mesh itself (its other
+    parts, where light leaving it lands again: 0 on a convex mesh), from five rays: the
+    normal and four tilted SELF_VIEW_TILT towards ±t1, ±t2, cosine-weighted."""
+    t1 = np.cross(normal, np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]],
+                                   [[0.0, 1.0, 0.0]]))
+    t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
+    t2 = np.cross(normal, t1)
+    ct, st = np.cos(SELF_VIEW_TILT), np.sin(SELF_VIEW_TILT)
+    start = origin + normal * (1e-5 * extent)
+    dirs = [(normal, 1.0)] + [(ct * normal + st * t, ct) for t in (t1, -t1, t2, -t2)]
+    hit_w = np.zeros(len(origin))
+    for d, w in dirs:
+        hit = np.full(len(origin), np.inf)
+        for lo in range(0, len(a), CHORD_CHUNK):
+            hit = np.minimum(hit, _ray_hits(start, d, a[lo:lo + CHORD_CHUNK],
+                                            b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
+                                            1e-6 * extent))
+        hit_w += w * np.isfinite(hit)
+    return hit_w / sum(w for _, w in dirs)
 
 
 def weld(points, triangles) -> tuple[np.ndarray, np.ndarray]:

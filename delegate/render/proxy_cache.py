@@ -61,7 +61,7 @@ def store(points, indices, max_triangles, vertex_map, faces, error: float):
 
 
 # --- the translucency plan's thickness measure (geometry/measure.inward_chords) ----------
-MEASURE_FORMAT = 3   # bump when inward_chords changes
+MEASURE_FORMAT = 4   # bump when inward_chords changes
 
 
 def measure_key(points, indices) -> str:
@@ -69,10 +69,10 @@ def measure_key(points, indices) -> str:
 
 
 def load_measure(key: str) -> dict | None:
-    """{chords, normals, widths, areas} or None."""
+    """{chords, normals, widths, areas, seen} or None."""
     try:
         with np.load(cache_dir() / f"measure_{key}.npz") as z:
-            return {k: z[k] for k in ("chords", "normals", "widths", "areas")}
+            return {k: z[k] for k in ("chords", "normals", "widths", "areas", "seen")}
     except (OSError, KeyError, ValueError):
         return None
 

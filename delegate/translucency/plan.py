@@ -58,6 +58,9 @@ BAND_SHARE = 0.2              # glow at the terminator / (E/π · A): fitted on 
 PIXEL_FRACTION = 0.5          # ℓ below this many pixels: lateral transport is invisible
 FLOOR = 0.001                 # what the glow tiers change on a lit surface however large:
                               # 0.0005–0.0011 on 6–12 cm spheres of skin, ketchup, marble
+BOUNCE_SHARE = 1.3            # bounce radiance / (A · seen · the far side's mean radiance): 1 is
+                              # the physical reading; 1.3 keeps the estimate above the change
+                              # measured on the figures (README: the per-prim plan)
 BOUNCE_MIN_LENGTHS = 2.0      # the vertex tier bounces from this radius in diffusion lengths
 HYSTERESIS = 0.6              # a cheaper tier must estimate below this × budget
 RELMSE_EPSILON = 0.01         # = reference.metrics.RELMSE_EPSILON (the metric the budget is
@@ -80,6 +83,8 @@ class PrimInputs:
                                    # (world; None: the prim's radius everywhere)
     areas: np.ndarray | None = None   # (K,) each sample's share of the surface (None: equal)
     slabs: tuple | None = None     # (T, K) (K, 3) of the chords when already known
+    seen: np.ndarray | None = None  # (K,) share of each sample's outward hemisphere that
+                                   # sees the prim itself (None: convex, 0)
     deforming: bool = False
 
     @property
@@ -115,7 +120,7 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     channel, ΔL² / (L² + ε) with L the radiance the most accurate tier shows there."""
     if not p.lights or len(p.chords) == 0:
         return {**{name: 0.0 for name in tier_names()}, "opaque_energy": 0.0,
-                "transmission_energy": 0.0}
+                "transmission_energy": 0.0, "bounce": 0.0}
     ell = p.diffusion_length
     n = np.asarray(p.normals, float)
     unknown = ~np.isfinite(p.chords)           # no far surface found: an open mesh
@@ -128,8 +133,10 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         w = area.copy()
     keep = w > 0
     T, K = p.slabs if p.slabs is not None else slab_factors(chords, p.sigma_s, p.sigma_a)
+    seen = np.zeros(len(chords)) if p.seen is None else np.asarray(p.seen, float)
+    n_all, T_all, area_all, widths_all = n, T, area, np.maximum(widths, 1e-30)
     n, chords, w, unknown = n[keep], chords[keep], w[keep] / w[keep].sum(), unknown[keep]
-    T, K = T[keep], K[keep]
+    T, K, seen = T[keep], K[keep], seen[keep]
     r = np.maximum(widths[keep], 1e-30)[:, None]          # the local part's half-size
     A = np.asarray(p.albedo, float)[None, :]
     # lateral transport fades in between half and one and a half PIXEL_FRACTION of ℓ on
@@ -150,10 +157,15 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     wide = np.sqrt(reach ** 2 + spacing ** 2)
     height = np.where(reach > 1e-20, reach / wide, 0.0)
     reach = np.where(reach > 1e-20, wide, reach)
+    raw_all = np.maximum(np.minimum(REACH_MAX, BAND_REACH * lam / widths_all[:, None])
+                         * lateral, 1e-30)
+    wide_all = np.sqrt(raw_all ** 2 + spacing ** 2)
+    height_all = np.where(raw_all > 1e-20, raw_all / wide_all, 0.0)
+    reach_all = np.where(raw_all > 1e-20, wide_all, raw_all)
     # the local term puts a part's glow where the light crossed it; the diffusion spreads
     # it over min(d, ℓ), against the part's width, over which the lit pattern changes
     spread = SPREAD_RESIDUAL * np.minimum(1.0, np.minimum(chords[:, None], ell) / r) * lateral
-    out = {"opaque": 0.0, "transmission": 0.0, "walk": 0.0, "vertex": 0.0}
+    out = {"opaque": 0.0, "transmission": 0.0, "walk": 0.0, "vertex": 0.0, "bounce": 0.0}
     shown = np.zeros(3)                                       # Σ w·L of the accurate tier
     moved = {"opaque": np.zeros(3), "transmission": np.zeros(3)}   # Σ w·ΔL
     for to_light, irradiance in p.lights:
@@ -178,6 +190,18 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         trans = np.where(unknown[:, None], 1.0, np.minimum(trans, 1.0))
         out["opaque"] += float(w @ opaque.mean(axis=1))
         out["transmission"] += float(w @ trans.mean(axis=1))
+        # the bounce: what the far side sends out (the light through its thin parts and
+        # across the terminator; its mean radiance over all of it) lands on the parts that
+        # see the prim itself and is reflected there
+        c_all = n_all @ np.asarray(to_light, float)
+        far = c_all <= 0.0
+        if far.any() and seen.any():
+            out_far = e * A[0] * (T_all[far] * -c_all[far, None] + BAND_SHARE
+                                  * height_all[far] * np.exp(c_all[far, None] / reach_all[far]))
+            sent = (area_all[far] @ out_far) / area_all[far].sum()
+            bounce = BOUNCE_SHARE * A * seen[:, None] * sent[None, :]
+            out["bounce"] += float(w @ np.minimum(_rel(bounce, accurate + bounce),
+                                                  1.0).mean(axis=1))
         # the light it shows: the lit side's loss is spread over all of it (where light
         # entered), the shadow side's gain is where it is seen; measured on the spheres, the
         # gain alone predicts the visible balance
@@ -231,7 +255,10 @@ def choose(p: PrimInputs, budget: float, previous: str | None = None,
     best, why = _glow_tier(p, allowed, est, budget)
     cube, proxy = _cube(p, cube_max, proxy_max) if TIERS[best].glow else (0, 0)
     bounce = best == "vertex" and _bounces(p)
-    if best == "vertex":
+    if bounce and budget > 0.0 and est.get("bounce", 0.0) <= budget:
+        bounce = False
+        why += f"; no bounce (estimated relMSE {est.get('bounce', 0.0):.4f} ≤ {budget:.4f})"
+    elif best == "vertex":
         why += "; its glow bounces" if bounce else \
             f"; no bounce (radius < {BOUNCE_MIN_LENGTHS:g} diffusion lengths)"
     return PrimPlan(best, cube, proxy, est, why, bounce)

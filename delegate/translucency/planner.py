@@ -45,6 +45,7 @@ class _Shape:
     normals: np.ndarray            # object space, outward
     widths: np.ndarray             # object units: the part's lateral half-size
     areas: np.ndarray = None       # object units²
+    seen: np.ndarray = None        # share of the outward hemisphere that sees the mesh
     digest: str = ""               # of the measured mesh (equal meshes share estimates)
 
 
@@ -170,17 +171,19 @@ class TranslucencyPlanner:
 
     def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
         """``measured`` False: without the thickness samples (the estimates are shared)."""
-        chords, nw, widths, areas, slabs = np.zeros(0), np.zeros((0, 3)), None, None, None
+        chords, nw, widths, areas, slabs, seen = (np.zeros(0), np.zeros((0, 3)), None, None,
+                                                  None, None)
         trans = material.translucent
         if measured:
             chords, nw, widths, areas, slabs = self._placed_shape(g, material)
+            seen = self._shape(g).seen
         lights = tuple((frame.to_light[j][k], float(frame.irradiance[j][k]))
                        for j in range(len(frame.to_light)) if frame.irradiance[j][k] > 0.0)
         return PrimInputs(tuple(trans.sigma_s_scene), tuple(trans.sigma_a_scene), chords, nw,
                           float(frame.radius[k]), float(frame.px[k]), lights,
                           tuple(float(x) for x in trans.surface_albedo),
                           tuple(frame.to_eye[k]), self._vertex_ok(g, material), widths, areas,
-                          slabs)
+                          slabs, seen)
 
     def _placed_shape(self, g, material):
         """The measure in the world (chords, normals, widths, areas) and its slab factors,
@@ -272,16 +275,17 @@ class TranslucencyPlanner:
                 if other.digest == digest:
                     shape = self._shapes[g.prim_path] = _Shape(
                         g.topology_version, other.chords, other.normals, other.widths,
-                        other.areas, digest)
+                        other.areas, other.seen, digest)
                     return shape
             m = proxy_cache.load_measure(digest)
             if m is None:
-                chords, normals, _, widths, areas = inward_chords(d.points, d.indices)
-                m = dict(chords=chords, normals=normals, widths=widths, areas=areas)
+                chords, normals, _, widths, areas, seen = inward_chords(d.points, d.indices)
+                m = dict(chords=chords, normals=normals, widths=widths, areas=areas,
+                         seen=seen)
                 proxy_cache.store_measure(digest, **m)
             shape = self._shapes[g.prim_path] = _Shape(g.topology_version, m["chords"],
                                                        m["normals"], m["widths"], m["areas"],
-                                                       digest)
+                                                       m["seen"], digest)
         return shape
 
     def stats(self, plans: dict[str, PrimPlan]) -> dict:

@@ -19,7 +19,7 @@ def inputs(mesh, preset="skin1", mm_per_unit=1.0, px_per_mm=2.0, light_deg=30.0,
            vertex_ok=True):
     """PrimInputs of ``mesh`` (in units of ``mm_per_unit`` mm) lit by a distant light
     ``light_deg`` from the view (+Z) about +Y."""
-    chords, normals, _, widths, areas = inward_chords(mesh.vertices, mesh.faces)
+    chords, normals, _, widths, areas, seen = inward_chords(mesh.vertices, mesh.faces)
     p = PRESETS[preset]
     a = np.radians(light_deg)
     radius = float(np.linalg.norm(mesh.vertices - mesh.bounds.mean(axis=0), axis=1).max())
@@ -28,7 +28,7 @@ def inputs(mesh, preset="skin1", mm_per_unit=1.0, px_per_mm=2.0, light_deg=30.0,
                         tuple(np.array(p.sigma_a) * mm_per_unit), chords, normals, radius,
                         px_per_mm * mm_per_unit, ((np.array([np.sin(a), 0, np.cos(a)]), E),),
                         tuple(medium_albedo(p.sigma_s, p.sigma_a)), (0.0, 0.0, 1.0),
-                        vertex_ok, widths, areas)
+                        vertex_ok, widths, areas, None, seen)
 
 
 def sphere(radius):
@@ -130,15 +130,27 @@ def test_hysteresis_holds_the_tier_under_a_one_degree_sweep(monkeypatch):
     assert switches() >= 10
 
 
-def test_the_vertex_tier_bounces_only_prims_much_larger_than_their_glow():
-    """Marble's diffusion length is 8.5 mm: a 4 mm bead's gaps are all within the
-    capture kernel's reach (a bounce would count that light twice); a 10 cm figure's are
-    not."""
-    bead = P.choose(inputs(sphere(2.0), "marble", px_per_mm=40.0, light_deg=150.0), BUDGET)
-    figure = P.choose(inputs(sphere(50.0), "marble", px_per_mm=2.0, light_deg=150.0), BUDGET)
-    assert (bead.tier, bead.bounce) == ("vertex", False), bead
-    assert (figure.tier, figure.bounce) == ("vertex", True), figure
-    assert "no bounce" in bead.why and "bounces" in figure.why
+def test_the_vertex_tier_bounces_where_the_bounce_is_over_the_budget():
+    """A 4 mm marble torus (its gaps within the capture kernel's reach, 8.5 mm) never
+    bounces; a convex ball has nothing of itself to light; the 15 cm Stanford dragon in
+    marble back-lit keeps its bounce (estimate over the budget: measured 0.0069 relMSE
+    without it), the 10 cm bunny in skin drops it (measured 0.0003)."""
+    from tests.conftest import require, shared_asset
+    torus = trimesh.creation.torus(2.0, 0.7, major_sections=48, minor_sections=24)
+    bead = P.choose(inputs(torus, "marble", px_per_mm=40.0, light_deg=150.0), BUDGET)
+    assert (bead.tier, bead.bounce) == ("vertex", False) and "diffusion lengths" in bead.why
+    ball = P.choose(inputs(sphere(50.0), "marble", px_per_mm=2.0, light_deg=133.0), BUDGET)
+    assert ball.estimates["bounce"] == 0.0 and not ball.bounce
+    dragon_ply = shared_asset("stanford_dragon_res3/dragon_vrip_res3.ply")
+    require(dragon_ply.is_file(), f"{dragon_ply}: the Stanford dragon (../shared/assets)")
+    from delegate.bench.speed import asset_mesh
+    dragon = asset_mesh("dragon", 15.0).apply_scale(10.0)            # mm
+    bunny = asset_mesh("bunny", 10.0).apply_scale(10.0)
+    kept = P.choose(inputs(dragon, "marble", px_per_mm=1.7, light_deg=133.0), BUDGET)
+    dropped = P.choose(inputs(bunny, "skin1", px_per_mm=2.3, light_deg=133.0), BUDGET)
+    assert kept.bounce and kept.estimates["bounce"] > BUDGET, kept
+    assert not dropped.bounce and "no bounce (estimated" in dropped.why, dropped
+    assert P.choose(inputs(bunny, "skin1", px_per_mm=2.3, light_deg=133.0), 0.0).bounce
 
 
 def test_quality_settings_resolve_and_remember_what_was_given():
