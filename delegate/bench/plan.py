@@ -129,6 +129,62 @@ def format_calibration(c: dict) -> str:
     return "\n".join(lines)
 
 
+def run_figure_speed(frames: int = 5, cases=None) -> dict:
+    """Every figure case (bench/figures.py) with ``quality=final`` and ``auto``: warm
+    StageRenderers on one context, the light nudged before each frame (every
+    light-dependent pass redone), the two interleaved, medians; the image difference of
+    auto against final (relMSE, light share) and auto's plan. No reference needed."""
+    from ..api import StageRenderer
+    from ..gl.context import create_context
+    from ..reference.metrics import mean_ratio, relmse
+    from .accuracy import FIGURE_PIXEL_SAMPLES, _nudge_light
+    from .figures import CAMERA_PATH, IMAGE_SIZE, all_cases, figure_case
+    base = RenderSettings(width=IMAGE_SIZE, height=IMAGE_SIZE,
+                          pixel_samples=FIGURE_PIXEL_SAMPLES)
+    ctx = create_context()
+    rows = []
+    try:
+        for case in cases or all_cases():
+            path = figure_case(*case)[0]
+            rs = {q: StageRenderer(str(path), CAMERA_PATH, base.replace(quality=q), ctx=ctx)
+                  for q in ("final", "auto")}
+            try:
+                images = {q: r.render(aovs=("color",)) for q, r in rs.items()}
+                times = {q: [] for q in rs}
+                for _ in range(frames):
+                    for q, r in rs.items():
+                        _nudge_light(r.stage)
+                        t0 = time.perf_counter()
+                        r.render(aovs=("color",))
+                        times[q].append((time.perf_counter() - t0) * 1e3)
+            finally:
+                for r in rs.values():
+                    r.close()
+            f, a = images["final"]["color"], images["auto"]["color"]
+            mask = f[..., 3] > 0.5
+            plan = next(iter(images["auto"].stats["plans"].values()))
+            ms = {q: statistics.median(v) for q, v in times.items()}
+            rows.append({"case": "/".join(case), "ms_final": round(ms["final"], 1),
+                         "ms_auto": round(ms["auto"], 1),
+                         "ratio": round(ms["auto"] / ms["final"], 3),
+                         "relmse_auto_vs_final": round(relmse(a[..., :3], f[..., :3], mask), 6),
+                         "light": [round(x, 3) for x in mean_ratio(a[..., :3], f[..., :3], mask)],
+                         "tier": plan["tier"], "bounce": plan["bounce"]})
+    finally:
+        ctx.release()
+    return {"cases": rows, "median_ratio": round(statistics.median(r["ratio"] for r in rows), 3)}
+
+
+def format_figure_speed(r: dict) -> str:
+    lines = [f"figures, auto vs final, moving light: median ms ratio {r['median_ratio']}", "",
+             "| case | ms final | ms auto | ratio | relMSE auto vs final | light share | tier | bounce |",
+             "|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {c['case']} | {c['ms_final']} | {c['ms_auto']} | {c['ratio']} | "
+              f"{c['relmse_auto_vs_final']} | {'/'.join(str(x) for x in c['light'])} | "
+              f"{c['tier']} | {c['bounce']} |" for c in r["cases"]]
+    return "\n".join(lines)
+
+
 def summarize(records: list[dict], key=("scene", "light", "material"),
               budget: float = QUALITY_PRESETS["auto"]) -> dict:
     """Per case auto vs final: within budget?, ms ratio; the share and the median."""
@@ -220,12 +276,20 @@ def _args(p):
     p.add_argument("--size", type=int, default=512, help="crowd image side")
     p.add_argument("--frames", type=int, default=16, help="crowd frames per regime (medians)")
     p.add_argument("--out", type=Path, default=Path("bench_out/plan"))
+    p.add_argument("--figure-speed", action="store_true",
+                   help="instead: every figure case, auto against final (ms with the light "
+                        "moving, the image difference); no reference needed")
     p.add_argument("--calibrate", action="store_true",
                    help="instead: the error model against measured tier differences on "
                         "spheres (16–120 mm; skin1, ketchup, marble; 30°, 100°, 150°)")
 
 
 def _run(args) -> str:
+    if args.figure_speed:
+        result = run_figure_speed(max(args.frames // 3, 3))
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "figure_speed.json").write_text(json.dumps(result, indent=1))
+        return format_figure_speed(result)
     if args.calibrate:
         result = run_calibration()
         args.out.mkdir(parents=True, exist_ok=True)
