@@ -134,11 +134,7 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     keep = w > 0
     T, K = p.slabs if p.slabs is not None else slab_factors(chords, p.sigma_s, p.sigma_a)
     seen = np.zeros(len(chords)) if p.seen is None else np.asarray(p.seen, float)
-    n_all, T_all, area_all, widths_all = n, T, area, np.maximum(widths, 1e-30)
-    n, chords, w, unknown = n[keep], chords[keep], w[keep] / w[keep].sum(), unknown[keep]
-    T, K, seen = T[keep], K[keep], seen[keep]
-    r = np.maximum(widths[keep], 1e-30)[:, None]          # the local part's half-size
-    A = np.asarray(p.albedo, float)[None, :]
+    r_all = np.maximum(widths, 1e-30)[:, None]          # the local part's half-size
     # lateral transport fades in between half and one and a half PIXEL_FRACTION of ℓ on
     # screen (a ramp, not a step: a dolly moves the estimate smoothly)
     lateral = float(np.clip(ell * p.px_per_unit / PIXEL_FRACTION - 0.5, 0.0, 1.0))
@@ -149,19 +145,19 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     sigma_t = np.asarray(p.sigma_s, float) + np.asarray(p.sigma_a, float)
     sigma_tr = np.sqrt(3.0 * np.asarray(p.sigma_a, float) * sigma_t)
     lam = np.sqrt(1.0 / np.maximum(sigma_t * sigma_tr, 1e-30))[None, :]
-    reach = np.maximum(np.minimum(REACH_MAX, BAND_REACH * lam / r) * lateral, 1e-30)
+    raw = np.maximum(np.minimum(REACH_MAX, BAND_REACH * lam / r_all) * lateral, 1e-30)
     # a band narrower than the samples' spacing in normal (~√(4π/K) rad) is widened to
     # it, its height lowered to keep its light: the estimate then moves smoothly as the
     # light turns instead of jumping as the band crosses rows of faces
     spacing = np.sqrt(4.0 * np.pi / max(len(p.chords), 1))
-    wide = np.sqrt(reach ** 2 + spacing ** 2)
-    height = np.where(reach > 1e-20, reach / wide, 0.0)
-    reach = np.where(reach > 1e-20, wide, reach)
-    raw_all = np.maximum(np.minimum(REACH_MAX, BAND_REACH * lam / widths_all[:, None])
-                         * lateral, 1e-30)
-    wide_all = np.sqrt(raw_all ** 2 + spacing ** 2)
-    height_all = np.where(raw_all > 1e-20, raw_all / wide_all, 0.0)
-    reach_all = np.where(raw_all > 1e-20, wide_all, raw_all)
+    wide = np.sqrt(raw ** 2 + spacing ** 2)
+    height_all = np.where(raw > 1e-20, raw / wide, 0.0)
+    reach_all = np.where(raw > 1e-20, wide, raw)
+    n_all, T_all, area_all = n, T, area                 # every face (the bounce's far side)
+    n, chords, w, unknown = n[keep], chords[keep], w[keep] / w[keep].sum(), unknown[keep]
+    T, K, seen, r = T[keep], K[keep], seen[keep], r_all[keep]
+    reach, height = reach_all[keep], height_all[keep]
+    A = np.asarray(p.albedo, float)[None, :]
     # the local term puts a part's glow where the light crossed it; the diffusion spreads
     # it over min(d, ℓ), against the part's width, over which the lit pattern changes
     spread = SPREAD_RESIDUAL * np.minimum(1.0, np.minimum(chords[:, None], ell) / r) * lateral
@@ -174,9 +170,8 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         lit = cos > 0.0
         surface = e * A * np.maximum(cos, 0.0)
         glow = e * A * T * np.abs(cos)                        # through a part, unlit side
-        # diffused across the terminator, falling off as e^(−x/λ), x ≈ −cosθ·w its
-        # distance into the shadow
-        # ... and the lit side near it loses light to it (e^(−x/λ) again)
+        # diffused across the terminator, falling off as e^(−x/λ), x ≈ |cosθ|·w its
+        # distance from it; the shadow side gains it, the lit side near it loses it
         band = e * A * BAND_SHARE * height * np.exp(-np.abs(cos) / reach)
         gain = np.where(lit, 0.0, band)                       # shadow side
         loss = np.where(lit, np.minimum(band, surface * K), 0.0)   # lit side
