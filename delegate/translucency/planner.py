@@ -98,6 +98,7 @@ class TranslucencyPlanner:
     def __init__(self, renderer):
         self.renderer = renderer
         self._shapes: dict[str, _Shape] = {}
+        self._measures: dict[str, dict] = {}       # mesh digest → its measure (shared)
         self._radii: dict[str, tuple] = {}
         self._facts: dict[str, tuple] = {}
         self._plans: dict[str, tuple[tuple, PrimPlan]] = {}
@@ -121,7 +122,7 @@ class TranslucencyPlanner:
         if not prims:
             return out
         frame = _FrameInputs.of(view, [self._placement(g) for g, _ in prims],
-                                [light for _, light in self._light_dirs(layout)])
+                                self._crossing_lights(layout))
         common = (budget, allowed, st.tsm_vertex_glow, st.translucency_model)
         versions = self.renderer.index.material_versions
         for k, (g, material) in enumerate(prims):
@@ -160,13 +161,16 @@ class TranslucencyPlanner:
         if len(self._decisions) > 4 * max(len(prims), 64):
             self._decisions.clear()
         seen = {g.prim_path for g, _ in prims}
-        for path in [p for p in self._plans if p not in seen and p not in
-                     self.renderer.index.meshes]:
+        gone = [p for p in self._plans if p not in seen and p not in self.renderer.index.meshes]
+        for path in gone:
             self._plans.pop(path)
             self._shapes.pop(path, None)
             self._radii.pop(path, None)
             self._facts.pop(path, None)
             self._rotations.pop(path, None)
+        if gone:                                   # measures no prim's mesh has any more
+            kept = {shape.digest for shape in self._shapes.values()}
+            self._measures = {d: m for d, m in self._measures.items() if d in kept}
         return out
 
     def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
@@ -235,12 +239,12 @@ class TranslucencyPlanner:
             names.remove("vertex")
         return tuple(names)
 
-    def _light_dirs(self, layout):
-        """(light index, LightData) of the lights that can cross a prim: shadowed ones
-        (thickness from their shadow map) and those the capture serves."""
+    def _crossing_lights(self, layout) -> list:
+        """The lights that can cross a prim: shadowed ones (thickness from their shadow
+        map) and those the capture serves."""
         tsm = set(tsm_lights(layout)) if self.renderer.settings.translucency_model == "tsm" \
             else set()
-        return [(i, light) for i, light in enumerate(layout.lights)
+        return [light for i, light in enumerate(layout.lights)
                 if i in tsm or layout.first_tile[i] >= 0]
 
     def _rounded(self, g) -> tuple:
@@ -271,29 +275,25 @@ class TranslucencyPlanner:
             from ..render import proxy_cache
             d = g.data
             digest = proxy_cache.measure_key(d.points, d.indices)
-            for other in self._shapes.values():     # an equal mesh was measured already
-                if other.digest == digest:
-                    shape = self._shapes[g.prim_path] = _Shape(
-                        g.topology_version, other.chords, other.normals, other.widths,
-                        other.areas, other.seen, digest)
-                    return shape
-            m = proxy_cache.load_measure(digest)
+            m = self._measures.get(digest)          # an equal mesh was measured already
             if m is None:
-                chords, normals, _, widths, areas, seen = inward_chords(d.points, d.indices)
-                m = dict(chords=chords, normals=normals, widths=widths, areas=areas,
-                         seen=seen)
-                proxy_cache.store_measure(digest, **m)
+                m = proxy_cache.load_measure(digest)
+                if m is None:
+                    chords, normals, _, widths, areas, seen = inward_chords(d.points,
+                                                                            d.indices)
+                    m = dict(chords=chords, normals=normals, widths=widths, areas=areas,
+                             seen=seen)
+                    proxy_cache.store_measure(digest, **m)
+                self._measures[digest] = m
             shape = self._shapes[g.prim_path] = _Shape(g.topology_version, m["chords"],
                                                        m["normals"], m["widths"], m["areas"],
                                                        m["seen"], digest)
         return shape
 
-    def stats(self, plans: dict[str, PrimPlan]) -> dict:
-        return {path: plan.as_dict() for path, plan in sorted(plans.items())}
-
     def release(self):
         self._plans.clear()
         self._shapes.clear()
+        self._measures.clear()
         self._radii.clear()
         self._facts.clear()
         self._estimates.clear()
