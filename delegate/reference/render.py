@@ -122,8 +122,7 @@ def render_reference(scene: MitsubaScene, spp: int, cache_dir: os.PathLike | Non
 
 def _load_partial(path: Path) -> Reference:
     """A chunked render in progress as a reference at the samples it has."""
-    sums = load_reference(path)
-    _, header = read_exr(path)
+    sums, header = _read(path)
     done = int(header.get("hdjade:chunksDone", 0))
     per = int(header.get("hdjade:chunkSpp", 0))
     ka, kb = (done + 1) // 2, done // 2
@@ -140,8 +139,7 @@ def _render_chunked(scene: MitsubaScene, spp: int, chunk_spp: int, path: Path,
     partial = path.with_suffix(".partial.exr")
     sums, done, spent = None, 0, 0.0
     if partial.exists() and not refresh:
-        prev = load_reference(partial)
-        chans, header = read_exr(partial)
+        prev, header = _read(partial)
         if int(header.get("hdjade:chunkSpp", 0)) == per:
             sums = [prev.half_a, prev.half_b]
             done = int(header.get("hdjade:chunksDone", 0))
@@ -182,11 +180,16 @@ def render_halves(scene: MitsubaScene, spp: int) -> tuple[np.ndarray, np.ndarray
 
 
 def load_reference(path: os.PathLike) -> Reference:
+    return _read(path)[0]
+
+
+def _read(path: os.PathLike) -> tuple[Reference, dict]:
+    """(the Reference, the EXR header) from one read of the file."""
     chans, header = read_exr(path)
     def rgb(prefix):
         return np.stack([chans[f"{prefix}{c}"] for c in "RGB"], axis=-1)
     return Reference(rgb(""), rgb("halfA."), rgb("halfB."), int(header.get("hdjade:spp", 0)),
-                     Path(path))
+                     Path(path)), header
 
 
 def _save(ref: Reference, scene: MitsubaScene, path: Path, pixel_type: str = "float",

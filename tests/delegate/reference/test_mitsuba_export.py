@@ -72,7 +72,10 @@ def test_chunked_reference_resumes_to_the_same_image(tmp_path, monkeypatch):
     """A chunked render stopped after two of four chunks resumes from its .partial.exr and
     ends equal (to half-float precision) to one run straight through; halves = mean of
     their chunks (seeds 2, 4 | 3, 5)."""
-    pytest.importorskip("mitsuba")
+    import importlib.util
+    from tests.conftest import require
+    require(importlib.util.find_spec("mitsuba") is not None,
+            "Mitsuba 3 is not installed (pip install 'hdjade[reference]')")
     from delegate.reference import render as R
     snap, cam, _ = case_snapshot("lambert_sphere")
     scene = export_scene(snap, cam, 16)
