@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import statistics
 import time
-from collections import Counter
 from pathlib import Path
 
 from ..settings import QUALITY_PRESETS, RenderSettings
@@ -30,6 +29,7 @@ PLAN_METHODS = {"final": {"quality": "final"}, "auto": {}, "draft": {"quality": 
 def run_crowd(count: int = 400, size: int = 512, frames: int = 4,
               pixel_samples: int = 2) -> dict:
     from ..render.renderer import Renderer
+    from .accuracy import plan_tiers
     from .crowd import crowd_snapshot
     from .speed import _frame_snapshot
     snap, cam = crowd_snapshot(count)
@@ -43,7 +43,7 @@ def run_crowd(count: int = 400, size: int = 512, frames: int = 4,
         tiers = {}
         for k, r in renderers.items():
             f = r.render(_frame_snapshot(snap, -1, True), cam)
-            tiers[k] = dict(Counter(p["tier"] for p in f.stats["plans"].values()))
+            tiers[k] = plan_tiers(f.stats)
         for regime, moving in (("moving light", True), ("static", False)):
             for i in range(frames):
                 s = _frame_snapshot(snap, i if moving else frames, moving)

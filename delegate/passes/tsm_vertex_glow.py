@@ -26,6 +26,7 @@ from ..geometry.measure import is_convex, mean_edge, vertex_areas
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
+from ..render.batches import BATCH_VERTICES, merged_data
 from ..render.light_layout import distant_clip
 from .tsm_capture import MAX_TSM_LIGHTS
 
@@ -34,7 +35,6 @@ GROUP = 64                    # = TSM_GLOW_GROUP
 GLOW_BYTES_PER_SLOT = 32      # per vertex and slot, two vec4: M, bounce
 VERTEX_EDGE_FRACTION = 0.5    # mean edge ≤ this × 1/σ_tr,min (world units)
 GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT = 14, 15, 16   # after the capture's
-BATCH_VERTICES = 4096         # prims up to this many vertices gather in their material's batch
 IDENTITY = np.eye(4, dtype="f4").tobytes()
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
 GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
@@ -59,6 +59,7 @@ class _Entry:
     areas_key: tuple = None
     splat: dict = None           # slot → the splat program's vertex array
     pending: tuple = None        # the key it is being gathered for this frame
+    bounces: bool = False        # its glow bounces this frame (its plan's)
 
     def release(self):
         self.mesh.drop_vaos()
@@ -86,22 +87,15 @@ class _Batch:
 
     @classmethod
     def build(cls, ctx, key, items, slots: int) -> "_Batch":
-        pos, nrm, area, ranges, first = [], [], [], [], 0
-        for g, _, _ in items:
-            d = g.data
-            m = np.asarray(g.first_instance_world(), np.float64)
-            p = np.asarray(d.points, np.float64) @ m[:3, :3].T + m[:3, 3]
-            n = np.asarray(d.normals, np.float64) @ np.linalg.inv(m[:3, :3])
-            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-            pos.append(p)
-            nrm.append(n)
-            area.append(vertex_areas(d.points, d.indices, m))
-            ranges.append((first, len(p)))
-            first += len(p)
-        buf = lambda a: ctx.buffer(np.ascontiguousarray(np.concatenate(a), np.float32).tobytes())
-        return cls(key, buf(pos), buf(nrm), buf(area),
-                   [ctx.buffer(reserve=first * GLOW_BYTES_PER_SLOT) for _ in range(slots)],
-                   ranges, first, splat={})
+        merged = merged_data("<glow batch>", [g.data for g, _, _ in items])   # world space
+        counts = [len(g.data.points) for g, _, _ in items]
+        firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        buf = lambda a: ctx.buffer(np.ascontiguousarray(a, np.float32).tobytes())
+        count = len(merged.points)
+        return cls(key, buf(merged.points), buf(merged.normals),
+                   buf(vertex_areas(merged.points, merged.indices)),
+                   [ctx.buffer(reserve=count * GLOW_BYTES_PER_SLOT) for _ in range(slots)],
+                   list(zip(firsts.tolist(), counts)), count, splat={})
 
     def source(self):
         return self.positions, self.normals, self.count, IDENTITY, IDENTITY
@@ -173,13 +167,13 @@ class TsmVertexGlowPass:
             drawn.append((g, material, entry))
             if entry.key != key:
                 fresh.append((g, material, entry))
-            entry.pending = key
+            entry.pending, entry.bounces = key, bounces
         out = {g.prim_path: tuple(e.buffers) for g, _, e in drawn}
         self._drop(set(out))
         seen = {g.prim_path for g, _ in prims}
         self._shapes = {p: v for p, v in self._shapes.items() if p in seen}
         if fresh:
-            group = [d for d in drawn if d[2].pending[-1]]       # the prims that bounce
+            group = [d for d in drawn if d[2].bounces]           # the prims that bounce
             bounce = bool(group) and not (len(group) == 1 and self.convex(group[0][0]))
             # the bounce couples the prims: every one is gathered again with the fresh ones
             gathered = drawn if bounce else fresh
@@ -195,7 +189,7 @@ class TsmVertexGlowPass:
                                        state, slot, {})
                 self._barrier()
             if bounce:
-                self._glow_bounce([d for d in singles if d[2].pending[-1]],
+                self._glow_bounce([d for d in singles if d[2].bounces],
                                   [b for b in batches if b.bounces], state)
             for batch in batches:
                 batch.scatter(self.param.ctx, len(state.clip_from_world))
@@ -229,7 +223,7 @@ class TsmVertexGlowPass:
         for item in gathered:
             g, material, entry = item
             if len(g.data.points) <= BATCH_VERTICES:
-                groups.setdefault((material.prim_path, entry.pending[-1]), []).append(item)
+                groups.setdefault((material.prim_path, entry.bounces), []).append(item)
             else:
                 singles.append(item)
         batches = []
