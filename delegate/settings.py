@@ -15,6 +15,7 @@ import re
 from dataclasses import dataclass, field, fields
 
 from .errors import SettingsError
+from .translucency.tiers import tier_names
 
 ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr", "diffusion")
 REFRACTION_MODES = ("off", "enter", "paper")
@@ -24,9 +25,8 @@ CUBE_TEXEL_MODES = ("irradiance", "radiance")
 # estimated relMSE over the most accurate one stays within the budget; final = the most
 # accurate everywhere. Budgets of the presets (errorBudget, given, wins over them):
 QUALITY_PRESETS = {"draft": 0.02, "auto": 0.005, "final": 0.0}
-TRANSLUCENCY_TIERS = ("auto", "opaque", "transmission", "walk", "vertex")  # tiers.py
-# what the plan chooses per prim unless the user sets it (explicit settings win)
-PLANNED_SETTINGS = ("cube_face_size", "proxy_triangles", "tsm_vertex_glow")
+TRANSLUCENCY_TIERS = ("auto", *tier_names())   # the plan's, or one for every prim
+
 TRANSLUCENCY_MODELS = ("tsm", "banterle")
 # Where the accumulation cube is captured from (passes/accumulate.py): the world bounding-box
 # centre; the area-weighted surface centroid; that centroid moved into the medium when it lies

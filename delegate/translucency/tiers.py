@@ -6,7 +6,7 @@ differently, its term's shader include (``terms.py``). What each entry says:
 * ``glow``    — its prims enter the translucent-shadow-map capture (distant lights) and
   the SH accumulation (local lights): the passes that cost per light change;
 * ``vertex``  — the glow is gathered at the vertices, with its bounce (tsm_vertex_glow);
-* ``translucent`` — any light crosses the prim at all (False: the surface term only).
+* ``cost``    — what a frame pays for it (the README's table of the plan).
 """
 
 from __future__ import annotations
@@ -18,25 +18,23 @@ from dataclasses import dataclass
 class Tier:
     name: str
     rank: int
-    translucent: bool
     glow: bool
     vertex: bool
     term: str | None
-    cost: str                      # what a frame pays for it (README table)
+    cost: str
 
 
 TIERS: dict[str, Tier] = {t.name: t for t in (
-    Tier("opaque", 0, False, False, False, None,
+    Tier("opaque", 0, False, False, None,
          "nothing beyond the surface term (the medium's own reflectance)"),
-    Tier("transmission", 1, True, False, False, "transmission",
+    Tier("transmission", 1, False, False, "transmission",
          "one shadow-map tap per light in the forward pass; no pass of its own"),
-    Tier("walk", 2, True, True, False, None,
+    Tier("walk", 2, True, False, None,
          "its share of the capture; the gather walk per sample, every frame"),
-    Tier("vertex", 3, True, True, True, None,
+    Tier("vertex", 3, True, True, None,
          "its share of the capture; the walk per vertex (and the bounce) when the light, "
          "the prim or its material change, nothing when only the camera moves"),
 )}
-MOST_ACCURATE = "vertex"
 
 
 def tier_names() -> tuple[str, ...]:
