@@ -129,12 +129,7 @@ def inward_chords(points, triangles, samples: int = CHORD_SAMPLES, seed: int = 0
     origin = a[face] + u[:, None] * (b[face] - a[face]) + v[:, None] * (c[face] - a[face])
     normal = cross[face] / area[face][:, None]
     extent = float(np.max(np.ptp(p, axis=0))) or 1.0
-    best = np.full(samples, np.inf)
-    d = -normal
-    for lo in range(0, len(a), CHORD_CHUNK):
-        best = np.minimum(best, _ray_hits(origin, d, a[lo:lo + CHORD_CHUNK],
-                                          b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
-                                          1e-6 * extent))
+    best = _nearest_hits(origin, -normal, a, b, c, extent)
     widths = lateral_radii(origin, normal, best, a, b, c, extent)
     seen = self_view(origin, normal, a, b, c, extent)
     from scipy.spatial import cKDTree
@@ -154,21 +149,13 @@ def self_view(origin, normal, a, b, c, extent: float) -> np.ndarray:
     """The share of each sample's outward hemisphere that sees the mesh itself (its other
     parts, where light leaving it lands again: 0 on a convex mesh), from five rays: the
     normal and four tilted SELF_VIEW_TILT towards ±t1, ±t2, cosine-weighted."""
-    t1 = np.cross(normal, np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]],
-                                   [[0.0, 1.0, 0.0]]))
-    t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
-    t2 = np.cross(normal, t1)
+    t1, t2 = _tangents(normal)
     ct, st = np.cos(SELF_VIEW_TILT), np.sin(SELF_VIEW_TILT)
     start = origin + normal * (1e-5 * extent)
     dirs = [(normal, 1.0)] + [(ct * normal + st * t, ct) for t in (t1, -t1, t2, -t2)]
     hit_w = np.zeros(len(origin))
     for d, w in dirs:
-        hit = np.full(len(origin), np.inf)
-        for lo in range(0, len(a), CHORD_CHUNK):
-            hit = np.minimum(hit, _ray_hits(start, d, a[lo:lo + CHORD_CHUNK],
-                                            b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
-                                            1e-6 * extent))
-        hit_w += w * np.isfinite(hit)
+        hit_w += w * np.isfinite(_nearest_hits(start, d, a, b, c, extent))
     return hit_w / sum(w for _, w in dirs)
 
 
@@ -190,20 +177,29 @@ def lateral_radii(origin, normal, chords, a, b, c, extent: float) -> np.ndarray:
     the shortest distance to the surface along four directions across the normal (a
     sphere's radius, a cylinder's radius, a slab's half-width). ∞ chords (open meshes)
     measure from the sample itself."""
-    t1 = np.cross(normal, np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]],
-                                   [[0.0, 1.0, 0.0]]))
-    t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
-    t2 = np.cross(normal, t1)
+    t1, t2 = _tangents(normal)
     middle = origin - normal * np.where(np.isfinite(chords), chords / 2.0, 0.0)[:, None]
     out = np.full(len(origin), np.inf)
     for d in (t1, -t1, t2, -t2):
-        hit = np.full(len(origin), np.inf)
-        for lo in range(0, len(a), CHORD_CHUNK):
-            hit = np.minimum(hit, _ray_hits(middle, d, a[lo:lo + CHORD_CHUNK],
-                                            b[lo:lo + CHORD_CHUNK], c[lo:lo + CHORD_CHUNK],
-                                            1e-6 * extent))
-        out = np.minimum(out, hit)
+        out = np.minimum(out, _nearest_hits(middle, d, a, b, c, extent))
     return out
+
+
+def _tangents(normal) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit directions across each unit normal, and across each other."""
+    t1 = np.cross(normal, np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]],
+                                   [[0.0, 1.0, 0.0]]))
+    t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
+    return t1, np.cross(normal, t1)
+
+
+def _nearest_hits(o, d, a, b, c, extent: float) -> np.ndarray:
+    """Nearest hit of each ray against every triangle, CHORD_CHUNK triangles at a time."""
+    hit = np.full(len(o), np.inf)
+    for lo in range(0, len(a), CHORD_CHUNK):
+        hi = lo + CHORD_CHUNK
+        hit = np.minimum(hit, _ray_hits(o, d, a[lo:hi], b[lo:hi], c[lo:hi], 1e-6 * extent))
+    return hit
 
 
 def _ray_hits(o, d, a, b, c, t_min: float) -> np.ndarray:
