@@ -4,6 +4,8 @@ distant light, a camera framing the bunch. Built as a SceneSnapshot (no USD, no 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import trimesh
 
@@ -29,7 +31,6 @@ def crowd_snapshot(count: int = 400, preset: str = "apple", subdivisions: int = 
                     (i - (side - 1) / 2) * 2.2 * r + rng.uniform(-0.1, 0.1) * r,
                     rng.uniform(-0.5, 0.5) * r)
         mesh = triangle_mesh(f"/World/grape_{k:03d}", sphere)
-        import dataclasses
         meshes.append(dataclasses.replace(mesh, world_from_object=m))
     half = side * 1.1 * r * 1.05
     distance = 8.0 * half
@@ -39,7 +40,6 @@ def crowd_snapshot(count: int = 400, preset: str = "apple", subdivisions: int = 
                      vertical_aperture=2 * 50.0 * half / distance,
                      near=distance / 100, far=distance * 10)
     material = translucent_material(preset, ior=1.0)
-    import dataclasses
     material = dataclasses.replace(material, translucent=dataclasses.replace(
         material.translucent, mm_per_unit=MM_PER_UNIT))
     snap = SceneSnapshot("<crowd>", 0.0, MM_PER_UNIT / 1000.0, "Y", tuple(meshes),
