@@ -8,7 +8,11 @@ row of ``hdjade bench speed --startup-baseline``):
 * import: the sum over top-level modules of ``python -X importtime``'s cumulative time for
   the same command (everything the command imports, lazily imported modules included);
 * context: a separate process timing ``create_context()`` of that checkout;
-* the rest: wall − import − context (stage, first frame, EXR, exit).
+* the rest: wall − import − context (stage, first frame, EXR, exit);
+* floor: a process that does only what no record can skip, with no hdJade code
+  (``FLOOR_PROBE``: the interpreter, numpy, the pxr modules a stage read needs, moderngl,
+  OpenEXR, opening the stage, creating the EGL context), same interpreter and
+  environment: what is left of a bar once it is paid.
 
 Two bytecode modes, both checkouts in each: ``bytecode`` (compiled modules, as after an
 install or a first run: each checkout gets its own ``PYTHONPYCACHEPREFIX``, filled by the
@@ -34,6 +38,15 @@ _IMPORT_LINE = re.compile(r"^import time:\s+\d+\s+\|\s+(\d+)\s+\|( *)(\S+)")
 _CONTEXT_PROBE = ("import time; from delegate.gl.context import create_context; "
                   "t = time.perf_counter(); c = create_context(); "
                   "print(time.perf_counter() - t); c.release()")
+# what every `record` pays before any hdJade code runs (tests/delegate/cli/test_entry.py
+# checks that a record imports all of it): argv[1] is the stage
+FLOOR_PROBE = ("import os, sys, numpy, moderngl, OpenEXR\n"
+               "from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade\n"
+               "Usd.Stage.Open(sys.argv[1])\n"
+               "moderngl.create_context(standalone=True, backend='egl')\n"
+               "os._exit(0)")
+FLOOR_MODULES = ("numpy", "moderngl", "OpenEXR", "pxr.Gf", "pxr.Sdf", "pxr.Usd", "pxr.UsdGeom",
+                 "pxr.UsdLux", "pxr.UsdShade")
 MODES = ("bytecode", "source")
 # (scene under scenes/, image width): a translucent sphere (the product's case, the
 # README's earlier start-up row) and a plain Lambert sphere
@@ -75,6 +88,16 @@ def _context(checkout: Path, env: dict) -> float:
     return float(p.stdout.strip().splitlines()[-1])
 
 
+def _floor(scene: Path, env: dict) -> float:
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", FLOOR_PROBE, str(scene)], env=env,
+                       capture_output=True, text=True, timeout=120)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise RuntimeError(f"start-up floor probe failed: {p.stderr.strip()[-400:]}")
+    return wall
+
+
 def _source_mode_note(checkout: Path) -> str | None:
     """``source`` mode means nothing cached: say so when the checkout holds bytecode."""
     if any(checkout.glob("delegate/**/__pycache__/*.pyc")):
@@ -110,9 +133,12 @@ def run_startup_bench(baseline: str | Path, scene: str | Path | None = None, siz
 def _interleaved(checkouts: dict, envs: dict, scene: Path, size: int, repeats: int,
                  tmp: Path) -> dict:
     out = {name: {"wall": [], "import": [], "context": []} for name in checkouts}
+    out["floor"] = []
     for name, path in checkouts.items():                        # warm, untimed
         _record(path, scene, tmp / "warm.exr", size, envs[name])
+    _floor(scene, envs["baseline"])
     for _ in range(repeats):
+        out["floor"].append(_floor(scene, envs["baseline"]))
         for name, path in checkouts.items():
             target = tmp / f"{name[:4]}.exr"
             wall, _ = _record(path, scene, target, size, envs[name])
@@ -125,14 +151,17 @@ def _interleaved(checkouts: dict, envs: dict, scene: Path, size: int, repeats: i
 
 def _rows(checkouts: dict, samples: dict) -> dict:
     rows = {}
+    floor = statistics.median(samples.pop("floor"))
     for name, v in samples.items():
         wall, imp, ctx = (statistics.median(v[k]) for k in ("wall", "import", "context"))
         rows[name] = {"checkout": str(checkouts[name]), "wall_s": round(wall, 3),
                       "import_s": round(imp, 3), "context_s": round(ctx, 3),
                       "rest_s": round(wall - imp - ctx, 3),
                       "wall_all_s": [round(w, 3) for w in v["wall"]]}
-    ratio = round(rows["this checkout"]["wall_s"] / rows["baseline"]["wall_s"], 3)
-    return {"rows": rows, "ratio": ratio}
+    base = rows["baseline"]["wall_s"]
+    ratio = round(rows["this checkout"]["wall_s"] / base, 3)
+    return {"rows": rows, "ratio": ratio, "floor_s": round(floor, 3),
+            "floor_ratio": round(floor / base, 3)}
 
 
 def format_startup(r: dict) -> str:
@@ -144,6 +173,8 @@ def format_startup(r: dict) -> str:
         for name, row in table["rows"].items():
             lines.append(f"| {name} | {row['wall_s']:.3f} | {row['import_s']:.3f} | "
                          f"{row['context_s']:.3f} | {row['rest_s']:.3f} |")
-        lines.append(f"ratio {table['ratio']:.2f} × baseline ({mode})")
+        lines.append(f"ratio {table['ratio']:.2f} × baseline ({mode}); the floor (no hdJade "
+                     f"code: interpreter, numpy, pxr, moderngl, OpenEXR, stage open, EGL "
+                     f"context) {table['floor_s']:.3f} s = {table['floor_ratio']:.2f} × baseline")
     lines += [f"note: {n}" for n in r.get("notes", [])]
     return "\n".join(lines)

@@ -29,7 +29,7 @@ from functools import lru_cache
 import numpy as np
 
 H_NODES = 64                 # Gauss–Legendre nodes on [0, 1] of the H-function solve
-H_ITERATIONS = 20000         # fixed-point iterations (stops at 1e-13; slow only as ϖ → 1)
+H_ITERATIONS = 50            # Newton steps at most (stops at 1e-14 relative: 4–8 steps)
 MIN_COSINE = 1e-3            # μ floor where a cosine divides (grazing view or light)
 EXTRAPOLATION = 2.0 / 3.0    # z_b σ_t′: extrapolated boundary of an index-matched face (A = 1)
 SOURCE_DEPTH = 1.0           # z_r σ_t′: the diffusion source one reduced free path deep
@@ -43,19 +43,38 @@ def single_scattering_albedo(sigma_s, sigma_a) -> np.ndarray:
     return np.clip(np.divide(s, t, out=np.zeros_like(t), where=t > 0), 0.0, MAX_ALBEDO)
 
 
+def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """n Gauss–Legendre nodes and weights on [0, 1] (Golub–Welsch: the eigenvalues of the
+    Jacobi matrix; equal to ``numpy.polynomial.legendre.leggauss`` mapped to [0, 1], without
+    importing ``numpy.polynomial``: start-up matters to a one-frame process)."""
+    return _gauss_legendre(int(n))
+
+
+@lru_cache(maxsize=8)
+def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    k = np.arange(1, n, dtype=np.float64)
+    off = k / np.sqrt(4.0 * k * k - 1.0)
+    x, v = np.linalg.eigh(np.diag(off, 1) + np.diag(off, -1))
+    return 0.5 * (x + 1.0), v[0] ** 2          # Σ weights = 1 = the length of [0, 1]
+
+
 @lru_cache(maxsize=256)
 def _h_nodes(albedo: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    x, w = np.polynomial.legendre.leggauss(H_NODES)
-    mu, wt = 0.5 * (x + 1.0), 0.5 * w
-    h = np.ones_like(mu)
+    """H at the quadrature nodes: a few fixed-point sweeps, then Newton's method on
+    F(h) = h·(√(1−ϖ) + ϖ/2·K h) − 1 (quadratic convergence, where the plain iteration
+    needs ~1/√(1−ϖ) sweeps: thousands for marble's ϖ ≈ 0.999)."""
+    mu, wt = gauss_legendre(H_NODES)
     root = np.sqrt(1.0 - albedo)
-    kernel = mu[None, :] * wt[None, :] / (mu[:, None] + mu[None, :])
+    kernel = 0.5 * albedo * mu[None, :] * wt[None, :] / (mu[:, None] + mu[None, :])
+    h = np.ones_like(mu)
+    for _ in range(4):
+        h = 1.0 / (root + kernel @ h)
     for _ in range(H_ITERATIONS):
-        h_new = 1.0 / (root + 0.5 * albedo * kernel @ h)
-        if np.max(np.abs(h_new - h)) < 1e-13:
-            h = h_new
+        s = root + kernel @ h
+        step = np.linalg.solve(np.diag(s) + h[:, None] * kernel, h * s - 1.0)
+        h = h - step
+        if np.max(np.abs(step)) < 1e-14 * np.max(h):
             break
-        h = h_new
     return mu, wt, h
 
 
@@ -64,7 +83,7 @@ def h_function(mu, albedo) -> np.ndarray:
     mu, albedo = np.broadcast_arrays(np.asarray(mu, np.float64),
                                      np.clip(np.asarray(albedo, np.float64), 0.0, MAX_ALBEDO))
     out = np.empty(mu.shape)
-    for a in np.unique(albedo):
+    for a in sorted(set(albedo.ravel().tolist())):   # not np.unique: it imports numpy.ma
         sel = albedo == a
         nodes, wt, h = _h_nodes(float(a))
         m = mu[sel][:, None]
@@ -101,8 +120,7 @@ def medium_albedo(sigma_s, sigma_a) -> np.ndarray:
     channel — the colour a user sees under an overcast sky, and the surface's albedo for a
     uniform dome light."""
     a = single_scattering_albedo(sigma_s, sigma_a)
-    x, w = np.polynomial.legendre.leggauss(32)
-    mu, wt = 0.5 * (x + 1.0), 0.5 * w
+    mu, wt = gauss_legendre(32)
     out = [2.0 * float((directional_albedo(mu, c) * mu * wt).sum()) for c in np.atleast_1d(a)]
     return np.asarray(out).reshape(a.shape)
 

@@ -17,7 +17,8 @@ REPO = Path(__file__).resolve().parents[3]
 SCENE = REPO / "scenes" / "lambert_sphere.usda"
 # never on the record path (service, reference renderer, benches, mesh tools, web stack)
 HEAVY = ("service", "mitsuba", "fastapi", "uvicorn", "huey", "sqlalchemy", "trimesh",
-         "scipy", "delegate.reference", "delegate.bench", "OpenImageIO", "matplotlib")
+         "scipy", "delegate.reference", "delegate.bench", "OpenImageIO", "matplotlib",
+         "numpy.ma", "numpy.polynomial")     # numpy's lazy submodules: ~25 ms of start-up
 # header entries that measure the run rather than describe the frame
 RUN_DEPENDENT = ("hdjade:renderTimeMs",)
 
@@ -28,8 +29,8 @@ def _python(code: str, **env) -> subprocess.CompletedProcess:
                           timeout=300)
 
 
-def _heavy_loaded(code: str) -> list[str]:
-    r = _python(code + "\nimport sys, json\nprint(json.dumps(sorted(sys.modules)))")
+def _heavy_loaded(code: str, **env) -> list[str]:
+    r = _python(code + "\nimport sys, json\nprint(json.dumps(sorted(sys.modules)))", **env)
     assert r.returncode == 0, r.stderr
     loaded = json.loads(r.stdout.strip().splitlines()[-1])
     return [m for m in loaded if any(m == h or m.startswith(h + ".") for h in HEAVY)]
@@ -40,12 +41,40 @@ def test_import_delegate_imports_nothing_heavy():
 
 
 @pytest.mark.gl
-def test_record_imports_nothing_heavy(tmp_path):
+@pytest.mark.parametrize("scene", ["lambert_sphere.usda", "marble_sphere.usda"])
+def test_record_imports_nothing_heavy(tmp_path, scene):
+    """A farm node's second frame: the first warmed the measure and proxy caches (a new
+    mesh's first measure decimates it with fast_simplification and scipy: once per mesh)."""
     out = tmp_path / "o.exr"
     code = (f"from delegate.cli.main import main\n"
-            f"assert main(['record', {str(SCENE)!r}, {str(out)!r}, '-w', '16']) == 0")
-    assert _heavy_loaded(code) == []
+            f"assert main(['record', {str(REPO / 'scenes' / scene)!r}, {str(out)!r}, "
+            f"'-w', '16']) == 0")
+    cache = {"HDJADE_CACHE_DIR": str(tmp_path / "cache")}
+    assert _python(code, **cache).returncode == 0
+    out.unlink()
+    assert _heavy_loaded(code, **cache) == []
     assert out.is_file()
+
+
+@pytest.mark.gl
+def test_the_start_up_floor_is_work_every_record_does(tmp_path):
+    """bench startup's floor probe loads nothing a record of a translucent frame does not
+    (else the floor would not be a floor), and it runs."""
+    from delegate.bench.startup import FLOOR_MODULES, FLOOR_PROBE
+    out = tmp_path / "o.exr"
+    code = (f"from delegate.cli.main import main\n"
+            f"assert main(['record', {str(REPO / 'scenes' / 'marble_sphere.usda')!r}, "
+            f"{str(out)!r}, '-w', '16']) == 0\n"
+            "import sys, json\nprint(json.dumps(sorted(sys.modules)))")
+    r = _python(code)
+    assert r.returncode == 0, r.stderr
+    loaded = set(json.loads(r.stdout.strip().splitlines()[-1]))
+    assert set(FLOOR_MODULES) <= loaded
+    probe = subprocess.run([sys.executable, "-c", FLOOR_PROBE.replace(
+        "os._exit(0)", "import json; print(json.dumps(sorted(sys.modules))); os._exit(0)"),
+        str(SCENE)], capture_output=True, text=True, timeout=120)
+    assert probe.returncode == 0, probe.stderr
+    assert set(json.loads(probe.stdout.strip().splitlines()[-1])) - loaded == set()
 
 
 def test_command_of_matches_main():

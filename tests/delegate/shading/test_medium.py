@@ -108,3 +108,20 @@ def test_glsl_medium_functions_match_numpy(glsl_eval):
     assert np.allclose(k, M.slab_reflectance_factor(chord[:, None], s, a), rtol=2e-3, atol=2e-4)
     t = glsl_eval("slab_transmission", np.stack([pack(chord), pack(s), pack(a)], 1))[:, 0, :3]
     assert np.allclose(t, M.slab_transmission_factor(chord[:, None], s, a), rtol=2e-3, atol=2e-4)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 32, 64])
+def test_gauss_legendre_matches_numpy(n):
+    x, w = np.polynomial.legendre.leggauss(n)
+    mu, wt = M.gauss_legendre(n)
+    assert np.abs(mu - 0.5 * (x + 1.0)).max() < 1e-14
+    assert np.abs(wt - 0.5 * w).max() < 1e-14
+
+
+@pytest.mark.parametrize("albedo", [0.3, 0.99, 0.999, 1.0 - 1e-6])
+def test_h_nodes_solve_the_h_equation(albedo):
+    """Newton's H at the nodes satisfies the discretised equation to rounding."""
+    mu, wt, h = M._h_nodes(albedo)
+    rhs = 1.0 / (np.sqrt(1.0 - albedo)
+                 + 0.5 * albedo * (mu[None, :] * wt * h / (mu[:, None] + mu[None, :])).sum(1))
+    assert np.abs(h / rhs - 1.0).max() < 1e-12
