@@ -24,6 +24,11 @@ from pathlib import Path
 from ..settings import QUALITY_PRESETS, RenderSettings
 
 PLAN_METHODS = {"final": {"quality": "final"}, "auto": {}, "draft": {"quality": "draft"}}
+# what any plan could choose per case: every tier forced, and the vertex tier without its
+# bounce (the cheapest choices the plan has); the oracle is the fastest within budget
+ORACLE_METHODS = {**{f"tier={t}": {"translucency_tier": t}
+                     for t in ("opaque", "transmission", "walk")},
+                  "vertex,no bounce": {"quality": "final", "tsm_glow_bounce": False}}
 
 
 def run_crowd(count: int = 400, size: int = 512, frames: int = 4,
@@ -187,7 +192,10 @@ def format_figure_speed(r: dict) -> str:
 
 def summarize(records: list[dict], key=("scene", "light", "material"),
               budget: float = QUALITY_PRESETS["auto"]) -> dict:
-    """Per case auto vs final: within budget?, ms ratio; the share and the median."""
+    """Per case auto vs final: within budget?, ms ratio; the share and the median. With
+    the ORACLE_METHODS rendered too: the oracle, the fastest method (auto, draft and
+    those included) measured within the budget of final, and its median ms ratio: what a
+    plan that knew each case's error could reach (optimistic: the least of noisy ms)."""
     cases: dict[tuple, dict] = {}
     for r in records:
         if r.get("relmse") is None:
@@ -202,19 +210,25 @@ def summarize(records: list[dict], key=("scene", "light", "material"),
         within += ok
         ratio = a["ms_per_frame"] / max(f["ms_per_frame"], 1e-9)
         ratios.append(ratio)
+        fits = [(r["ms_per_frame"], name) for name, r in m.items()
+                if r["relmse"] <= f["relmse"] + budget]
+        oracle_ms, oracle = min(fits)
         rows.append({"case": "/".join(case), "relmse_final": round(f["relmse"], 5),
                      "relmse_auto": round(a["relmse"], 5),
                      "relmse_draft": round(m["draft"]["relmse"], 5) if "draft" in m else None,
                      "ms_final": f["ms_per_frame"], "ms_auto": a["ms_per_frame"],
                      "ms_ratio": round(ratio, 3), "within_budget": bool(ok),
-                     "tiers": a.get("tiers")})
+                     "tiers": a.get("tiers"), "oracle": oracle,
+                     "oracle_ms_ratio": round(oracle_ms / max(f["ms_per_frame"], 1e-9), 3)})
+    median = lambda k: round(statistics.median(r[k] for r in rows), 3) if rows else None
     return {"cases": rows, "within_budget": within, "of": len(rows),
-            "median_ms_ratio": round(statistics.median(ratios), 3) if ratios else None}
+            "median_ms_ratio": median("ms_ratio"),
+            "median_oracle_ms_ratio": median("oracle_ms_ratio")}
 
 
 def run_plan_bench(out: Path, suite: str = "quick", figures: bool = False, spp=(4096,),
                    crowd: int = 400, size: int = 512, frames: int = 4,
-                   log=lambda m: None) -> dict:
+                   log=lambda m: None, oracle: bool = False) -> dict:
     from . import methods as methods_mod
     from .accuracy import SuiteConfig, run_figures, run_suite
     out.mkdir(parents=True, exist_ok=True)
@@ -225,16 +239,18 @@ def run_plan_bench(out: Path, suite: str = "quick", figures: bool = False, spp=(
     if suite == "none":
         (out / "plan.json").write_text(json.dumps(result, indent=1, default=float))
         return result
+    methods = {**PLAN_METHODS, **(ORACLE_METHODS if oracle else {})}
     config = SuiteConfig.quick() if suite == "quick" else SuiteConfig.full()
     config = SuiteConfig(config.scenes, config.lights, config.materials, config.width,
-                         config.spp, config.pixel_samples, dict(PLAN_METHODS), config.assets,
+                         config.spp, config.pixel_samples, methods, config.assets,
                          config.asset_lights, config.asset_materials)
     records = run_suite(config, out / "suite", log=log)
     result["suite"] = summarize(records)
     if figures:
         from .accuracy import FIGURE_METHODS
-        methods = {k: (v, FIGURE_METHODS["default"][1]) for k, v in PLAN_METHODS.items()}
-        recs = run_figures(out / "figures", spp=spp, methods=methods, allow_render=False,
+        recs = run_figures(out / "figures", spp=spp, allow_render=False,
+                           methods={k: (v, FIGURE_METHODS["default"][1])
+                                    for k, v in methods.items()},
                            log=log)
         result["figures"] = summarize(recs, key=("figure", "light", "material"))
     (out / "plan.json").write_text(json.dumps(result, indent=1, default=float))
@@ -257,12 +273,14 @@ def format_plan(result: dict) -> str:
         if not s:
             continue
         lines += [f"{part}: auto within its budget of final in {s['within_budget']} of "
-                  f"{s['of']} cases; median ms auto/final {s['median_ms_ratio']}", "",
-                  "| case | relMSE final | auto | draft | ms final | ms auto | ratio |",
-                  "|---|---|---|---|---|---|---|"]
+                  f"{s['of']} cases; median ms auto/final {s['median_ms_ratio']}; the "
+                  f"oracle (fastest rendered method within budget) "
+                  f"{s['median_oracle_ms_ratio']}", "",
+                  "| case | relMSE final | auto | draft | ms final | ms auto | ratio | oracle | "
+                  "oracle ratio |", "|---|---|---|---|---|---|---|---|---|"]
         lines += [f"| {r['case']} | {r['relmse_final']} | {r['relmse_auto']} | "
-                  f"{r['relmse_draft']} | {r['ms_final']} | {r['ms_auto']} | {r['ms_ratio']} |"
-                  for r in s["cases"]]
+                  f"{r['relmse_draft']} | {r['ms_final']} | {r['ms_auto']} | {r['ms_ratio']} | "
+                  f"{r['oracle']} | {r['oracle_ms_ratio']} |" for r in s["cases"]]
         lines.append("")
     return "\n".join(lines)
 
@@ -276,6 +294,9 @@ def _args(p):
     p.add_argument("--size", type=int, default=512, help="crowd image side")
     p.add_argument("--frames", type=int, default=16, help="crowd frames per regime (medians)")
     p.add_argument("--out", type=Path, default=Path("bench_out/plan"))
+    p.add_argument("--oracle", action="store_true",
+                   help="render every forced tier and the vertex tier without its bounce "
+                        "too, and report the fastest within budget per case (the oracle)")
     p.add_argument("--figure-speed", action="store_true",
                    help="instead: every figure case, auto against final (ms with the light "
                         "moving, the image difference); no reference needed")
@@ -296,7 +317,8 @@ def _run(args) -> str:
         (args.out / "calibration.json").write_text(json.dumps(result, indent=1))
         return format_calibration(result)
     return format_plan(run_plan_bench(args.out, args.suite, args.figures, args.spp,
-                                      args.crowd, args.size, args.frames))
+                                      args.crowd, args.size, args.frames,
+                                      oracle=args.oracle))
 
 
 # (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)
