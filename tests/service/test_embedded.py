@@ -105,7 +105,7 @@ def test_kill_worker_mid_chunk_is_requeued_by_its_supervisor(embedded, shot_dir)
     assert job["state"] == "done", embedded.log()
     _assert_written_once(seen, folder, 16)
     # `serve` saw its local worker exit and re-queued the chunk at once (no lease wait;
-    # tests/service/test_hostile.py shows it with a 60 s lease).
+    # tests/service/hostile/test_failures.py shows it with a 60 s lease).
     requeued = [e for e in _events(embedded.client, job_id, "retry")
                 if "exited with signal SIGKILL" in e["message"]]
     assert requeued, _events(embedded.client, job_id)
