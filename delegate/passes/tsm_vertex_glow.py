@@ -26,16 +26,15 @@ from ..geometry.measure import is_convex, mean_edge, vertex_areas
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..render.batches import BATCH_VERTICES, merged_data
+from ..render.batches import BATCH_VERTICES
 from ..render.light_layout import distant_clip
 from .tsm_capture import MAX_TSM_LIGHTS
+from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, GlowBatch, GlowEntry
 
 SHADER = "tsm_vertex_glow.comp"
 GROUP = 64                    # = TSM_GLOW_GROUP
-GLOW_BYTES_PER_SLOT = 32      # per vertex and slot, two vec4: M, bounce
 VERTEX_EDGE_FRACTION = 0.5    # mean edge ≤ this × 1/σ_tr,min (world units)
 GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT = 14, 15, 16   # after the capture's
-IDENTITY = np.eye(4, dtype="f4").tobytes()
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
 GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
 GL_BUFFER_UPDATE_BARRIER_BIT = 0x200       # before copying a buffer compute wrote
@@ -48,77 +47,6 @@ class _Shape:
     edge: float                  # mean edge, world units
     convex: bool | None = None   # measured when asked (a lone prim's glow bounce)
     qualifies: tuple | None = None  # (the MaterialData it was decided for, the answer)
-
-
-@dataclass
-class _Entry:
-    key: tuple
-    buffers: list                # per capture slot: the per-vertex glow (two vec4 each)
-    mesh: object = None          # its GpuMesh: VAOs naming the buffers are dropped with it
-    areas: object = None         # per-vertex world area (the glow splat's), and its versions
-    areas_key: tuple = None
-    splat: dict = None           # slot → the splat program's vertex array
-    pending: tuple = None        # the key it is being gathered for this frame
-    bounces: bool = False        # its glow bounces this frame (its plan's)
-
-    def release(self):
-        self.mesh.drop_vaos()
-        for obj in (*(self.splat or {}).values(), self.areas, *self.buffers):
-            if obj is not None:
-                obj.release()
-
-
-@dataclass
-class _Batch:
-    """Small prims of one material gathered as one: their world positions, normals and
-    vertex areas back to back, one glow buffer per slot, copied into each prim's own
-    buffers (which the forward pass reads) after the gather and bounce."""
-    key: tuple
-    positions: object
-    normals: object
-    areas: object
-    glow: list
-    ranges: list                 # per prim (first vertex, count), in key order
-    count: int
-    material: object = None
-    entries: list = None
-    splat: dict = None
-    bounces: bool = True
-
-    @classmethod
-    def build(cls, ctx, key, items, slots: int) -> "_Batch":
-        merged = merged_data("<glow batch>", [g.data for g, _, _ in items])   # world space
-        counts = [len(g.data.points) for g, _, _ in items]
-        firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
-        buf = lambda a: ctx.buffer(np.ascontiguousarray(a, np.float32).tobytes())
-        count = len(merged.points)
-        return cls(key, buf(merged.points), buf(merged.normals),
-                   buf(vertex_areas(merged.points, merged.indices)),
-                   [ctx.buffer(reserve=count * GLOW_BYTES_PER_SLOT) for _ in range(slots)],
-                   list(zip(firsts.tolist(), counts)), count, splat={})
-
-    def source(self):
-        return self.positions, self.normals, self.count, IDENTITY, IDENTITY
-
-    def splat_vao(self, ctx, prog, slot: int):
-        if slot not in self.splat:
-            self.splat[slot] = ctx.vertex_array(prog, [
-                (self.positions, "3f", "in_position"), (self.normals, "3f", "in_normal"),
-                (self.glow[slot], "4f 4f", "in_tsm_glow", "in_tsm_bounce"),
-                (self.areas, "f", "in_area")])
-        return self.splat[slot]
-
-    def scatter(self, ctx, slots: int):
-        """Each prim's range of the batch's glow into its own buffers."""
-        for slot in range(slots):
-            for entry, (first, count) in zip(self.entries, self.ranges):
-                ctx.copy_buffer(entry.buffers[slot], self.glow[slot],
-                                count * GLOW_BYTES_PER_SLOT, first * GLOW_BYTES_PER_SLOT, 0)
-
-    def release(self):
-        for obj in (*(self.splat or {}).values(), self.positions, self.normals, self.areas,
-                    *self.glow):
-            obj.release()
 
 
 def dense_enough(edge: float, sigma_s, sigma_a) -> bool:
@@ -136,8 +64,8 @@ class TsmVertexGlowPass:
 
     def __init__(self, param):
         self.param = param
-        self._entries: dict[str, _Entry] = {}
-        self._batches: dict[tuple, _Batch] = {}  # (material, bounces) → its small prims
+        self._entries: dict[str, GlowEntry] = {}
+        self._batches: dict[tuple, GlowBatch] = {}  # (material, bounces) → its small prims
         self._shapes: dict[str, _Shape] = {}
         # the glow capture, one target per capture slot: one target reused for a second
         # slot in the same frame kept the first slot's contents on llvmpipe (its clear and
@@ -197,14 +125,14 @@ class TsmVertexGlowPass:
                 entry.key = entry.pending
         return out
 
-    def _entry(self, g, state, key) -> "_Entry":
+    def _entry(self, g, state, key) -> "GlowEntry":
         size = len(g.data.points) * GLOW_BYTES_PER_SLOT
         slots = len(state.clip_from_world)
         entry = self._entries.get(g.prim_path)
         if entry is None or len(entry.buffers) != slots or entry.buffers[0].size != size:
             if entry is not None:
                 entry.release()
-            entry = self._entries[g.prim_path] = _Entry(
+            entry = self._entries[g.prim_path] = GlowEntry(
                 None, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g)
         return entry
 
@@ -238,7 +166,7 @@ class TsmVertexGlowPass:
             if batch is None or batch.key != key or len(batch.glow) != slots:
                 if batch is not None:
                     batch.release()
-                batch = self._batches[path] = _Batch.build(self.param.ctx, key, items, slots)
+                batch = self._batches[path] = GlowBatch.build(self.param.ctx, key, items, slots)
             batch.material, batch.bounces = items[0][1], path[1]
             batch.entries = [e for _, _, e in items]
             batches.append(batch)
