@@ -45,6 +45,7 @@ class ForwardPass:
         self._empty_sh = None
         self.tsm = None                        # the frame's TsmState (Renderer sets it)
         self.tsm_glow: dict = {}               # prim → per-slot vertex glow (passes/tsm_vertex_glow)
+        self.self_view: dict = {}              # prim → its mean self-view F (the plan's measure)
         self.transmission: set = set()         # prims of the transmission tier (Renderer sets it)
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
@@ -129,7 +130,8 @@ class ForwardPass:
             (shadowed and w * h >= AUTO_DEFERRED_SAMPLES)
 
     def material_uniforms(self, mesh, material, sh_buffer) -> dict:
-        return material_uniforms(mesh, material, sh_buffer, self.param.settings.translucency)
+        return material_uniforms(mesh, material, sh_buffer, self.param.settings.translucency,
+                                 self.self_view.get(mesh.prim_path, 0.0))
 
     def _defines(self, layout) -> dict:
         st = self.param.settings
@@ -214,7 +216,8 @@ class ForwardPass:
             self._empty_sh = None
 
 
-def material_uniforms(mesh, material, sh_buffer, translucency: bool = True) -> dict:
+def material_uniforms(mesh, material, sh_buffer, translucency: bool = True,
+                      self_view: float = 0.0) -> dict:
     """The drawn prim's surface and JadeTranslucent uniforms (``include/surface_eval.glsl``,
     ``translucent_material.glsl``); the deferred prim table is built from the same values.
     ``translucency`` off: no light crosses the prim (the domes' far-side share too)."""
@@ -237,6 +240,7 @@ def material_uniforms(mesh, material, sh_buffer, translucency: bool = True) -> d
     u["u_translucent"] = trans is not None and sh_buffer is not None
     u["u_medium_surface"] = trans is not None and trans.medium_surface
     u["u_mean_chord"] = mesh.mean_chord() if u["u_medium_surface"] and translucency else 0.0
+    u["u_tsm_self_view"] = float(self_view) if trans is not None else 0.0
     if trans is not None:
         authored = tuple(trans.diffuse_color) if surf is None else u["u_diffuse"]
         u.update({"u_diffuse": tuple(float(x) for x in trans.surface_albedo)

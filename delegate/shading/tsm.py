@@ -20,6 +20,15 @@ BLOCK = 3                  # block side in texels at every level (the shader's T
 LIT_COSINE = 0.15          # the shader's TSM_LIT_COSINE
 FIRST_BOUNCE_LEVEL = 2     # the shader's TSM_FIRST_BOUNCE_LEVEL
 GLOW_REMAINDER = 1e-3      # the shader's TSM_GLOW_REMAINDER
+MAX_RHO_F = 0.95           # the shader's TSM_MAX_RHO_F
+
+
+def interreflection_closure(rho, self_view) -> np.ndarray:
+    """Twin of tsm_interreflection_closure: every bounce after the first as a geometric
+    series, Σ(ρF)ⁿ = 1/(1 − ρF) — of what a surface of albedo ρ sends back out, the share
+    F (the prim's mean self-view) lands on the prim again; ρF capped at MAX_RHO_F."""
+    f = np.clip(np.asarray(self_view, np.float64), 0.0, 1.0)
+    return 1.0 / (1.0 - np.minimum(np.asarray(rho, np.float64) * f, MAX_RHO_F))
 
 
 def _pair(dp, r1s, zb2, tr):

@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..shading.medium import slab_reflectance_factor, slab_transmission_factor
+from ..shading.tsm import interreflection_closure
 from .tiers import TIERS, tier_names
 
 SPREAD_RESIDUAL = 0.5         # share of a thin part's glow the local term misplaces
@@ -58,9 +59,6 @@ BAND_SHARE = 0.2              # glow at the terminator / (E/π · A): fitted on 
 PIXEL_FRACTION = 0.5          # ℓ below this many pixels: lateral transport is invisible
 FLOOR = 0.001                 # what the glow tiers change on a lit surface however large:
                               # 0.0005–0.0011 on 6–12 cm spheres of skin, ketchup, marble
-BOUNCE_SHARE = 1.3            # bounce radiance / (A · seen · the far side's mean radiance): 1 is
-                              # the physical reading; 1.3 keeps the estimate above the change
-                              # measured on the figures (README: the per-prim plan)
 BOUNCE_MIN_LENGTHS = 2.0      # the vertex tier bounces from this radius in diffusion lengths
 HYSTERESIS = 0.6              # a cheaper tier must estimate below this × budget
 RELMSE_EPSILON = 0.01         # = reference.metrics.RELMSE_EPSILON (the metric the budget is
@@ -134,6 +132,9 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     keep = w > 0
     T, K = p.slabs if p.slabs is not None else slab_factors(chords, p.sigma_s, p.sigma_a)
     seen = np.zeros(len(chords)) if p.seen is None else np.asarray(p.seen, float)
+    # the bounce and every later one (the shader's interreflection closure, 1/(1 − A·F))
+    closure = interreflection_closure(p.albedo, float(area @ seen) / max(float(area.sum()),
+                                                                         1e-30))
     r_all = np.maximum(widths, 1e-30)[:, None]          # the local part's half-size
     # lateral transport fades in between half and one and a half PIXEL_FRACTION of ℓ on
     # screen (a ramp, not a step: a dolly moves the estimate smoothly)
@@ -194,7 +195,7 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
             out_far = e * A[0] * (T_all[far] * -c_all[far, None] + BAND_SHARE
                                   * height_all[far] * np.exp(c_all[far, None] / reach_all[far]))
             sent = (area_all[far] @ out_far) / area_all[far].sum()
-            bounce = BOUNCE_SHARE * A * seen[:, None] * sent[None, :]
+            bounce = closure * A * seen[:, None] * sent[None, :]
             out["bounce"] += float(w @ np.minimum(_rel(bounce, accurate + bounce),
                                                   1.0).mean(axis=1))
         # the light it shows: the lit side's loss is spread over all of it (where light

@@ -48,6 +48,13 @@ class _Shape:
     seen: np.ndarray = None        # share of the outward hemisphere that sees the mesh
     digest: str = ""               # of the measured mesh (equal meshes share estimates)
 
+    def mean_self_view(self) -> float:
+        """F: the area-weighted share of the outward hemisphere that sees the mesh (its
+        interreflection closure, include/translucency_tsm.glsl)."""
+        if self.seen is None or self.areas is None or not len(self.seen):
+            return 0.0
+        return float(np.sum(self.seen * self.areas) / max(float(np.sum(self.areas)), 1e-30))
+
 
 @dataclass
 class _FrameInputs:
@@ -172,6 +179,11 @@ class TranslucencyPlanner:
             kept = {shape.digest for shape in self._shapes.values()}
             self._measures = {d: m for d, m in self._measures.items() if d in kept}
         return out
+
+    def self_views(self, paths) -> dict[str, float]:
+        """Prim path → its mesh's mean self-view F (0 for a prim not measured)."""
+        return {p: self._shapes[p].mean_self_view() if p in self._shapes else 0.0
+                for p in paths}
 
     def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
         """``measured`` False: without the thickness samples (the estimates are shared)."""

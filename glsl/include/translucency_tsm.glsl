@@ -140,6 +140,17 @@ vec3 tsm_bounce(vec3 x, vec3 n, vec3 xi, vec3 ni, vec3 power, float floor2) {
     return power * (c * INV_PI / (d2 * d2));
 }
 
+// Every bounce after the first, closed as a geometric series: of the light a surface
+// sends back out (its albedo ρ under diffuse light, subsurface re-emission included), the
+// share F of its outward hemisphere that sees the prim lands on it again, so the one
+// bounce B becomes B·Σ(ρF)ⁿ = B/(1 − ρF). F: the prim's area-weighted mean (geometry/
+// measure.py self_view; 0 on a convex prim). Numpy twin: shading/tsm.py
+// interreflection_closure.
+#define TSM_MAX_RHO_F 0.95                 // ρF → 1 only inside a closed cavity: ≤ 20 bounces
+vec3 tsm_interreflection_closure(vec3 rho, float self_view) {
+    return 1.0 / (1.0 - min(rho * clamp(self_view, 0.0, 1.0), vec3(TSM_MAX_RHO_F)));
+}
+
 // Exitance M (flux per world area) at x_o from every entry of the slot's capture, and
 // the irradiance ``bounce`` of the light the lit surfaces reflect (one bounce, no
 // visibility: emitters behind the receiver's tangent plane or facing away give 0).
@@ -290,13 +301,17 @@ vec3 tsm_walk_centre(int slot, vec3 x) {
 #endif
 }
 
+uniform float u_tsm_self_view;              // the drawn prim's mean self-view F (0: convex)
+
 // The exit radiance of a gathered M and bounce: the glow fades in where the surface term
-// fades out; the bounced light meets the surface term's albedo along the view (reciprocity).
+// fades out; the bounced light, with every later bounce (tsm_interreflection_closure),
+// meets the surface term's albedo along the view (reciprocity).
 vec3 tsm_exit_radiance(SurfacePoint sp, vec3 m, vec3 bounce, float share) {
     vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
     vec3 reflect_v = sp.medium_surface ? medium_directional_albedo(dot(sp.n, sp.v), albedo)
                                        : sp.diffuse_albedo;
-    return (m * share + bounce * reflect_v) * INV_PI;
+    vec3 all_bounces = bounce * tsm_interreflection_closure(sp.diffuse_albedo, u_tsm_self_view);
+    return (m * share + all_bounces * reflect_v) * INV_PI;
 }
 
 // Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the

@@ -26,6 +26,7 @@
 #define FUNC_SLAB_TRANSMISSION 13    // in (chord, -), σ_s, σ_a        out (pass, 0)
 #define FUNC_TSM_KERNEL 11           // in x_o, n_o, x_i, L, σ_s, σ_a  out (K, 0)
 #define FUNC_TSM_GATHER 12           // in (x_o, subset), n_o, L, σ_s, σ_a out (M, 0), (bounce, 0) (capture bound)
+#define FUNC_TSM_CLOSURE 14          // in (ρ, F)                      out (Σ(ρF)ⁿ, 0)
 
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Inputs { vec4 inputs[]; };
@@ -87,5 +88,7 @@ void main()
                                  inputs[i + 3].xyz, inputs[i + 4].xyz, int(round(inputs[i].w)),
                                  true, bounce), 0.0);
     outputs[o + 1] = vec4(bounce, 0.0);
+#elif FUNC == FUNC_TSM_CLOSURE
+    outputs[o] = vec4(tsm_interreflection_closure(inputs[i].xyz, inputs[i].w), 0.0);
 #endif
 }

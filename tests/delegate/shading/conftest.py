@@ -15,7 +15,7 @@ HARNESS_FUNCS = {"cube_face_direction": (0, 1, 1), "sh_basis": (1, 1, 3),
                  "refract_light": (4, 2, 1), "fresnel": (5, 1, 1), "attenuation": (6, 3, 1),
                  "round_to_half": (7, 1, 1), "medium_h": (8, 2, 1), "medium_brdf": (9, 2, 1),
                  "slab_factor": (10, 3, 1), "tsm_kernel": (11, 6, 1), "tsm_gather": (12, 5, 2),
-                 "slab_transmission": (13, 3, 1)}
+                 "slab_transmission": (13, 3, 1), "tsm_closure": (14, 1, 1)}
 HARNESS_GROUP_SIZE = 64
 
 

@@ -171,3 +171,19 @@ def test_walk_covers_the_top_block_once():
         # the four interleaved subsets partition the walk
         quarters = [list(T.walk(p, levels, size, s)) for s in range(4)]
         assert sum(len(q) for q in quarters) == len(visits)
+
+
+def test_interreflection_closure_is_the_bounce_series():
+    """Σ(ρF)ⁿ summed term by term; none on a convex prim (F = 0); capped in a cavity."""
+    rho, f = np.array([0.93, 0.5, 0.1]), 0.213
+    series = sum((rho * f) ** n for n in range(200))
+    assert np.allclose(T.interreflection_closure(rho, f), series, rtol=1e-12)
+    assert np.allclose(T.interreflection_closure(rho, 0.0), 1.0)
+    assert np.allclose(T.interreflection_closure([1.0, 1.0, 1.0], 1.0), 1.0 / (1.0 - T.MAX_RHO_F))
+
+
+def test_glsl_interreflection_closure_matches_numpy(glsl_eval):
+    rng = np.random.default_rng(5)
+    rho, f = rng.uniform(0.0, 1.0, (256, 3)), rng.uniform(-0.2, 1.2, 256)
+    got = glsl_eval("tsm_closure", pack(rho, f)[:, None, :])[:, 0, :3]
+    assert np.allclose(got, T.interreflection_closure(rho, f[:, None]), rtol=1e-5)
