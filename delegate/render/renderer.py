@@ -200,7 +200,7 @@ class Renderer:
             [(g, m) for g, m in glow if tier[g.prim_path].vertex], self.forward.tsm,
             self.tsm_capture.version, self.index.material_versions,
             {p for p, plan in plans.items() if plan.bounce})
-        self.forward.self_view = self.planner.self_views(plans)
+        self.forward.self_view = {p: plan.self_view for p, plan in plans.items()}
         self.forward.transmission = {p for p, t in tier.items() if t.term == "transmission"}
         if self.forward.transmission and any(t >= 0 for t in layout.first_tile):
             empty = self.forward.empty_sh_buffer()

@@ -104,10 +104,12 @@ class PrimPlan:
     estimates: dict = field(default_factory=dict, compare=False)
     why: str = ""
     bounce: bool = False           # vertex tier: its far-side glow bounces (see _bounces)
+    self_view: float = field(default=0.0, compare=False)  # the mesh's mean F (the shader's
+                                   # interreflection closure, 1/(1 − ρF))
 
     def as_dict(self) -> dict:
         return {"tier": self.tier, "cube": self.cube, "proxy": self.proxy,
-                "bounce": self.bounce,
+                "bounce": self.bounce, "self_view": round(self.self_view, 4),
                 "estimates": {k: round(v, 5) for k, v in self.estimates.items()},
                 "why": self.why}
 

@@ -22,6 +22,7 @@ has no capture (its walk tier is the SH accumulation for every light).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,6 +161,7 @@ class TranslucencyPlanner:
                                 st.proxy_triangles if TIERS[plan.tier].glow else 0,
                                 plan.estimates, plan.why + " (cube and proxy as set)",
                                 plan.bounce)
+            plan = dataclasses.replace(plan, self_view=shape.mean_self_view())
             self._plans[g.prim_path] = (key, plan)
             self.decided += 1
             out[g.prim_path] = plan
@@ -179,11 +181,6 @@ class TranslucencyPlanner:
             kept = {shape.digest for shape in self._shapes.values()}
             self._measures = {d: m for d, m in self._measures.items() if d in kept}
         return out
-
-    def self_views(self, paths) -> dict[str, float]:
-        """Prim path → its mesh's mean self-view F (0 for a prim not measured)."""
-        return {p: self._shapes[p].mean_self_view() if p in self._shapes else 0.0
-                for p in paths}
 
     def _inputs(self, g, material, frame, k: int, measured: bool = True) -> PrimInputs:
         """``measured`` False: without the thickness samples (the estimates are shared)."""

@@ -37,8 +37,7 @@ def test_a_convex_prim_has_no_self_view_and_a_torus_sees_itself(renderer_factory
     for name, tm in (("sphere", trimesh.creation.icosphere(subdivisions=3, radius=15.0)),
                      ("torus", trimesh.creation.torus(major_radius=14.0, minor_radius=6.0))):
         snap, cam, _ = _stage(tm)
-        r.render(snap, cam)
-        views[name] = r.planner.self_views(["/World/p"])["/World/p"]
+        views[name] = r.render(snap, cam).stats["plans"]["/World/p"]["self_view"]
     assert views["sphere"] == 0.0
     assert 0.05 < views["torus"] < 0.6, views
 
@@ -49,9 +48,11 @@ def test_the_bounce_is_scaled_by_the_closure_of_the_prims_self_view(renderer_fac
     snap, cam, material = _stage(trimesh.creation.torus(major_radius=14.0, minor_radius=6.0))
     rho = np.asarray(material.translucent.surface_albedo, float)
     r = renderer_factory(width=64, pixel_samples=1)
+    plan_of = r.planner.plan
     images = {}
-    for f in (0.0, 0.3, 0.6):
-        r.planner.self_views = lambda paths, f=f: {p: f for p in paths}
+    for f in (0.0, 0.3, 0.6):                  # the plan's measured F replaced by f
+        r.planner.plan = lambda *a, f=f: {p: dataclasses.replace(q, self_view=f)
+                                          for p, q in plan_of(*a).items()}
         images[f] = r.render(snap, cam)["color"][..., :3].astype(np.float64)
     added = {f: (images[f] - images[0.0]).sum(axis=(0, 1)) for f in (0.3, 0.6)}
     assert np.all(added[0.3] > 1e-3 * images[0.0].sum(axis=(0, 1)))   # the bounce shows
