@@ -87,9 +87,7 @@ class PrimInputs:
 
     @property
     def diffusion_length(self) -> float:
-        s, a = np.asarray(self.sigma_s, float), np.asarray(self.sigma_a, float)
-        tr = float(np.min(np.sqrt(3.0 * a * (s + a))))
-        return np.inf if tr <= 0.0 else 1.0 / tr
+        return diffusion_length(self.sigma_s, self.sigma_a)
 
     @property
     def radius_px(self) -> float:
@@ -136,7 +134,8 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     seen = np.zeros(len(chords)) if p.seen is None else np.asarray(p.seen, float)
     # the bounce and every later one (the shader's interreflection closure, 1/(1 − A·F))
     closure = interreflection_closure(p.albedo, float(area @ seen) / max(float(area.sum()),
-                                                                         1e-30))
+                                                                         1e-30)
+                                      if _bounces(p) else 0.0)
     r_all = np.maximum(widths, 1e-30)[:, None]          # the local part's half-size
     # lateral transport fades in between half and one and a half PIXEL_FRACTION of ℓ on
     # screen (a ramp, not a step: a dolly moves the estimate smoothly)
@@ -278,13 +277,24 @@ def _glow_tier(p: PrimInputs, allowed, est, budget) -> tuple[str, str]:
 
 
 def _bounces(p: PrimInputs) -> bool:
-    """The far-side bounce adds the glow that leaves one part and crosses air into another.
-    The capture's kernel already carries light across gaps within its reach (it gathers by
-    distance, not along paths), so on a prim not much larger than its diffusion length —
-    where every gap is within reach — the bounce would count that light twice (measured:
-    a 2 mm marble torus front-lit, relMSE 0.285 with it against 0.218 without; the
-    centimetre figures gain from it)."""
-    return p.radius >= BOUNCE_MIN_LENGTHS * p.diffusion_length
+    return bounces_at(p.radius, p.sigma_s, p.sigma_a)
+
+
+def bounces_at(radius: float, sigma_s, sigma_a) -> bool:
+    """Whether light crossing air from one part of a prim to another is the bounce's to
+    carry. The capture's kernel already carries light across gaps within its reach (it
+    gathers by distance, not along paths), so on a prim not much larger than its diffusion
+    length — where every gap is within reach — the bounce (and the interreflection
+    closure) would count that light twice (measured: a 2 mm marble torus front-lit, relMSE
+    0.285 with the bounce against 0.218 without; the centimetre figures gain from it)."""
+    return radius >= BOUNCE_MIN_LENGTHS * diffusion_length(sigma_s, sigma_a)
+
+
+def diffusion_length(sigma_s, sigma_a) -> float:
+    """1/σ_tr of the clearest channel (world units; ∞ without absorption)."""
+    s, a = np.asarray(sigma_s, float), np.asarray(sigma_a, float)
+    tr = float(np.min(np.sqrt(3.0 * a * (s + a))))
+    return np.inf if tr <= 0.0 else 1.0 / tr
 
 
 def _cube(p: PrimInputs, cube_max: int, proxy_max: int) -> tuple[int, int]:

@@ -30,7 +30,7 @@ import numpy as np
 from ..geometry.measure import inward_chords
 from ..passes.tsm_capture import tsm_lights
 from ..snapshot import LightType
-from .plan import PrimInputs, PrimPlan, choose, estimate_errors, slab_factors
+from .plan import PrimInputs, PrimPlan, bounces_at, choose, estimate_errors, slab_factors
 from .tiers import TIERS, tier_names
 
 PIXEL_STEP = 2 ** 0.125        # pixels per unit re-decide after moving by this factor
@@ -161,7 +161,10 @@ class TranslucencyPlanner:
                                 st.proxy_triangles if TIERS[plan.tier].glow else 0,
                                 plan.estimates, plan.why + " (cube and proxy as set)",
                                 plan.bounce)
-            plan = dataclasses.replace(plan, self_view=shape.mean_self_view())
+            # the interreflection closure where the bounce is the kernel's to leave (plan.py)
+            trans = material.translucent
+            plan = dataclasses.replace(plan, self_view=shape.mean_self_view() if bounces_at(
+                float(frame.radius[k]), trans.sigma_s_scene, trans.sigma_a_scene) else 0.0)
             self._plans[g.prim_path] = (key, plan)
             self.decided += 1
             out[g.prim_path] = plan

@@ -31,15 +31,20 @@ def _stage(tm, preset="marble", light_deg=40.0):
                          {material.prim_path: material}, {cam.prim_path: cam}), cam, material
 
 
-def test_a_convex_prim_has_no_self_view_and_a_torus_sees_itself(renderer_factory):
+def test_a_convex_prim_has_no_self_view_and_a_large_torus_sees_itself(renderer_factory):
     r = renderer_factory(width=48, pixel_samples=1)
     views = {}
     for name, tm in (("sphere", trimesh.creation.icosphere(subdivisions=3, radius=15.0)),
-                     ("torus", trimesh.creation.torus(major_radius=14.0, minor_radius=6.0))):
+                     ("torus", trimesh.creation.torus(major_radius=14.0, minor_radius=6.0)),
+                     # under 2 diffusion lengths of marble (~8.5 mm) in radius: the kernel
+                     # carries the light between its parts, so no closure either
+                     ("small torus", trimesh.creation.torus(major_radius=5.0,
+                                                            minor_radius=2.0))):
         snap, cam, _ = _stage(tm)
         views[name] = r.render(snap, cam).stats["plans"]["/World/p"]["self_view"]
     assert views["sphere"] == 0.0
     assert 0.05 < views["torus"] < 0.6, views
+    assert views["small torus"] == 0.0, views
 
 
 def test_the_bounce_is_scaled_by_the_closure_of_the_prims_self_view(renderer_factory):
