@@ -45,8 +45,6 @@ FLOOR_PROBE = ("import os, sys, numpy, moderngl, OpenEXR\n"
                "Usd.Stage.Open(sys.argv[1])\n"
                "moderngl.create_context(standalone=True, backend='egl')\n"
                "os._exit(0)")
-FLOOR_MODULES = ("numpy", "moderngl", "OpenEXR", "pxr.Gf", "pxr.Sdf", "pxr.Usd", "pxr.UsdGeom",
-                 "pxr.UsdLux", "pxr.UsdShade")
 MODES = ("bytecode", "source")
 # (scene under scenes/, image width): a translucent sphere (the product's case, the
 # README's earlier start-up row) and a plain Lambert sphere

@@ -133,9 +133,8 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     T, K = p.slabs if p.slabs is not None else slab_factors(chords, p.sigma_s, p.sigma_a)
     seen = np.zeros(len(chords)) if p.seen is None else np.asarray(p.seen, float)
     # the bounce and every later one (the shader's interreflection closure, 1/(1 − A·F))
-    closure = interreflection_closure(p.albedo, float(area @ seen) / max(float(area.sum()),
-                                                                         1e-30)
-                                      if _bounces(p) else 0.0)
+    closure = interreflection_closure(p.albedo, closure_view(p.radius, p.sigma_s, p.sigma_a,
+                                                             seen, area))
     r_all = np.maximum(widths, 1e-30)[:, None]          # the local part's half-size
     # lateral transport fades in between half and one and a half PIXEL_FRACTION of ℓ on
     # screen (a ramp, not a step: a dolly moves the estimate smoothly)
@@ -288,6 +287,16 @@ def bounces_at(radius: float, sigma_s, sigma_a) -> bool:
     closure) would count that light twice (measured: a 2 mm marble torus front-lit, relMSE
     0.285 with the bounce against 0.218 without; the centimetre figures gain from it)."""
     return radius >= BOUNCE_MIN_LENGTHS * diffusion_length(sigma_s, sigma_a)
+
+
+def closure_view(radius: float, sigma_s, sigma_a, seen, areas) -> float:
+    """F of the interreflection closure (include/translucency_tsm.glsl): the area-weighted
+    mean share of the outward hemisphere that sees the prim itself, where light crossing
+    air between its parts is the bounce's to carry (``bounces_at``); else 0."""
+    if seen is None or not len(seen) or not bounces_at(radius, sigma_s, sigma_a):
+        return 0.0
+    w = np.ones(len(seen)) if areas is None else np.asarray(areas, float)
+    return float(w @ np.asarray(seen, float)) / max(float(w.sum()), 1e-30)
 
 
 def diffusion_length(sigma_s, sigma_a) -> float:

@@ -30,7 +30,8 @@ import numpy as np
 from ..geometry.measure import inward_chords
 from ..passes.tsm_capture import tsm_lights
 from ..snapshot import LightType
-from .plan import PrimInputs, PrimPlan, bounces_at, choose, estimate_errors, slab_factors
+from .plan import (PrimInputs, PrimPlan, choose, closure_view, estimate_errors,
+                   slab_factors)
 from .tiers import TIERS, tier_names
 
 PIXEL_STEP = 2 ** 0.125        # pixels per unit re-decide after moving by this factor
@@ -48,13 +49,6 @@ class _Shape:
     areas: np.ndarray = None       # object units²
     seen: np.ndarray = None        # share of the outward hemisphere that sees the mesh
     digest: str = ""               # of the measured mesh (equal meshes share estimates)
-
-    def mean_self_view(self) -> float:
-        """F: the area-weighted share of the outward hemisphere that sees the mesh (its
-        interreflection closure, include/translucency_tsm.glsl)."""
-        if self.seen is None or self.areas is None or not len(self.seen):
-            return 0.0
-        return float(np.sum(self.seen * self.areas) / max(float(np.sum(self.areas)), 1e-30))
 
 
 @dataclass
@@ -161,10 +155,10 @@ class TranslucencyPlanner:
                                 st.proxy_triangles if TIERS[plan.tier].glow else 0,
                                 plan.estimates, plan.why + " (cube and proxy as set)",
                                 plan.bounce)
-            # the interreflection closure where the bounce is the kernel's to leave (plan.py)
             trans = material.translucent
-            plan = dataclasses.replace(plan, self_view=shape.mean_self_view() if bounces_at(
-                float(frame.radius[k]), trans.sigma_s_scene, trans.sigma_a_scene) else 0.0)
+            plan = dataclasses.replace(plan, self_view=closure_view(
+                float(frame.radius[k]), trans.sigma_s_scene, trans.sigma_a_scene, shape.seen,
+                shape.areas))
             self._plans[g.prim_path] = (key, plan)
             self.decided += 1
             out[g.prim_path] = plan

@@ -60,7 +60,7 @@ def test_record_imports_nothing_heavy(tmp_path, scene):
 def test_the_start_up_floor_is_work_every_record_does(tmp_path):
     """bench startup's floor probe loads nothing a record of a translucent frame does not
     (else the floor would not be a floor), and it runs."""
-    from delegate.bench.startup import FLOOR_MODULES, FLOOR_PROBE
+    from delegate.bench.startup import FLOOR_PROBE
     out = tmp_path / "o.exr"
     code = (f"from delegate.cli.main import main\n"
             f"assert main(['record', {str(REPO / 'scenes' / 'marble_sphere.usda')!r}, "
@@ -69,12 +69,13 @@ def test_the_start_up_floor_is_work_every_record_does(tmp_path):
     r = _python(code)
     assert r.returncode == 0, r.stderr
     loaded = set(json.loads(r.stdout.strip().splitlines()[-1]))
-    assert set(FLOOR_MODULES) <= loaded
     probe = subprocess.run([sys.executable, "-c", FLOOR_PROBE.replace(
         "os._exit(0)", "import json; print(json.dumps(sorted(sys.modules))); os._exit(0)"),
         str(SCENE)], capture_output=True, text=True, timeout=120)
     assert probe.returncode == 0, probe.stderr
-    assert set(json.loads(probe.stdout.strip().splitlines()[-1])) - loaded == set()
+    floor = set(json.loads(probe.stdout.strip().splitlines()[-1]))
+    assert {"numpy", "moderngl", "OpenEXR", "pxr.Usd", "pxr.UsdShade"} <= floor
+    assert floor - loaded == set()
 
 
 def test_command_of_matches_main():

@@ -113,9 +113,9 @@ def small_disk(tmp_path):
     mnt.mkdir()
     made = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)],
                           capture_output=True)
-    if made.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({made.stderr.decode().strip()}); the "
-                    "injected disk-full tests cover the same paths")
+    from tests.conftest import require     # skip on a user's machine, fail in CI
+    require(made.returncode == 0, f"cannot mount a tmpfs here ({made.stderr.decode().strip()});"
+                                  " the injected disk-full tests cover the same paths")
     yield mnt
     subprocess.run(["umount", "-l", str(mnt)], check=False)
 
