@@ -85,22 +85,29 @@ def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tu
     file_id = files.index(name)
     if stack:
         lines.append(f"#line 1 {file_id}")
-    for lineno, line, include, is_version in parsed:
+    for item in parsed:
+        if isinstance(item, str):                 # a run of plain lines, already joined
+            lines.append(item)
+            continue
+        lineno, include, text = item
         if include is not None:
             # include paths are relative to the glsl/ root: #include "include/sh.glsl"
             _expand(root, include, lines, files, stack + (name,))
             lines.append(f"#line {lineno + 1} {file_id}")
-        elif is_version and stack:
+        elif stack:
             lines.append(f"#line {lineno + 1} {file_id}")  # only the top file's #version counts
         else:
-            lines.append(line)
+            lines.append(text)
 
 
 def _parsed(path: Path):
-    """A shader file's lines as (line number, text, included name or None, is #version),
-    or None when there is no such file. Kept per process by path and modification time:
-    a program's includes are shared by the others (the per-line matching of every include
-    of every program took ~30 ms of each ``record`` start-up)."""
+    """A shader file as a tuple of items — a string (a run of plain lines joined by
+    newlines) or (line number, included name, None) for an ``#include`` or (line number,
+    None, text) for a ``#version`` line — or None when there is no such file. Kept per
+    process by path and modification time: a program's includes are shared by the others.
+    Runs of plain lines are joined once, so expanding a program appends a few strings per
+    file instead of one per line (the per-line work of every include of every program
+    took ~30 ms of each ``record`` start-up, then ~20 ms)."""
     try:
         stamp = os.stat(path).st_mtime_ns
     except OSError:
@@ -112,12 +119,20 @@ def _parsed(path: Path):
 
 @functools.lru_cache(maxsize=256)
 def _parse_file(path: str, stamp: int) -> tuple:
-    rows = []
+    items: list = []
+    run: list[str] = []
     for lineno, line in enumerate(Path(path).read_text().splitlines(), start=1):
-        m = _INCLUDE.match(line)
-        rows.append((lineno, line, m.group(1) if m else None,
-                     m is None and bool(_VERSION.match(line))))
-    return tuple(rows)
+        m = _INCLUDE.match(line) if "#" in line else None
+        if m is None and ("#" not in line or not _VERSION.match(line)):
+            run.append(line)
+            continue
+        if run:
+            items.append("\n".join(run))
+            run = []
+        items.append((lineno, m.group(1), None) if m else (lineno, None, line))
+    if run:
+        items.append("\n".join(run))
+    return tuple(items)
 
 
 class ProgramCache:

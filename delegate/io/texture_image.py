@@ -13,7 +13,6 @@ One or two channels expand to (g, g, g, a). Rows are flipped so row 0 is the bot
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import os
 import tempfile
@@ -47,6 +46,7 @@ def local_file(path: str) -> str:
         raise TextureReadError(path, "package asset cannot be opened")
     data = bytes(asset.GetBuffer())
     inner = path[path.rindex("[") + 1:-1]
+    import hashlib
     digest = hashlib.sha1(path.encode() + data[:4096]).hexdigest()[:16]
     cache = Path(tempfile.gettempdir()) / "hdjade-package-textures"
     cache.mkdir(exist_ok=True)

@@ -9,7 +9,6 @@ cache is ignored (it only costs time).
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import os
 import tempfile
@@ -30,6 +29,7 @@ def cache_dir() -> Path:
 
 
 def _key(points: np.ndarray, indices: np.ndarray, max_triangles: int) -> str:
+    import hashlib
     h = hashlib.blake2b(digest_size=20)
     h.update(f"{FORMAT}:{max_triangles}:{points.dtype}:{points.shape}:{indices.shape}".encode())
     h.update(np.ascontiguousarray(points).tobytes())

@@ -21,9 +21,6 @@ from pxr import Usd, UsdShade
 
 from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from .diagnostics import Diagnostics
-from .mtlx_document import find_mtlx_material, surface_node
-from .mtlx_graph import UsdNode
-from .mtlx_surface import SUPPORTED_SURFACES, read_mtlx_surface
 from .schema import COLOR_SOURCES, JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
 from .texture_network import read_texture, source_of
 
@@ -48,6 +45,8 @@ def bound_material_path(prim) -> str | None:
         if material and material.GetPrim().IsValid():
             return str(material.GetPath())
         missing += [str(t) for t in (rel.GetTargets() if rel else [])]
+    if missing:
+        from .mtlx_document import find_mtlx_material
     for target in missing:               # the binding that won points at a missing prim
         if find_mtlx_material(prim.GetStage(), target) is not None:
             return target
@@ -68,6 +67,7 @@ def read_material_path(stage, path: str, time, meters_per_unit: float,
     prim = stage.GetPrimAtPath(path)
     if prim:
         return read_material(prim, time, meters_per_unit, diag)
+    from .mtlx_document import find_mtlx_material, surface_node
     ref = find_mtlx_material(stage, path)
     node = surface_node(ref) if ref is not None else None
     if node is None:
@@ -92,8 +92,10 @@ def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics
     if not _shader_id(mtlx) and (_shader_id(universal) or "").startswith(MATERIALX_NODE_PREFIX):
         mtlx = universal                      # an ND_ surface on the universal output
     has_preview = _shader_id(universal) == PREVIEW_SURFACE_ID
-    look = _mtlx_look(UsdNode(mtlx, time), mm_per_unit, path, has_preview, diag) \
-        if _shader_id(mtlx) else None
+    look = None
+    if _shader_id(mtlx):
+        from .mtlx_graph import UsdNode
+        look = _mtlx_look(UsdNode(mtlx, time), mm_per_unit, path, has_preview, diag)
     textured: list[str] = []
     translucent = None
     if _shader_id(jade) == JADE_TRANSLUCENT_ID:
@@ -122,6 +124,7 @@ def _mtlx_look(node, mm_per_unit: float, path: str, has_fallback: bool, diag: Di
     """(surface, translucent or None) of a MaterialX surface node, or None when the
     preview fallback is drawn instead: an unknown surface, or (with a universal preview
     surface to fall back to) a network with an unsupported node — one warning each."""
+    from .mtlx_surface import SUPPORTED_SURFACES, read_mtlx_surface
     fallback = "the UsdPreviewSurface fallback" if has_fallback else "displayColor"
     if node.node_id not in SUPPORTED_SURFACES:
         diag.warn(f"<{path}>: MaterialX surface <{node.path}> ({node.node_id}) is not "

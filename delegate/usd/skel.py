@@ -19,17 +19,23 @@ Who calls it: the scene delegate owns one :class:`SkelDeformers` per stage, asks
 each prim's world transform and (for meshes) a :class:`MeshDeformer` handed to
 ``read_mesh_geometry``; ``invalidate`` after a resync. :func:`skinning_varying_mask` feeds
 ``changes.varying_mask``. Nothing here holds GL resources.
+
+``pxr.UsdSkel`` is imported only once a stage has a SkelRoot (every skinning binding
+lives under one): a stage without skeletons, the common case, never pays its import
+and schema set-up (~12 ms of a one-frame ``record``). Prims are recognised by schema
+name (``prim.IsA("SkelRoot")``), which needs no Python module.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
+from pxr import Gf, Usd, UsdGeom, Vt
 
 from ..dirty import Dirty
 from .diagnostics import Diagnostics
 
 PREDICATE = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
+SKEL_ROOT, SKELETON = "SkelRoot", "Skeleton"     # schema names (UsdSkel.Root, .Skeleton)
 _ANIM_JOINT_ATTRS = ("translations", "rotations", "scales")
 _PER_POINT = (UsdGeom.Tokens.vertex, UsdGeom.Tokens.varying)
 
@@ -92,9 +98,12 @@ class SkelDeformers:
     def _bindings(self) -> dict[str, tuple]:
         if self._targets is None:
             self._targets = {}
-            cache = UsdSkel.Cache()
+            cache = None
             for prim in Usd.PrimRange(self.stage.GetPseudoRoot(), PREDICATE):
-                if prim.IsA(UsdSkel.Root):
+                if prim.IsA(SKEL_ROOT):
+                    UsdSkel = _usd_skel()
+                    if cache is None:
+                        cache = UsdSkel.Cache()
                     self._add_root(cache, UsdSkel.Root(prim))
         return self._targets
 
@@ -161,7 +170,7 @@ class MeshDeformer:
             xforms = mapper.RemapTransforms(xforms, Vt.Matrix4dArray())
         joints = Vt.Matrix3dArray.FromNumpy(_inverse_transpose3(np.asarray(xforms)))
         bind = _inverse_transpose3(np.asarray(self.query.GetGeomBindTransform(self.time))[None])[0]
-        UsdSkel.SkinNormals(self.query.GetSkinningMethod(), _matrix3d(bind), joints,
+        _usd_skel().SkinNormals(self.query.GetSkinningMethod(), _matrix3d(bind), joints,
                             Vt.IntArray.FromNumpy(indices.ravel()),
                             Vt.FloatArray.FromNumpy(weights.ravel()), k, nrm)
 
@@ -169,7 +178,8 @@ class MeshDeformer:
 class _BlendShapes:
     """Sub-shape weights of one prim's blendshapes at one time (UsdSkel.BlendShapeQuery)."""
 
-    def __init__(self, query: UsdSkel.BlendShapeQuery, weights):
+    def __init__(self, query, weights):
+        """``query``: a ``UsdSkel.BlendShapeQuery``."""
         self.query = query
         sub = query.ComputeSubShapeWeights(weights)
         self.sub_weights, self.shape_indices, self.sub_indices = sub
@@ -185,6 +195,7 @@ class _BlendShapes:
         mapper = skinning_query.GetBlendShapeMapper()
         if mapper and not mapper.IsIdentity():
             weights = mapper.Remap(weights)
+        UsdSkel = _usd_skel()
         query = UsdSkel.BlendShapeQuery(UsdSkel.BindingAPI(skinning_query.GetPrim()))
         return cls(query, weights) if len(weights) == query.GetNumBlendShapes() else None
 
@@ -215,7 +226,7 @@ class _BlendShapes:
 def is_skel_scaffolding(prim) -> bool:
     """SkelRoot and Skeleton are Boundable but draw nothing themselves (bones are not
     drawn); the traversal goes on below them instead of reporting them unsupported."""
-    return prim.IsA(UsdSkel.Root) or prim.IsA(UsdSkel.Skeleton)
+    return prim.IsA(SKEL_ROOT) or prim.IsA(SKELETON)
 
 
 def skinning_varying_mask(prim) -> Dirty:
@@ -223,8 +234,11 @@ def skinning_varying_mask(prim) -> Dirty:
     POINTS|NORMALS for deformed meshes (TRANSFORM for rigid non-mesh prims) when joint
     transforms or blendshape weights are time-sampled, TRANSFORM when the Skeleton moves.
     Found without a cache (it runs once per prim at populate time)."""
+    if not _under_skel_root(prim):      # no binding outside a SkelRoot: no UsdSkel import
+        return Dirty.CLEAN
+    UsdSkel = _usd_skel()
     binding = UsdSkel.BindingAPI(prim)
-    if not _has_skel_data(prim, binding) or not _under_skel_root(prim):
+    if not _has_skel_data(prim, binding):
         return Dirty.CLEAN
     skeleton = binding.GetInheritedSkeleton()
     if not skeleton:
@@ -246,13 +260,13 @@ def _anim_path(skel_query) -> str | None:
 
 
 def _has_skel_data(prim, binding) -> bool:
-    return UsdSkel.IsSkinnablePrim(prim) and (binding.GetJointIndicesAttr().HasAuthoredValue()
+    return _usd_skel().IsSkinnablePrim(prim) and (binding.GetJointIndicesAttr().HasAuthoredValue()
                                               or binding.GetBlendShapesAttr().HasAuthoredValue())
 
 
 def _under_skel_root(prim) -> bool:
     while prim and not prim.IsPseudoRoot():
-        if prim.IsA(UsdSkel.Root):
+        if prim.IsA(SKEL_ROOT):
             return True
         prim = prim.GetParent()
     return False
@@ -289,3 +303,9 @@ def _normalized(v: np.ndarray) -> np.ndarray:
 def _time_key(time):
     return "default" if isinstance(time, Usd.TimeCode) and time.IsDefault() else \
         float(time.GetValue() if isinstance(time, Usd.TimeCode) else time)
+
+
+def _usd_skel():
+    """``pxr.UsdSkel``, imported on first use (see the module doc)."""
+    from pxr import UsdSkel
+    return UsdSkel

@@ -18,7 +18,11 @@ SCENE = REPO / "scenes" / "lambert_sphere.usda"
 # never on the record path (service, reference renderer, benches, mesh tools, web stack)
 HEAVY = ("service", "mitsuba", "fastapi", "uvicorn", "huey", "sqlalchemy", "trimesh",
          "scipy", "delegate.reference", "delegate.bench", "OpenImageIO", "matplotlib",
-         "numpy.ma", "numpy.polynomial")     # numpy's lazy submodules: ~25 ms of start-up
+         "numpy.ma", "numpy.polynomial",     # numpy's lazy submodules: ~25 ms of start-up
+         # only for stages that have them: skeletons (UsdSkel's import and schema set-up,
+         # ~12 ms), MaterialX networks (~5 ms of our readers)
+         "pxr.UsdSkel", "delegate.usd.mtlx_graph", "delegate.usd.mtlx_surface",
+         "delegate.usd.mtlx_document", "delegate.usd.mtlx_library")
 # header entries that measure the run rather than describe the frame
 RUN_DEPENDENT = ("hdjade:renderTimeMs",)
 
