@@ -229,7 +229,6 @@ def summarize(records: list[dict], key=("scene", "light", "material"),
 def run_plan_bench(out: Path, suite: str = "quick", figures: bool = False, spp=(4096,),
                    crowd: int = 400, size: int = 512, frames: int = 4,
                    log=lambda m: None, oracle: bool = False) -> dict:
-    from . import methods as methods_mod
     from .accuracy import SuiteConfig, run_figures, run_suite
     out.mkdir(parents=True, exist_ok=True)
     result = {}

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from ..passes.thickness_peel import THICKNESS_ATLAS_UNIT
 

@@ -15,7 +15,7 @@ import os
 
 from ..errors import FrameTooLargeError
 from .aovs import AOVS, resolved_dtype
-from .tiling import FRAME_BUDGET_BYTES, MAX_TILE_SIDE, TARGET_BUDGET_BYTES, tile_side
+from .tiling import FRAME_BUDGET_BYTES, MAX_TILE_SIDE, tile_side
 
 _BYTES = {"f2": 2, "f4": 4}
 GIB = 2.0**30

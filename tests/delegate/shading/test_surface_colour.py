@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 
 from delegate.reference.cases import SLAB_MATERIALS, UNIT_SPHERE_MPU, case_snapshot
-from delegate.render.renderer import Renderer
-from delegate.settings import RenderSettings
 
 pytestmark = pytest.mark.gl
 SLAB_TOLERANCE = 0.02           # the bar: medium albedo vs the slab reference
