@@ -24,6 +24,16 @@ def require(condition: bool, reason: str):
     pytest.skip(reason)
 
 
+def require_module(name: str):
+    """The module ``name``, imported; absent, as ``require`` (fail in CI, where ``.ci/run``
+    installs every test dependency, instead of ``pytest.importorskip``'s silent skip)."""
+    import importlib
+    try:
+        return importlib.import_module(name)
+    except ImportError as e:
+        require(False, f"{name} is not installed ({e})")
+
+
 def shared_asset(relative: str) -> Path:
     path = SHARED / "assets" / relative
     require(path.exists(), f"../shared/assets/{relative} not present")

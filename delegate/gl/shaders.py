@@ -122,8 +122,8 @@ def _parse_file(path: str, stamp: int) -> tuple:
     items: list = []
     run: list[str] = []
     for lineno, line in enumerate(Path(path).read_text().splitlines(), start=1):
-        m = _INCLUDE.match(line) if "#" in line else None
-        if m is None and ("#" not in line or not _VERSION.match(line)):
+        m = _INCLUDE.match(line) if "#" in line else None     # no '#': a plain line
+        if m is None and not ("#" in line and _VERSION.match(line)):
             run.append(line)
             continue
         if run:

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from delegate.reference import metrics as M
+from tests.conftest import require_module
 
 
 def test_relmse_rmse_bias_on_known_images():
@@ -26,7 +27,7 @@ def test_regions_split_silhouette_and_backlit():
 
 
 def test_flip_is_zero_for_equal_images_and_grows_with_error():
-    pytest.importorskip("flip_evaluator")
+    require_module("flip_evaluator")
     r = np.random.default_rng(1).random((16, 16, 3)).astype(np.float32)
     assert M.flip_map(r, r).max() == pytest.approx(0.0, abs=1e-6)
     assert M.flip_map(r * 2, r).mean() > M.flip_map(r * 1.1, r).mean()

@@ -16,6 +16,7 @@ from delegate.shading.medium import (medium_albedo, slab_reflectance_factor,
                                      slab_transmission_factor)
 
 from .usd_scenes import add_opaque, add_sphere, add_translucent, new_stage, render
+from tests.conftest import require_module
 
 H, W = 32, 64
 
@@ -42,7 +43,7 @@ def _sample(img, uv):
 
 
 def _stage(tmp_path, rotate_y=0.0, texture=True, radiance=1.0):
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require_module("OpenImageIO")
     stage = new_stage(meters_per_unit=1.0)
     add_sphere(stage, radius=1.0)
     dome = UsdLux.DomeLight.Define(stage, "/World/dome")

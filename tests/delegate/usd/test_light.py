@@ -7,6 +7,7 @@ import pytest
 from pxr import UsdLux
 
 from .usd_helpers import snapshot
+from tests.conftest import require_module
 
 
 def light_of(stage, path):
@@ -79,7 +80,7 @@ def test_dome_light_colour_and_missing_texture(stage):
 
 
 def test_dome_texture_average(stage, tmp_path):
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require_module("OpenImageIO")
     path = str(tmp_path / "sky.exr")
     pixels = np.ones((8, 16, 3), np.float32) * [0.5, 1.0, 2.0]
     out = oiio.ImageOutput.create(path)

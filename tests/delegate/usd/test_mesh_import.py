@@ -9,10 +9,11 @@ from delegate.usd import find_camera, open_stage
 from delegate.usd.mesh_import import import_mesh
 
 from .usd_helpers import snapshot
+from tests.conftest import require_module
 
 
 def test_import_ply_with_preset(tmp_path):
-    trimesh = pytest.importorskip("trimesh")
+    trimesh = require_module("trimesh")
     src = tmp_path / "box.ply"
     trimesh.creation.box(extents=(2, 4, 6)).export(str(src))
     out = tmp_path / "box.usda"

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from service.leases import Leases
+from tests.conftest import require
 
 from ..conftest import ServiceProcess, job_body, rendering_worker, submit, temp_files, wait_for
 from .conftest import Farm, post_json, SLOW_FRAME, MiB
@@ -113,7 +114,6 @@ def small_disk(tmp_path):
     mnt.mkdir()
     made = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)],
                           capture_output=True)
-    from tests.conftest import require     # skip on a user's machine, fail in CI
     require(made.returncode == 0, f"cannot mount a tmpfs here ({made.stderr.decode().strip()});"
                                   " the injected disk-full tests cover the same paths")
     yield mnt
