@@ -15,7 +15,7 @@ material only; moving a light re-renders its shadow map but uploads no mesh buff
 
 from __future__ import annotations
 
-from .render.frame import Frame
+from .frame import Frame
 from .settings import RenderSettings
 
 

@@ -22,7 +22,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from .errors import CameraError, EmptyRenderError, HdJadeError, OutputError, SettingsError
-from .render.frame import AOV_CHANNELS
+from .frame import AOV_CHANNELS
 from .settings import RenderSettings, env_overrides
 
 log = logging.getLogger(__name__)
@@ -193,7 +193,7 @@ class Recorder:
         return parse_frames(self.options.frames, self.options.default_time)
 
     def image_size(self) -> tuple[int, int]:
-        from .render.camera_math import image_size
+        from .geometry.camera_math import image_size
         camera = self.pipeline.camera_at(self.times()[0])
         return image_size(camera, self.settings.width, self.settings.height)
 

@@ -14,8 +14,8 @@ import numpy as np
 import trimesh
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel
 
-from .render.camera_math import look_at
-from .shading.presets import author_translucent_material
+from .geometry.camera_math import look_at
+from .usd.authoring import author_translucent_material
 from .usd.mesh_import import _author_mesh as author_mesh
 
 METERS_PER_UNIT = 0.01

@@ -279,15 +279,6 @@ class TranslucentData:
         return self.color_source != "diffuseColor"
 
     @property
-    def surface_albedo(self) -> np.ndarray:
-        """The surface term's albedo under uniform light (the medium's total diffuse
-        reflectance, or the authored diffuseColor when colorSource says so)."""
-        if not self.medium_surface:
-            return np.asarray(self.diffuse_color, np.float64)
-        from .shading.medium import medium_albedo_cached
-        return np.asarray(medium_albedo_cached(tuple(self.sigma_s), tuple(self.sigma_a)))
-
-    @property
     def sigma_s_scene(self) -> np.ndarray:
         return np.asarray(self.sigma_s, dtype=np.float64) * self.mm_per_unit
 

@@ -7,12 +7,11 @@
 //
 // Inputs:  u_src, level l of an rgba32f texture (bound as an image).
 // Output:  u_dst, level l + 1 of the same texture. Dispatch ⌈size/8⌉ groups per axis.
-#define BOX_MIP_GROUP 8
 
 layout(local_size_x = BOX_MIP_GROUP, local_size_y = BOX_MIP_GROUP) in;
 
-layout(rgba32f, binding = 0) uniform readonly image2D u_src;
-layout(rgba32f, binding = 1) uniform writeonly image2D u_dst;
+layout(rgba32f, binding = IMAGE_MIP_SRC) uniform readonly image2D u_src;
+layout(rgba32f, binding = IMAGE_MIP_DST) uniform writeonly image2D u_dst;
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);

@@ -8,11 +8,11 @@
 #include "include/light_loop.glsl"
 #include "include/forward_outputs.glsl"
 
-uniform sampler2D u_g_position;
-uniform sampler2D u_g_normal;
-uniform sampler2D u_g_albedo;
-uniform sampler2D u_g_specular;
-uniform sampler2D u_g_start;
+layout(binding = UNIT_GBUFFER_POSITION) uniform sampler2D u_g_position;
+layout(binding = UNIT_GBUFFER_NORMAL) uniform sampler2D u_g_normal;
+layout(binding = UNIT_GBUFFER_ALBEDO) uniform sampler2D u_g_albedo;
+layout(binding = UNIT_GBUFFER_SPECULAR) uniform sampler2D u_g_specular;
+layout(binding = UNIT_GBUFFER_START) uniform sampler2D u_g_start;
 uniform vec3 u_eye;                 // world camera position (perspective)
 uniform vec3 u_view_dir;            // world view direction (orthographic)
 uniform bool u_orthographic;
@@ -24,7 +24,7 @@ struct PrimRecord {
     vec4 sigma_a_base;     // σa (1/world unit), first SH coefficient
     vec4 flags_id;         // has_specular, translucent, prim id, medium surface
 };
-layout(std140, binding = PRIM_TABLE_BINDING) uniform PrimTable {
+layout(std140, binding = UBO_PRIM_TABLE) uniform PrimTable {
     PrimRecord prims[MAX_DEFERRED_PRIMS];
 };
 

@@ -18,11 +18,11 @@
 
 layout(local_size_x = SH_PROJECT_GROUP_SIZE) in;
 
-layout(std430, binding = SH_COEFFICIENT_BINDING) writeonly buffer ShCoefficients {
+layout(std430, binding = SSBO_SH_OUT) writeonly buffer ShCoefficients {
     vec4 coefficients[];
 };
 
-uniform sampler2D u_atlas;
+layout(binding = UNIT_SH_ATLAS) uniform sampler2D u_atlas;
 uniform int u_face_size;  // N, texels per face side
 uniform int u_first_band; // work group g projects band u_first_band + g
 

@@ -18,7 +18,7 @@ uniform vec3 u_texel_flux;          // E · texel area (irradiance × world unit
 uniform float u_capture_bias;       // world units added to the shadow test's bias
 uniform vec3 u_sigma_s;             // the drawn prim's σ_s′ and σ_a (1/world unit)
 uniform vec3 u_sigma_a;
-uniform sampler2D u_back_metric;    // the back-face draw's result (drawn first)
+layout(binding = UNIT_TSM_BACK_INPUT) uniform sampler2D u_back_metric;    // the back-face draw's result (drawn first)
 
 #ifdef TSM_BACK_FACES
 layout(location = 0) out vec4 out_back;      // metric of the nearest back face
@@ -45,14 +45,14 @@ void main() {
     float back = texelFetch(u_back_metric, ivec2(gl_FragCoord.xy), 0).r;
     float chord = max(back - dot(v_world, -u_to_light), 0.0);
     vec3 sigma_t = u_sigma_s + u_sigma_a;
-    vec3 interacting = back > -1e29 ? 1.0 - exp(-sigma_t * chord) : vec3(1.0);
+    vec3 interacting = back > NO_BACK_FACE_TEST ? 1.0 - exp(-sigma_t * chord) : vec3(1.0);
     vec3 lit = u_texel_flux * visibility;
     vec3 phi = lit * interacting;
     // what the surface term sends back out (the medium's directional albedo, kept by a
     // thin part): the emitters of the one-bounce interreflection
     vec3 albedo = medium_albedo_of(u_sigma_s, u_sigma_a);
     float mu0 = clamp(dot(n, u_to_light), 0.0, 1.0);
-    vec3 keep = back > -1e29 ? medium_slab_factor(chord, u_sigma_s, u_sigma_a) : vec3(1.0);
+    vec3 keep = back > NO_BACK_FACE_TEST ? medium_slab_factor(chord, u_sigma_s, u_sigma_a) : vec3(1.0);
     vec3 reflected = lit * medium_directional_albedo(mu0, albedo) * keep;
     float w = (phi.r + phi.g + phi.b) / 3.0;
     out_flux = vec4(phi, dot(v_world, -u_to_light));

@@ -6,7 +6,7 @@
 // costs the forward pass no gather at all.
 //
 // Inputs:  the mesh's vertex buffers as float arrays (3 per vertex), its transform, σ.
-// Output:  binding TSM_GLOW_BINDING (the slot's buffer), vec4 glow[2·vertex] = (M, 0), (bounce, 0).
+// Output:  binding SSBO_GLOW_OUT (the slot's buffer), vec4 glow[2·vertex] = (M, 0), (bounce, 0).
 // TSM_GLOW_BOUNCE: a second run adds the glow capture's bounce to the bounce.
 #define TSM_NO_FRAGMENT
 #include "include/common.glsl"
@@ -15,17 +15,15 @@
 #include "include/tsm_glow_bounce.glsl"
 #endif
 
-#define TSM_GLOW_GROUP 64
-#define TSM_GLOW_BINDING 2
 
 layout(local_size_x = TSM_GLOW_GROUP) in;
-layout(std430, binding = 0) readonly buffer Positions { float positions[]; };
-layout(std430, binding = 1) readonly buffer Normals { float normals[]; };
+layout(std430, binding = SSBO_GLOW_POSITIONS) readonly buffer Positions { float positions[]; };
+layout(std430, binding = SSBO_GLOW_NORMALS) readonly buffer Normals { float normals[]; };
 #ifdef TSM_GLOW_BOUNCE
 // second run: the glow capture's bounce added to the first run's bounce
-layout(std430, binding = TSM_GLOW_BINDING) buffer Glow { vec4 glow[]; };
+layout(std430, binding = SSBO_GLOW_OUT) buffer Glow { vec4 glow[]; };
 #else
-layout(std430, binding = TSM_GLOW_BINDING) writeonly buffer Glow { vec4 glow[]; };
+layout(std430, binding = SSBO_GLOW_OUT) writeonly buffer Glow { vec4 glow[]; };
 #endif
 
 uniform mat4 u_world_from_object;

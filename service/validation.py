@@ -63,7 +63,7 @@ def check_options(opts, data_dir: str | None = None) -> None:
     field. (Settings from the file — a render settings prim — are checked when read.)"""
     from delegate.errors import HdJadeError
     from delegate.record import resolve_settings
-    from delegate.render.frame import AOV_CHANNELS
+    from delegate.frame import AOV_CHANNELS
 
     _check_list("aovs", opts.aovs, AOV_CHANNELS, required=True)
     _check_list("purposes", opts.purposes, USD_PURPOSES)

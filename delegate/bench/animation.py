@@ -15,7 +15,7 @@ import time
 import numpy as np
 from pxr import Gf, UsdGeom
 
-from ..render.camera_math import look_at
+from ..geometry.camera_math import look_at
 from ..settings import RenderSettings
 from .speed import asset_stage
 

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import trimesh
 
-from ..render.camera_math import look_at
+from ..geometry.camera_math import look_at
 from ..snapshot import CameraData, Projection, SceneSnapshot
 from .scenes import MATERIAL_PATH, light_towards, translucent_material, triangle_mesh
 

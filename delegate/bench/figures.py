@@ -128,7 +128,8 @@ def author_user_stage(path: Path, mesh, meters_per_unit: float, preset: str, to_
     from pxr import Sdf, Usd, UsdGeom, UsdShade
 
     from .. import scenes
-    from ..shading.presets import PRESETS, author_translucent_material
+    from ..shading.presets import PRESETS
+    from ..usd.authoring import author_translucent_material
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.unlink(missing_ok=True)

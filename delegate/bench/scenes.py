@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from ..render.camera_math import look_at
+from ..geometry.camera_math import look_at
 from ..shading.presets import PRESETS, diffuse_reflectance
 from ..snapshot import (CameraData, LightData, LightType, MaterialData, MeshData,
                         PreviewSurfaceData, Projection, SceneSnapshot, TranslucentData)

@@ -54,7 +54,7 @@ def asset_stage(asset: str, preset: str = "marble", size_cm: float = 8.0):
     from pxr import Usd, UsdGeom
 
     from .. import scenes
-    from ..shading.presets import author_translucent_material
+    from ..usd.authoring import author_translucent_material
     from ..usd.framing import framing_camera
     tm = asset_mesh(asset, size_cm)
     stage = Usd.Stage.CreateInMemory()

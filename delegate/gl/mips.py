@@ -20,9 +20,9 @@ import numpy as np
 
 from ..errors import GLContextError
 from .context import LIBRARY_SONAMES
+from .bindings import BOX_MIP_GROUP, Image
 
 SHADER = "box_mip.comp"
-GROUP = 8                      # = BOX_MIP_GROUP in box_mip.comp
 GL_TEXTURE_2D = 0x0DE1
 GL_TEXTURE0 = 0x84C0
 GL_RGBA = 0x1908
@@ -121,9 +121,10 @@ class BoxMips:
             w, h = tex.size
             for level in range(1, level_count(tex.size)):
                 dw, dh = max(w >> level, 1), max(h >> level, 1)
-                tex.bind_to_image(0, read=True, write=False, level=level - 1)
-                tex.bind_to_image(1, read=False, write=True, level=level)
-                self.program.run((dw + GROUP - 1) // GROUP, (dh + GROUP - 1) // GROUP, 1)
+                tex.bind_to_image(Image.MIP_SRC, read=True, write=False, level=level - 1)
+                tex.bind_to_image(Image.MIP_DST, read=False, write=True, level=level)
+                self.program.run((dw + BOX_MIP_GROUP - 1) // BOX_MIP_GROUP,
+                                 (dh + BOX_MIP_GROUP - 1) // BOX_MIP_GROUP, 1)
                 self.ctx.memory_barrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT)
         self.ctx.memory_barrier(GL_TEXTURE_FETCH_BARRIER_BIT)
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import moderngl
 
 from ..errors import ShaderCompileError
+from . import bindings
 
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
 _VERSION = re.compile(r"^\s*#\s*version\b")
@@ -54,13 +55,16 @@ class ShaderSource:
 
 def preprocess(name: str, defines: dict[str, object] | None = None,
                root: Path | None = None) -> ShaderSource:
+    """The program's source: includes expanded (``generated/…`` from the registries), the
+    binding table's and then the caller's ``#define``s after ``#version``."""
     root = root or glsl_root()
     out = ShaderSource(text="")
     lines: list[str] = []
     _expand(root, name, lines, out.files, stack=())
     if not lines or not _VERSION.match(lines[0]):
         raise ShaderCompileError(name, 1, "first line must be #version")
-    define_lines = [f"#define {k} {_glsl_value(v)}" for k, v in (defines or {}).items()]
+    merged = {**bindings.glsl_defines(), **(defines or {})}
+    define_lines = [f"#define {k} {_glsl_value(v)}" for k, v in merged.items()]
     out.text = "\n".join([lines[0], *define_lines, "#line 2 0", *lines[1:]]) + "\n"
     return out
 
@@ -76,7 +80,7 @@ def _glsl_value(v: object) -> str:
 def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tuple):
     if name in stack:
         raise ShaderCompileError(name, None, "recursive #include: " + " → ".join((*stack, name)))
-    parsed = _parsed(root / name)
+    parsed = generated_source(name) if name.startswith(GENERATED) else _parsed(root / name)
     if parsed is None:
         where = stack[-1] if stack else name
         raise ShaderCompileError(where, None, f"#include file not found: {name}")
@@ -100,6 +104,29 @@ def _expand(root: Path, name: str, lines: list[str], files: list[str], stack: tu
             lines.append(text)
 
 
+GENERATED = "generated/"
+
+
+def generated_source(name: str):
+    """A ``generated/…`` include: the text a registry writes (one parsed run of lines), or
+    None when no registry writes that name."""
+    make = generators().get(name.removeprefix(GENERATED))
+    return None if make is None else _parse_text(make())
+
+
+@functools.lru_cache(maxsize=1)
+def generators() -> dict:
+    """Name → function of the includes the registries generate."""
+    from .. import frame
+    from ..lighting import kinds
+    from ..translucency import terms
+    return {"aov_outputs.glsl": frame.forward_outputs_glsl,
+            "aov_resolve_inputs.glsl": frame.resolve_inputs_glsl,
+            "aov_resolve.glsl": frame.resolve_outputs_glsl,
+            "light_types.glsl": kinds.light_types_glsl,
+            "translucency_terms.glsl": terms.terms_glsl}
+
+
 def _parsed(path: Path):
     """A shader file as a tuple of items — a string (a run of plain lines joined by
     newlines) or (line number, included name, None) for an ``#include`` or (line number,
@@ -119,9 +146,14 @@ def _parsed(path: Path):
 
 @functools.lru_cache(maxsize=256)
 def _parse_file(path: str, stamp: int) -> tuple:
+    return _parse_text(Path(path).read_text())
+
+
+@functools.lru_cache(maxsize=32)
+def _parse_text(text: str) -> tuple:
     items: list = []
     run: list[str] = []
-    for lineno, line in enumerate(Path(path).read_text().splitlines(), start=1):
+    for lineno, line in enumerate(text.splitlines(), start=1):
         m = _INCLUDE.match(line) if "#" in line else None     # no '#': a plain line
         if m is None and not ("#" in line and _VERSION.match(line)):
             run.append(line)

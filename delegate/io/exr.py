@@ -17,7 +17,7 @@ import numpy as np
 import OpenEXR
 
 from ..errors import OutputError
-from ..render.frame import Frame
+from ..frame import Frame
 from .atomic import atomic_write
 
 _COMPRESSION = {
@@ -107,7 +107,7 @@ def exr_is_complete(path: str | os.PathLike, width: int, height: int,
 
 def expected_channels(aovs) -> set[str]:
     names: set[str] = set()
-    from ..render.frame import AOV_CHANNELS
+    from ..frame import AOV_CHANNELS
     for a in aovs:
         n = AOV_CHANNELS[a]
         if a == "color":

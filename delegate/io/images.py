@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
-from ..render.frame import Frame
+from ..frame import Frame
 from .atomic import atomic_write
 from .preview import srgb_encode
 

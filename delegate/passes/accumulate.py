@@ -17,8 +17,9 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
-from ..render.camera_math import frustum_matrix
+from ..geometry.camera_math import frustum_matrix
 from ..shading.sh import face_view_matrix
+from ..gl.bindings import Unit
 
 # Near plane of the face cameras as a fraction of the prim's bounding radius.
 FACE_NEAR_FRACTION = 1e-4
@@ -193,7 +194,7 @@ class AccumulatePass:
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.disable(moderngl.CULL_FACE)
             ctx.depth_func = ">"
-            shadow_atlas.use(0)
+            shadow_atlas.use(Unit.SHADOW_ATLAS)
             mesh.draw(prog, instances=6 * len(bands), proxy=proxy.budget if proxy else 0)
         ctx.depth_func = "<"
         return centre

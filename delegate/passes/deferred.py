@@ -21,15 +21,12 @@ import numpy as np
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms
 from ..shading.sh import SH_COEFFICIENT_COUNT
+from ..gl.bindings import GBUFFER_ATTACHMENTS, GBUFFER_UNITS, Ubo, Unit
 
-GBUFFER_ATTACHMENTS = 5                  # position, normal, albedo, specular, start
 GBUFFER_BYTES_PER_SAMPLE = GBUFFER_ATTACHMENTS * 16
-PRIM_TABLE_BINDING = 2
 MAX_DEFERRED_PRIMS = 1024                # 48-byte records: 48 KiB of the 64 KiB block
 SH_BLOCK_VEC4S = 4096                    # 64 KiB: all translucent prims' coefficients
 PRIM_RECORD_FLOATS = 12
-FIRST_GBUFFER_UNIT = 2                   # after the shadow (0) and thickness (1) atlases
-GBUFFER_SAMPLERS = ("u_g_position", "u_g_normal", "u_g_albedo", "u_g_specular", "u_g_start")
 
 
 class DeferredShading:
@@ -84,15 +81,13 @@ class DeferredShading:
     def _light(self, target, uniforms: dict, defines: dict):
         ctx = self.param.ctx
         prog = self.param.programs.program("fullscreen.vert", "deferred.frag", {
-            **defines, "SH_BLOCK_VEC4S": SH_BLOCK_VEC4S, "PRIM_TABLE_BINDING": PRIM_TABLE_BINDING,
+            **defines, "SH_BLOCK_VEC4S": SH_BLOCK_VEC4S,
             "MAX_DEFERRED_PRIMS": MAX_DEFERRED_PRIMS, "FULLSCREEN_Z": 1.0})
-        samplers = {}
-        for k, (name, tex) in enumerate(zip(GBUFFER_SAMPLERS, self._textures.textures)):
-            tex.use(FIRST_GBUFFER_UNIT + k)
-            samplers[name] = FIRST_GBUFFER_UNIT + k
-        set_uniforms(prog, {**uniforms, **samplers})
-        self._table.bind_to_uniform_block(PRIM_TABLE_BINDING)
-        self._sh.bind_to_uniform_block(defines["SH_COEFFICIENTS_BINDING"])
+        for unit, tex in zip(GBUFFER_UNITS, self._textures.textures):
+            tex.use(Unit[unit])
+        set_uniforms(prog, uniforms)
+        self._table.bind_to_uniform_block(Ubo.PRIM_TABLE)
+        self._sh.bind_to_uniform_block(Ubo.SH_COEFFICIENTS)
         target.fbo.use()
         target.fbo.viewport = (0, 0, *target.size)
         ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)

@@ -18,21 +18,18 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..render.aovs import attachments_for, glsl_defines
-from ..render.light_layout import MAX_LIGHTS
-from ..render.textures import TextureCache, fit_arrays
+from ..frame import attachments_for, glsl_defines
+from .textures import TextureCache, fit_arrays
 from ..shading.attenuation import mode_id as attenuation_mode_id
 from ..shading.optics import mode_id as refraction_mode_id
-from ..shading.sh import SH_COEFFICIENT_COUNT
 from ..snapshot import Projection
 from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
-from .thickness_peel import THICKNESS_ATLAS_UNIT
 from ..translucency.terms import term_defines, term_for
+from ..shading.medium import surface_albedo
+from ..gl.bindings import SH_BLOCK_BYTES, Ubo, Unit
 
-SH_COEFFICIENTS_BINDING = 1     # uniform block of the drawn prim's SH coefficients
 # shading=auto lights a one-light shadowed frame deferred from this many samples per tile
 AUTO_DEFERRED_SAMPLES = 512 * 512
-SH_BLOCK_BYTES = MAX_LIGHTS * SH_COEFFICIENT_COUNT * 16   # std140 vec4 per coefficient
 
 
 class ForwardPass:
@@ -83,7 +80,7 @@ class ForwardPass:
         opaque = [d for d in ordered if not _blended(d)]
         deferred = self._deferred_for(opaque, layout)
         with self.param.timed_pass("forward"):
-            shadow_atlas.use(0)
+            shadow_atlas.use(Unit.SHADOW_ATLAS)
             if deferred:
                 self.deferred.run(self, opaque, uniforms, defines, layout)
                 ordered = ordered[len(opaque):]
@@ -139,8 +136,6 @@ class ForwardPass:
              "SHADOW_PCF_RADIUS": st.shadow_pcf, "PEELED_THICKNESS": int(st.peeled_thickness),
              "ATTENUATION_MODE": attenuation_mode_id(st.attenuation),
              "REFRACTION_MODE": refraction_mode_id(st.refraction), "EXIT_COSINE": int(st.exit_cosine),
-             "SH_COEFFICIENTS_BINDING": SH_COEFFICIENTS_BINDING, "MAX_LIGHTS": MAX_LIGHTS,
-             "SH_BLOCK_VEC4S": MAX_LIGHTS * SH_COEFFICIENT_COUNT,
              **glsl_defines(), **term_defines(term_for(self.param.settings))}
         if self.tsm is not None:
             d.update(self.tsm.defines(len(layout.lights), st.pixel_samples,
@@ -157,13 +152,11 @@ class ForwardPass:
             "u_clip_from_world": mat4_bytes(view.clip_from_world), "u_eye": tuple(eye),
             "u_view_dir": tuple(fwd / np.linalg.norm(fwd)),
             "u_orthographic": cam.projection == Projection.ORTHOGRAPHIC,
-            "u_shadow_atlas": 0,
             "u_shadow_bias_texels": st.shadow_bias_texels, "u_shadow_pcf": st.shadow_pcf,
             "u_attenuation_mode": attenuation_mode_id(st.attenuation),
             "u_refraction_mode": refraction_mode_id(st.refraction),
             "u_exit_cosine": st.exit_cosine,
             "u_peeled_thickness": st.peeled_thickness,
-            "u_thickness_atlas": THICKNESS_ATLAS_UNIT,   # bound by the Renderer
             # cube_texel "radiance": texels hold (1−F)·E·cos/π (see settings.py)
             "u_translucency_scale": st.translucency_scale
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
@@ -182,7 +175,7 @@ class ForwardPass:
                  u_opacity_threshold=surf.opacity_threshold if surf is not None else 0.0,
                  **(extra or {}))
         set_uniforms(prog, u)
-        (sh_buffer or self.empty_sh_buffer()).bind_to_uniform_block(SH_COEFFICIENTS_BINDING)
+        (sh_buffer or self.empty_sh_buffer()).bind_to_uniform_block(Ubo.SH_COEFFICIENTS)
         ctx = self.param.ctx
         if blended:
             ctx.enable(moderngl.BLEND)
@@ -243,7 +236,7 @@ def material_uniforms(mesh, material, sh_buffer, translucency: bool = True,
     u["u_tsm_self_view"] = float(self_view) if trans is not None else 0.0
     if trans is not None:
         authored = tuple(trans.diffuse_color) if surf is None else u["u_diffuse"]
-        u.update({"u_diffuse": tuple(float(x) for x in trans.surface_albedo)
+        u.update({"u_diffuse": tuple(float(x) for x in surface_albedo(trans))
                   if trans.medium_surface else authored,
                   "u_use_vertex_color": False, "u_ior": trans.ior,
                   "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),

@@ -16,12 +16,10 @@ from ..gl.readback import Plane
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..io.texture_image import TextureReadError
-from ..render.aovs import AOVS, glsl_defines, resolved_components, resolved_dtype
-from ..render.textures import upload_image
+from ..frame import AOVS, glsl_defines, resolved_components, resolved_dtype
+from .textures import upload_image
+from ..gl.bindings import Unit, resolve_unit
 
-# Texture units of the forward attachments while resolving (after the frame's passes).
-FIRST_INPUT_UNIT = 0
-DOME_TEXTURE_UNIT = 7       # after the (≤ 5) forward attachments
 
 
 class ResolvePass:
@@ -56,13 +54,9 @@ class ResolvePass:
             self._target.fbo.use()
             self._target.fbo.viewport = (0, 0, width, height)
             ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-            for unit, (name, tex) in enumerate(zip(attachments, forward_target.textures)):
-                tex.use(FIRST_INPUT_UNIT + unit)
-                uniform = f"u_{name}"
-                if uniform in prog:
-                    prog[uniform] = FIRST_INPUT_UNIT + unit
-            prog["u_samples"] = self.param.settings.pixel_samples
-            prog["u_rows"] = height
+            for name, tex in zip(attachments, forward_target.textures):
+                tex.use(resolve_unit(name))
+            set_uniforms(prog, {"u_samples": self.param.settings.pixel_samples, "u_rows": height})
             vao = self._vaos.get(prog.glo)
             if vao is None:
                 vao = self._vaos[prog.glo] = ctx.vertex_array(prog, [])
@@ -74,14 +68,14 @@ class ResolvePass:
     def _dome_uniforms(self, prog, dome, clip_from_world, width: int, height: int):
         texture = self._dome_texture(dome.texture_file) if dome.texture_file else None
         if texture is not None:
-            texture.use(DOME_TEXTURE_UNIT)
+            texture.use(Unit.DOME_TEXTURE)
         scale = dome.texture_scale if texture is not None else dome.radiance
         set_uniforms(prog, {
             "u_world_from_clip": mat4_bytes(np.linalg.inv(clip_from_world)),
             "u_dome_from_world": np.ascontiguousarray(
                 dome.world_from_light[:3, :3], np.float32).tobytes(),  # Rᵀ, column-major
             "u_dome_radiance": tuple(float(x) for x in scale),
-            "u_dome_textured": texture is not None, "u_dome_texture": DOME_TEXTURE_UNIT,
+            "u_dome_textured": texture is not None,
             "u_view_size": (float(width), float(height))})
 
     def _dome_texture(self, path: str):

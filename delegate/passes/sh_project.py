@@ -12,11 +12,10 @@ import moderngl
 import numpy as np
 
 from ..shading.sh import SH_COEFFICIENT_COUNT
+from ..gl.bindings import Ssbo, Unit
 
 SHADER = "sh_project.comp"
 GROUP_SIZE = 256            # invocations per work group (a power of two)
-COEFFICIENT_BINDING = 0     # matches SH_COEFFICIENT_BINDING in sh_project.comp
-ATLAS_TEXTURE_UNIT = 0      # the pass restores this unit's sampler binding after use
 VEC4_BYTES = 16
 
 
@@ -61,16 +60,15 @@ class ShProjectPass:
             out = self.ctx.buffer(reserve=size)
         elif out.size < size:
             raise ValueError(f"coefficient buffer of {out.size} bytes, {size} needed")
-        atlas_texture.use(location=ATLAS_TEXTURE_UNIT)
-        self.sampler.use(location=ATLAS_TEXTURE_UNIT)
-        self.program["u_atlas"] = ATLAS_TEXTURE_UNIT
+        atlas_texture.use(location=Unit.SH_ATLAS)
+        self.sampler.use(location=Unit.SH_ATLAS)
         self.program["u_face_size"] = face_size
         bands = bands if bands is not None else range(light_count)
         if "u_first_band" in self.program:
             self.program["u_first_band"] = bands.start
-        out.bind_to_storage_buffer(COEFFICIENT_BINDING)
+        out.bind_to_storage_buffer(Ssbo.SH_OUT)
         self.program.run(group_x=len(bands))
-        self.sampler.clear(location=ATLAS_TEXTURE_UNIT)
+        self.sampler.clear(location=Unit.SH_ATLAS)
         self.ctx.memory_barrier()
         return out
 

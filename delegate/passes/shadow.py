@@ -15,11 +15,11 @@ import numpy as np
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
-from ..render.batches import MergedMeshes
-from ..render.light_layout import LightLayout
+from ..prims.batches import MergedMeshes
+from ..lighting.layout import LightLayout
 from ..snapshot import LightType
+from ..gl.bindings import SHADOW_FAR_METRIC
 
-SHADOW_FAR_METRIC = 1.0e30  # must equal lights.glsl
 SHADOW_PROXY_MAX_TEXELS = 0.5   # proxy error allowed, in shadow texels at the caster
 
 

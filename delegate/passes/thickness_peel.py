@@ -14,14 +14,13 @@ import moderngl
 
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
-from ..render.light_layout import LightLayout
+from ..lighting.layout import LightLayout
 
-THICKNESS_ATLAS_UNIT = 1   # texture unit (0: shadow atlas, 2+: material textures)
 
 
 class ThicknessPeelPass:
     """Owns the peeled-thickness atlas; the Renderer calls ``run`` after the shadow pass
-    and binds ``atlas`` to THICKNESS_ATLAS_UNIT for the forward pass; ``release`` frees it."""
+    and binds ``atlas`` to ``Unit.THICKNESS_ATLAS`` for the forward pass; ``release`` frees it."""
 
     def __init__(self, param):
         self.param = param

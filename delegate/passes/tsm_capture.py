@@ -1,6 +1,6 @@
 """Translucent shadow map capture (the ``tsm`` translucency model's one extra pass).
 
-Per shadowed distant light (up to MAX_TSM_LIGHTS), the frame's translucent prims are
+Per shadowed distant light (up to MAX_TSM_SLOTS), the frame's translucent prims are
 drawn from the light into one tile of an atlas (``tsmSize``² texels per light, tiles side
 by side so that every box mip level stays inside its tile): front faces write the flux
 entering each texel and its Φ-weighted entry position (``glsl/tsm_capture.frag``), a
@@ -19,19 +19,15 @@ import numpy as np
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..render.batches import MergedMeshes
-from ..render.light_layout import MAX_LIGHTS, distant_clip
+from ..prims.batches import MergedMeshes
+from ..lighting.layout import distant_clip
+from ..translucency.slots import MAX_TSM_SLOTS, tsm_lights
 from ..snapshot import LightType
+from ..gl.bindings import NO_BACK_FACE, Unit
 
-MAX_TSM_LIGHTS = 4
-TSM_FLUX_UNIT, TSM_POSITION_UNIT, TSM_BACK_METRIC_UNIT = 8, 9, 10   # after material textures (2–7)
-TSM_REFLECTED_UNIT, TSM_NORMAL_UNIT = 11, 12
-TSM_BACK_INPUT_UNIT = 13      # the back metric while the front faces are captured
-TSM_BLOCK = 3                 # must equal translucency_tsm.glsl
 KERNEL_EXTENT = 7.0           # gather reach in diffusion lengths 1/σ_tr (e^-7 ≈ 1e-3)
 MARGIN = 1.02                 # capture square around the prims' bounding sphere
 CAPTURE_BIAS_TEXELS = 1.0     # shadow texels added to the capture's visibility bias
-NO_BACK_FACE = -1.0e30
 
 
 @dataclass
@@ -48,22 +44,20 @@ class TsmState:
     radius: float = 0.0
 
     def uniforms(self) -> dict:
-        mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_LIGHTS - len(self.clip_from_world))
-        return {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
-                "u_tsm_back_metric": TSM_BACK_METRIC_UNIT, "u_tsm_reflected": TSM_REFLECTED_UNIT,
-                "u_tsm_normal": TSM_NORMAL_UNIT, "u_tsm_levels": self.levels,
-                "u_tsm_texel": [float(self.texel)] * MAX_TSM_LIGHTS,
+        mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_SLOTS - len(self.clip_from_world))
+        return {"u_tsm_levels": self.levels,
+                "u_tsm_texel": [float(self.texel)] * MAX_TSM_SLOTS,
                 "u_tsm_axis_u": [tuple(float(x) for x in a[0]) for a in self._axes()],
                 "u_tsm_axis_v": [tuple(float(x) for x in a[1]) for a in self._axes()],
                 "u_tsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes()}
 
     def _axes(self):
         axes = list(self.axes or [])
-        return axes + [(np.zeros(3), np.zeros(3))] * (MAX_TSM_LIGHTS - len(axes))
+        return axes + [(np.zeros(3), np.zeros(3))] * (MAX_TSM_SLOTS - len(axes))
 
     def defines(self, light_count: int, pixel_samples: int = 1,
                 single_scatter: bool = True) -> dict:
-        d = {"TSM_ENABLED": 1, "TSM_SIZE": self.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS,
+        d = {"TSM_ENABLED": 1, "TSM_SIZE": self.size,
              "TSM_INTERLEAVE": interleave(pixel_samples),
              "TSM_SINGLE_SCATTER": int(single_scatter)}
         for k in range(light_count):
@@ -80,14 +74,6 @@ def interleave(pixel_samples: int) -> int:
     """Texels of each walk block one sample visits out of four: 4 when every pixel's
     samples tile 2×2 blocks (pixelSamples even), else 1 (every sample walks all)."""
     return 4 if pixel_samples % 2 == 0 else 1
-
-
-def tsm_lights(layout) -> list[int]:
-    """Indices of the layout's lights the capture serves: distant lights (the camera
-    light included), shadowed or not — a shadowless light's entries are every surface
-    facing it that no other translucent surface hides (the capture's own depth test)."""
-    return [i for i, light in enumerate(layout.lights)
-            if light.light_type in (LightType.DISTANT, LightType.CAMERA)][:MAX_TSM_LIGHTS]
 
 
 def gather_levels(size: int, texel: float, sigma_tr_min: float) -> int:
@@ -141,13 +127,12 @@ class TsmCapturePass:
         texel = 2.0 * radius / size
         programs = {shadowed: self.param.programs.program("forward.vert", "tsm_capture.frag", {
             **layout.light_defines(), "TSM_SHADOWED": int(shadowed),
-            "SHADOW_PCF_RADIUS": st.shadow_pcf, "MAX_LIGHTS": MAX_LIGHTS})
+            "SHADOW_PCF_RADIUS": st.shadow_pcf})
             for shadowed in {layout.first_tile[i] >= 0 for i in lights}}
         back = self.param.programs.program("forward.vert", "tsm_capture.frag",
                                            {"TSM_BACK_FACES": 1})
         for prog in programs.values():
             set_uniforms(prog, {**layout.uniforms(), "u_shadow_atlas": 0,
-                                "u_back_metric": TSM_BACK_INPUT_UNIT,
                                 "u_shadow_bias_texels": st.shadow_bias_texels,
                                 "u_shadow_pcf": st.shadow_pcf})
         clips = []
@@ -155,7 +140,7 @@ class TsmCapturePass:
         drawn = self._batches.draws(prims, group_of=lambda item: _medium_key(item[1]),
                                     include=lambda g: not g.data.double_sided)
         with self.param.timed_pass("tsm_capture"):
-            shadow_atlas.use(0)
+            shadow_atlas.use(Unit.SHADOW_ATLAS)
             self._front.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             self._back.fbo.use()
             self._back.fbo.clear(NO_BACK_FACE, 0.0, 0.0, 0.0, depth=1.0)
@@ -180,7 +165,7 @@ class TsmCapturePass:
                 self._back.fbo.viewport = viewport
                 for g, _ in drawn:
                     self._draw(back, g, "front")
-                self._back.textures[0].use(TSM_BACK_INPUT_UNIT)
+                self._back.textures[0].use(Unit.TSM_BACK_INPUT)
                 self._front.fbo.use()
                 self._front.fbo.viewport = viewport
                 for g, trans in drawn:
@@ -217,10 +202,10 @@ class TsmCapturePass:
         g.draw(prog)
 
     def _bind(self):
-        for tex, unit in zip(self._front.textures, (TSM_FLUX_UNIT, TSM_POSITION_UNIT,
-                                                     TSM_REFLECTED_UNIT, TSM_NORMAL_UNIT)):
+        for tex, unit in zip(self._front.textures, (Unit.TSM_FLUX, Unit.TSM_POSITION,
+                                                     Unit.TSM_REFLECTED, Unit.TSM_NORMAL)):
             tex.use(unit)
-        self._back.textures[0].use(TSM_BACK_METRIC_UNIT)
+        self._back.textures[0].use(Unit.TSM_BACK_METRIC)
 
     def textures(self):
         """(flux, position, reflected, normal, back metric) textures (tests read them)."""

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.measure import vertex_areas
-from ..render.batches import merged_data
+from ..prims.batches import merged_data
 
 GLOW_BYTES_PER_SLOT = 32      # per vertex and slot, two vec4: M, bounce
 IDENTITY = np.eye(4, dtype="f4").tobytes()

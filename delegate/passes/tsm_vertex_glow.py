@@ -22,19 +22,18 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from ..shading.medium import surface_albedo
 from ..geometry.measure import is_convex, mean_edge, vertex_areas
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..render.batches import BATCH_VERTICES
-from ..render.light_layout import distant_clip
-from .tsm_capture import MAX_TSM_LIGHTS
+from ..prims.batches import BATCH_VERTICES
+from ..lighting.layout import distant_clip
 from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, GlowBatch, GlowEntry
+from ..gl.bindings import TSM_GLOW_GROUP, Ssbo, Unit
 
 SHADER = "tsm_vertex_glow.comp"
-GROUP = 64                    # = TSM_GLOW_GROUP
 VERTEX_EDGE_FRACTION = 0.5    # mean edge ≤ this × 1/σ_tr,min (world units)
-GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT = 14, 15, 16   # after the capture's
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
 GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
 GL_BUFFER_UPDATE_BARRIER_BIT = 0x200       # before copying a buffer compute wrote
@@ -211,7 +210,7 @@ class TsmVertexGlowPass:
         ``position`` and ``normals``, placed by ``world``/``normal``) for one capture slot,
         into ``out``."""
         prog = self.param.programs.compute(SHADER, {
-            "TSM_SIZE": state.size, "MAX_TSM_LIGHTS": MAX_TSM_LIGHTS, **(defines or {})})
+            "TSM_SIZE": state.size, **(defines or {})})
         trans = material.translucent
         set_uniforms(prog, {**state.uniforms(), "u_world_from_object": world,
                             "u_normal_from_object": normal, "u_vertex_count": count,
@@ -219,10 +218,10 @@ class TsmVertexGlowPass:
                             "u_to_light": tuple(float(x) for x in state.to_light[slot]),
                             "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                             "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene), **extra})
-        position.bind_to_storage_buffer(0)
-        normals.bind_to_storage_buffer(1)
-        out.bind_to_storage_buffer(2)
-        prog.run((count + GROUP - 1) // GROUP, 1, 1)
+        position.bind_to_storage_buffer(Ssbo.GLOW_POSITIONS)
+        normals.bind_to_storage_buffer(Ssbo.GLOW_NORMALS)
+        out.bind_to_storage_buffer(Ssbo.GLOW_OUT)
+        prog.run((count + TSM_GLOW_GROUP - 1) // TSM_GLOW_GROUP, 1, 1)
 
     def _barrier(self):
         """After a batch of dispatches (each writes only its own prim's buffer), before
@@ -238,7 +237,7 @@ class TsmVertexGlowPass:
         tsm_glow_bounce). ``batches`` splat and gather as one draw and one dispatch each."""
         ctx, size = self.param.ctx, state.size
         prog = self.param.programs.program("tsm_glow_splat.vert", "tsm_glow_splat.frag")
-        units = (GLOW_POSITION_UNIT, GLOW_POWER_UNIT, GLOW_NORMAL_UNIT)
+        units = (Unit.GLOW_POSITION, Unit.GLOW_POWER, Unit.GLOW_NORMAL)
         with self.param.timed_pass("tsm_glow_bounce"):
             for slot in range(len(state.clip_from_world)):
                 to_light = np.asarray(state.to_light[slot], float)
@@ -256,13 +255,13 @@ class TsmVertexGlowPass:
                 for g, material, entry in drawn:
                     world, normal = g.first_instance_matrices()
                     set_uniforms(prog, {"u_albedo": tuple(float(x) for x in
-                                                          material.translucent.surface_albedo),
+                                                          surface_albedo(material.translucent)),
                                         "u_world_from_object": world,
                                         "u_normal_from_object": normal})
                     self._splat_vao(g, entry, prog, slot).render(moderngl.POINTS)
                 for batch in batches:
-                    set_uniforms(prog, {"u_albedo": tuple(float(x) for x in batch.material
-                                                          .translucent.surface_albedo),
+                    set_uniforms(prog, {"u_albedo": tuple(float(x) for x in surface_albedo(
+                                                          batch.material.translucent)),
                                         "u_world_from_object": IDENTITY,
                                         "u_normal_from_object": IDENTITY})
                     batch.splat_vao(ctx, prog, slot).render(moderngl.POINTS)

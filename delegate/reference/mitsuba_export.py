@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import HdJadeError
-from ..render.camera_math import conformed_window, image_size
+from ..geometry.camera_math import conformed_window, image_size
 from ..snapshot import CameraData, LightType, Projection, SceneSnapshot
 
 BOUNDARIES = ("null", "dielectric", "roughdielectric")

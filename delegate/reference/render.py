@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import HdJadeError
 from ..io.exr import read_exr, write_exr
-from ..render.frame import Frame
+from ..frame import Frame
 from .mitsuba_export import MESH_PLACEHOLDER, MitsubaScene, sun_envmap, write_ply
 
 CACHE_VERSION = 1

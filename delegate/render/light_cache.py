@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
-from ..passes.thickness_peel import THICKNESS_ATLAS_UNIT
+from ..gl.bindings import Unit
 
 
 @dataclass
@@ -40,7 +40,7 @@ class LightPassCache:
                 r.thickness_peel.run(layout, casters)
         self.tile_keys = keys
         if r.settings.peeled_thickness and r.thickness_peel.atlas is not None:
-            r.thickness_peel.atlas.use(THICKNESS_ATLAS_UNIT)
+            r.thickness_peel.atlas.use(Unit.THICKNESS_ATLAS)
         return r.shadow.atlas
 
     def release(self):

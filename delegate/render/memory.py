@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 
 from ..errors import FrameTooLargeError
-from .aovs import AOVS, resolved_dtype
+from ..frame import AOVS, resolved_dtype
 from .tiling import FRAME_BUDGET_BYTES, MAX_TILE_SIDE, tile_side
 
 _BYTES = {"f2": 2, "f4": 4}

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from ..dirty import Dirty
 from ..snapshot import SceneSnapshot
-from .gpu_mesh import GpuMesh
-from .param import RenderParam
+from ..prims.gpu_mesh import GpuMesh
+from ..gl.param import RenderParam
 
 
 class RenderIndex:

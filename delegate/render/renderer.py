@@ -34,16 +34,16 @@ from ..passes.tsm_capture import TsmCapturePass
 from ..passes.tsm_vertex_glow import TsmVertexGlowPass
 from ..settings import RenderSettings
 from ..snapshot import CameraData, LightData, LightType, SceneSnapshot
-from .camera_math import camera_from_world, clip_from_camera, image_size
-from .frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
+from ..geometry.camera_math import camera_from_world, clip_from_camera, image_size
+from ..frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
 from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
                              store_tile)
 from ..translucency.cache import TranslucencyCache
 from ..translucency.planner import TranslucencyPlanner
 from ..translucency.tiers import TIERS
 from .light_cache import LightPassCache
-from .light_layout import layout_lights, shadowless_local_lights
-from .param import RenderParam
+from ..lighting.layout import layout_lights, shadowless_local_lights
+from ..gl.param import RenderParam
 from .render_index import RenderIndex
 from .tiling import Tile, plan_tiles, tile_from_frame_ndc, tile_rows
 from . import memory

@@ -131,6 +131,14 @@ def medium_albedo_cached(sigma_s: tuple, sigma_a: tuple) -> tuple:
     return tuple(float(x) for x in medium_albedo(sigma_s, sigma_a))
 
 
+def surface_albedo(trans) -> np.ndarray:
+    """A TranslucentData's surface albedo under uniform light: the medium's total diffuse
+    reflectance, or the authored diffuseColor when colorSource says so."""
+    if not trans.medium_surface:
+        return np.asarray(trans.diffuse_color, np.float64)
+    return np.asarray(medium_albedo_cached(tuple(trans.sigma_s), tuple(trans.sigma_a)))
+
+
 def _slab(chord, sigma_s, sigma_a):
     """σ_t, σ_tr, the chord, the source's depth z′ = min(z_r, chord/2) + z_b and the
     length L = chord + 2z_b between the extrapolated boundaries (the slab factors' terms)."""

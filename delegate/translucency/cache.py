@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..passes.forward import SH_BLOCK_BYTES
-from ..passes.tsm_capture import tsm_lights
+from ..gl.bindings import SH_BLOCK_BYTES
+from ..translucency.slots import tsm_lights
 
 
 @dataclass

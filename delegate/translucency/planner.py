@@ -28,11 +28,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.measure import inward_chords
-from ..passes.tsm_capture import tsm_lights
+from .slots import tsm_lights
 from ..snapshot import LightType
 from .plan import (PrimInputs, PrimPlan, choose, closure_view, estimate_errors,
                    slab_factors)
 from .tiers import TIERS, tier_names
+from ..shading.medium import surface_albedo
 
 PIXEL_STEP = 2 ** 0.125        # pixels per unit re-decide after moving by this factor
 DIRECTION_STEP = np.radians(0.5)  # light directions re-decide after this turn
@@ -191,7 +192,7 @@ class TranslucencyPlanner:
                        for j in range(len(frame.to_light)) if frame.irradiance[j][k] > 0.0)
         return PrimInputs(tuple(trans.sigma_s_scene), tuple(trans.sigma_a_scene), chords, nw,
                           float(frame.radius[k]), float(frame.px[k]), lights,
-                          tuple(float(x) for x in trans.surface_albedo),
+                          tuple(float(x) for x in surface_albedo(trans)),
                           tuple(frame.to_eye[k]), self._vertex_ok(g, material), widths, areas,
                           slabs, seen)
 
@@ -278,7 +279,7 @@ class TranslucencyPlanner:
         meshes, and kept on disk (``render/proxy_cache.py``) for the next process."""
         shape = self._shapes.get(g.prim_path)
         if shape is None or shape.topology != g.topology_version:
-            from ..render import proxy_cache
+            from ..geometry import disk_cache as proxy_cache
             d = g.data
             digest = proxy_cache.measure_key(d.points, d.indices)
             m = self._measures.get(digest)          # an equal mesh was measured already

@@ -15,26 +15,27 @@
   space (the dome's rotation applied), ``radiance`` its mean over the sphere.
 * ShapingAPI ``inputs:shaping:cone:angle`` (half-angle, degrees) and ``cone:softness``;
   ShadowAPI ``inputs:shadow:enable``; ``inputs:diffuse`` / ``inputs:specular`` multipliers.
-Light sizes are taken as authored (the transform's scale is not applied to them).
+Light sizes follow the light's transform (UsdLux: its scale scales the emitter): a
+RectLight's width × height by its X and Y axes, a DiskLight's radius by their geometric
+mean, a SphereLight's by that of all three. Each type's inputs and how they become
+LightData fields are its registry entry's (``delegate/lighting/kinds.py``).
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import os
 
 import numpy as np
 from pxr import UsdLux
 
 from ..io.texture_image import TextureReadError, read_texture_image
+from ..lighting.kinds import USD_LIGHT_TYPES, LightScale
 from ..shading.dome import mean_radiance, project_latlong, uniform_sh
-from ..snapshot import LightData, LightType
+from ..snapshot import LightData
 from .diagnostics import Diagnostics
 
-LIGHT_TYPES = {"DistantLight": LightType.DISTANT, "SphereLight": LightType.SPHERE,
-               "RectLight": LightType.RECT, "DiskLight": LightType.DISK,
-               "DomeLight": LightType.DOME}
+LIGHT_TYPES = {name: kind.light_type for name, kind in USD_LIGHT_TYPES.items()}
 DOME_AVERAGE_SIZE = 512      # texels per side the dome average is computed at
 NO_CONE = 180.0              # LightData.cone_angle when no ShapingAPI cone is authored
 
@@ -58,14 +59,19 @@ def base_radiance(prim, time) -> np.ndarray:
 
 def read_light(prim, time, world_from_light: np.ndarray, diag: Diagnostics) -> LightData:
     """Light at ``time`` placed by ``world_from_light`` (column-vector 4×4)."""
-    kind = LIGHT_TYPES[prim.GetTypeName()]
+    kind = USD_LIGHT_TYPES[prim.GetTypeName()]
     api = UsdLux.LightAPI(prim)
     radiance = base_radiance(prim, time)
     normalize = bool(api.GetNormalizeAttr().Get(time))
-    fields = _shape_terms(kind, prim, time, radiance, normalize, diag, world_from_light)
+    if kind.ambient:
+        fields = _dome(prim, time, radiance, diag, world_from_light)
+    else:
+        values = {name: _attribute(prim, name, time, default)
+                  for name, default in kind.inputs.items()}
+        fields = kind.derive(values, radiance, normalize, LightScale.of(world_from_light))
     cone_angle, softness = _cone(prim, time)
     return LightData(
-        str(prim.GetPath()), kind, world_from_light,
+        str(prim.GetPath()), kind.light_type, world_from_light,
         color=tuple(float(c) for c in api.GetColorAttr().Get(time)),
         cone_angle=cone_angle, cone_softness=softness,
         shadow=bool(_input(prim, "shadow:enable", time, True)),
@@ -75,39 +81,10 @@ def read_light(prim, time, world_from_light: np.ndarray, diag: Diagnostics) -> L
            for k, v in fields.items()})
 
 
-def _shape_terms(kind, prim, time, L, normalize, diag, world_from_light) -> dict:
-    if kind is LightType.DISTANT:
-        return _distant(float(_input(prim, "angle", time, 0.53)), L, normalize)
-    if kind is LightType.SPHERE:
-        r = float(_input(prim, "radius", time, 0.5))
-        treat_as_point = prim.GetAttribute("treatAsPoint")
-        if r <= 0.0 or (treat_as_point and bool(treat_as_point.Get(time))):
-            return {"radiance": L, "intensity": L, "radius": 0.0}
-        return _area(L, normalize, 4.0 * math.pi * r * r, math.pi * r * r, radius=r)
-    if kind is LightType.RECT:
-        w = float(_input(prim, "width", time, 1.0))
-        h = float(_input(prim, "height", time, 1.0))
-        return _area(L, normalize, w * h, w * h, width=w, height=h)
-    if kind is LightType.DISK:
-        r = float(_input(prim, "radius", time, 0.5))
-        return _area(L, normalize, math.pi * r * r, math.pi * r * r, radius=r)
-    return _dome(prim, time, L, diag, world_from_light)
-
-
-def _distant(angle_deg: float, L, normalize: bool) -> dict:
-    solid = math.pi * math.sin(math.radians(angle_deg) / 2.0) ** 2   # π sin²(θ/2)
-    if solid <= 0.0:
-        return {"radiance": L, "irradiance": L, "angle": angle_deg}
-    if normalize:
-        return {"radiance": L / solid, "irradiance": L, "angle": angle_deg}
-    return {"radiance": L, "irradiance": L * solid, "angle": angle_deg}
-
-
-def _area(L, normalize: bool, emitting_area: float, projected_area: float, **size) -> dict:
-    """``J = L · projected_area`` with L ÷ emitting_area under normalize."""
-    if normalize and emitting_area > 0.0:
-        L = L / emitting_area
-    return {"radiance": L, "intensity": L * projected_area, **size}
+def _attribute(prim, name: str, time, default):
+    attr = prim.GetAttribute(name)
+    value = attr.Get(time) if attr else None
+    return default if value is None else value
 
 
 def _cone(prim, time) -> tuple[float, float]:

@@ -23,6 +23,7 @@ from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from .diagnostics import Diagnostics
 from .schema import COLOR_SOURCES, JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
 from .texture_network import read_texture, source_of
+from ..shading.medium import surface_albedo
 
 PREVIEW_SURFACE_ID = "UsdPreviewSurface"
 UV_TEXTURE_ID = "UsdUVTexture"
@@ -269,7 +270,7 @@ COLOR_CONTRADICTION = 0.05
 
 
 def _warn_contradicting_color(data: TranslucentData, path: str, diag: Diagnostics):
-    medium = data.surface_albedo
+    medium = surface_albedo(data)
     authored = np.asarray(data.diffuse_color, np.float64)
     if np.max(np.abs(medium - authored)) <= COLOR_CONTRADICTION:
         return

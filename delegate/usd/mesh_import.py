@@ -15,7 +15,7 @@ import numpy as np
 from pxr import Gf, Usd, UsdGeom, UsdLux, Vt
 
 from ..errors import StageOpenError
-from ..shading.presets import author_translucent_material
+from .authoring import author_translucent_material
 from .framing import framing_camera
 
 log = logging.getLogger("hdjade.usd")

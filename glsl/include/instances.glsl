@@ -8,7 +8,7 @@
 #define HDJADE_INSTANCES_GLSL
 #include "include/common.glsl"
 
-layout(std430, binding = 0) readonly buffer Instances { InstanceXform instances[]; };
+layout(std430, binding = SSBO_INSTANCES) readonly buffer Instances { InstanceXform instances[]; };
 uniform bool u_single_instance;        // the mesh has one instance: use the uniforms
 uniform mat4 u_world_from_object;      // its world_from_object
 uniform mat4 u_normal_from_object;     // its normal matrix (inverse transpose, in a mat4)

@@ -10,20 +10,13 @@
 #define HDJADE_LIGHTS_GLSL
 #include "include/common.glsl"
 
-#ifndef MAX_LIGHTS
-#define MAX_LIGHTS 8
-#endif
-#define MAX_SHADOW_TILES (MAX_LIGHTS * 6)
-
-#define LIGHT_DISTANT 0
-#define LIGHT_SPHERE 1
-#define LIGHT_RECT 2
-#define LIGHT_DISK 3
+// MAX_LIGHTS, MAX_SHADOW_TILES, SHADOW_FAR_METRIC (the metric cleared into shadow-map
+// texels that see no caster, world units), the LIGHT_<TYPE> ids and the texture units
+// come from the binding table (delegate/gl/bindings.py); each light type's sample
+// function from its registry entry (delegate/lighting/kinds.py, generated/light_types.glsl).
 
 // A grazing-angle cap on the slope-scaled shadow bias (tan of ~84°).
 const float MAX_BIAS_SLOPE = 10.0;
-// The metric cleared into shadow-map texels that see no caster (world units).
-const float SHADOW_FAR_METRIC = 1.0e30;
 
 uniform int u_light_count;
 uniform int u_light_type[MAX_LIGHTS];
@@ -38,11 +31,11 @@ uniform float u_light_texel_world[MAX_LIGHTS]; // shadow texel size: world units
 uniform mat4 u_shadow_clip_from_world[MAX_SHADOW_TILES];
 uniform ivec2 u_shadow_grid;                  // tiles per row, rows
 uniform int u_shadow_tile_size;               // texels per tile side
-uniform sampler2D u_shadow_atlas;             // R32F metric
+layout(binding = UNIT_SHADOW_ATLAS) uniform sampler2D u_shadow_atlas;   // R32F metric
 uniform float u_shadow_bias_texels;
 uniform int u_shadow_pcf;                     // kernel radius in texels
 uniform bool u_peeled_thickness;              // d = min(d, inside length without air gaps)
-uniform sampler2D u_thickness_atlas;          // R32F: Σ exit − Σ entry metrics (world units)
+layout(binding = UNIT_THICKNESS_ATLAS) uniform sampler2D u_thickness_atlas; // R32F: Σ exit − Σ entry metrics (world units)
 
 // Compile-time choices where the pass knows them (a software rasterizer runs both sides
 // of every branch, uniform or not, so only code the compiler removes is saved):
@@ -64,25 +57,14 @@ struct LightSample {
     vec3 irradiance;   // at normal incidence (before the cosine), W/m²
 };
 
-LightSample light_sample_of_type(int i, int type, vec3 x) {
-    LightSample s;
-    if (type == LIGHT_DISTANT) {
-        s.to_light = u_light_axis[i];
-        s.irradiance = u_light_power[i];
-        return s;
-    }
-    vec3 v = u_light_pos[i] - x;
-    float r2 = max(dot(v, v), 1e-20);
-    s.to_light = v * inversesqrt(r2);
-    float emit = 1.0;
-    float cos_emit = dot(-s.to_light, u_light_axis[i]);
-    if (type == LIGHT_RECT || type == LIGHT_DISK)
-        emit = max(cos_emit, 0.0);                     // Lambertian emitter along its -Z
-    if (u_light_cone[i].z > 0.5)
-        emit *= smoothstep(u_light_cone[i].x, u_light_cone[i].y, cos_emit);
-    s.irradiance = u_light_power[i] * emit / r2;
-    return s;
+// ShapingAPI's cone on the emission cosine (1 without shaping; numpy twin:
+// lighting/kinds.py cone_factor)
+float light_cone_factor(int i, float cos_emit) {
+    return u_light_cone[i].z > 0.5 ? smoothstep(u_light_cone[i].x, u_light_cone[i].y, cos_emit)
+                                   : 1.0;
 }
+
+#include "generated/light_types.glsl"
 
 LightSample light_sample(int i, vec3 x) { return light_sample_of_type(i, u_light_type[i], x); }
 
@@ -94,7 +76,7 @@ int shadow_face(vec3 v) {  // GL cube-face order +X −X +Y −Y +Z −Z by majo
 }
 
 float shadow_metric_of_type(int i, int type, vec3 x) {
-    if (type == LIGHT_DISTANT) return dot(x, -u_light_axis[i]);
+    if (light_is_directional(type)) return dot(x, -u_light_axis[i]);
     return length(x - u_light_pos[i]);
 }
 
@@ -122,7 +104,7 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     if (!st.shadowed) return st;
     int tile = first;
     float texel = u_light_texel_world[i];
-    if (type != LIGHT_DISTANT) {
+    if (!light_is_directional(type)) {
         tile += shadow_face(x - u_light_pos[i]);
         texel *= length(x - u_light_pos[i]);
     }

@@ -4,7 +4,6 @@
 #ifndef HDJADE_TEXTURES_GLSL
 #define HDJADE_TEXTURES_GLSL
 
-#define TEX_SLOTS 6
 #define SLOT_DIFFUSE 0
 #define SLOT_EMISSIVE 1
 #define SLOT_ROUGHNESS 2
@@ -17,7 +16,7 @@
 #define WRAP_MIRROR 2
 #define WRAP_BLACK 3
 
-uniform sampler2D u_tex[TEX_SLOTS];
+layout(binding = UNIT_MATERIAL_FIRST) uniform sampler2D u_tex[TEX_SLOTS];
 uniform bool u_tex_on[TEX_SLOTS];
 uniform vec4 u_tex_scale[TEX_SLOTS];
 uniform vec4 u_tex_bias[TEX_SLOTS];

@@ -15,7 +15,7 @@
 // SH coefficients, light-major from each prim's sp.sh_base: vec4 sh_coeffs[base + light·9
 // + k] (rgb). A uniform block: the forward pass binds the drawn prim's (base 0), the
 // deferred pass every translucent prim's in one block. SH_BLOCK_VEC4S sizes it.
-layout(std140, binding = SH_COEFFICIENTS_BINDING) uniform ShCoefficients {
+layout(std140, binding = UBO_SH_COEFFICIENTS) uniform ShCoefficients {
     vec4 sh_coeffs[SH_BLOCK_VEC4S];
 };
 

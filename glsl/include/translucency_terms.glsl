@@ -1,9 +1,8 @@
-// Every per-light translucency term the forward pass can use (a registry entry in
-// delegate/translucency/terms.py names the file and the function). The pass
-// defines TRANSLUCENCY_TERM to the selected function:
+// Every per-light translucency term the forward pass can use, included from the term
+// registry (delegate/translucency/terms.py: one entry names each file and function). The
+// pass defines TRANSLUCENCY_TERM to the selected function:
 //   vec3 TRANSLUCENCY_TERM(int light, SurfacePoint sp, vec3 to_light, float thickness)
 #ifndef HDJADE_TRANSLUCENCY_TERMS_GLSL
 #define HDJADE_TRANSLUCENCY_TERMS_GLSL
-#include "include/translucency_banterle.glsl"
-#include "include/translucency_transmission.glsl"
+#include "generated/translucency_terms.glsl"
 #endif

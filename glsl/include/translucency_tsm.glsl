@@ -28,13 +28,11 @@
 #include "include/medium.glsl"
 #include "include/surface.glsl"
 
-#ifndef MAX_TSM_LIGHTS
-#define MAX_TSM_LIGHTS 4
-#endif
 #ifndef TSM_SIZE
 #define TSM_SIZE 256
 #endif
-#define TSM_BLOCK 3                        // block side in texels at every level (3×3 taps)
+// TSM_BLOCK (block side in texels at every level: 3×3 taps) and MAX_TSM_LIGHTS come from
+// the binding table (delegate/gl/bindings.py)
 #define TSM_SS_SAMPLES 4                   // single-scattering samples along the view ray
 #define TSM_SS_REACH 3.5                   // ... over this many of the clearest channel's free paths
 #define TSM_SS_FIRST 0.5                   // ... the first bin this many of the densest's
@@ -48,11 +46,11 @@ const float TSM_LIT_COSINE = 0.15;         // n·L over which the glow hands ove
 // surface patch (cos ≈ 0 both ends) and add nothing
 #define TSM_FIRST_BOUNCE_LEVEL 2
 
-uniform sampler2D u_tsm_flux;              // atlas, mipmapped: Φ rgb, entry metric
-uniform sampler2D u_tsm_position;          // atlas, mipmapped: w·x_entry, w (w = mean Φ)
-uniform sampler2D u_tsm_back_metric;       // atlas: metric of the nearest back face (world)
-uniform sampler2D u_tsm_reflected;         // atlas, mipmapped: power the entry reflects (rgb)
-uniform sampler2D u_tsm_normal;            // atlas, mipmapped: w·n
+layout(binding = UNIT_TSM_FLUX) uniform sampler2D u_tsm_flux;              // atlas, mipmapped: Φ rgb, entry metric
+layout(binding = UNIT_TSM_POSITION) uniform sampler2D u_tsm_position;          // atlas, mipmapped: w·x_entry, w (w = mean Φ)
+layout(binding = UNIT_TSM_BACK_METRIC) uniform sampler2D u_tsm_back_metric;       // atlas: metric of the nearest back face (world)
+layout(binding = UNIT_TSM_REFLECTED) uniform sampler2D u_tsm_reflected;         // atlas, mipmapped: power the entry reflects (rgb)
+layout(binding = UNIT_TSM_NORMAL) uniform sampler2D u_tsm_normal;            // atlas, mipmapped: w·n
 uniform mat4 u_tsm_clip_from_world[MAX_TSM_LIGHTS];
 uniform float u_tsm_texel[MAX_TSM_LIGHTS]; // world units per level-0 texel
 uniform vec3 u_tsm_axis_u[MAX_TSM_LIGHTS]; // world step of one level-0 texel along u

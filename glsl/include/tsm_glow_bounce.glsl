@@ -14,9 +14,9 @@
 // texel's sums kept in its parent's bin: no extra fetch): the splat's power is far from
 // uniform within a texel, and a uniform share double-counts (+25% against the brute-force
 // sum on two spheres; the exact walk: within 5% on a splatted floor, 11% on the spheres).
-uniform sampler2D u_tsm_glow_position;     // Σ w·x, Σ w (box mips)
-uniform sampler2D u_tsm_glow_power;        // Σ emitted power rgb (box mips)
-uniform sampler2D u_tsm_glow_normal;       // Σ w·n (box mips)
+layout(binding = UNIT_GLOW_POSITION) uniform sampler2D u_tsm_glow_position;     // Σ w·x, Σ w (box mips)
+layout(binding = UNIT_GLOW_POWER) uniform sampler2D u_tsm_glow_power;        // Σ emitted power rgb (box mips)
+layout(binding = UNIT_GLOW_NORMAL) uniform sampler2D u_tsm_glow_normal;       // Σ w·n (box mips)
 uniform mat4 u_tsm_glow_clip_from_world;
 uniform float u_tsm_glow_texel;            // world units per level-0 texel
 const float TSM_GLOW_REMAINDER = 1e-3;     // share of a texel's weight below which what

@@ -23,7 +23,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-from delegate.reference.cases import REFERENCE_CASES, reference_for  # noqa: E402
+from delegate.bench.reference_cases import REFERENCE_CASES, reference_for  # noqa: E402
 
 
 def small_references(prune: bool, only: list[str] | None) -> int:

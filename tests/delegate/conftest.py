@@ -12,7 +12,7 @@ REFERENCE_DIR = REPO / "scenes" / "reference"
 
 @pytest.fixture(scope="session")
 def cached_reference():
-    from delegate.reference.cases import reference_for
+    from delegate.bench.reference_cases import reference_for
     from delegate.reference.render import MissingReference
 
     def get(name):

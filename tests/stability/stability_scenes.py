@@ -6,7 +6,7 @@ import numpy as np
 import trimesh
 
 from delegate.bench import scenes as S
-from delegate.render.camera_math import look_at
+from delegate.geometry.camera_math import look_at
 from delegate.snapshot import CameraData, LightData, LightType, Projection
 
 

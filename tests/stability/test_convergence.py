@@ -82,7 +82,7 @@ def test_backlit_slab_glow_has_no_capture_grid(renderer_factory):
     first measure 5.3%."""
     import scipy.ndimage as nd
     import trimesh
-    from delegate.render.camera_math import look_at
+    from delegate.geometry.camera_math import look_at
     from delegate.snapshot import CameraData, Projection
     tm = trimesh.creation.box([4.0, 4.0, 0.4])
     scene = S.SuiteScene("slab", S.triangle_mesh("/World/slab", tm, smooth=False),

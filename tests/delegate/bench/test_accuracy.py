@@ -6,7 +6,7 @@ import pytest
 from delegate.bench.accuracy import fit_scale
 from delegate.bench.report import pareto_front
 from delegate.reference import metrics as M
-from delegate.reference.cases import case_snapshot
+from delegate.bench.reference_cases import case_snapshot
 
 
 @pytest.mark.gl

@@ -8,7 +8,7 @@ import pytest
 
 from delegate.bench.sizes import backlit_metrics
 from delegate.reference import metrics as M
-from delegate.reference.cases import case_snapshot
+from delegate.bench.reference_cases import case_snapshot
 from delegate.settings import RenderSettings
 
 # the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)

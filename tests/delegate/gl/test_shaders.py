@@ -5,8 +5,21 @@ include errors."""
 import pytest
 
 from delegate.errors import ShaderCompileError
-from delegate.gl import shaders
+from delegate.gl import bindings, shaders
 from delegate.gl.shaders import preprocess
+
+
+def _after_defines(text):
+    """The expansion's lines from its first ``#line`` (before it: #version and defines)."""
+    lines = text.splitlines()
+    return lines[next(i for i, t in enumerate(lines) if t.startswith("#line ")):]
+
+
+def _original(root, name):
+    """A file's lines, or a generated include's (``generated/…``: the registries' text)."""
+    if name.startswith(shaders.GENERATED):
+        return shaders.generators()[name.removeprefix(shaders.GENERATED)]().splitlines()
+    return (root / name).read_text().splitlines()
 
 
 def _write(root, name, text):
@@ -34,8 +47,9 @@ def root(tmp_path):
 def test_includes_expand_with_line_directives_and_defines_after_version(root):
     src = preprocess("main.frag", {"B": 0.5, "FLAG": True, "N": 3}, root=root)
     assert src.files == ["main.frag", "include/a.glsl", "include/b.glsl"]
+    table = [f"#define {k} {shaders._glsl_value(v)}" for k, v in bindings.glsl_defines().items()]
     assert src.text.splitlines() == [
-        "#version 430",
+        "#version 430", *table,
         "#define B 0.5", "#define FLAG 1", "#define N 3",
         "#line 2 0",
         "// top",
@@ -56,7 +70,7 @@ def test_every_source_line_keeps_its_file_and_number(root):
     originals = {name: (root / name).read_text().splitlines() for name in src.files}
     file_id, line = 0, 1
     checked = 0
-    for text in src.text.splitlines()[1:]:
+    for text in _after_defines(src.text):
         if text.startswith("#line "):
             _, n, f = text.split()
             line, file_id = int(n), int(f)
@@ -107,9 +121,9 @@ def test_every_shipped_program_expands_to_its_files_line_for_line():
     assert len(tops) >= 10
     for top in tops:
         src = preprocess(str(top.relative_to(root)), root=root)
-        originals = {name: (root / name).read_text().splitlines() for name in src.files}
+        originals = {name: _original(root, name) for name in src.files}
         file_id, line = 0, 1
-        for text in src.text.splitlines()[1:]:
+        for text in _after_defines(src.text):
             if text.startswith("#line "):
                 _, n, f = text.split()
                 line, file_id = int(n), int(f)

@@ -9,7 +9,7 @@ import pytest
 
 from delegate.errors import OutputError
 from delegate.io.exr import exr_is_complete, expected_channels, read_exr, write_exr
-from delegate.render.frame import Frame
+from delegate.frame import Frame
 
 
 def make_frame(h=6, w=5):

@@ -9,7 +9,7 @@ from delegate.errors import OutputError
 from delegate.io.exr import read_exr, write_exr
 from delegate.io.images import check_output, display_pixels, image_format, write_image
 from delegate.io.preview import srgb_encode
-from delegate.render.frame import Frame
+from delegate.frame import Frame
 
 STEP = 1.0 / 255
 

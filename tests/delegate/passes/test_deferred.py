@@ -4,7 +4,7 @@ evaluation, same light loop, once per sample instead of per triangle."""
 import numpy as np
 import pytest
 
-from delegate.render.aovs import AOVS
+from delegate.frame import AOVS
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import (distant_light, lambert, perspective_camera,
                                              point_light, quad, snapshot, sphere)

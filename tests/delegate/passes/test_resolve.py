@@ -5,7 +5,7 @@ supersamples give the same pixels, for every AOV and sample count."""
 import numpy as np
 import pytest
 
-from delegate.render.aovs import AOVS, resolve_reference
+from delegate.frame import AOVS, resolve_reference
 from tests.delegate.render.snapshots import (distant_light, lambert, perspective_camera, snapshot,
                                              sphere)
 

@@ -8,7 +8,7 @@ import pytest
 
 from delegate.bench import scenes as S
 from delegate.reference import metrics as M
-from delegate.reference.cases import LAMBERT_ALBEDO, LAMBERT_TO_LIGHT, case_snapshot
+from delegate.bench.reference_cases import LAMBERT_ALBEDO, LAMBERT_TO_LIGHT, case_snapshot
 from delegate.reference.mitsuba_export import ExportOptions, export_scene
 
 AGREEMENT = 0.01            # 1%: the threshold for the lit interior

@@ -3,7 +3,7 @@
 import numpy as np
 import trimesh
 
-from delegate.render.camera_math import look_at
+from delegate.geometry.camera_math import look_at
 from delegate.snapshot import (CameraData, LightData, LightType, MaterialData, MeshData,
                                PreviewSurfaceData, Projection, SceneSnapshot)
 

@@ -7,7 +7,7 @@ import pytest
 
 import delegate as hdjade
 from delegate.errors import GLContextError
-from delegate.render.camera_math import camera_from_world, clip_from_camera
+from delegate.geometry.camera_math import camera_from_world, clip_from_camera
 from delegate.usd.camera import find_camera
 from delegate.usd.stage import open_stage
 

@@ -6,7 +6,7 @@ from pxr import Gf, UsdGeom, UsdShade
 
 from delegate import scenes
 from delegate.api import StageRenderer
-from delegate.render.camera_math import look_at
+from delegate.geometry.camera_math import look_at
 
 from .usd_scenes import add_sphere, add_translucent, new_stage
 

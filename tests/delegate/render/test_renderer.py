@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from delegate.render.camera_math import project_points
+from delegate.geometry.camera_math import project_points
 
 from .snapshots import (distant_light, lambert, ortho_camera, perspective_camera, point_light,
                         quad, snapshot, sphere)
@@ -13,7 +13,7 @@ SIZE = 96
 
 def sphere_normals_per_pixel(camera, width, height, radius=1.0):
     """Analytic ray-cast of a sphere at the origin: unit normals and distance to the silhouette."""
-    from delegate.render.camera_math import camera_from_world, clip_from_camera
+    from delegate.geometry.camera_math import camera_from_world, clip_from_camera
     inv = np.linalg.inv(clip_from_camera(camera, width / height) @ camera_from_world(camera))
     ys, xs = np.mgrid[0:height, 0:width] + 0.5
     ndc = np.stack([xs / width * 2 - 1, 1 - ys / height * 2], axis=-1)

@@ -5,7 +5,7 @@ frames too big to hold whole."""
 import numpy as np
 import pytest
 
-from delegate.render.aovs import AOVS
+from delegate.frame import AOVS
 from delegate.render.tiling import Tile, plan_tiles, tile_from_frame_ndc, tile_rows
 
 from .snapshots import distant_light, lambert, perspective_camera, snapshot, sphere

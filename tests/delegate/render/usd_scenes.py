@@ -6,7 +6,7 @@ from pxr import Usd, UsdGeom
 
 from delegate import scenes
 from delegate.settings import RenderSettings
-from delegate.shading.presets import author_translucent_material
+from delegate.usd.authoring import author_translucent_material
 
 
 def new_stage(meters_per_unit=0.01):

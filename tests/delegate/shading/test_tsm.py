@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from delegate.gl.uniforms import set_uniforms
-from delegate.passes.tsm_capture import (TSM_FLUX_UNIT, TSM_NORMAL_UNIT, TSM_POSITION_UNIT,
-                                         TSM_REFLECTED_UNIT)
-from delegate.render.light_layout import distant_clip
+from delegate.gl.bindings import Unit
+from delegate.lighting.layout import distant_clip
 from delegate.shading import tsm as T
 from delegate.shading.medium import EXTRAPOLATION, SOURCE_DEPTH
 from delegate.shading.presets import PRESETS
@@ -104,8 +103,8 @@ def test_glsl_gather_matches_numpy(ctx, programs, glsl_eval):
     normal[..., :3] = np.array([-0.1, 0.0, 1.0]) / np.linalg.norm([-0.1, 0.0, 1.0]) * w[..., None]
     reflected = np.zeros((size, size, 4))
     reflected[..., :3] = flux[..., :3] * 0.4
-    for data, unit in ((flux, TSM_FLUX_UNIT), (wpos, TSM_POSITION_UNIT),
-                       (reflected, TSM_REFLECTED_UNIT), (normal, TSM_NORMAL_UNIT)):
+    for data, unit in ((flux, Unit.TSM_FLUX), (wpos, Unit.TSM_POSITION),
+                       (reflected, Unit.TSM_REFLECTED), (normal, Unit.TSM_NORMAL)):
         tex = ctx.texture((size, size), 4, data.astype("f4").tobytes(), dtype="f4")
         tex.build_mipmaps()
         tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
@@ -129,9 +128,7 @@ def test_glsl_gather_matches_numpy(ctx, programs, glsl_eval):
             defines = {"TSM_SIZE": size, "TSM_INTERLEAVE": interleave}
             prog = programs.compute(HARNESS, {"FUNC": code, "IN_VEC4S": nin, "OUT_VEC4S": nout,
                                               **defines})
-            set_uniforms(prog, {"u_tsm_flux": TSM_FLUX_UNIT, "u_tsm_position": TSM_POSITION_UNIT,
-                                "u_tsm_reflected": TSM_REFLECTED_UNIT, "u_tsm_normal": TSM_NORMAL_UNIT,
-                                "u_tsm_levels": levels, "u_tsm_texel": [texel0] * 4,
+            set_uniforms(prog, {"u_tsm_levels": levels, "u_tsm_texel": [texel0] * 4,
                                 "u_tsm_clip_from_world": np.stack([clip.T] * 4).astype("f4").tobytes()})
             for subset in subsets:
                 col = np.full(n, -1.0 if subset is None else float(subset))

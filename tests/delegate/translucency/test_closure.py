@@ -10,9 +10,10 @@ import pytest
 import trimesh
 
 from delegate.bench import scenes as S
-from delegate.render.camera_math import look_at
+from delegate.geometry.camera_math import look_at
 from delegate.shading.tsm import interreflection_closure
 from delegate.snapshot import CameraData, Projection, SceneSnapshot
+from delegate.shading.medium import surface_albedo
 
 pytestmark = pytest.mark.gl
 RENDER_DEFAULTS = {"quality": "final"}
@@ -51,7 +52,7 @@ def test_the_bounce_is_scaled_by_the_closure_of_the_prims_self_view(renderer_fac
     """The image change from F = 0 grows as (k(F) − 1) per channel, k = 1/(1 − ρF): the
     closure multiplies the bounce and nothing else."""
     snap, cam, material = _stage(trimesh.creation.torus(major_radius=14.0, minor_radius=6.0))
-    rho = np.asarray(material.translucent.surface_albedo, float)
+    rho = np.asarray(surface_albedo(material.translucent), float)
     r = renderer_factory(width=64, pixel_samples=1)
     plan_of = r.planner.plan
     images = {}

@@ -11,7 +11,7 @@ import trimesh
 
 from delegate.bench import scenes as S
 from delegate.reference.metrics import mean_ratio, relmse
-from delegate.render.camera_math import look_at
+from delegate.geometry.camera_math import look_at
 from delegate.shading.medium import h_hapke, single_scattering_albedo, slab_transmission_factor
 from delegate.snapshot import CameraData, Projection, SceneSnapshot
 
@@ -185,7 +185,7 @@ def _prims(r, snap):
 
 
 def _layout(r, snap, cam):
-    from delegate.render.light_layout import layout_lights
+    from delegate.lighting.layout import layout_lights
     from delegate.render.renderer import _bounds
     return layout_lights(r._lights(snap, cam), _bounds(list(r.index.meshes.values())),
                          r.settings.shadow_map_size)

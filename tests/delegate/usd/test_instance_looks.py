@@ -8,7 +8,7 @@ import pytest
 from pxr import Gf, Sdf, UsdGeom, UsdShade, Vt
 
 from delegate.api import StageRenderer
-from delegate.render.camera_math import look_at
+from delegate.geometry.camera_math import look_at
 from tests.conftest import shared_asset
 
 from .usd_helpers import mtlx_material, mtlx_node, snapshot

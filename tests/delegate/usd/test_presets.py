@@ -3,7 +3,8 @@
 import pytest
 from pxr import UsdGeom
 
-from delegate.shading.presets import PRESETS, author_translucent_material, diffuse_reflectance
+from delegate.shading.presets import PRESETS, diffuse_reflectance
+from delegate.usd.authoring import author_translucent_material
 
 from .usd_helpers import mesh_of, quad, snapshot
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from delegate.io.exr import exr_file, write_exr
-from delegate.render.frame import Frame
+from delegate.frame import Frame
 from service import views
 from service.config import ServiceConfig
 from service.db import Database

@@ -15,8 +15,9 @@ import numpy as np
 from ..dirty import Dirty
 from ..geometry.measure import mean_chord
 from ..snapshot import MeshData
-from .param import RenderParam
+from ..gl.param import RenderParam
 from .proxy import MeshProxy
+from ..gl.bindings import Ssbo
 
 log = logging.getLogger(__name__)
 
@@ -150,7 +151,7 @@ class GpuMesh:
                 member = program.get(name, None) if single else None
                 if member is not None:           # the shadow pass needs no normals
                     member.write(part)
-        self._buffers["instances"].bind_to_storage_buffer(0)
+        self._buffers["instances"].bind_to_storage_buffer(Ssbo.INSTANCES)
         vao.render(moderngl.TRIANGLES, instances=instances * self.data.instance_count)
 
     def ensure_proxy(self, param: RenderParam, max_triangles: int) -> MeshProxy | None:

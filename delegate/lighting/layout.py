@@ -18,14 +18,14 @@ import numpy as np
 from ..shading.dome import uniform_sh
 from ..shading.sh import SH_COEFFICIENT_COUNT, face_view_matrix
 from ..snapshot import LightData, LightType
-from .camera_math import frustum_matrix, look_at, ortho_matrix
+from .kinds import cone_cosines, glsl_id, kind_of
+from ..geometry.camera_math import frustum_matrix, look_at, ortho_matrix
 
 log = logging.getLogger(__name__)
 
 MAX_LIGHTS = 8
+MAX_SHADOW_TILES = MAX_LIGHTS * 6   # every light a cube's six faces
 TILE_COLUMNS = 6
-GLSL_TYPE = {LightType.DISTANT: 0, LightType.CAMERA: 0, LightType.SPHERE: 1,
-             LightType.RECT: 2, LightType.DISK: 3}
 # Local-light shadow near plane as a fraction of the casters' radius.
 NEAR_FRACTION = 1e-3
 
@@ -54,18 +54,15 @@ class LightLayout:
             return [tuple(float(x) for x in v) for v in vals] + [(0.0, 0.0, 0.0)] * pad
         axes, powers, cones = [], [], []
         for light in self.lights:
-            axis = light.to_light if GLSL_TYPE[light.light_type] == 0 else -light.to_light
+            axis, power = kind_of(light).pack(light)
             axes.append(axis)
-            powers.append(light.irradiance if GLSL_TYPE[light.light_type] == 0 else light.intensity)
-            outer = np.cos(np.radians(min(light.cone_angle, 180.0)))
-            inner = np.cos(np.radians(min(light.cone_angle, 180.0) * (1.0 - light.cone_softness)))
-            cones.append((outer, min(inner, 1.0) if inner > outer else outer + 1e-4,
-                          1.0 if light.is_spot else 0.0))
-        mats = [m for _, m in self.tiles] + [np.eye(4)] * (MAX_LIGHTS * 6 - len(self.tiles))
+            powers.append(power)
+            cones.append((*cone_cosines(light), 1.0 if light.is_spot else 0.0))
+        mats = [m for _, m in self.tiles] + [np.eye(4)] * (MAX_SHADOW_TILES - len(self.tiles))
         return {
             "u_light_count": n,
             "u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh],
-            "u_light_type": [GLSL_TYPE[l.light_type] for l in self.lights] + [0] * pad,
+            "u_light_type": [glsl_id(l) for l in self.lights] + [0] * pad,
             "u_light_pos": vec3s([l.position for l in self.lights]),
             "u_light_axis": vec3s(axes),
             "u_light_power": vec3s(powers),
@@ -83,7 +80,7 @@ class LightLayout:
         count, each light's GLSL type and shadowed flag, the first shadowed light."""
         d = {"LIGHT_COUNT": len(self.lights)}
         for k, light in enumerate(self.lights):
-            d[f"LIGHT{k}_TYPE"] = GLSL_TYPE[light.light_type]
+            d[f"LIGHT{k}_TYPE"] = glsl_id(light)
             d[f"LIGHT{k}_SHADOWED"] = int(self.first_tile[k] >= 0)
         d["FIRST_SHADOWED_LIGHT"] = next((k for k, t in enumerate(self.first_tile) if t >= 0), -1)
         return d
@@ -94,8 +91,8 @@ class LightLayout:
         u = self.uniforms()
         u["u_tile_count"] = len(self.tiles)
         u["u_tile_light"] = [light for light, _ in self.tiles] + \
-            [0] * (MAX_LIGHTS * 6 - len(self.tiles))
-        u["u_draw_tiles"] = list(range(MAX_LIGHTS * 6))
+            [0] * (MAX_SHADOW_TILES - len(self.tiles))
+        u["u_draw_tiles"] = list(range(MAX_SHADOW_TILES))
         return u
 
     def tile_rect(self, tile: int) -> tuple[int, int, int, int]:
@@ -130,7 +127,7 @@ def shadowless_local_lights(layout: LightLayout) -> list[str]:
     surface but add no translucency (the seed's term reads its thickness from the light's
     shadow map; the tsm capture serves distant lights only)."""
     return [l.prim_path for l, tile in zip(layout.lights, layout.first_tile)
-            if tile < 0 and l.light_type in (LightType.SPHERE, LightType.RECT, LightType.DISK)]
+            if tile < 0 and kind_of(l).shadow_faces == 6]
 
 
 def dome_sh(light: LightData) -> np.ndarray:
@@ -142,8 +139,8 @@ def dome_sh(light: LightData) -> np.ndarray:
 
 def layout_lights(lights, caster_bounds, shadow_map_size: int) -> LightLayout:
     """Choose the shaded lights and place their shadow tiles around ``caster_bounds``."""
-    dome = [l for l in lights if l.light_type == LightType.DOME]
-    shaded = [l for l in lights if l.light_type != LightType.DOME]
+    dome = [l for l in lights if kind_of(l).ambient]
+    shaded = [l for l in lights if not kind_of(l).ambient]
     if len(shaded) > MAX_LIGHTS:
         shaded.sort(key=lambda l: -float(np.sum(l.irradiance) + np.sum(l.intensity)))
         log.warning("%d lights: only the %d brightest are shaded", len(shaded), MAX_LIGHTS)
@@ -156,13 +153,13 @@ def layout_lights(lights, caster_bounds, shadow_map_size: int) -> LightLayout:
     centre = (np.asarray(lo) + np.asarray(hi)) / 2.0
     radius = max(float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) / 2.0, 1e-6)
     for light in shaded:
-        if not light.shadow or light.light_type == LightType.CAMERA:
+        if not light.shadow:
             layout.first_tile.append(-1)
             layout.texel_world.append(0.0)
             continue
         layout.first_tile.append(len(layout.tiles))
         index = len(layout.first_tile) - 1
-        if light.light_type == LightType.DISTANT:
+        if kind_of(light).directional:
             layout.tiles.append((index, _distant_clip(light, centre, radius)))
             layout.texel_world.append(2.0 * radius / shadow_map_size)
         else:

@@ -46,7 +46,7 @@ class MeshProxy:
         return self
 
     def _build(self, mesh, param):
-        from . import proxy_cache
+        from ..geometry import disk_cache as proxy_cache
         points, indices = mesh.data.points, mesh.data.indices
         cached = proxy_cache.load(points, indices, self.budget)
         if cached is None:

@@ -19,11 +19,11 @@ import numpy as np
 
 from ..io.texture_image import TextureReadError, read_texture_image
 from ..snapshot import TextureData
+from ..gl.bindings import Unit
 
 log = logging.getLogger(__name__)
 
 TEXTURE_SLOTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "opacity", "normal")
-FIRST_TEXTURE_UNIT = 2
 MAX_TEXTURE_SIZE = 1024        # texels per side; larger images are box-downsampled
 WRAP_IDS = {"repeat": 0, "clamp": 1, "mirror": 2, "black": 3}
 
@@ -90,21 +90,20 @@ class TextureCache:
             on.append(gl_tex is not None)
             tex = tex or TextureData("")
             if gl_tex is not None:
-                gl_tex.use(FIRST_TEXTURE_UNIT + k)
-                self.sampler(tex).use(FIRST_TEXTURE_UNIT + k)
+                gl_tex.use(Unit.MATERIAL_FIRST + k)
+                self.sampler(tex).use(Unit.MATERIAL_FIRST + k)
             scale.append(tex.scale)
             bias.append(tex.bias)
             channel.append(tex.channel)
             wrap.append((WRAP_IDS[tex.wrap_s], WRAP_IDS[tex.wrap_t]))
             m = uv_matrix(tex.uv_transform)
             uv_rows += [tuple(m[0]), tuple(m[1])]
-        return {"u_tex": [FIRST_TEXTURE_UNIT + k for k in range(len(TEXTURE_SLOTS))],
-                "u_tex_on": on, "u_tex_scale": scale, "u_tex_bias": bias,
+        return {"u_tex_on": on, "u_tex_scale": scale, "u_tex_bias": bias,
                 "u_tex_channel": channel, "u_tex_wrap": wrap, "u_tex_uv_rows": uv_rows}
 
     def unbind(self):
         for k in range(len(TEXTURE_SLOTS)):
-            moderngl_unbind_sampler(self.param.ctx, FIRST_TEXTURE_UNIT + k)
+            moderngl_unbind_sampler(self.param.ctx, Unit.MATERIAL_FIRST + k)
 
     def release(self):
         for t in self._textures.values():

@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 from delegate.bench import scenes as S
-from delegate.render import batches as B
+from delegate.prims import batches as B
 from tests.delegate.translucency.test_planner import spheres
 
 

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bench import scenes as S
+from . import scenes as S
 from ..snapshot import MaterialData, PreviewSurfaceData
-from .mitsuba_export import export_scene
-from .render import render_reference
+from ..reference.mitsuba_export import export_scene
+from ..reference.render import render_reference
 
 LAMBERT_ALBEDO = 0.5
 LAMBERT_TO_LIGHT = np.array([0.3, 0.4, 1.0]) / np.linalg.norm([0.3, 0.4, 1.0])
@@ -62,7 +62,7 @@ def case_snapshot(name: str):
             use_specular_workflow=True))
         return S.suite_snapshot(scene, light, mat), scene.camera, light
     if name.endswith("mm_back_" + name.rsplit("_", 1)[-1]):   # sphere_<r>mm_back_<mat>
-        from ..bench.sizes import size_case
+        from .sizes import size_case
         radius = float(name.split("_")[1].removesuffix("mm"))
         scene, light, snap = size_case(radius, "back", name.rsplit("_", 1)[-1])
         return snap, scene.camera, light
@@ -74,7 +74,7 @@ def case_snapshot(name: str):
 def reference_for(name: str, cache_dir, refresh: bool = False, allow_render: bool = True):
     width, spp = REFERENCE_CASES[name]
     snap, camera, _ = case_snapshot(name)
-    from ..bench.sizes import REFERENCE_OPTIONS
+    from .sizes import REFERENCE_OPTIONS
     scene = export_scene(snap, camera, width, options=REFERENCE_OPTIONS if "mm_" in name else None)
     return render_reference(scene, spp, cache_dir, refresh, allow_render), scene
 
@@ -94,7 +94,7 @@ def unit_sphere_snapshot(meters_per_unit: float):
     """(snapshot, camera, light) of the radius-1 skin1 sphere at ``meters_per_unit``."""
     import trimesh
 
-    from ..bench.figures import framing, to_light_at
+    from .figures import framing, to_light_at
     tm = trimesh.creation.icosphere(UNIT_SPHERE_SUBDIVISIONS, radius=1.0)
     eye, tan_half = framing(tm.vertices, UNIT_SPHERE_CAMERA_DISTANCE)
     return _user_snapshot(tm, meters_per_unit, UNIT_SPHERE_MATERIAL,
@@ -106,7 +106,7 @@ def _user_snapshot(tm, meters_per_unit, material, to_light, eye, tan_half, prim_
     import tempfile
     from pathlib import Path
 
-    from ..bench.figures import author_user_stage, read_user_stage
+    from .figures import author_user_stage, read_user_stage
     with tempfile.TemporaryDirectory(prefix="hdjade_case_") as tmp:
         path = author_user_stage(Path(tmp) / f"{prim_name}.usda", tm, meters_per_unit,
                                  material, to_light, eye, tan_half, prim_name=prim_name)
@@ -120,7 +120,7 @@ def _in_xy(deg: float) -> np.ndarray:
 
 
 def _towards(to_light):
-    from ..render.camera_math import look_at
+    from ..geometry.camera_math import look_at
     from ..snapshot import LightData, LightType
     m = look_at([0, 0, 0], -np.asarray(to_light), [0, 1, 0])
     return LightData("/light", LightType.DISTANT, m, (1, 1, 1), (0, 0, 0),

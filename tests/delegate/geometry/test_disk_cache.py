@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from delegate.dirty import Dirty
-from delegate.render import proxy_cache
-from delegate.render.gpu_mesh import GpuMesh
-from delegate.render.param import RenderParam
+from delegate.geometry import disk_cache as proxy_cache
+from delegate.prims.gpu_mesh import GpuMesh
+from delegate.gl.param import RenderParam
 from delegate.settings import RenderSettings
 
-from .snapshots import sphere
+from tests.delegate.render.snapshots import sphere
 
 
 def proxy_of(ctx, data, budget):

@@ -1,0 +1,212 @@
+"""The light registry (GL-free, pxr-free): one entry per light type drives its reader, its
+shadow layout, its uniform packing, its GLSL sample function and that function's numpy
+twin. Adding a light type is one entry here plus its ``glsl/include/light_<glsl>.glsl``.
+
+An entry's parts:
+
+* ``usd_type`` and ``inputs`` — the UsdLux prim type and the attributes the generic reader
+  (``usd/light.py``) reads for it (name → default); ``derive`` turns them, the radiance
+  L = intensity·2^exposure·color and ``normalize`` into LightData fields (units: UsdLux's);
+* ``shadow_faces`` — shadow-atlas tiles: 1 orthographic (directional), 6 perspective cube
+  faces around the light's position, 0 none (ambient);
+* ``pack`` — (axis, power) for ``u_light_axis`` / ``u_light_power``;
+* ``glsl`` — ``LIGHT_<GLSL>`` id and ``LightSample light_sample_<glsl>(int i, vec3 x)``;
+* ``sample`` — that function's numpy twin: (to_light, irradiance at normal incidence).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..snapshot import LightData, LightType
+
+
+@dataclass(frozen=True)
+class LightScale:
+    """The lengths of a light's transformed axes: UsdLux sizes scale with the transform."""
+    x: float = 1.0
+    y: float = 1.0
+    z: float = 1.0
+
+    @classmethod
+    def of(cls, world_from_light) -> "LightScale":
+        m = np.asarray(world_from_light, float)[:3, :3]
+        return cls(*(float(v) for v in np.linalg.norm(m, axis=0)))
+
+    @property
+    def radius(self) -> float:          # a sphere's: the geometric mean of the three
+        return (self.x * self.y * self.z) ** (1.0 / 3.0)
+
+    @property
+    def disk(self) -> float:            # a disk's (in the XY plane)
+        return (self.x * self.y) ** 0.5
+
+
+@dataclass(frozen=True)
+class LightKind:
+    light_type: LightType
+    glsl: str                          # LIGHT_<GLSL> and include/light_<glsl>.glsl
+    shadow_faces: int                  # 1 orthographic, 6 cube faces, 0 none
+    pack: Callable                     # LightData → (axis, power)
+    sample: Callable                   # (LightData, x (N, 3)) → (to_light, irradiance)
+    usd_type: str | None = None
+    inputs: dict = field(default_factory=dict)     # attribute → default
+    derive: Callable | None = None     # (values, L, normalize, scale) → LightData fields
+    help: str = ""
+    ambient: bool = False              # lights every surface through the SH ambient term
+
+    @property
+    def include(self) -> str:
+        return f"include/light_{self.glsl}.glsl"
+
+    @property
+    def directional(self) -> bool:
+        return self.shadow_faces == 1
+
+
+# --- readers: UsdLux inputs → LightData fields ---------------------------------------
+def _distant_fields(values, L, normalize, scale) -> dict:
+    """θ = angular diameter: E = L·π·sin²(θ/2); normalize: E = the authored L."""
+    angle = float(values["inputs:angle"])
+    solid = math.pi * math.sin(math.radians(angle) / 2.0) ** 2
+    if solid <= 0.0:
+        return {"radiance": L, "irradiance": L, "angle": angle}
+    if normalize:
+        return {"radiance": L / solid, "irradiance": L, "angle": angle}
+    return {"radiance": L, "irradiance": L * solid, "angle": angle}
+
+
+def _area(L, normalize, emitting_area: float, projected_area: float, **size) -> dict:
+    """``J = L · projected_area`` with L ÷ emitting_area under normalize."""
+    if normalize and emitting_area > 0.0:
+        L = L / emitting_area
+    return {"radiance": L, "intensity": L * projected_area, **size}
+
+
+def _sphere_fields(values, L, normalize, scale) -> dict:
+    """radius 0 or treatAsPoint: a point of intensity J = L; else J = L·πr²."""
+    r = float(values["inputs:radius"]) * scale.radius
+    if r <= 0.0 or bool(values["treatAsPoint"]):
+        return {"radiance": L, "intensity": L, "radius": 0.0}
+    return _area(L, normalize, 4.0 * math.pi * r * r, math.pi * r * r, radius=r)
+
+
+def _rect_fields(values, L, normalize, scale) -> dict:
+    w = float(values["inputs:width"]) * scale.x
+    h = float(values["inputs:height"]) * scale.y
+    return _area(L, normalize, w * h, w * h, width=w, height=h)
+
+
+def _disk_fields(values, L, normalize, scale) -> dict:
+    r = float(values["inputs:radius"]) * scale.disk
+    return _area(L, normalize, math.pi * r * r, math.pi * r * r, radius=r)
+
+
+# --- uniform packing and numpy twins of the GLSL sample functions ---------------------
+def _directional_pack(light: LightData):
+    return light.to_light, light.irradiance
+
+
+def _local_pack(light: LightData):
+    return -light.to_light, light.intensity          # emission axis: the light's −Z
+
+
+def cone_factor(light: LightData, cos_emit: np.ndarray) -> np.ndarray:
+    """ShapingAPI's cone: smoothstep(cos outer, cos inner, cos of the emission angle)."""
+    if not light.is_spot:
+        return np.ones_like(cos_emit)
+    outer, inner = cone_cosines(light)
+    t = np.clip((cos_emit - outer) / (inner - outer), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def cone_cosines(light: LightData) -> tuple[float, float]:
+    """(cos outer, cos inner) of the cone (``u_light_cone``; inner > outer)."""
+    angle = min(light.cone_angle, 180.0)
+    outer = float(np.cos(np.radians(angle)))
+    inner = float(np.cos(np.radians(angle * (1.0 - light.cone_softness))))
+    return outer, (min(inner, 1.0) if inner > outer else outer + 1e-4)
+
+
+def _directional_sample(light: LightData, x):
+    x = np.atleast_2d(np.asarray(x, float))
+    to = np.repeat(np.asarray(light.to_light, float)[None], len(x), axis=0)
+    return to, np.repeat(np.asarray(light.irradiance, float)[None], len(x), axis=0)
+
+
+def _point_sample(light: LightData, x, lobe: bool = False):
+    x = np.atleast_2d(np.asarray(x, float))
+    v = np.asarray(light.position, float) - x
+    r2 = np.maximum((v * v).sum(axis=1), 1e-20)
+    to = v / np.sqrt(r2)[:, None]
+    cos_emit = to @ light.to_light                   # −to · (−Z axis) … the emission cosine
+    emit = np.maximum(cos_emit, 0.0) if lobe else np.ones(len(x))
+    emit = emit * cone_factor(light, cos_emit)
+    return to, np.asarray(light.intensity, float)[None] * (emit / r2)[:, None]
+
+
+def _lobe_sample(light: LightData, x):
+    return _point_sample(light, x, lobe=True)
+
+
+LIGHT_KINDS: dict[LightType, LightKind] = {k.light_type: k for k in (
+    LightKind(LightType.DISTANT, "distant", 1, _directional_pack, _directional_sample,
+              "DistantLight", {"inputs:angle": 0.53}, _distant_fields,
+              "irradiance E along the light's −Z; one orthographic shadow tile"),
+    LightKind(LightType.CAMERA, "distant", 1, _directional_pack, _directional_sample,
+              help="the headlight of a stage without lights (a distant light, unshadowed)"),
+    LightKind(LightType.SPHERE, "sphere", 6, _local_pack, _point_sample, "SphereLight",
+              {"inputs:radius": 0.5, "treatAsPoint": False}, _sphere_fields,
+              "radiant intensity J = L·πr² from its centre; six shadow faces"),
+    LightKind(LightType.RECT, "rect", 6, _local_pack, _lobe_sample, "RectLight",
+              {"inputs:width": 1.0, "inputs:height": 1.0}, _rect_fields,
+              "J = L·w·h along its −Z, cosine lobe; six shadow faces"),
+    LightKind(LightType.DISK, "disk", 6, _local_pack, _lobe_sample, "DiskLight",
+              {"inputs:radius": 0.5}, _disk_fields,
+              "J = L·πr² along its −Z, cosine lobe; six shadow faces"),
+    LightKind(LightType.DOME, "", 0, _directional_pack, _directional_sample, "DomeLight",
+              {"inputs:texture:file": None}, None,
+              "radiance from every direction (colour or lat-long image) as 9 SH "
+              "coefficients", ambient=True),
+)}
+USD_LIGHT_TYPES = {k.usd_type: k for k in LIGHT_KINDS.values() if k.usd_type}
+
+
+def kind_of(light: LightData) -> LightKind:
+    return LIGHT_KINDS[light.light_type]
+
+
+def glsl_kinds() -> dict[str, int]:
+    """GLSL light name → its id (entries sharing a GLSL function share the id)."""
+    names: dict[str, int] = {}
+    for kind in LIGHT_KINDS.values():
+        if kind.glsl:
+            names.setdefault(kind.glsl, len(names))
+    return names
+
+
+def glsl_id(light: LightData) -> int:
+    return glsl_kinds()[kind_of(light).glsl]
+
+
+def glsl_light_ids() -> dict[str, int]:
+    return {f"LIGHT_{name.upper()}": i for name, i in glsl_kinds().items()}
+
+
+def light_types_glsl() -> str:
+    """``generated/light_types.glsl``: every kind's include and the dispatchers the light
+    loop, the capture and the accumulation call with a (usually constant) type."""
+    kinds = {k.glsl: k for k in LIGHT_KINDS.values() if k.glsl}
+    lines = [f'#include "{k.include}"' for k in kinds.values()]
+    lines.append("LightSample light_sample_of_type(int i, int type, vec3 x) {")
+    for name in kinds:
+        lines.append(f"    if (type == LIGHT_{name.upper()}) return light_sample_{name}(i, x);")
+    lines += [f"    return light_sample_{next(iter(kinds))}(i, x);", "}",
+              "bool light_is_directional(int type) {",
+              "    return " + " || ".join(f"type == LIGHT_{n.upper()}" for n, k in kinds.items()
+                                         if k.directional) + ";", "}"]
+    return "\n".join(lines) + "\n"
