@@ -23,6 +23,7 @@ struct PrimRecord {
     vec4 sigma_s_ior;      // σs (1/world unit), ior
     vec4 sigma_a_base;     // σa (1/world unit), first SH coefficient
     vec4 flags_id;         // has_specular, translucent, prim id, medium surface
+    vec4 extra;            // self-view F, -, -, -
 };
 layout(std140, binding = UBO_PRIM_TABLE) uniform PrimTable {
     PrimRecord prims[MAX_DEFERRED_PRIMS];
@@ -43,7 +44,8 @@ void main() {
     SurfacePoint sp = SurfacePoint(x, g1.xyz, v, g2.rgb, g3.rgb, g2.a,
                                    prim.flags_id.x > 0.5, prim.flags_id.y > 0.5, prim.flags_id.w > 0.5,
                                    prim.sigma_s_ior.xyz, prim.sigma_a_base.xyz,
-                                   prim.sigma_s_ior.w, int(prim.sigma_a_base.w));
+                                   prim.sigma_s_ior.w, int(prim.sigma_a_base.w),
+                                   prim.extra.x);
     LightTotals t = shade_lights(sp, g4.rgb);
     write_outputs(t, sp.n, g1.a, g4.a, prim.flags_id.z, false);
 }

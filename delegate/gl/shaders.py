@@ -167,6 +167,22 @@ def _parse_text(text: str) -> tuple:
     return tuple(items)
 
 
+_UNIFORM = re.compile(r"^\s*(?:layout\s*\([^)]*\)\s*)?uniform\s+\w+\s+(\w+)", re.M)
+
+
+@dataclass(frozen=True)
+class ProgramInfo:
+    """What ``set_uniforms`` checks a name against: the uniforms the program's source
+    declares (in any preprocessor branch; the driver keeps only the active ones)."""
+    label: str
+    declared: frozenset
+
+
+def declared_uniforms(*sources) -> frozenset:
+    return frozenset(m.group(1) for src in sources if src is not None
+                     for m in _UNIFORM.finditer(src.text))
+
+
 class ProgramCache:
     """Compiled programs keyed by (stage files, defines). Owned by the RenderParam; freed
     by ``release()``."""
@@ -181,15 +197,19 @@ class ProgramCache:
         if key not in self._programs:
             vs = preprocess(vertex, defines)
             fs = preprocess(fragment, defines) if fragment else None
-            self._programs[key] = _compile(lambda: self.ctx.program(
+            prog = _compile(lambda: self.ctx.program(
                 vertex_shader=vs.text, fragment_shader=fs.text if fs else None), vs, fs)
+            prog.extra = ProgramInfo(f"{vertex}+{fragment}", declared_uniforms(vs, fs))
+            self._programs[key] = prog
         return self._programs[key]
 
     def compute(self, name: str, defines: dict[str, object] | None = None) -> moderngl.ComputeShader:
         key = ("compute", name, tuple(sorted((defines or {}).items())))
         if key not in self._programs:
             src = preprocess(name, defines)
-            self._programs[key] = _compile(lambda: self.ctx.compute_shader(src.text), src, None)
+            prog = _compile(lambda: self.ctx.compute_shader(src.text), src, None)
+            prog.extra = ProgramInfo(name, declared_uniforms(src))
+            self._programs[key] = prog
         return self._programs[key]
 
     def release(self):

@@ -1,9 +1,16 @@
-"""Uniform upload helper: tolerant of uniforms the driver optimised away."""
+"""Uniform upload: a name the program's source does not declare is an error; one it
+declares but the driver optimised away is skipped."""
 
 from __future__ import annotations
 
 import moderngl
 import numpy as np
+
+from ..errors import HdJadeError
+
+
+class UniformError(HdJadeError):
+    """A pass set a uniform its program does not declare (a misspelt or stale name)."""
 
 
 def set_uniforms(program: moderngl.Program, values: dict[str, object]):
@@ -12,9 +19,12 @@ def set_uniforms(program: moderngl.Program, values: dict[str, object]):
     value is cut to the program's array length. (``program.get``, not ``name in program``:
     moderngl's Program has no ``__contains__``, so ``in`` walks every member.)"""
     get = program.get
+    info = getattr(program, "extra", None)
     for name, value in values.items():
         member = get(name, None)
         if member is None:
+            if info is not None and name not in info.declared:
+                raise UniformError(f"{info.label}: no uniform {name!r} is declared")
             continue
         n = getattr(member, "array_length", 1) or 1
         if isinstance(value, (bytes, bytearray)):

@@ -61,7 +61,6 @@ class LightLayout:
         mats = [m for _, m in self.tiles] + [np.eye(4)] * (MAX_SHADOW_TILES - len(self.tiles))
         return {
             "u_light_count": n,
-            "u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh],
             "u_light_type": [glsl_id(l) for l in self.lights] + [0] * pad,
             "u_light_pos": vec3s([l.position for l in self.lights]),
             "u_light_axis": vec3s(axes),
@@ -74,6 +73,10 @@ class LightLayout:
             "u_shadow_grid": self.grid,
             "u_shadow_tile_size": self.tile_size,
         }
+
+    def ambient_uniforms(self) -> dict[str, object]:
+        """The domes' SH for ``include/dome.glsl`` (the passes that light surfaces)."""
+        return {"u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh]}
 
     def light_defines(self) -> dict[str, int]:
         """The light loop's compile-time description (``glsl/include/light_loop.glsl``):
@@ -92,7 +95,6 @@ class LightLayout:
         u["u_tile_count"] = len(self.tiles)
         u["u_tile_light"] = [light for light, _ in self.tiles] + \
             [0] * (MAX_SHADOW_TILES - len(self.tiles))
-        u["u_draw_tiles"] = list(range(MAX_SHADOW_TILES))
         return u
 
     def tile_rect(self, tile: int) -> tuple[int, int, int, int]:

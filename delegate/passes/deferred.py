@@ -24,9 +24,9 @@ from ..shading.sh import SH_COEFFICIENT_COUNT
 from ..gl.bindings import GBUFFER_ATTACHMENTS, GBUFFER_UNITS, Ubo, Unit
 
 GBUFFER_BYTES_PER_SAMPLE = GBUFFER_ATTACHMENTS * 16
-MAX_DEFERRED_PRIMS = 1024                # 48-byte records: 48 KiB of the 64 KiB block
+MAX_DEFERRED_PRIMS = 1024                # 64-byte records: the whole 64 KiB block
 SH_BLOCK_VEC4S = 4096                    # 64 KiB: all translucent prims' coefficients
-PRIM_RECORD_FLOATS = 12
+PRIM_RECORD_FLOATS = 16
 
 
 class DeferredShading:
@@ -46,8 +46,9 @@ class DeferredShading:
         per_prim = max(light_count, 1) * SH_COEFFICIENT_COUNT
         return len(opaque) <= MAX_DEFERRED_PRIMS and translucent * per_prim <= SH_BLOCK_VEC4S
 
-    def run(self, forward, opaque, uniforms: dict, defines: dict, layout):
-        """G-buffer of ``opaque`` draws, then the lighting pass into ``forward.target``."""
+    def run(self, forward, opaque, surface: dict, uniforms: dict, defines: dict, layout):
+        """G-buffer of ``opaque`` draws (``surface``: its view and ambient uniforms), then
+        the lighting pass (``uniforms``) into ``forward.target``."""
         target = forward.target
         w, h = target.size
         self._textures.ensure(w, h)
@@ -55,7 +56,7 @@ class DeferredShading:
         ctx = self.param.ctx
         programs = self.param.programs
         gprog = programs.program("forward.vert", "gbuffer.frag", defines)
-        set_uniforms(gprog, uniforms)
+        set_uniforms(gprog, surface)
         fbo.use()
         fbo.viewport = (0, 0, w, h)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -133,9 +134,10 @@ class DeferredShading:
 
 def _record(u: dict, sh_base: int) -> list[float]:
     """A PrimRecord (deferred.frag): σs, ior; σa, SH base; has_specular, translucent, id,
-    medium surface."""
+    medium surface; self-view F."""
     sigma_s = u.get("u_sigma_s", (0.0, 0.0, 0.0))
     sigma_a = u.get("u_sigma_a", (0.0, 0.0, 0.0))
     return [*sigma_s, float(u["u_ior"]), *sigma_a, float(sh_base),
             float(u["u_has_specular"]), float(u["u_translucent"]), u["u_prim_id"],
-            float(u.get("u_medium_surface", False))]
+            float(u.get("u_medium_surface", False)), float(u.get("u_self_view", 0.0)), 0.0, 0.0,
+            0.0]

@@ -67,7 +67,11 @@ class ForwardPass:
         ctx = self.param.ctx
         defines = self._defines(layout)
         prog = self.param.programs.program("forward.vert", "forward.frag", defines)
-        uniforms = {**layout.uniforms(), **self._frame_uniforms(view, layout)}
+        camera = _camera_uniforms(view)
+        clip = {"u_clip_from_world": mat4_bytes(view.clip_from_world)}
+        lighting = {**layout.uniforms(), **self._shading_uniforms(), **camera}
+        surface = {**layout.ambient_uniforms(), **camera, **clip}
+        uniforms = {**lighting, **surface}
         set_uniforms(prog, uniforms)
         ordered = _blended_last(draws, view)
         # prims whose tsm glow was gathered at their vertices: forward, walk compiled out
@@ -82,7 +86,7 @@ class ForwardPass:
         with self.param.timed_pass("forward"):
             shadow_atlas.use(Unit.SHADOW_ATLAS)
             if deferred:
-                self.deferred.run(self, opaque, uniforms, defines, layout)
+                self.deferred.run(self, opaque, surface, lighting, defines, layout)
                 ordered = ordered[len(opaque):]
             else:
                 self.target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
@@ -143,15 +147,10 @@ class ForwardPass:
         d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
         return d
 
-    def _frame_uniforms(self, view, layout) -> dict:
+    def _shading_uniforms(self) -> dict:
+        """The light loop's settings and the capture's uniforms."""
         st = self.param.settings
-        cam = view.camera
-        eye = cam.world_from_camera[:3, 3]
-        fwd = -cam.world_from_camera[:3, 2]
         return {
-            "u_clip_from_world": mat4_bytes(view.clip_from_world), "u_eye": tuple(eye),
-            "u_view_dir": tuple(fwd / np.linalg.norm(fwd)),
-            "u_orthographic": cam.projection == Projection.ORTHOGRAPHIC,
             "u_shadow_bias_texels": st.shadow_bias_texels, "u_shadow_pcf": st.shadow_pcf,
             "u_attenuation_mode": attenuation_mode_id(st.attenuation),
             "u_refraction_mode": refraction_mode_id(st.refraction),
@@ -209,6 +208,15 @@ class ForwardPass:
             self._empty_sh = None
 
 
+def _camera_uniforms(view) -> dict:
+    """Where the eye is (include/surface_eval.glsl, deferred.frag)."""
+    cam = view.camera
+    eye = cam.world_from_camera[:3, 3]
+    fwd = -cam.world_from_camera[:3, 2]
+    return {"u_eye": tuple(eye), "u_view_dir": tuple(fwd / np.linalg.norm(fwd)),
+            "u_orthographic": cam.projection == Projection.ORTHOGRAPHIC}
+
+
 def material_uniforms(mesh, material, sh_buffer, translucency: bool = True,
                       self_view: float = 0.0) -> dict:
     """The drawn prim's surface and JadeTranslucent uniforms (``include/surface_eval.glsl``,
@@ -233,7 +241,7 @@ def material_uniforms(mesh, material, sh_buffer, translucency: bool = True,
     u["u_translucent"] = trans is not None and sh_buffer is not None
     u["u_medium_surface"] = trans is not None and trans.medium_surface
     u["u_mean_chord"] = mesh.mean_chord() if u["u_medium_surface"] and translucency else 0.0
-    u["u_tsm_self_view"] = float(self_view) if trans is not None else 0.0
+    u["u_self_view"] = float(self_view) if trans is not None else 0.0
     if trans is not None:
         authored = tuple(trans.diffuse_color) if surf is None else u["u_diffuse"]
         u.update({"u_diffuse": tuple(float(x) for x in surface_albedo(trans))

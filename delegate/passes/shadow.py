@@ -19,6 +19,7 @@ from ..prims.batches import MergedMeshes
 from ..lighting.layout import LightLayout
 from ..snapshot import LightType
 from ..gl.bindings import SHADOW_FAR_METRIC
+from ..lighting.layout import MAX_SHADOW_TILES
 
 SHADOW_PROXY_MAX_TEXELS = 0.5   # proxy error allowed, in shadow texels at the caster
 
@@ -51,7 +52,7 @@ class ShadowPass:
         ctx = self.param.ctx
         prog = self.param.programs.program("shadow.vert", "shadow.frag")
         u = layout.tile_uniforms()
-        slots = len(u["u_draw_tiles"])
+        slots = MAX_SHADOW_TILES
         set_uniforms(prog, u)
         with self.param.timed_pass("shadow"), tile_clipping(ctx):
             if tiles is None:

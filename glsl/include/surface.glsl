@@ -18,6 +18,7 @@ struct SurfacePoint {
     vec3 sigma_a;         // 1/world unit
     float ior;            // relative index of refraction
     int sh_base;          // first SH coefficient of this prim (light-major, 9 per light)
+    float self_view;      // the prim's mean self-view F (0: convex; the plan's measure)
 };
 
 #endif

@@ -65,7 +65,8 @@ SurfacePoint evaluate_surface(out float alpha, out vec3 direct_start) {
     direct_start = emissive + dome_radiance_out(n, diffuse_albedo, u_medium_surface,
                                                 u_mean_chord, u_sigma_s, u_sigma_a);
     return SurfacePoint(v_world, n, v, diffuse_albedo, f0, roughness, u_has_specular,
-                        u_translucent, u_medium_surface, u_sigma_s, u_sigma_a, u_ior, 0);
+                        u_translucent, u_medium_surface, u_sigma_s, u_sigma_a, u_ior, 0,
+                        u_self_view);
 }
 
 #endif

@@ -299,7 +299,6 @@ vec3 tsm_walk_centre(int slot, vec3 x) {
 #endif
 }
 
-uniform float u_tsm_self_view;              // the drawn prim's mean self-view F (0: convex)
 
 // The exit radiance of a gathered M and bounce: the glow fades in where the surface term
 // fades out; the bounced light, with every later bounce (tsm_interreflection_closure),
@@ -308,7 +307,7 @@ vec3 tsm_exit_radiance(SurfacePoint sp, vec3 m, vec3 bounce, float share) {
     vec3 albedo = medium_albedo_of(sp.sigma_s, sp.sigma_a);
     vec3 reflect_v = sp.medium_surface ? medium_directional_albedo(dot(sp.n, sp.v), albedo)
                                        : sp.diffuse_albedo;
-    vec3 all_bounces = bounce * tsm_interreflection_closure(sp.diffuse_albedo, u_tsm_self_view);
+    vec3 all_bounces = bounce * tsm_interreflection_closure(sp.diffuse_albedo, sp.self_view);
     return (m * share + all_bounces * reflect_v) * INV_PI;
 }
 
