@@ -36,6 +36,7 @@ from ..render.renderer import Renderer
 from ..settings import RenderSettings
 from . import methods as methods_mod
 from . import scenes as S
+from .figure_report import write_figure_outputs
 from .report import write_outputs
 
 
@@ -169,7 +170,6 @@ def save_json(records, path: Path):
 
 
 # --- figures mode (``--figures``): scanned figures at user sizes (bench/figures.py) ---------
-BIN_PX = 8                 # binned relMSE: mean over 8×8-pixel blocks first (noise-robust)
 FIGURE_PIXEL_SAMPLES = 2
 # method → (settings overrides, the stage's colorSource or None)
 FIGURE_METHODS = {
@@ -185,32 +185,20 @@ BRACKET_METHODS = {**FIGURE_METHODS,
                                                "diffuseColor") for r in ("paper", "off")}}
 
 
-def binned(img, block: int = BIN_PX) -> np.ndarray:
-    """Mean over ``block``×``block`` pixel blocks (edges cropped to whole blocks)."""
-    a = np.asarray(img, np.float64)
-    h, w = (a.shape[0] // block) * block, (a.shape[1] // block) * block
-    a = a[:h, :w]
-    return a.reshape(h // block, block, w // block, block, *a.shape[2:]).mean(axis=(1, 3))
-
-
-def binned_relmse(x, r, block: int = BIN_PX) -> float:
-    return M.relmse(binned(x, block), binned(r, block))
-
-
 def score_figure(ours, ref, coverage=None) -> dict:
     """The figure metrics of ``ours`` (H, W, 3) against a Reference (see run_figures);
     ``coverage`` (H, W) from our alpha adds ``relmse_object`` (the background, black in
     both, dilutes the whole-image relMSE by the object's share of the frame)."""
     raw = M.relmse(ours, ref.image)
     noise = ref.noise_relmse
-    noise_binned = binned_relmse(ref.half_a, ref.half_b) / 4.0
+    noise_binned = M.binned_relmse(ref.half_a, ref.half_b) / 4.0
     extra = {}
     if coverage is not None:
         obj = np.asarray(coverage) > 0.5
         extra = {"relmse_object": M.relmse(ours, ref.image, obj)
                  - M.relmse(ref.half_a, ref.half_b, obj) / 4.0, "object_pixels": int(obj.sum())}
     return {"relmse": raw - noise, "relmse_raw": raw, "noise_relmse": noise, **extra,
-            "relmse_binned": binned_relmse(ours, ref.image) - noise_binned,
+            "relmse_binned": M.binned_relmse(ours, ref.image) - noise_binned,
             "noise_relmse_binned": noise_binned,
             "flip": float(M.flip_map(ours, ref.image).mean()),
             "mean_ratio": M.mean_ratio(ours, ref.image)}
@@ -267,7 +255,6 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
     from ..gl.context import create_context
     from ..reference.render import MissingReference
     from .figures import IMAGE_SIZE, all_cases, figure_reference
-    from .figure_report import write_figure_outputs
     out.mkdir(parents=True, exist_ok=True)
     methods = methods or FIGURE_METHODS
     base = RenderSettings(width=IMAGE_SIZE, height=IMAGE_SIZE,

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .accuracy import BIN_PX
-from .report import ERROR_GAIN, _jsonable
+from ..reference.metrics import BIN_PX
+from .report import ERROR_GAIN, jsonable
 
 
 OVERVIEW_METHODS = ("seed", "default", "reference")   # columns of the overview images
@@ -18,7 +18,7 @@ OVERVIEW_EXPOSURE = {"back": 4.0, "front": 1.0}      # back-lit frames are dark:
 
 
 def write_figure_outputs(records, strips, out: Path, spp: int):
-    (out / "results.json").write_text(json.dumps(records, indent=1, default=_jsonable))
+    (out / "results.json").write_text(json.dumps(records, indent=1, default=jsonable))
     names = [write_strip(case, images, out) for case, images in strips.items()]
     for light in sorted({case[1] for case in strips}):
         names.insert(0, write_overview({c: i for c, i in strips.items() if c[1] == light},

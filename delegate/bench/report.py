@@ -14,7 +14,7 @@ ERROR_GAIN = 4.0          # |ours − reference| is shown ×4 so small errors ar
 
 
 def write_outputs(records, images, out: Path, config):
-    (out / "results.json").write_text(json.dumps(records, indent=1, default=_jsonable))
+    (out / "results.json").write_text(json.dumps(records, indent=1, default=jsonable))
     charts = chart_pareto(records, out)
     grid = image_grid(images, out)
     (out / "report.md").write_text(markdown_report(records, charts, grid, config))
@@ -153,7 +153,7 @@ def _display(img):
     return np.clip(np.nan_to_num(img), 0.0, 1.0) ** (1 / 2.2)
 
 
-def _jsonable(v):
+def jsonable(v):
     if isinstance(v, (np.floating, np.integer)):
         return v.item()
     if isinstance(v, np.ndarray):

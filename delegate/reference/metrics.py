@@ -5,11 +5,13 @@ All images are (H, W, 3) linear float arrays with row 0 at the top. Regions are 
 ``interior`` (object minus a silhouette band), ``silhouette`` (the band), ``backlit``
 (interior pixels whose shading normal faces away from the light, n·L < 0) and ``frontlit``.
 
-* relMSE = mean((x − r)² / (r² + ε)), ε = 0.01 (DESIGN.md §4), over channels and pixels.
+* relMSE = mean((x − r)² / (r² + ε)), ε = 0.01 (docs/accuracy.md), over channels and pixels.
 * RMSE = sqrt(mean((x − r)²)).
 * HDR-FLIP (``flip-evaluator``): the error map of the whole image (its exposure range is
   taken from the whole reference), averaged over the region.
 * bias: per-channel mean ratio Σx / Σr over the region (1 = unbiased).
+* binned relMSE: relMSE of ``BIN_PX``×``BIN_PX``-pixel block means (robust to the
+  reference's per-pixel noise).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 
 RELMSE_EPSILON = 0.01      # radiance² units: keeps dark pixels from dominating
 SILHOUETTE_BAND_PX = 2     # pixels: Gaussian/box filter and coverage mismatch zone
+BIN_PX = 8                 # pixels: binned relMSE averages 8×8-pixel blocks first
 
 
 def relmse(x, r, mask=None, eps: float = RELMSE_EPSILON) -> float:
@@ -34,6 +37,18 @@ def mean_ratio(x, r, mask=None) -> list[float]:
     num = np.asarray(x, np.float64)[sel].sum(axis=0)
     den = np.asarray(r, np.float64)[sel].sum(axis=0)
     return [float(n / d) if d > 0 else float("nan") for n, d in zip(num, den)]
+
+
+def binned(img, block: int = BIN_PX) -> np.ndarray:
+    """Mean over ``block``×``block`` pixel blocks (edges cropped to whole blocks)."""
+    a = np.asarray(img, np.float64)
+    h, w = (a.shape[0] // block) * block, (a.shape[1] // block) * block
+    a = a[:h, :w]
+    return a.reshape(h // block, block, w // block, block, *a.shape[2:]).mean(axis=(1, 3))
+
+
+def binned_relmse(x, r, block: int = BIN_PX) -> float:
+    return relmse(binned(x, block), binned(r, block))
 
 
 def flip_map(x, r) -> np.ndarray:

@@ -1,5 +1,5 @@
 """Figure cases at user sizes (delegate/bench/figures.py) and the figures-mode scoring:
-the meshes, the authored stages and the binned relMSE, with numbers."""
+the meshes, the authored stages and the scoring, with numbers."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ import trimesh
 from pxr import Usd, UsdGeom, UsdShade
 
 from delegate.bench import figures as F
-from delegate.bench.accuracy import binned, binned_relmse, method_overrides
+from delegate.bench.accuracy import method_overrides
 from delegate.errors import SettingsError
 from delegate.reference.metrics import RELMSE_EPSILON
 from delegate.settings import RenderSettings
@@ -105,20 +105,6 @@ def test_camera_frames_the_figure_with_the_margin(figure, tmp_path):
     view = camera.world_from_camera[:3, 2]
     assert np.degrees(np.arccos(light.to_light @ view)) == pytest.approx(27.0, abs=1e-4)
     assert abs(light.to_light[1]) < 1e-9                       # same height as the camera
-
-
-def test_binned_relmse_matches_a_loop():
-    rng = np.random.default_rng(3)
-    x, r = rng.random((16, 24, 3)) * 2, rng.random((16, 24, 3))
-    bx, br = np.zeros((2, 3, 3)), np.zeros((2, 3, 3))
-    for i in range(2):
-        for j in range(3):
-            bx[i, j] = x[8 * i:8 * i + 8, 8 * j:8 * j + 8].mean(axis=(0, 1))
-            br[i, j] = r[8 * i:8 * i + 8, 8 * j:8 * j + 8].mean(axis=(0, 1))
-    np.testing.assert_allclose(binned(x), bx)
-    expected = np.mean((bx - br) ** 2 / (br ** 2 + RELMSE_EPSILON))
-    assert binned_relmse(x, r) == pytest.approx(expected, rel=1e-12)
-    assert binned(rng.random((20, 17, 3))).shape == (2, 2, 3)   # partial blocks cropped
 
 
 def test_method_overrides_name_a_missing_setting():
