@@ -79,7 +79,7 @@ def run_animation_bench(size: int = 512, frames: int = 10) -> dict:
 def format_animation(r: dict) -> str:
     c, d = r["camera_only"], r["deforming"]
     return "\n".join([
-        f"animated shots, {r['size']}², {r['frames']} frames",
+        f"animated shots, {r['size']}², {r['frames']} frames", "",
         "| shot | cold frame ms | frames 2..N ms | ratio |", "|---|---|---|---|",
         f"| camera-only, {c['asset']} ({c['triangles']} tris) | {c['cold_ms']:.1f} | "
         f"{c['per_frame_ms']:.1f} | {c['ratio_vs_cold']:.2f} × cold |",

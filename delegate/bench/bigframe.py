@@ -89,7 +89,7 @@ def run_big_frames(asset: str = "bunny", huge: bool = False) -> dict:
 
 def format_big_frames(r: dict) -> str:
     lines = [f"big default frames ({r['asset']}, 2² samples, translucency, half EXR written; "
-             "one process each)", "| frame | seconds | tiles | peak RSS |", "|---|---|---|---|"]
+             "one process each)", "", "| frame | seconds | tiles | peak RSS |", "|---|---|---|---|"]
     for name, row in r["rows"].items():
         if not isinstance(row, dict):
             continue
@@ -99,7 +99,7 @@ def format_big_frames(r: dict) -> str:
             lines.append(f"| {name}² | {row['seconds']:.2f} | {row['tiles']} | "
                          f"{row['peak_rss_mb']:.0f} MB |")
     if "ratio_4096_vs_four_2048" in r["rows"]:
-        lines.append(f"4096² = {r['rows']['ratio_4096_vs_four_2048']:.2f} × four 2048² frames")
+        lines += ["", f"4096² = {r['rows']['ratio_4096_vs_four_2048']:.2f} × four 2048² frames"]
     return "\n".join(lines)
 
 

@@ -10,11 +10,16 @@ from pathlib import Path
 import numpy as np
 
 from ..reference.metrics import BIN_PX
+from .figures import LIGHT_ANGLES, MATERIALS
 from .report import ERROR_GAIN, jsonable
 
 
 OVERVIEW_METHODS = ("seed", "default", "reference")   # columns of the overview images
 OVERVIEW_EXPOSURE = {"back": 4.0, "front": 1.0}      # back-lit frames are dark: ×4
+# the default's Σours/Σref bars per light (docs/accuracy.md); a ratio outside gets ✗
+RATIO_BARS = {"back": (0.6, 1.4), "front": (0.6, 1.25)}
+# methods that are the default's own plan (not alternatives to it)
+PLAN_METHODS = ("default", "final")
 
 
 def write_figure_outputs(records, strips, out: Path, spp: int):
@@ -96,3 +101,45 @@ def figure_markdown(records, strip_names, spp: int) -> str:
               f"×{ERROR_GAIN:g} (sRGB, clamped).", ""]
     lines += [f"![{n}]({n})" for n in strip_names]
     return "\n".join(lines) + "\n"
+
+
+def figure_summary(records) -> str:
+    """One row per case, back-lit first: the default beside the seed, direct light and
+    the best other method (the docs page's table)."""
+    cases = {}
+    for r in records:
+        if "error" not in r:
+            cases.setdefault((r["figure"], r["light"], r["material"]), {})[r["method"]] = r
+    lines = ["| figure, light, material (ref spp) | **default** relMSE (object) | default binned "
+             "| default Σours/Σref R/G/B | default ms moving / static | seed relMSE (object) "
+             "| seed Σ ratio | direct-only relMSE (object) | best alternative |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for (figure, light, material), m in sorted(cases.items(), key=_summary_order):
+        d = m.get("default")
+        if d is None:
+            continue
+        low, high = RATIO_BARS.get(light, (0.0, float("inf")))
+        miss = " ✗" if any(not low <= v <= high for v in d["mean_ratio"]) else ""
+        others = [r for name, r in m.items() if name not in PLAN_METHODS]
+        best = min(others, key=lambda r: r["relmse"], default=None)
+        lines.append(
+            f"| {figure} {light} {material} ({d['reference_spp']}) | **{_scored(d)}**{miss} | "
+            f"{d['relmse_binned']:.4f} | {_ratios(d)} | {d['ms_per_frame']:.0f} / "
+            f"{d['ms_static']:.0f} | {_scored(m.get('seed'))} | {_ratios(m.get('seed'))} | "
+            f"{_scored(m.get('direct'))} | "
+            + (f"{best['method']} {best['relmse']:.4f} |" if best else "— |"))
+    return "\n".join(lines)
+
+
+def _summary_order(item):
+    (figure, light, material), _ = item
+    return (-LIGHT_ANGLES.get(light, 0.0), figure,
+            MATERIALS.index(material) if material in MATERIALS else len(MATERIALS))
+
+
+def _scored(r) -> str:
+    return "—" if r is None else f"{r['relmse']:.4f} ({r.get('relmse_object', float('nan')):.3f})"
+
+
+def _ratios(r) -> str:
+    return "—" if r is None else "/".join(f"{v:.2f}" for v in r["mean_ratio"])

@@ -202,7 +202,7 @@ def _ratios(results: dict) -> dict:
 
 def format_frame_cost(r: dict) -> str:
     lines = [f"frame cost: {r['asset']} ({r['triangles']} triangles), {r['size']}², "
-             f"{r['frames']} frames, {r['device']}",
+             f"{r['frames']} frames, {r['device']}", "",
              "| row | ms/frame (wall) | ratio | outside GL passes |", "|---|---|---|---|"]
     plain = r["plain"]
     ours = plain["hdJade plain pass"]
@@ -227,7 +227,8 @@ def format_frame_cost(r: dict) -> str:
             lines.append(f"| {name} ({e['proxy_triangles']} tri proxy, 512² shadow map, moving light) | "
                          f"{row['wall_ms']:.1f} | shadow {row['gpu_ms'].get('shadow', 0):.1f} ms | "
                          f"{row['outside_gl_share'] * 100:.0f}% |")
-        lines.append(f"shadow proxy error vs full casters: colour relMSE {e['relmse']:.2e}, mean |Δ| "
-                     f"{e['mean_abs']:.2e}, max |Δ| {e['max_abs']:.3f}; thickness p99 |Δ| "
-                     f"{e['thickness_p99']:.4f}, max {e['thickness_max_abs']:.3f} (scene units)")
+        lines += ["", f"shadow proxy error vs full casters: colour relMSE {e['relmse']:.2e}, "
+                      f"mean |Δ| {e['mean_abs']:.2e}, max |Δ| {e['max_abs']:.3f}; thickness p99 "
+                      f"|Δ| {e['thickness_p99']:.4f}, max {e['thickness_max_abs']:.3f} "
+                      "(scene units)"]
     return "\n".join(lines)

@@ -104,14 +104,21 @@ def image_grid(images, out: Path) -> str:
 
 
 def markdown_report(records, charts, grid, config) -> str:
-    lines = ["# Accuracy report\n",
-             f"Suite: scenes {', '.join(config.scenes)}; lights {', '.join(config.lights)}; "
+    suite = (f"Suite: scenes {', '.join(config.scenes)}; lights {', '.join(config.lights)}; "
              f"materials {', '.join(config.materials)}"
              + (f"; assets {', '.join(config.assets)} ({', '.join(config.asset_lights)}; "
                 f"{', '.join(config.asset_materials)})" if config.assets else "")
-             + f"; {config.width}² px, reference "
-             f"{config.spp} spp (Mitsuba volpathmis, index-matched null boundary, ours at η=1).\n",
-             "## Mean over the suite per method\n",
+             + f"; {config.width}² px, reference {config.spp} spp (Mitsuba volpathmis, "
+             "index-matched null boundary, ours at η=1).")
+    lines = ["# Accuracy report\n", suite + "\n", suite_tables(records, heading="## "), ""]
+    lines += [f"![{c}]({c})" for c in charts] + [f"\n![grid]({grid})\n"]
+    return "\n".join(lines)
+
+
+def suite_tables(records, heading: str = "") -> str:
+    """The mean over the suite per method, the reference's noise floor, and the best
+    method per case: the tables of report.md and of the docs page's block."""
+    lines = [f"{heading}Mean over the suite per method\n",
              "| method | relMSE object | relMSE back-lit | HDR-FLIP object | k_fit (median) "
              "| relMSE after fit | ms/frame |", "|---|---|---|---|---|---|---|"]
     by_method = defaultdict(list)
@@ -127,9 +134,9 @@ def markdown_report(records, charts, grid, config) -> str:
     floor_f = np.mean([r["noise_floor"]["object"]["flip"] for r in records])
     lines += ["", f"Reference noise floor (object): relMSE ≈ {floor_r:.2e} (half-difference/4), "
               f"HDR-FLIP between the two halves ≈ {floor_f:.4f}.\n",
-              "## Best method per scene and light (lowest object relMSE)\n",
-              "| scene | light | material | best method | relMSE | default relMSE | seed relMSE | direct relMSE |",
-              "|---|---|---|---|---|---|---|---|"]
+              f"{heading}Best method per scene and light (lowest object relMSE)\n",
+              "| scene | light | material | best method | relMSE | default relMSE "
+              "| seed relMSE | direct relMSE |", "|---|---|---|---|---|---|---|---|"]
     cases = defaultdict(list)
     for r in records:
         cases[(r["scene"], r["light"], r["material"])].append(r)
@@ -138,8 +145,8 @@ def markdown_report(records, charts, grid, config) -> str:
         get = {r["method"]: r["relmse"] for r in recs}
         lines.append(f"| {' | '.join(key)} | {best['method']} | {best['relmse']:.4f} | "
                      f"{get.get('default', float('nan')):.4f} | "
-                     f"{get.get('seed', float('nan')):.4f} | {get.get('direct', float('nan')):.4f} |")
-    lines += [""] + [f"![{c}]({c})" for c in charts] + [f"\n![grid]({grid})\n"]
+                     f"{get.get('seed', float('nan')):.4f} | "
+                     f"{get.get('direct', float('nan')):.4f} |")
     return "\n".join(lines)
 
 

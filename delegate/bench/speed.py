@@ -165,7 +165,7 @@ def run_speed_bench(out_dir: str | Path | None = None, asset: str = "dragon", si
 def format_speed(results: dict) -> str:
     lines = [f"{results['asset']} ({results['triangles']} triangles), {results['size']}², "
              f"{results['pixel_samples']}² samples/pixel, {results['frames']} frames, "
-             f"{results.get('device', '')}",
+             f"{results.get('device', '')}", "",
              "| mode | regime | ms/frame (wall) | × direct | × seed | shadow | tsm_capture | "
              "tsm_vertex_glow | tsm_glow_bounce | accumulate | sh_project | forward |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -166,13 +166,14 @@ def format_startup(r: dict) -> str:
     lines = [f"record of one {r['size']}-px-wide frame of {Path(r['scene']).name}: process "
              f"wall time, median of {r['repeats']} (interleaved)"]
     for mode, table in r["modes"].items():
-        lines += [f"{mode}:", "| checkout | wall s | import s | GL context s | rest s |",
+        lines += ["", f"{mode}:", "", "| checkout | wall s | import s | GL context s | rest s |",
                   "|---|---|---|---|---|"]
         for name, row in table["rows"].items():
             lines.append(f"| {name} | {row['wall_s']:.3f} | {row['import_s']:.3f} | "
                          f"{row['context_s']:.3f} | {row['rest_s']:.3f} |")
-        lines.append(f"ratio {table['ratio']:.2f} × baseline ({mode}); the floor (no hdJade "
-                     f"code: interpreter, numpy, pxr, moderngl, OpenEXR, stage open, EGL "
-                     f"context) {table['floor_s']:.3f} s = {table['floor_ratio']:.2f} × baseline")
+        lines += ["", f"ratio {table['ratio']:.2f} × baseline ({mode}); the floor (no hdJade "
+                      f"code: interpreter, numpy, pxr, moderngl, OpenEXR, stage open, EGL "
+                      f"context) {table['floor_s']:.3f} s = {table['floor_ratio']:.2f} × "
+                      "baseline"]
     lines += [f"note: {n}" for n in r.get("notes", [])]
     return "\n".join(lines)

@@ -1,20 +1,24 @@
 """``hdjade bench <name>``: benchmarks as sub-subcommands.
 
-Sub-benches register in ``BENCHES`` (name → (help, add_arguments, run)); ``accuracy``,
+Sub-benches register in ``BENCHES`` (name → (help, add_arguments, report)); ``accuracy``,
 ``speed`` and ``startup`` are defined here; the modules of ``OPTIONAL_BENCH_MODULES``
-declare theirs as a module constant ``BENCH = (name, help, add_arguments, report)`` —
-``report(args)`` runs the bench and returns its text; the library never imports the CLI
-and never prints — registered by ``_load_optional``, which prints the report.
+declare theirs as a module constant ``BENCH = (name, help, add_arguments, report)``.
+``report(args)`` runs the bench and returns its text (the library never imports the CLI
+and never prints); the CLI prints it and, with ``--doc PAGE``, writes it into the page's
+``bench:NAME`` block beside the command line (``delegate/bench/doc_block.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import shlex
+import sys
 from pathlib import Path
 from typing import Callable
 
-BenchEntry = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]
+BenchEntry = tuple[str, Callable[[argparse.ArgumentParser], None],
+                   Callable[[argparse.Namespace], str]]
 BENCHES: dict[str, BenchEntry] = {}
 # Modules that declare more sub-benches (their ``BENCH``). Missing modules are skipped.
 OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery",
@@ -22,8 +26,8 @@ OPTIONAL_BENCH_MODULES = ("delegate.bench.service", "delegate.bench.gallery",
                           "delegate.bench.plan")
 
 
-def register_bench(name: str, help: str, add_arguments, run):
-    BENCHES[name] = (help, add_arguments, run)
+def register_bench(name: str, help: str, add_arguments, report):
+    BENCHES[name] = (help, add_arguments, report)
 
 
 def _accuracy_args(p: argparse.ArgumentParser):
@@ -60,20 +64,22 @@ def _accuracy_args(p: argparse.ArgumentParser):
                         "$HDJADE_REFERENCE_CACHE)")
 
 
-def _accuracy_run(args) -> int:
+def _accuracy_report(args) -> str:
     import time
+
     from ..errors import HdJadeError
     t0 = time.perf_counter()
     if args.figures:
-        return _figures_run(args)
+        return _figures_report(args)
     if args.out is None:
         raise HdJadeError("bench accuracy: --out is required (except with --figures)")
     out = Path(args.out)
     if args.sizes:
-        from ..bench.sizes import run_size_sweep
+        from ..bench.sizes import run_size_sweep, size_table
         records = run_size_sweep(out, args.reference_cache, args.refresh_references, log=print)
-        report = out / "sizes.md"
+        report, text = out / "sizes.md", size_table(records)
     else:
+        from ..bench.report import suite_tables
         from ..bench.accuracy import SuiteConfig, run_suite
         config = SuiteConfig.quick() if args.quick else SuiteConfig.full()
         if args.assets:
@@ -84,13 +90,14 @@ def _accuracy_run(args) -> int:
                 raise HdJadeError("--assets: no suite asset found under ../shared/assets")
             config = dataclasses.replace(config, scenes=(), assets=available_assets())
         records = run_suite(config, out, args.reference_cache, args.refresh_references, log=print)
-        report = out / "report.md"
+        report, text = out / "report.md", suite_tables(records)
     print(f"{len(records)} records in {time.perf_counter() - t0:.0f} s → {report}")
-    return 0
+    return text
 
 
-def _figures_run(args) -> int:
-    from ..bench.accuracy import run_figures
+def _figures_report(args) -> str:
+    from ..bench.accuracy import BRACKET_METHODS, run_figures
+    from ..bench.figure_report import figure_summary
     from ..bench.figures import LIGHT_ANGLES, MATERIALS, available_figures
     from ..errors import HdJadeError
     cases = None
@@ -111,17 +118,16 @@ def _figures_run(args) -> int:
         cases = [c for c in all_cases() if c[0] in figures]
     out = Path(args.out or "bench_out/figures")
     spp = args.spp if len(args.spp) > 1 else args.spp[0]
-    from ..bench.accuracy import BRACKET_METHODS
     records = run_figures(out, cases, spp, cache_dir=args.reference_cache,
                           allow_render=not args.no_render, refresh=args.refresh_references,
                           log=print, boundary=args.boundary,
                           methods=BRACKET_METHODS if args.boundary != "null" else None)
     print(f"{len(records)} records → {out / 'report.md'}")
-    return 0
+    return figure_summary(records)
 
 
 register_bench("accuracy", "error against Mitsuba references, speed-vs-accuracy charts",
-               _accuracy_args, _accuracy_run)
+               _accuracy_args, _accuracy_report)
 
 
 def _speed_args(p: argparse.ArgumentParser):
@@ -143,7 +149,7 @@ def _speed_args(p: argparse.ArgumentParser):
     p.add_argument("--out", default=None, help="folder for speed_*.json")
 
 
-def _speed_run(args) -> int:
+def _speed_report(args) -> str:
     import json
 
     from ..bench.animation import format_animation, run_animation_bench
@@ -153,36 +159,31 @@ def _speed_run(args) -> int:
         results = run_speed_bench(args.out, args.asset, args.size, args.frames, args.pixel_samples)
     except FileNotFoundError as e:
         raise HdJadeError(str(e)) from e
-    print(format_speed(results))
-    extra = {}
+    parts, extra = [format_speed(results)], {}
     if not args.skip_animation:
         extra["animation"] = anim = run_animation_bench(args.size, args.frames)
-        print()
-        print(format_animation(anim))
+        parts.append(format_animation(anim))
     if not args.skip_frame_cost:
         from ..bench.frame_cost import format_frame_cost, run_frame_cost_bench
         extra["frame_cost"] = cost = run_frame_cost_bench(args.asset, args.size, args.frames,
                                                           args.pixel_samples)
-        print()
-        print(format_frame_cost(cost))
+        parts.append(format_frame_cost(cost))
     if args.big:
         from ..bench.bigframe import format_big_frames, run_big_frames
         extra["big"] = big = run_big_frames(args.asset, args.huge)
-        print()
-        print(format_big_frames(big))
+        parts.append(format_big_frames(big))
     if args.startup_baseline:
         from ..bench.startup import format_startup, run_startup_bench
         extra["startup"] = start = run_startup_bench(args.startup_baseline)
-        print()
-        print(format_startup(start))
+        parts.append(format_startup(start))
     if args.out:
         for name, data in extra.items():
             (Path(args.out) / f"speed_{name}.json").write_text(json.dumps(data, indent=1))
-    return 0
+    return "\n\n".join(parts)
 
 
 register_bench("speed", "ms per frame: direct-only vs translucency per pass, animated shots",
-               _speed_args, _speed_run)
+               _speed_args, _speed_report)
 
 
 def _startup_args(p: argparse.ArgumentParser):
@@ -199,7 +200,7 @@ def _startup_args(p: argparse.ArgumentParser):
     p.add_argument("--out", default=None, type=Path, help="folder for startup.json")
 
 
-def _startup_run(args) -> int:
+def _startup_report(args) -> str:
     import json
 
     from ..bench.startup import DEFAULT_CASES, MODES, format_startup, run_startup_bench
@@ -212,16 +213,13 @@ def _startup_run(args) -> int:
     for scene, width in (_parse_case(c) for c in args.case) if args.case else DEFAULT_CASES:
         path = Path(scene) if Path(scene).is_file() else scenes / scene
         try:
-            r = run_startup_bench(args.baseline, path, width, args.repeats, modes)
+            results.append(run_startup_bench(args.baseline, path, width, args.repeats, modes))
         except FileNotFoundError as e:
             raise HdJadeError(str(e)) from e
-        results.append(r)
-        print(format_startup(r), flush=True)
-        print()
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "startup.json").write_text(json.dumps(results, indent=1))
-    return 0
+    return "\n\n".join(format_startup(r) for r in results)
 
 
 def _parse_case(text: str) -> tuple[str, int]:
@@ -234,7 +232,7 @@ def _parse_case(text: str) -> tuple[str, int]:
 
 register_bench("startup", "`hdjade record` process wall time against a baseline checkout "
                "(import and GL-context split, compiled and uncompiled modules)",
-               _startup_args, _startup_run)
+               _startup_args, _startup_report)
 
 
 def _load_optional():
@@ -245,13 +243,28 @@ def _load_optional():
             if e.name != module:
                 raise
             continue
-        register_bench(name, help_text, add_arguments, _printing(report))
+        register_bench(name, help_text, add_arguments, report)
 
 
-def _printing(report):
-    """A declared bench's run (args → report text) as a CLI command: print, exit 0."""
+def _doc_args(p: argparse.ArgumentParser):
+    g = p.add_argument_group("docs page")
+    g.add_argument("--doc", type=Path, default=None, metavar="PAGE",
+                   help="write the report into PAGE's <!-- bench:NAME --> block, beside "
+                        "this command line (e.g. docs/benchmarks.md)")
+    g.add_argument("--doc-block", default=None, metavar="NAME",
+                   help="the block's name (default: the bench's name)")
+
+
+def _run(name: str, report):
+    """A bench's report (args → text) as a CLI command: print it, write its docs block."""
     def run(args) -> int:
-        print(report(args))
+        text = report(args)
+        print(text)
+        if args.doc is not None:
+            from ..bench.doc_block import write_block
+            argv = getattr(args, "argv", None) or sys.argv[1:]
+            write_block(args.doc, args.doc_block or name, shlex.join(["hdjade", *argv]), text)
+            print(f"→ {args.doc} (bench:{args.doc_block or name})")
         return 0
     return run
 
@@ -260,7 +273,8 @@ def register(subparsers):
     _load_optional()
     bench = subparsers.add_parser("bench", help="benchmarks (accuracy, speed, ...)")
     sub = bench.add_subparsers(dest="bench", required=True)
-    for name, (help_text, add_arguments, run) in BENCHES.items():
+    for name, (help_text, add_arguments, report) in BENCHES.items():
         p = sub.add_parser(name, help=help_text)
         add_arguments(p)
-        p.set_defaults(func=run)
+        _doc_args(p)
+        p.set_defaults(func=_run(name, report))

@@ -73,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING,
                         format="hdjade: %(levelname)s: %(message)s")
     args = build_parser(argv).parse_args(argv)
+    args.argv = list(argv)          # the command line as given (bench --doc writes it)
     try:
         return int(args.func(args) or 0)
     except HdJadeError as e:
