@@ -38,10 +38,3 @@ def write_preview(path: str | Path, rgb: np.ndarray, exposure: float = 0.0,
         raise OSError(f"{path}: {buf.geterror()}")
     return path
 
-
-def exr_to_preview(exr_path: str | Path, png_path: str | Path, exposure: float = 0.0,
-                   max_size: int | None = None) -> Path:
-    from .exr import read_exr
-    channels, _ = read_exr(exr_path)
-    rgb = np.stack([channels[c] for c in ("R", "G", "B")], axis=-1)
-    return write_preview(png_path, rgb, exposure, max_size)

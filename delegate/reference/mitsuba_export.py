@@ -55,7 +55,6 @@ class ExportOptions:
     max_depth: int = 1024            # path length cap (high-albedo media need long paths)
     rr_depth: int = 1024             # Russian roulette start (late: keep the estimate unbiased)
     integrator: str = "volpathmis"   # far lower variance than volpath for chromatic media
-    export_specular: bool = False    # preview-surface GGX lobe (not matched: off)
     sun_angle: float = 0.0           # degrees: distant lights become a sun disk of this
                                      # angular diameter in an envmap (0: delta directional).
                                      # A rough boundary needs it: light leaving the medium
