@@ -21,7 +21,13 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-from .errors import CameraError, EmptyRenderError, HdJadeError, OutputError, SettingsError
+from .errors import (
+    CameraError,
+    EmptyRenderError,
+    HdJadeError,
+    OutputError,
+    SettingsError,
+)
 from .render.frame import AOV_CHANNELS
 from .settings import RenderSettings, env_overrides
 
@@ -99,7 +105,7 @@ def _range_length(r, spec: str, part: str, limit: int) -> int:
     steps = (end - start) / r.stride
     if not math.isfinite(steps) or steps >= limit:
         return limit + 1
-    return int(math.floor(steps + 1e-9)) + 1
+    return math.floor(steps + 1e-9) + 1
 
 
 def _short(text: str, keep: int = 60) -> str:
@@ -120,12 +126,12 @@ def output_path(pattern: str, time_code: float, has_frames: bool) -> str:
     if fracs:
         text = f"{time_code:0{ints + fracs + 1}.{fracs}f}"
     else:
-        text = f"{int(round(time_code)):0{ints}d}"
+        text = f"{round(float(time_code)):0{ints}d}"
     return pattern[: m.start()] + text + pattern[m.end():]
 
 
 def frame_is_done(path: str, width: int, height: int, aovs) -> bool:
-    from .io.exr import exr_is_complete, expected_channels
+    from .io.exr import expected_channels, exr_is_complete
     from .io.images import image_format, image_is_complete
     if image_format(path).eight_bit:
         return image_is_complete(path, width, height)
@@ -223,7 +229,7 @@ class Recorder:
             if next_time is not None:
                 self._prefetch = (next_time, self._render_ahead(next_time))
             stats = writing.result()
-        finite = time_code == time_code and abs(time_code) < 1e300
+        finite = math.isfinite(time_code) and abs(time_code) < 1e300
         stats.update(path=os.fspath(path), time=time_code if finite else None,
                      wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
         return stats
@@ -245,14 +251,14 @@ class Recorder:
             if self._streams(time_code):
                 return None
             return self._submit(time_code)
-        except Exception as e:
+        except Exception as e:  # noqa: BLE001 (any error belongs to that frame: raised there)
             return e
 
     def _take_prefetched(self, time_code: float):
         prefetch, self._prefetch = self._prefetch, None
         if prefetch is None or prefetch[1] is None:
             return None
-        same = prefetch[0] == time_code or (prefetch[0] != prefetch[0] and time_code != time_code)
+        same = prefetch[0] == time_code or (math.isnan(prefetch[0]) and math.isnan(time_code))
         if isinstance(prefetch[1], Exception):
             if same:
                 raise prefetch[1]
@@ -306,7 +312,7 @@ class Recorder:
 
 def time_label(time_code: float) -> str:
     """"time 12", "default time" (NaN) or "earliest time" (USD's EarliestTime)."""
-    if time_code != time_code:
+    if math.isnan(time_code):
         return "default time"
     return "earliest time" if abs(time_code) >= 1e300 else f"time {time_code:g}"
 
@@ -342,5 +348,14 @@ def _settings_camera(options: RecordOptions, stage) -> str | None:
     return render_settings_camera(stage, options.render_settings_prim)
 
 
-__all__ = ["RecordOptions", "Recorder", "parse_frames", "MAX_FRAMES", "output_path", "frame_is_done",
-           "resolve_settings", "HdJadeError", "CameraError"]
+__all__ = [
+    "MAX_FRAMES",
+    "CameraError",
+    "HdJadeError",
+    "RecordOptions",
+    "Recorder",
+    "frame_is_done",
+    "output_path",
+    "parse_frames",
+    "resolve_settings",
+]

@@ -72,7 +72,7 @@ def program_cache(gl_context):
 def ctx(gl_context):
     from delegate.gl.context import make_current
     make_current(gl_context)  # a test may have created (and made current) its own context
-    gl_context.error  # reset the error flag
+    _ = gl_context.error  # reading the error flag resets it
     yield gl_context
     assert gl_context.error == "GL_NO_ERROR"
 

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-import tests.conftest as conftest
+from tests import conftest
 
 
 def test_require_module_returns_the_module():

@@ -66,8 +66,9 @@ class SuiteConfig:
 
     def cases(self):
         """(scene, light, material) of every case, assets last."""
-        out = [(s, l, m) for s in self.scenes for l in self.lights for m in self.materials]
-        return out + [(s, l, m) for s in self.assets for l in self.asset_lights
+        out = [(s, light, m) for s in self.scenes for light in self.lights
+               for m in self.materials]
+        return out + [(s, light, m) for s in self.assets for light in self.asset_lights
                       for m in self.asset_materials]
 
 

@@ -63,7 +63,8 @@ def run_animation_bench(size: int = 512, frames: int = 10) -> dict:
     _wobble(deform_stage, "/World/bunny", frames, amplitude=0.15)
     static_walls = _shot(static_stage, settings, frames)
     deform_walls = _shot(deform_stage, settings, frames)
-    warm = lambda w: statistics.median(w[1:])
+    def warm(w):
+        return statistics.median(w[1:])
     return {
         "size": size, "frames": frames,
         "camera_only": {"asset": "dragon", "triangles": tris, "cold_ms": round(cam_walls[0], 2),
@@ -81,8 +82,8 @@ def format_animation(r: dict) -> str:
     return "\n".join([
         f"animated shots, {r['size']}², {r['frames']} frames", "",
         "| shot | cold frame ms | frames 2..N ms | ratio |", "|---|---|---|---|",
-        f"| camera-only, {c['asset']} ({c['triangles']} tris) | {c['cold_ms']:.1f} | "
-        f"{c['per_frame_ms']:.1f} | {c['ratio_vs_cold']:.2f} × cold |",
-        f"| deforming {d['asset']} ({d['triangles']} tris) vs static | "
-        f"{d['static_per_frame_ms']:.1f} (static) | {d['deforming_per_frame_ms']:.1f} | "
-        f"{d['ratio_vs_static']:.2f} × static |"])
+        (f"| camera-only, {c['asset']} ({c['triangles']} tris) | {c['cold_ms']:.1f} | "
+         f"{c['per_frame_ms']:.1f} | {c['ratio_vs_cold']:.2f} × cold |"),
+        (f"| deforming {d['asset']} ({d['triangles']} tris) vs static | "
+         f"{d['static_per_frame_ms']:.1f} (static) | {d['deforming_per_frame_ms']:.1f} | "
+         f"{d['ratio_vs_static']:.2f} × static |")])

@@ -68,8 +68,8 @@ def run_in_process(size: int, count: int, asset: str, timeout_s: float = 1800) -
     with tempfile.TemporaryDirectory(prefix="hdjade_bigframe_") as tmp:
         out = Path(tmp) / "measure.json"
         p = subprocess.run([sys.executable, "-m", "delegate.bench.bigframe", str(size),
-                            str(count), asset, str(out)], capture_output=True, text=True,
-                           env=env, timeout=timeout_s)
+                            str(count), asset, str(out)], check=False, capture_output=True,
+                           text=True, env=env, timeout=timeout_s)
         if p.returncode != 0 or not out.exists():
             return {"size": size, "frames": count,
                     "error": (p.stderr.strip().splitlines() or ["?"])[-1]}
@@ -88,8 +88,9 @@ def run_big_frames(asset: str = "bunny", huge: bool = False) -> dict:
 
 
 def format_big_frames(r: dict) -> str:
-    lines = [f"big default frames ({r['asset']}, 2² samples, translucency, half EXR written; "
-             "one process each)", "", "| frame | seconds | tiles | peak RSS |", "|---|---|---|---|"]
+    lines = [(f"big default frames ({r['asset']}, 2² samples, translucency, half EXR "
+              "written; one process each)"), "",
+             "| frame | seconds | tiles | peak RSS |", "|---|---|---|---|"]
     for name, row in r["rows"].items():
         if not isinstance(row, dict):
             continue

@@ -13,7 +13,6 @@ from ..reference.metrics import BIN_PX
 from .figures import LIGHT_ANGLES, MATERIALS
 from .report import ERROR_GAIN, jsonable
 
-
 OVERVIEW_METHODS = ("seed", "default", "reference")   # columns of the overview images
 OVERVIEW_EXPOSURE = {"back": 4.0, "front": 1.0}      # back-lit frames are dark: ×4
 # the default's Σours/Σref bars per light (docs/accuracy.md); a ratio outside gets ✗
@@ -80,14 +79,14 @@ def write_overview(strips: dict, light: str, out: Path) -> str:
 
 def figure_markdown(records, strip_names, spp: int) -> str:
     lines = ["# Figures at user sizes against Mitsuba\n",
-             f"Bunny 10 cm, dragon 15 cm (largest extent), authored as users do (σ per mm, "
-             f"ior 1.3, diffuseColor 0.8); 256², ours at 2² samples/pixel; reference "
-             f"Mitsuba volpathmis ≥{spp} spp, index-matched null boundary, isotropic phase. "
-             "relMSE is noise-corrected (minus the reference's own estimated relMSE); "
-             f"binned: over {BIN_PX}×{BIN_PX}-pixel block means; object: over our covered "
-             "pixels only; ratio: Σours/Σref per channel.\n",
-             "| figure | light | material | method | relMSE | binned relMSE | relMSE object "
-             "| HDR-FLIP | Σours/Σref (R/G/B) | ms/frame | ref noise |", "|---" * 11 + "|"]
+             (f"Bunny 10 cm, dragon 15 cm (largest extent), authored as users do (σ per mm, "
+              f"ior 1.3, diffuseColor 0.8); 256², ours at 2² samples/pixel; reference "
+              f"Mitsuba volpathmis ≥{spp} spp, index-matched null boundary, isotropic phase. "
+              "relMSE is noise-corrected (minus the reference's own estimated relMSE); "
+              f"binned: over {BIN_PX}×{BIN_PX}-pixel block means; object: over our covered "
+              "pixels only; ratio: Σours/Σref per channel.\n"),
+             ("| figure | light | material | method | relMSE | binned relMSE | relMSE object "
+              "| HDR-FLIP | Σours/Σref (R/G/B) | ms/frame | ref noise |"), "|---" * 11 + "|"]
     for r in records:
         key = f"| {r['figure']} | {r['light']} | {r['material']} | {r['method']} |"
         if "error" in r:
@@ -97,8 +96,8 @@ def figure_markdown(records, strip_names, spp: int) -> str:
                      f"{r.get('relmse_object', float('nan')):.4f} | {r['flip']:.4f} | "
                      + "/".join(f"{v:.2f}" for v in r["mean_ratio"])
                      + f" | {r['ms_per_frame']:.1f} | {r['noise_relmse']:.1e} |")
-    lines += ["", "Strips: one row per method: ours | reference | |ours − reference|"
-              f"×{ERROR_GAIN:g} (sRGB, clamped).", ""]
+    lines += ["", ("Strips: one row per method: ours | reference | |ours − reference|"
+                   f"×{ERROR_GAIN:g} (sRGB, clamped)."), ""]
     lines += [f"![{n}]({n})" for n in strip_names]
     return "\n".join(lines) + "\n"
 
@@ -110,9 +109,9 @@ def figure_summary(records) -> str:
     for r in records:
         if "error" not in r:
             cases.setdefault((r["figure"], r["light"], r["material"]), {})[r["method"]] = r
-    lines = ["| figure, light, material (ref spp) | **default** relMSE (object) | default binned "
-             "| default Σours/Σref R/G/B | default ms moving / static | seed relMSE (object) "
-             "| seed Σ ratio | direct-only relMSE (object) | best alternative |",
+    lines = [("| figure, light, material (ref spp) | **default** relMSE (object) | default binned "
+              "| default Σours/Σref R/G/B | default ms moving / static | seed relMSE (object) "
+              "| seed Σ ratio | direct-only relMSE (object) | best alternative |"),
              "|---|---|---|---|---|---|---|---|---|"]
     for (figure, light, material), m in sorted(cases.items(), key=_summary_order):
         d = m.get("default")

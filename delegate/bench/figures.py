@@ -71,7 +71,7 @@ def available_figures() -> tuple[str, ...]:
     return tuple(n for n in FIGURES if figure_asset_path(n).is_file())
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def figure_mesh(name: str):
     """The figure's largest shell, holes closed, centred at the origin, its largest extent
     ``size_units``. Cached: callers must not modify the returned trimesh."""
@@ -248,13 +248,14 @@ def figure_reference(name: str, light: str, material: str, spp: int = REFERENCE_
 
 
 # the order the references are rendered in (make_references.py --figures)
+_BACK_FRONT = ("back", "front")
 REFERENCE_ORDER = tuple(
-    [("bunny", l, "skin1", "null") for l in ("back", "front")]
-    + [("dragon", l, "skin1", "null") for l in ("back", "front")]
-    + [("bunny", l, m, "null") for m in ("ketchup", "marble") for l in ("back", "front")]
-    + [("dragon", l, m, "null") for m in ("ketchup", "marble") for l in ("back", "front")]
-    + [("bunny", l, "skin1", "roughdielectric") for l in ("back", "front")])
+    [("bunny", light, "skin1", "null") for light in _BACK_FRONT]
+    + [("dragon", light, "skin1", "null") for light in _BACK_FRONT]
+    + [("bunny", light, m, "null") for m in ("ketchup", "marble") for light in _BACK_FRONT]
+    + [("dragon", light, m, "null") for m in ("ketchup", "marble") for light in _BACK_FRONT]
+    + [("bunny", light, "skin1", "roughdielectric") for light in _BACK_FRONT])
 
 
 def all_cases() -> list[tuple[str, str, str]]:
-    return [(n, l, m) for n in FIGURES for l in LIGHT_ANGLES for m in MATERIALS]
+    return [(n, light, m) for n in FIGURES for light in LIGHT_ANGLES for m in MATERIALS]

@@ -80,8 +80,9 @@ def _eight_lights(snapshot):
 
 def _moving(snapshot, i: int, count: int):
     """The first ``count`` distant lights turned by i+1 degrees."""
-    lights = tuple(_turned(l, i + 1) if k < count and l.light_type == LightType.DISTANT else l
-                   for k, l in enumerate(snapshot.lights))
+    lights = tuple(_turned(light, i + 1)
+                   if k < count and light.light_type == LightType.DISTANT else light
+                   for k, light in enumerate(snapshot.lights))
     return replace(snapshot, lights=lights)
 
 
@@ -98,7 +99,8 @@ def run_frame_cost_bench(asset: str = "bunny", size: int = 512, frames: int = 7,
     delegate = UsdSceneDelegate(stage, default, f"<{asset}>")
     snapshot, _ = delegate.sync(0.0)
     camera = find_camera(stage, "/World/main_cam", default, 0.0)
-    unshadowed = replace(snapshot, lights=tuple(replace(l, shadow=False) for l in snapshot.lights))
+    unshadowed = replace(snapshot, lights=tuple(replace(light, shadow=False)
+                                                for light in snapshot.lights))
     eight = _eight_lights(snapshot)
     owner = Renderer(default)
     made = [owner]
@@ -201,8 +203,8 @@ def _ratios(results: dict) -> dict:
 
 
 def format_frame_cost(r: dict) -> str:
-    lines = [f"frame cost: {r['asset']} ({r['triangles']} triangles), {r['size']}², "
-             f"{r['frames']} frames, {r['device']}", "",
+    lines = [(f"frame cost: {r['asset']} ({r['triangles']} triangles), {r['size']}², "
+              f"{r['frames']} frames, {r['device']}"), "",
              "| row | ms/frame (wall) | ratio | outside GL passes |", "|---|---|---|---|"]
     plain = r["plain"]
     ours = plain["hdJade plain pass"]
@@ -227,8 +229,8 @@ def format_frame_cost(r: dict) -> str:
             lines.append(f"| {name} ({e['proxy_triangles']} tri proxy, 512² shadow map, moving light) | "
                          f"{row['wall_ms']:.1f} | shadow {row['gpu_ms'].get('shadow', 0):.1f} ms | "
                          f"{row['outside_gl_share'] * 100:.0f}% |")
-        lines += ["", f"shadow proxy error vs full casters: colour relMSE {e['relmse']:.2e}, "
-                      f"mean |Δ| {e['mean_abs']:.2e}, max |Δ| {e['max_abs']:.3f}; thickness p99 "
-                      f"|Δ| {e['thickness_p99']:.4f}, max {e['thickness_max_abs']:.3f} "
-                      "(scene units)"]
+        lines += ["", (f"shadow proxy error vs full casters: colour relMSE {e['relmse']:.2e}, "
+                       f"mean |Δ| {e['mean_abs']:.2e}, max |Δ| {e['max_abs']:.3f}; thickness p99 "
+                       f"|Δ| {e['thickness_p99']:.4f}, max {e['thickness_max_abs']:.3f} "
+                       "(scene units)")]
     return "\n".join(lines)

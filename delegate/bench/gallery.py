@@ -159,6 +159,7 @@ def run_gallery(out_dir, size: int = 256, root: Path | None = None) -> dict:
 def write_contact_sheet(path: Path, tiles, size: int):
     """Tiles in a grid (``SHEET_COLUMNS`` wide), labels drawn when OIIO has a font."""
     import OpenImageIO as oiio
+
     from ..io.preview import to_display
     cols = min(SHEET_COLUMNS, len(tiles))
     rows = math.ceil(len(tiles) / cols)

@@ -13,7 +13,6 @@ import numpy as np
 from ..settings import RenderSettings
 from ..shading.attenuation import thickness_attenuation
 
-
 SEED = {"translucency_model": "banterle"}     # the seed's SH pipeline (Banterle & Chalmers)
 
 

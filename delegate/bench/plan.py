@@ -122,10 +122,10 @@ def run_calibration(radii_mm=(8, 15, 60), presets=("skin1", "ketchup", "marble")
 
 
 def format_calibration(c: dict) -> str:
-    lines = [f"error model vs measurement (budget {c['budget']}): {c['passed']} tier choices "
-             f"pass, {c['unsafe']} of them measure over the budget", "",
-             "| case | opaque relMSE est / meas | light share est / meas | transmission relMSE "
-             "est / meas | light share est / meas |", "|---|---|---|---|---|"]
+    lines = [(f"error model vs measurement (budget {c['budget']}): {c['passed']} tier choices "
+              f"pass, {c['unsafe']} of them measure over the budget"), "",
+             ("| case | opaque relMSE est / meas | light share est / meas | transmission relMSE "
+              "est / meas | light share est / meas |"), "|---|---|---|---|---|"]
     for r in c["cases"]:
         o, t = r["opaque"], r["transmission"]
         lines.append(f"| {r['case']} | {o['estimate']} / {o['measured']} | "
@@ -220,7 +220,8 @@ def summarize(records: list[dict], key=("scene", "light", "material"),
                      "ms_ratio": round(ratio, 3), "within_budget": bool(ok),
                      "tiers": a.get("tiers"), "oracle": oracle,
                      "oracle_ms_ratio": round(oracle_ms / max(f["ms_per_frame"], 1e-9), 3)})
-    median = lambda k: round(statistics.median(r[k] for r in rows), 3) if rows else None
+    def median(k):
+        return round(statistics.median(r[k] for r in rows), 3) if rows else None
     return {"cases": rows, "within_budget": within, "of": len(rows),
             "median_ms_ratio": median("ms_ratio"),
             "median_oracle_ms_ratio": median("oracle_ms_ratio")}
@@ -260,8 +261,8 @@ def format_plan(result: dict) -> str:
     lines = []
     c = result.get("crowd")
     if c:
-        lines += [f"crowd: {c['prims']} separate prims, {c['size']}², medians of "
-                  f"{c['frames']} frames", "",
+        lines += [(f"crowd: {c['prims']} separate prims, {c['size']}², medians of "
+                   f"{c['frames']} frames"), "",
                   "| quality | moving light ms | static ms | moving / static | tiers |",
                   "|---|---|---|---|---|"]
         lines += [f"| {k} | {m['moving light']} | {m['static']} | {m['moving / static']} | "
@@ -271,12 +272,12 @@ def format_plan(result: dict) -> str:
         s = result.get(part)
         if not s:
             continue
-        lines += [f"{part}: auto within its budget of final in {s['within_budget']} of "
-                  f"{s['of']} cases; median ms auto/final {s['median_ms_ratio']}; the "
-                  f"oracle (fastest rendered method within budget) "
-                  f"{s['median_oracle_ms_ratio']}", "",
-                  "| case | relMSE final | auto | draft | ms final | ms auto | ratio | oracle | "
-                  "oracle ratio |", "|---|---|---|---|---|---|---|---|---|"]
+        lines += [(f"{part}: auto within its budget of final in {s['within_budget']} of "
+                   f"{s['of']} cases; median ms auto/final {s['median_ms_ratio']}; the "
+                   f"oracle (fastest rendered method within budget) "
+                   f"{s['median_oracle_ms_ratio']}"), "",
+                  ("| case | relMSE final | auto | draft | ms final | ms auto | ratio | oracle | "
+                   "oracle ratio |"), "|---|---|---|---|---|---|---|---|---|"]
         lines += [f"| {r['case']} | {r['relmse_final']} | {r['relmse_auto']} | "
                   f"{r['relmse_draft']} | {r['ms_final']} | {r['ms_auto']} | {r['ms_ratio']} | "
                   f"{r['oracle']} | {r['oracle_ms_ratio']} |" for r in s["cases"]]
@@ -321,5 +322,5 @@ def _run(args) -> str:
 
 
 # (name, help, add_arguments, run): registered by the bench CLI (delegate/cli/bench.py)
-BENCH = ("plan", "the per-prim translucency plan: auto vs final on the crowd, the suite "
-         "and the figures", _args, _run)
+BENCH = ("plan", ("the per-prim translucency plan: auto vs final on the crowd, the suite "
+                  "and the figures"), _args, _run)

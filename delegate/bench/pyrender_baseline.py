@@ -21,7 +21,7 @@ def unavailable() -> str | None:
         return f"PYOPENGL_PLATFORM={os.environ['PYOPENGL_PLATFORM']} (the bench needs egl)"
     try:
         import pyrender  # noqa: F401
-    except Exception as e:   # ImportError, or PyOpenGL failing to load EGL
+    except Exception as e:  # noqa: BLE001 (ImportError, or whatever PyOpenGL raises without EGL)
         return f"pyrender not importable ({type(e).__name__}: {e}); pip install '.[bench]'"
     return None
 

@@ -119,8 +119,8 @@ def suite_tables(records, heading: str = "") -> str:
     """The mean over the suite per method, the reference's noise floor, and the best
     method per case: the tables of report.md and of the docs page's block."""
     lines = [f"{heading}Mean over the suite per method\n",
-             "| method | relMSE object | relMSE back-lit | HDR-FLIP object | k_fit (median) "
-             "| relMSE after fit | ms/frame |", "|---|---|---|---|---|---|---|"]
+             ("| method | relMSE object | relMSE back-lit | HDR-FLIP object | k_fit (median) "
+              "| relMSE after fit | ms/frame |"), "|---|---|---|---|---|---|---|"]
     by_method = defaultdict(list)
     for r in records:
         by_method[r["method"]].append(r)
@@ -132,11 +132,11 @@ def suite_tables(records, heading: str = "") -> str:
                      f"{_mean(recs, 'relmse_fit'):.4f} | {_mean(recs, 'ms_per_frame'):.1f} |")
     floor_r = np.mean([r["noise_floor"]["object"]["relmse"] for r in records])
     floor_f = np.mean([r["noise_floor"]["object"]["flip"] for r in records])
-    lines += ["", f"Reference noise floor (object): relMSE ≈ {floor_r:.2e} (half-difference/4), "
-              f"HDR-FLIP between the two halves ≈ {floor_f:.4f}.\n",
+    lines += ["", (f"Reference noise floor (object): relMSE ≈ {floor_r:.2e} (half-difference/4), "
+                   f"HDR-FLIP between the two halves ≈ {floor_f:.4f}.\n"),
               f"{heading}Best method per scene and light (lowest object relMSE)\n",
-              "| scene | light | material | best method | relMSE | default relMSE "
-              "| seed relMSE | direct relMSE |", "|---|---|---|---|---|---|---|---|"]
+              ("| scene | light | material | best method | relMSE | default relMSE "
+               "| seed relMSE | direct relMSE |"), "|---|---|---|---|---|---|---|---|"]
     cases = defaultdict(list)
     for r in records:
         cases[(r["scene"], r["light"], r["material"])].append(r)

@@ -22,8 +22,17 @@ import trimesh
 
 from ..render.camera_math import look_at
 from ..shading.presets import PRESETS, diffuse_reflectance
-from ..snapshot import (CameraData, LightData, LightType, MaterialData, MeshData,
-                        PreviewSurfaceData, Projection, SceneSnapshot, TranslucentData)
+from ..snapshot import (
+    CameraData,
+    LightData,
+    LightType,
+    MaterialData,
+    MeshData,
+    PreviewSurfaceData,
+    Projection,
+    SceneSnapshot,
+    TranslucentData,
+)
 
 IRRADIANCE = 3.0                  # W/m²: a white Lambert surface facing it reads 3/π ≈ 0.95
 LIGHT_ANGLES = {"front": 30.0, "grazing": 90.0, "back": 160.0}   # degrees from the camera

@@ -180,8 +180,8 @@ def size_table(records) -> str:
             cells.append(f"{np.mean([r['profile_error'] for r in sub]):.3g} / "
                          f"{np.mean([r['log_ratio'] for r in sub]):.2f} / {k}")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    lines += ["", "Object relMSE (ε = 0.01, the suite's metric; blind to a glow ≪ 0.1) "
-                  "/ back-lit relMSE", "", head, "|" + "---|" * (len(sizes) + 2)]
+    lines += ["", ("Object relMSE (ε = 0.01, the suite's metric; blind to a glow ≪ 0.1) "
+                   "/ back-lit relMSE"), "", head, "|" + "---|" * (len(sizes) + 2)]
     for m in methods:
         cells = []
         for sel in [[s] for s in sizes] + [sizes]:
@@ -191,7 +191,7 @@ def size_table(records) -> str:
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     noise = [r["profile_noise"] for r in records if r["method"] == methods[0]]
     rnoise = [r["ratio_noise"] for r in records if r["method"] == methods[0]]
-    lines += ["", f"reference noise (profile error between halves / 4): median "
-                  f"{np.median(noise):.2g}, max {np.max(noise):.2g}; |ln mean ratio| "
-                  f"noise median {np.median(rnoise):.2g}, max {np.max(rnoise):.2g}"]
+    lines += ["", (f"reference noise (profile error between halves / 4): median "
+                   f"{np.median(noise):.2g}, max {np.max(noise):.2g}; |ln mean ratio| "
+                   f"noise median {np.median(rnoise):.2g}, max {np.max(rnoise):.2g}")]
     return "\n".join(lines) + "\n"

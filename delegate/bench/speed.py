@@ -80,8 +80,8 @@ def _frame_snapshot(snapshot, i: int, moving: bool):
     from dataclasses import replace as dc_replace
     if not moving:
         return snapshot
-    lights = tuple(_turned(l, i + 1) if l.light_type == LightType.DISTANT else l
-                   for l in snapshot.lights)
+    lights = tuple(_turned(light, i + 1) if light.light_type == LightType.DISTANT else light
+                   for light in snapshot.lights)
     return dc_replace(snapshot, lights=lights)
 
 
@@ -163,11 +163,11 @@ def run_speed_bench(out_dir: str | Path | None = None, asset: str = "dragon", si
 
 
 def format_speed(results: dict) -> str:
-    lines = [f"{results['asset']} ({results['triangles']} triangles), {results['size']}², "
-             f"{results['pixel_samples']}² samples/pixel, {results['frames']} frames, "
-             f"{results.get('device', '')}", "",
-             "| mode | regime | ms/frame (wall) | × direct | × seed | shadow | tsm_capture | "
-             "tsm_vertex_glow | tsm_glow_bounce | accumulate | sh_project | forward |",
+    lines = [(f"{results['asset']} ({results['triangles']} triangles), {results['size']}², "
+              f"{results['pixel_samples']}² samples/pixel, {results['frames']} frames, "
+              f"{results.get('device', '')}"), "",
+             ("| mode | regime | ms/frame (wall) | × direct | × seed | shadow | tsm_capture | "
+              "tsm_vertex_glow | tsm_glow_bounce | accumulate | sh_project | forward |"),
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, m in results["modes"].items():
         for regime, r in m.items():

@@ -67,7 +67,8 @@ def _record(checkout: Path, scene: Path, out: Path, size: int, env: dict,
     cmd = [sys.executable, *(["-X", "importtime"] if importtime else []), "-m", "delegate",
            "record", str(scene), str(out), "-w", str(size)]
     t0 = time.perf_counter()
-    p = subprocess.run(cmd, cwd=checkout, env=env, capture_output=True, text=True, timeout=300)
+    p = subprocess.run(cmd, check=False, cwd=checkout, env=env, capture_output=True, text=True,
+                       timeout=300)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
         raise RuntimeError(f"{checkout}: record failed: {p.stderr.strip()[-400:]}")
@@ -81,14 +82,14 @@ def _record(checkout: Path, scene: Path, out: Path, size: int, env: dict,
 
 
 def _context(checkout: Path, env: dict) -> float:
-    p = subprocess.run([sys.executable, "-c", _CONTEXT_PROBE], cwd=checkout, env=env,
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run([sys.executable, "-c", _CONTEXT_PROBE], check=False, cwd=checkout,
+                       env=env, capture_output=True, text=True, timeout=120)
     return float(p.stdout.strip().splitlines()[-1])
 
 
 def _floor(scene: Path, env: dict) -> float:
     t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-c", FLOOR_PROBE, str(scene)], env=env,
+    p = subprocess.run([sys.executable, "-c", FLOOR_PROBE, str(scene)], check=False, env=env,
                        capture_output=True, text=True, timeout=120)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
@@ -163,17 +164,17 @@ def _rows(checkouts: dict, samples: dict) -> dict:
 
 
 def format_startup(r: dict) -> str:
-    lines = [f"record of one {r['size']}-px-wide frame of {Path(r['scene']).name}: process "
-             f"wall time, median of {r['repeats']} (interleaved)"]
+    lines = [(f"record of one {r['size']}-px-wide frame of {Path(r['scene']).name}: process "
+              f"wall time, median of {r['repeats']} (interleaved)")]
     for mode, table in r["modes"].items():
         lines += ["", f"{mode}:", "", "| checkout | wall s | import s | GL context s | rest s |",
                   "|---|---|---|---|---|"]
         for name, row in table["rows"].items():
             lines.append(f"| {name} | {row['wall_s']:.3f} | {row['import_s']:.3f} | "
                          f"{row['context_s']:.3f} | {row['rest_s']:.3f} |")
-        lines += ["", f"ratio {table['ratio']:.2f} × baseline ({mode}); the floor (no hdJade "
-                      f"code: interpreter, numpy, pxr, moderngl, OpenEXR, stage open, EGL "
-                      f"context) {table['floor_s']:.3f} s = {table['floor_ratio']:.2f} × "
-                      "baseline"]
+        lines += ["", (f"ratio {table['ratio']:.2f} × baseline ({mode}); the floor (no hdJade "
+                       f"code: interpreter, numpy, pxr, moderngl, OpenEXR, stage open, EGL "
+                       f"context) {table['floor_s']:.3f} s = {table['floor_ratio']:.2f} × "
+                       "baseline")]
     lines += [f"note: {n}" for n in r.get("notes", [])]
     return "\n".join(lines)

@@ -184,10 +184,11 @@ def run_subsurface_bench(out: Path, cache_dir=None, refresh=False, looks=tuple(L
 
 
 def subsurface_table(results: dict) -> str:
-    rows = ["| look | twin max abs diff | A (subsurface_color) | Mitsuba albedo ÷ A: "
-            "normal incidence / uniform light | relMSE front / back (noise) | "
-            "mean ratio front-lit / back-lit |", "|---|---|---|---|---|---|"]
-    fmt = lambda v: "/".join(f"{x:.2f}" for x in v)   # noqa: E731
+    rows = [("| look | twin max abs diff | A (subsurface_color) | Mitsuba albedo ÷ A: "
+             "normal incidence / uniform light | relMSE front / back (noise) | "
+             "mean ratio front-lit / back-lit |"), "|---|---|---|---|---|---|"]
+    def fmt(v):
+        return "/".join(f"{x:.2f}" for x in v)
     for name, rec in results.items():
         front, back = rec["reference"]
         albedo = rec["albedo"]

@@ -14,8 +14,8 @@ import argparse
 import importlib
 import shlex
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 BenchEntry = tuple[str, Callable[[argparse.ArgumentParser], None],
                    Callable[[argparse.Namespace], str]]
@@ -79,8 +79,8 @@ def _accuracy_report(args) -> str:
         records = run_size_sweep(out, args.reference_cache, args.refresh_references, log=print)
         report, text = out / "sizes.md", size_table(records)
     else:
-        from ..bench.report import suite_tables
         from ..bench.accuracy import SuiteConfig, run_suite
+        from ..bench.report import suite_tables
         config = SuiteConfig.quick() if args.quick else SuiteConfig.full()
         if args.assets:
             import dataclasses

@@ -42,6 +42,7 @@ class _VersionAction(argparse.Action):
 def _version() -> str:
     """The installed distribution's version, else the package's own (a source checkout)."""
     from importlib import metadata
+
     from .. import __version__
     try:
         return metadata.version("hdjade")

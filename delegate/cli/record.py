@@ -10,7 +10,7 @@ import sys
 import time
 
 from ..errors import SettingsError
-from ..record import RecordOptions, Recorder, time_label
+from ..record import Recorder, RecordOptions, time_label
 from ..settings import MAX_IMAGE_SIDE, parse_set_args
 
 PURPOSES = ("default", "render", "proxy", "guide")     # UsdGeom's purpose tokens

@@ -24,7 +24,7 @@ def to_display(rgb: np.ndarray, exposure: float = 0.0, background=(0.0, 0.0, 0.0
 
 def write_preview(path: str | Path, rgb: np.ndarray, exposure: float = 0.0,
                   max_size: int | None = None) -> Path:
-    import OpenImageIO as oiio     # here, not at import: record's EXR path never needs it
+    import OpenImageIO as oiio  # here, not at import: record's EXR path never needs it
     img = np.ascontiguousarray(to_display(rgb[..., :3], exposure))
     h, w = img.shape[:2]
     buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 3, "float"))

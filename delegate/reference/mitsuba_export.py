@@ -114,13 +114,14 @@ def export_scene(snapshot: SceneSnapshot, camera: CameraData, width: int,
 def export_camera(camera: CameraData, width: int, height: int) -> dict:
     if camera.projection != Projection.PERSPECTIVE:
         raise ExportError(f"<{camera.prim_path}>: only perspective cameras are exported")
-    l, r, b, t = conformed_window(camera, width / height)
-    if abs(l + r) > 1e-9 or abs(b + t) > 1e-9:
+    left, right, bottom, top = conformed_window(camera, width / height)
+    if abs(left + right) > 1e-9 or abs(bottom + top) > 1e-9:
         raise ExportError(f"<{camera.prim_path}>: aperture offsets are not exported")
     m = camera.world_from_camera
     eye = m[:3, 3]
     forward = -m[:3, 2] / np.linalg.norm(m[:3, 2])
-    return {"type": "perspective", "fov_axis": "x", "fov": math.degrees(2.0 * math.atan(r)),
+    return {"type": "perspective", "fov_axis": "x",
+            "fov": math.degrees(2.0 * math.atan(right)),
             "near_clip": float(camera.near), "far_clip": float(camera.far),
             "to_world": {"look_at": {"origin": _vec(eye), "target": _vec(eye + forward),
                                      "up": _vec(m[:3, 1])}},

@@ -21,12 +21,11 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parents[1]))
-
-from delegate.reference.cases import REFERENCE_CASES, reference_for  # noqa: E402
+sys.path.insert(0, str(HERE.parents[1]))     # this checkout's delegate, imported below
 
 
 def small_references(prune: bool, only: list[str] | None) -> int:
+    from delegate.reference.cases import REFERENCE_CASES, reference_for
     keep = set()
     for name in REFERENCE_CASES:
         if only and name not in only:

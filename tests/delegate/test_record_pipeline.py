@@ -6,8 +6,7 @@ import pytest
 
 from delegate.errors import HdJadeError
 from delegate.io.exr import read_exr
-from delegate.record import RecordOptions, Recorder
-from tests.delegate.cli.test_record import animated_usd as moving_ball  # noqa: F401 (fixture)
+from delegate.record import Recorder, RecordOptions
 
 
 def options(usd, out, **kw):
@@ -15,8 +14,8 @@ def options(usd, out, **kw):
                          aovs=("color", "depth"), **kw)
 
 
-def test_pipelined_frames_equal_frames_rendered_one_by_one(ctx, moving_ball, tmp_path):
-    with Recorder(options(moving_ball, tmp_path / "p.#.exr")) as rec:
+def test_pipelined_frames_equal_frames_rendered_one_by_one(ctx, animated_usd, tmp_path):
+    with Recorder(options(animated_usd, tmp_path / "p.#.exr")) as rec:
         stats = list(rec.record())
         alone = [rec.render(t) for t in rec.times()]
     assert [s["time"] for s in stats] == [1.0, 2.0, 3.0]
@@ -27,8 +26,8 @@ def test_pipelined_frames_equal_frames_rendered_one_by_one(ctx, moving_ball, tmp
     assert len({float(read_exr(tmp_path / f"p.{f}.exr")[0]["A"].argmax()) for f in (1, 3)}) == 2
 
 
-def test_a_frame_rendered_ahead_for_another_time_is_dropped(ctx, moving_ball, tmp_path):
-    with Recorder(options(moving_ball, tmp_path / "d.#.exr")) as rec:
+def test_a_frame_rendered_ahead_for_another_time_is_dropped(ctx, animated_usd, tmp_path):
+    with Recorder(options(animated_usd, tmp_path / "d.#.exr")) as rec:
         rec.render_frame(1.0, next_time=2.0)
         rec.render_frame(3.0)                      # not the frame rendered ahead
         expected = rec.render(3.0)
@@ -37,8 +36,8 @@ def test_a_frame_rendered_ahead_for_another_time_is_dropped(ctx, moving_ball, tm
     assert not (tmp_path / "d.2.exr").exists()
 
 
-def test_an_error_ahead_belongs_to_the_next_frame(ctx, moving_ball, tmp_path, monkeypatch):
-    with Recorder(options(moving_ball, tmp_path / "e.#.exr")) as rec:
+def test_an_error_ahead_belongs_to_the_next_frame(ctx, animated_usd, tmp_path, monkeypatch):
+    with Recorder(options(animated_usd, tmp_path / "e.#.exr")) as rec:
         real = rec.pipeline.submit
 
         def failing(t, *a):
@@ -52,13 +51,13 @@ def test_an_error_ahead_belongs_to_the_next_frame(ctx, moving_ball, tmp_path, mo
             rec.render_frame(2.0)
 
 
-def test_frames_beyond_the_memory_budget_stream_the_same_file(ctx, moving_ball, tmp_path,
+def test_frames_beyond_the_memory_budget_stream_the_same_file(ctx, animated_usd, tmp_path,
                                                                monkeypatch):
-    with Recorder(options(moving_ball, tmp_path / "w.#.exr")) as rec:
+    with Recorder(options(animated_usd, tmp_path / "w.#.exr")) as rec:
         rec.render_frame(2.0)
-    import delegate.render.memory as memory
+    from delegate.render import memory
     monkeypatch.setattr(memory, "FRAME_BUDGET_BYTES", 40 * 20 * 8)    # a few rows per band
-    with Recorder(options(moving_ball, tmp_path / "s.#.exr")) as rec:
+    with Recorder(options(animated_usd, tmp_path / "s.#.exr")) as rec:
         assert rec.pipeline.streams(2.0, rec.options.aovs, rec.half)
         stats = rec.render_frame(2.0)
     assert stats["tiles"] > 1

@@ -82,6 +82,7 @@ def test_backlit_slab_glow_has_no_capture_grid(renderer_factory):
     first measure 5.3%."""
     import scipy.ndimage as nd
     import trimesh
+
     from delegate.render.camera_math import look_at
     from delegate.snapshot import CameraData, Projection
     tm = trimesh.creation.box([4.0, 4.0, 0.4])
@@ -104,6 +105,7 @@ def test_single_scattering_matches_its_twin_on_a_backlit_slab(renderer_factory):
     adds) at the centre of a 2 mm skin slab lit straight from behind, seen straight on:
     the numpy twin with the slab's exact geometry (in matter for s ≤ h, d_in = h − s)."""
     from delegate.shading.tsm import single_scatter
+
     from .stability_scenes import slab
     h = 1.0                                        # scene units (mm_per_unit 2: 2 mm)
     scene = slab(h)
@@ -113,7 +115,8 @@ def test_single_scattering_matches_its_twin_on_a_backlit_slab(renderer_factory):
     frames = [renderer_factory(width=33, pixel_samples=1, tsm_single_scatter=on).render(
         snap, scene.camera, aovs=("color", "translucency")) for on in (True, False)]
     got = (frames[0]["translucency"] - frames[1]["translucency"])[16, 16, :3].astype(np.float64)
-    inside = lambda y: y[2] + h / 2 if -h / 2 <= y[2] <= h / 2 else -1.0  # noqa: E731
+    def inside(y):
+        return y[2] + h / 2 if -h / 2 <= y[2] <= h / 2 else -1.0
     want = single_scatter([0, 0, h / 2], [0, 0, 1], [0, 0, 1], [0, 0, -1], [S.IRRADIANCE] * 3,
                           trans.sigma_s_scene, trans.sigma_a_scene, inside)
     assert want.min() > 0

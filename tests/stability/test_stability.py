@@ -9,10 +9,14 @@ import numpy as np
 import pytest
 
 from delegate.bench import scenes as S
-from delegate.shading.medium import medium_brdf, single_scattering_albedo, slab_reflectance_factor
-from delegate.shading.sh import project_cubemap_atlas, sh_irradiance, fibonacci_sphere
+from delegate.shading.medium import (
+    medium_brdf,
+    single_scattering_albedo,
+    slab_reflectance_factor,
+)
+from delegate.shading.sh import fibonacci_sphere, project_cubemap_atlas, sh_irradiance
 
-from .stability_scenes import (object_mean, point_light, slab, with_ior, with_sigma)
+from .stability_scenes import object_mean, point_light, slab, with_ior, with_sigma
 
 # the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
 RENDER_DEFAULTS = {"quality": "final"}
@@ -48,7 +52,7 @@ def sweep(renderer_factory, material, angles, **settings):
 def test_light_sweep_0_to_180_has_no_jump(renderer_factory, ior, refraction):
     """1° steps, 0–180°, across the critical angle (50.3° at η=1.3, 41.8° at η=1.5: TIR)."""
     material = with_ior(S.translucent_material("skin1"), ior)
-    values = sweep(renderer_factory, material, range(0, 181), refraction=refraction)
+    values = sweep(renderer_factory, material, range(181), refraction=refraction)
     assert np.isfinite(values).all() and (values >= 0).all()
     steps = np.abs(np.diff(values, axis=0)).max(axis=0) / values.max(axis=0)
     assert steps.max() <= SWEEP_MAX_STEP, f"largest 1° jump {steps.max():.3f}"
@@ -156,7 +160,8 @@ def rotating_sphere_flicker(renderer_factory, frames=8, **settings):
             dc.append(np.frombuffer(buf.read(), np.float32).reshape(-1, 4)[0, :3])
         else:
             dc.append(np.ones(3))
-    rel = lambda x: float((np.std(x, axis=0) / np.mean(x, axis=0)).max())
+    def rel(x):
+        return float((np.std(x, axis=0) / np.mean(x, axis=0)).max())
     return rel(np.array(means)), rel(np.array(dc))
 
 
@@ -166,7 +171,7 @@ def test_flicker_under_one_degree_rotation(renderer_factory):
         pix, sh = rotating_sphere_flicker(renderer_factory, pixel_samples=2, cube_face_size=32,
                                           shadow_map_size=512, tsm_size=128,
                                           translucency_model=model)
-        pix_ss, sh_ss = rotating_sphere_flicker(renderer_factory, pixel_samples=4,
+        pix_ss, _sh_ss = rotating_sphere_flicker(renderer_factory, pixel_samples=4,
                                                 cube_face_size=128, shadow_map_size=2048,
                                                 tsm_size=512, translucency_model=model)
         assert pix <= FLICKER_MAX_REL_STD and sh <= FLICKER_MAX_REL_STD, (model, pix, sh)

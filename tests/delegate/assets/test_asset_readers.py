@@ -115,7 +115,7 @@ def test_shader_ball_rect_lights_in_usdlux_units():
     snap = sync_once(open_stage(str(shared_asset(SHADER_BALL))))
     lights = {light.prim_path.rsplit("/", 2)[-2] + "/" + light.prim_path.rsplit("/", 1)[1]: light
               for light in snap.lights}
-    assert len(lights) == 5 and {l.light_type for l in lights.values()} == {LightType.RECT}
+    assert len(lights) == 5 and {light.light_type for light in lights.values()} == {LightType.RECT}
     left, top = lights["emitterLeft/light"], lights["emitterTop/light0"]
     assert left.radiance == pytest.approx((9.0,) * 3) and left.width == pytest.approx(14.96)
     assert left.intensity == pytest.approx((9.0 * 14.960001 ** 2,) * 3, rel=1e-6)

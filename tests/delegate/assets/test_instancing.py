@@ -49,7 +49,8 @@ def test_native_instances_share_one_meshdata_and_one_upload(ctx):
     four = render(four_stage, SETTINGS, ctx=ctx, aovs=("color",))
     assert four.stats["synced_prims"] == one.stats["synced_prims"] == 1
     assert four.stats["uploads"] == one.stats["uploads"]      # same buffers, 4× the instances
-    cover = lambda f: float((f.aovs["color"][..., 3] > 0.5).sum())   # noqa: E731
+    def cover(f):
+        return float((f.aovs["color"][..., 3] > 0.5).sum())
     assert cover(four) == 4 * cover(one)
 
 

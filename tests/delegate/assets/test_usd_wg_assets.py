@@ -20,9 +20,9 @@ PINNED_WARNINGS = {
     "full_assets/StandardShaderBall/standard_shader_ball_scene.usda": (
         # ground.ACEScg.exr (>= 4 MiB) is absent from the snapshot (PROVENANCE.md); the
         # ground draws its MaterialX look (mtlx context first) with the image's default
-        "</standard_shader_ball_scene/materials/ground>: texture '../maps/ground.ACEScg.exr' "
-        "of </standard_shader_ball_scene/materials/ground/mtlximage1> not found; the image "
-        "default used",),
+        ("</standard_shader_ball_scene/materials/ground>: texture '../maps/ground.ACEScg.exr' "
+         "of </standard_shader_ball_scene/materials/ground/mtlximage1> not found; the image "
+         "default used"),),
     "full_assets/Teapot/Teapot.usd": (),
     "full_assets/Vehicles/USD_Mini_Car_Kit/assets/vehicles/vehicleVariants.usda": (
         DEGENERATE.format("tractor", 13), DEGENERATE.format("tractorShovel", 2)),
@@ -72,5 +72,6 @@ def test_complexity_medium_refines_subdivision_meshes(ctx):
     low, _ = render_asset(path, 64, ctx=ctx, complexity="low")
     medium, res = render_asset(path, 64, ctx=ctx, complexity="medium")
     assert res.error is None
-    cover = lambda f: float((f.aovs["color"][..., 3] > 0.5).mean())   # noqa: E731
+    def cover(f):
+        return float((f.aovs["color"][..., 3] > 0.5).mean())
     assert cover(medium) < cover(low)        # the refined surface shrinks inside its cage

@@ -70,7 +70,8 @@ def test_stage_round_trips_what_the_user_authored(tmp_path):
     assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
     assert stage.GetDefaultPrim().GetPath() == "/World"
     shader = UsdShade.Shader.Get(stage, f"{F.MATERIAL_PATH}/{F.SHADER_NAME}")
-    get = lambda name: shader.GetInput(name).Get()  # noqa: E731
+    def get(name):
+        return shader.GetInput(name).Get()
     np.testing.assert_allclose(get("sigmaS"), PRESETS["ketchup"].sigma_s, rtol=1e-6)
     np.testing.assert_allclose(get("sigmaA"), PRESETS["ketchup"].sigma_a, rtol=1e-6)
     np.testing.assert_allclose(get("diffuseColor"), (0.8, 0.8, 0.8), rtol=1e-6)
@@ -143,7 +144,8 @@ def test_score_figure_subtracts_the_reference_noise():
     cover = np.zeros((16, 16))
     cover[4:12] = 1.0
     s = score_figure(ours, ref, cover)
-    rel = lambda a, b: np.mean((a - b) ** 2 / (b ** 2 + RELMSE_EPSILON))  # noqa: E731
+    def rel(a, b):
+        return np.mean((a - b) ** 2 / (b ** 2 + RELMSE_EPSILON))
     noise_rel = rel(truth + noise, truth - noise) / 4
     assert s["noise_relmse"] == pytest.approx(noise_rel, rel=1e-9)
     assert s["relmse"] == pytest.approx(rel(ours, truth) - noise_rel, rel=1e-9)

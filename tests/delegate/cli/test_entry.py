@@ -28,8 +28,8 @@ RUN_DEPENDENT = ("hdjade:renderTimeMs",)
 
 
 def _python(code: str, **env) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO), **env),
+    return subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
+                          text=True, cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO), **env),
                           timeout=300)
 
 
@@ -75,7 +75,7 @@ def test_the_start_up_floor_is_work_every_record_does(tmp_path):
     loaded = set(json.loads(r.stdout.strip().splitlines()[-1]))
     probe = subprocess.run([sys.executable, "-c", FLOOR_PROBE.replace(
         "os._exit(0)", "import json; print(json.dumps(sorted(sys.modules))); os._exit(0)"),
-        str(SCENE)], capture_output=True, text=True, timeout=120)
+        str(SCENE)], check=False, capture_output=True, text=True, timeout=120)
     assert probe.returncode == 0, probe.stderr
     floor = set(json.loads(probe.stdout.strip().splitlines()[-1]))
     assert {"numpy", "moderngl", "OpenEXR", "pxr.Usd", "pxr.UsdShade"} <= floor
@@ -120,8 +120,8 @@ def test_limit_threads_respects_the_callers_choice():
 
 def _record_cli(out: Path, **env) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "delegate", "record", str(SCENE), str(out),
-                           "-w", "48", "--aovs", "color,depth,normal"], capture_output=True,
-                          text=True, cwd=REPO, timeout=300,
+                           "-w", "48", "--aovs", "color,depth,normal"], check=False,
+                          capture_output=True, text=True, cwd=REPO, timeout=300,
                           env=dict(os.environ, PYTHONPATH=str(REPO), **env))
 
 

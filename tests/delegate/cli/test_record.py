@@ -14,22 +14,6 @@ from delegate.io.exr import read_exr
 from delegate.record import output_path, parse_frames
 
 
-@pytest.fixture
-def animated_usd(tmp_path):
-    path = tmp_path / "anim.usda"
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
-    sphere = UsdGeom.Sphere.Define(stage, "/World/ball")
-    sphere.CreateRadiusAttr(1.0)
-    op = sphere.AddTranslateOp()
-    for f in (1, 2, 3):
-        op.Set(Gf.Vec3d(f - 2.0, 0, 0), f)
-    scenes.distant_light(stage, "/World/sun", [0.2, 0.5, 1.0], 2.0)
-    scenes.camera(stage, [0, 0, 12], [0, 0, 0], aperture_mm=(30.0, 15.0))
-    stage.GetRootLayer().Save()
-    return path
-
-
 def test_frame_range_writes_one_file_per_frame(tmp_path, animated_usd, capsys):
     out = tmp_path / "out.####.exr"
     rc = main(["record", str(animated_usd), str(out), "--frames", "1:3", "-w", "32",
@@ -47,7 +31,7 @@ def test_frame_range_writes_one_file_per_frame(tmp_path, animated_usd, capsys):
         assert header["timeCode"] == float(name.split(".")[1])
     assert xs[0] < xs[1] < xs[2]
     import json
-    stats = json.load(open(tmp_path / "stats.json"))
+    stats = json.loads((tmp_path / "stats.json").read_text())
     assert [f["time"] for f in stats["frames"]] == [1.0, 2.0, 3.0]
     assert all(f["passes"]["forward"] == 1 for f in stats["frames"])
 
@@ -73,7 +57,8 @@ def test_frame_specs():
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "delegate", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "delegate", *args], check=False,
+                          capture_output=True, text=True)
 
 
 def test_missing_file_is_one_line_and_exit_1(tmp_path):
@@ -199,8 +184,8 @@ def test_empty_image_warns_and_fails_under_strict(tmp_path, animated_usd, capsys
     with caplog.at_level("WARNING"):
         assert main(args) == 0
     assert [r.getMessage() for r in caplog.records] == [
-        f"{animated_usd}: empty image at earliest time: nothing drawn (no visible geometry "
-        "for the purposes and mask, or none in view of camera /__hdjade_framing_camera)"]
+        (f"{animated_usd}: empty image at earliest time: nothing drawn (no visible geometry "
+         "for the purposes and mask, or none in view of camera /__hdjade_framing_camera)")]
     assert (tmp_path / "f.exr").exists()
     (tmp_path / "f.exr").unlink()
     assert main(args + ["--strict"]) == 1

@@ -43,7 +43,7 @@ def test_a_torus_sees_itself_across_its_hole():
     """The inner ring's outward hemisphere looks across the hole at the ring; the outer
     equator sees nothing."""
     m = trimesh.creation.torus(1.0, 0.3, major_sections=64, minor_sections=32)
-    _, normals, centres, _, areas, seen = inward_chords(m.vertices, m.faces)
+    _, _normals, centres, _, areas, seen = inward_chords(m.vertices, m.faces)
     r = np.linalg.norm(centres[:, :2], axis=1)
     inner, outer = r < 0.8, r > 1.2
     assert np.average(seen[inner], weights=areas[inner]) > 0.2

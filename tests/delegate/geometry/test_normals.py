@@ -2,8 +2,12 @@
 
 import numpy as np
 
-from delegate.geometry.normals import (degenerate_faces, newell_normals, next_corners,
-                                       smooth_vertex_normals)
+from delegate.geometry.normals import (
+    degenerate_faces,
+    newell_normals,
+    next_corners,
+    smooth_vertex_normals,
+)
 
 CUBE_POINTS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
 # outward CCW quads

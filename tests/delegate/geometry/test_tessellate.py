@@ -49,6 +49,6 @@ def test_axes_and_plane_orientation():
 
 
 def test_cube_faces_are_flat():
-    p, n, tris, _ = T.cube(1.0)
+    p, n, _tris, _ = T.cube(1.0)
     assert np.allclose(np.abs(n).sum(axis=1), 1)
     assert np.allclose((p * n).sum(axis=1), 0.5)

@@ -2,13 +2,14 @@
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 import pytest
 
 from delegate.errors import OutputError
-from delegate.io.exr import exr_is_complete, expected_channels, read_exr, write_exr
+from delegate.io.exr import expected_channels, exr_is_complete, read_exr, write_exr
 from delegate.render.frame import Frame
 
 
@@ -49,7 +50,7 @@ def test_round_trip_through_openimageio(tmp_path):
 def test_float_type_and_completeness_check(tmp_path):
     frame = make_frame()
     path = write_exr(tmp_path / "f.exr", frame, "float", "none")
-    channels, header = read_exr(path)
+    channels, _header = read_exr(path)
     np.testing.assert_array_equal(channels["R"], frame["color"][..., 0])
     aovs = ("color", "translucency", "depth", "primId")
     assert exr_is_complete(path, 5, 6, expected_channels(aovs))
@@ -68,7 +69,7 @@ def test_failed_write_leaves_no_file(tmp_path, monkeypatch):
         def __exit__(self, *e):
             return False
         def write(self, p):
-            open(p, "wb").write(b"partial")
+            Path(p).write_bytes(b"partial")
             raise RuntimeError("disk full")
     monkeypatch.setattr(OpenEXR, "File", Boom)
     with pytest.raises(OutputError, match="f.exr"):

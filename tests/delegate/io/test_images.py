@@ -73,7 +73,7 @@ def test_format_by_extension_and_clear_errors(tmp_path):
 
 
 def test_a_failed_write_leaves_no_file(tmp_path, monkeypatch):
-    import delegate.io.images as images
+    from delegate.io import images
 
     def half_written(tmp, pixels, fmt):
         with open(tmp, "wb") as f:

@@ -10,8 +10,12 @@ import trimesh
 
 from delegate.bench import scenes as S
 from delegate.errors import SettingsError
-from delegate.passes.accumulate import (accumulation_point, ray_hits, surface_centroid,
-                                        world_triangles)
+from delegate.passes.accumulate import (
+    accumulation_point,
+    ray_hits,
+    surface_centroid,
+    world_triangles,
+)
 from delegate.settings import ACCUMULATION_POINTS, RenderSettings
 
 

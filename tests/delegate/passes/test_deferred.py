@@ -6,8 +6,15 @@ import pytest
 
 from delegate.render.aovs import AOVS
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
-from tests.delegate.render.snapshots import (distant_light, lambert, perspective_camera,
-                                             point_light, quad, snapshot, sphere)
+from tests.delegate.render.snapshots import (
+    distant_light,
+    lambert,
+    perspective_camera,
+    point_light,
+    quad,
+    snapshot,
+    sphere,
+)
 
 ALL_AOVS = tuple(AOVS)
 
@@ -33,7 +40,8 @@ def mixed_scene():
 @pytest.mark.parametrize("samples", [1, 2])
 def test_deferred_equals_forward(renderer_factory, samples):
     cam = perspective_camera([0, 0, 5], [0, 0, 0], focal=4.0)
-    kw = dict(width=48, height=40, pixel_samples=samples, shadow_map_size=256, cube_face_size=16)
+    kw = {"width": 48, "height": 40, "pixel_samples": samples, "shadow_map_size": 256,
+          "cube_face_size": 16}
     fwd = renderer_factory(shading="forward", **kw)
     dfr = renderer_factory(shading="deferred", **kw)
     a = fwd.render(mixed_scene(), cam, aovs=ALL_AOVS)

@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 
 from delegate.render.aovs import AOVS, resolve_reference
-from tests.delegate.render.snapshots import (distant_light, lambert, perspective_camera, snapshot,
-                                             sphere)
+from tests.delegate.render.snapshots import (
+    distant_light,
+    lambert,
+    perspective_camera,
+    snapshot,
+    sphere,
+)
 
 ALL_AOVS = tuple(AOVS)
 

@@ -3,8 +3,14 @@ whose texel footprint hides the proxy's error, and the shadow changes little the
 
 import numpy as np
 
-from tests.delegate.render.snapshots import (distant_light, lambert, perspective_camera, quad,
-                                             snapshot, sphere)
+from tests.delegate.render.snapshots import (
+    distant_light,
+    lambert,
+    perspective_camera,
+    quad,
+    snapshot,
+    sphere,
+)
 
 
 def scene():
@@ -17,7 +23,7 @@ def scene():
 
 def test_proxy_where_the_footprint_allows_it(renderer_factory):
     cam = perspective_camera([0, 1.5, 4], [0, 0, 0], focal=3.0)
-    kw = dict(width=64, height=64, pixel_samples=1, shadow_proxy_triangles=2000)
+    kw = {"width": 64, "height": 64, "pixel_samples": 1, "shadow_proxy_triangles": 2000}
     coarse = renderer_factory(shadow_map_size=64, **kw)      # texel ≈ 0.05: proxy allowed
     fine = renderer_factory(shadow_map_size=4096, **kw)      # texel ≈ 0.0008: not allowed
     full = renderer_factory(shadow_map_size=64, **{**kw, "shadow_proxy_triangles": 0})

@@ -9,7 +9,12 @@ import pytest
 from delegate.gl.mips import read_level
 from delegate.passes.tsm_capture import KERNEL_EXTENT, gather_levels
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
-from tests.delegate.render.snapshots import distant_light, ortho_camera, snapshot, sphere
+from tests.delegate.render.snapshots import (
+    distant_light,
+    ortho_camera,
+    snapshot,
+    sphere,
+)
 
 # the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
 RENDER_DEFAULTS = {"quality": "final"}
@@ -32,7 +37,7 @@ def _render(renderer_factory, to_light, size=128, **kw):
 
 def test_capture_holds_the_flux_the_sphere_intercepts(renderer_factory):
     L = np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
-    r, flux, wpos, back = _render(renderer_factory, L)
+    _r, flux, wpos, back = _render(renderer_factory, L)
     # every beam the sphere's silhouette stops enters: Σ Φ = E·π R² (icosphere: −0.3%)
     assert flux[..., :3].sum() == pytest.approx(3 * E * np.pi * RADIUS ** 2, rel=0.01)
     # entry positions lie on the lit hemisphere

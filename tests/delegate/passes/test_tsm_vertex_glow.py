@@ -13,7 +13,12 @@ from delegate.geometry.measure import mean_edge, vertex_areas
 from delegate.passes.tsm_vertex_glow import dense_enough
 from delegate.shading.medium import medium_albedo
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
-from tests.delegate.render.snapshots import distant_light, ortho_camera, snapshot, sphere
+from tests.delegate.render.snapshots import (
+    distant_light,
+    ortho_camera,
+    snapshot,
+    sphere,
+)
 
 # the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)
 RENDER_DEFAULTS = {"quality": "final"}
@@ -40,7 +45,7 @@ def _frame(renderer_factory, snap, mode):
 @pytest.mark.parametrize("lights", [1, 2])
 def test_vertex_glow_equals_the_per_sample_walk_on_a_dense_sphere(renderer_factory, lights):
     snap = _scene(5, (0.3, 0.4, -1.0), *([(-0.6, -0.2, -1.0)] if lights == 2 else []))
-    r, at_vertices = _frame(renderer_factory, snap, "auto")
+    _r, at_vertices = _frame(renderer_factory, snap, "auto")
     _, walked = _frame(renderer_factory, snap, "off")
     assert at_vertices.stats["passes"].get("tsm_vertex_glow") == 1
     assert "tsm_vertex_glow" not in walked.stats["passes"]
@@ -160,6 +165,7 @@ def test_glow_bounce_twin_equals_brute_force_on_a_splatted_emitter_set():
 def test_convexity_decides_whether_a_lone_prims_glow_can_bounce():
     """A lone convex prim skips the glow bounce (nothing of it faces another part)."""
     import trimesh
+
     from delegate.geometry.measure import is_convex
     for mesh in (trimesh.creation.icosphere(4), trimesh.creation.box((1, 2, 3)),
                  trimesh.creation.capsule()):

@@ -54,7 +54,7 @@ def test_digest_changes_with_the_scene():
 @pytest.mark.gl
 def test_lambert_sphere_agrees_with_analytic_and_rasterizer(cached_reference, renderer_factory):
     ref, _ = cached_reference("lambert_sphere")
-    snap, cam, light = case_snapshot("lambert_sphere")
+    snap, cam, _light = case_snapshot("lambert_sphere")
     frame = renderer_factory(width=48, pixel_samples=4).render(snap, cam,
                                                                aovs=("color", "normal"))
     cos = frame["normal"] @ LAMBERT_TO_LIGHT
@@ -73,6 +73,7 @@ def test_chunked_reference_resumes_to_the_same_image(tmp_path, monkeypatch):
     ends equal (to half-float precision) to one run straight through; halves = mean of
     their chunks (seeds 2, 4 | 3, 5)."""
     import importlib.util
+
     from tests.conftest import require
     require(importlib.util.find_spec("mitsuba") is not None,
             "Mitsuba 3 is not installed (pip install 'hdjade[reference]')")

@@ -4,8 +4,16 @@ import numpy as np
 import trimesh
 
 from delegate.render.camera_math import look_at
-from delegate.snapshot import (CameraData, LightData, LightType, MaterialData, MeshData,
-                               PreviewSurfaceData, Projection, SceneSnapshot)
+from delegate.snapshot import (
+    CameraData,
+    LightData,
+    LightType,
+    MaterialData,
+    MeshData,
+    PreviewSurfaceData,
+    Projection,
+    SceneSnapshot,
+)
 
 
 def mesh(path, vertices, normals, faces, color=(0.5, 0.5, 0.5), xform=None, material=None,

@@ -50,8 +50,8 @@ def test_shipped_lambert_scene_matches_analytic_value(ctx, scene):
     hit, mask = analytic_sphere_hits(camera, SIZE)
     n = hit
     if scene == "lambert_sphere":   # normalized DistantLight: E = intensity = 2
-        l = np.array([0.4, 0.5, 1.0]) / np.linalg.norm([0.4, 0.5, 1.0])
-        expected = RHO / np.pi * 2.0 * np.maximum(np.sum(n * l, -1), 0)
+        to_light = np.array([0.4, 0.5, 1.0]) / np.linalg.norm([0.4, 0.5, 1.0])
+        expected = RHO / np.pi * 2.0 * np.maximum(np.sum(n * to_light, -1), 0)
     else:                           # treatAsPoint SphereLight: J = intensity = 20 W/sr
         v = np.array([2.0, 2.0, 2.8]) - hit
         r2 = np.sum(v * v, -1)
@@ -68,9 +68,10 @@ def test_shipped_lambert_scene_matches_analytic_value(ctx, scene):
 
 def test_missing_egl_is_one_clear_message(monkeypatch):
     import moderngl
+
     from delegate.gl.context import create_context
     def fail(**kwargs):
-        raise Exception("eglGetDisplay failed")
+        raise Exception("eglGetDisplay failed")  # noqa: TRY002 (what moderngl raises)
     monkeypatch.setattr(moderngl, "create_context", fail)
     with pytest.raises(GLContextError, match="apt-get install libegl1 libegl-mesa0"):
         create_context()

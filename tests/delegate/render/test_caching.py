@@ -10,8 +10,9 @@ from delegate.render.camera_math import look_at
 
 from .usd_scenes import add_sphere, add_translucent, new_stage
 
-SMALL = dict(width=24, shadow_map_size=128, cube_face_size=8, pixel_samples=1, tsm_size=64,
-             quality="final")   # the model's passes, not the plan's (tests/delegate/translucency)
+# the model's passes, not the plan's (tests/delegate/translucency)
+SMALL = {"width": 24, "shadow_map_size": 128, "cube_face_size": 8, "pixel_samples": 1,
+         "tsm_size": 64, "quality": "final"}
 # the light-dependent passes of each translucency model (tsm: one capture per light)
 EXPENSIVE = {"tsm": ("shadow", "tsm_capture"), "banterle": ("shadow", "accumulate", "sh_project")}
 MODELS = pytest.mark.parametrize("model", tuple(EXPENSIVE))

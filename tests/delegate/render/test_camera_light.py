@@ -19,10 +19,10 @@ def lit_quad_stage(with_light: bool):
     stage = Usd.Stage.CreateInMemory()
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     mesh = quad(stage, "/quad")                  # unit quad in XY facing +Z
-    C3, I = Sdf.ValueTypeNames.Color3f, Sdf.ValueTypeNames.Int
+    C3, INT = Sdf.ValueTypeNames.Color3f, Sdf.ValueTypeNames.Int
     bind(mesh.GetPrim(), preview_material(
         stage, "/Looks/lambert", diffuseColor=(C3, (ALBEDO,) * 3),
-        specularColor=(C3, (0.0, 0.0, 0.0)), useSpecularWorkflow=(I, 1)))
+        specularColor=(C3, (0.0, 0.0, 0.0)), useSpecularWorkflow=(INT, 1)))
     if with_light:
         UsdLux.DistantLight.Define(stage, "/sun").CreateIntensityAttr(0.0)   # a dark sun
     delegate = UsdSceneDelegate(stage, RenderSettings(strict=True))

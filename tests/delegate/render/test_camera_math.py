@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from pxr import Gf, UsdGeom, Usd
+from pxr import Gf, Usd, UsdGeom
 
 from delegate.render.camera_math import clip_from_camera, look_at, project_points
 from delegate.snapshot import CameraData, Projection

@@ -8,15 +8,18 @@ import trimesh
 from pxr import Gf, UsdGeom, UsdLux
 
 from delegate import scenes
+from delegate.geometry.measure import mean_chord
 from delegate.settings import RenderSettings
 from delegate.shading import sh
-from delegate.geometry.measure import mean_chord
 from delegate.shading.dome import latlong_uv, project_latlong
-from delegate.shading.medium import (medium_albedo, slab_reflectance_factor,
-                                     slab_transmission_factor)
+from delegate.shading.medium import (
+    medium_albedo,
+    slab_reflectance_factor,
+    slab_transmission_factor,
+)
+from tests.conftest import require_module
 
 from .usd_scenes import add_opaque, add_sphere, add_translucent, new_stage, render
-from tests.conftest import require_module
 
 H, W = 32, 64
 
@@ -37,7 +40,8 @@ def _sample(img, uv):
     x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
     fx, fy = (x - x0)[..., None], (y - y0)[..., None]
     y1 = np.minimum(y0 + 1, H - 1)
-    c = lambda yy, xx: img[yy, xx % W]
+    def c(yy, xx):
+        return img[yy, xx % W]
     return (c(y0, x0) * (1 - fx) * (1 - fy) + c(y0, x0 + 1) * fx * (1 - fy)
             + c(y1, x0) * (1 - fx) * fy + c(y1, x0 + 1) * fx * fy)
 

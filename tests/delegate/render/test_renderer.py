@@ -5,8 +5,16 @@ import pytest
 
 from delegate.render.camera_math import project_points
 
-from .snapshots import (distant_light, lambert, ortho_camera, perspective_camera, point_light,
-                        quad, snapshot, sphere)
+from .snapshots import (
+    distant_light,
+    lambert,
+    ortho_camera,
+    perspective_camera,
+    point_light,
+    quad,
+    snapshot,
+    sphere,
+)
 
 SIZE = 96
 

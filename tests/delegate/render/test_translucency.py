@@ -42,7 +42,7 @@ def test_thickness_aov_is_diameter_at_centre_and_zero_on_lit_side(ctx):
 
 # A thin medium (σ per mm; ×10 per cm scene unit): light reaches the far side of a 2 cm
 # sphere under every attenuation mode, so the test does not depend on the calibration.
-THIN_MEDIUM = dict(sigma_s=(0.1, 0.1, 0.1), sigma_a=(0.01, 0.01, 0.01))
+THIN_MEDIUM = {"sigma_s": (0.1, 0.1, 0.1), "sigma_a": (0.01, 0.01, 0.01)}
 
 
 def test_backlit_translucent_sphere_glows_where_opaque_is_dark(ctx):

@@ -25,8 +25,9 @@ def add_sphere(stage, path="/World/sphere", radius=1.0, centre=(0, 0, 0), subdiv
 
 
 def add_translucent(stage, prim_path, preset="marble", material_path=None, **overrides):
-    from delegate.shading.presets import resolve_preset
     import dataclasses
+
+    from delegate.shading.presets import resolve_preset
     preset_obj = dataclasses.replace(resolve_preset(preset), **overrides) if overrides else preset
     return author_translucent_material(stage, material_path or f"/World/Looks/{prim_path.split('/')[-1]}",
                                        preset_obj, bind_to=[prim_path])

@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-
 HARNESS = "../tests/glsl/eval_functions.comp"  # relative to glsl/, so its includes resolve
 HARNESS_FUNCS = {"cube_face_direction": (0, 1, 1), "sh_basis": (1, 1, 3),
                  "sh_irradiance": (2, 1, 1), "texel_solid_angle": (3, 1, 1),

@@ -25,4 +25,4 @@ def glsl_defines(include: str) -> dict[str, int]:
     """``#define NAME <int>`` lines of a GLSL include, for enum-parity checks."""
     text = (glsl_root() / include).read_text()
     return {m.group(1): int(m.group(2))
-            for m in re.finditer(r"^#define\s+(\w+)\s+(-?\d+)\s*$", text, re.M)}
+            for m in re.finditer(r"^#define\s+(\w+)\s+(-?\d+)\s*$", text, re.MULTILINE)}

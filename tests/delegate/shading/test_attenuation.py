@@ -11,6 +11,7 @@ import pytest
 from delegate.settings import ATTENUATION_MODES
 from delegate.shading import attenuation
 from delegate.shading.attenuation import AttenuationMode
+
 from .shading_helpers import glsl_defines, pack
 
 SIGMAS = [0.0, 1e-6, 1.0, 1e4]         # per length unit

@@ -9,6 +9,7 @@ import numpy as np
 
 from delegate.shading import attenuation
 from delegate.shading.attenuation import AttenuationMode
+
 from .test_attenuation import MARBLE_A, MARBLE_S, extreme_cases, glsl_attenuation
 
 DIFFUSION = int(AttenuationMode.DIFFUSION)

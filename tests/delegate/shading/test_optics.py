@@ -9,6 +9,7 @@ import pytest
 from delegate.settings import REFRACTION_MODES
 from delegate.shading import optics
 from delegate.shading.optics import RefractionMode
+
 from .shading_helpers import glsl_defines, pack, random_unit
 
 IOR = 1.3
@@ -133,7 +134,7 @@ def test_no_nan_for_extreme_geometry(glsl_eval):
     lights = np.array([[0, 0, 1], [0, 0, -1], [1, 0, 0], [0, 1, 1e-7], [1, 0, -1e-7]], float)
     lights /= np.linalg.norm(lights, axis=1, keepdims=True)
     ior, mode = np.meshgrid(np.linspace(1.0, 2.5, 7), MODES)
-    cases = [(l, i, m) for l in lights for i, m in zip(ior.ravel(), mode.ravel())]
+    cases = [(light, i, m) for light in lights for i, m in zip(ior.ravel(), mode.ravel())]
     to_light = np.array([c[0] for c in cases])
     iors = np.array([c[1] for c in cases])
     modes = np.array([c[2] for c in cases])

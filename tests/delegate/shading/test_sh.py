@@ -8,6 +8,7 @@ import pytest
 
 from delegate.passes.sh_project import ShProjectPass
 from delegate.shading import sh
+
 from .shading_helpers import pack, random_unit
 
 RTOL, ATOL = 1e-5, 1e-6

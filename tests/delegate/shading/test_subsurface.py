@@ -3,8 +3,11 @@
 import numpy as np
 import pytest
 
-from delegate.shading.subsurface import (medium_from_albedo, single_scattering_albedo,
-                                         total_diffuse_reflectance)
+from delegate.shading.subsurface import (
+    medium_from_albedo,
+    single_scattering_albedo,
+    total_diffuse_reflectance,
+)
 
 
 def test_inversion_end_points_and_monotone():

@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 
 from delegate.gl.uniforms import set_uniforms
-from delegate.passes.tsm_capture import (TSM_FLUX_UNIT, TSM_NORMAL_UNIT, TSM_POSITION_UNIT,
-                                         TSM_REFLECTED_UNIT)
+from delegate.passes.tsm_capture import (
+    TSM_FLUX_UNIT,
+    TSM_NORMAL_UNIT,
+    TSM_POSITION_UNIT,
+    TSM_REFLECTED_UNIT,
+)
 from delegate.render.light_layout import distant_clip
 from delegate.shading import tsm as T
 from delegate.shading.medium import EXTRAPOLATION, SOURCE_DEPTH

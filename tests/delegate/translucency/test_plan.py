@@ -2,6 +2,8 @@
 → transmission, small on screen → no glow pass, units never matter, hysteresis holds a
 tier under a 1°/frame light sweep that would otherwise flicker."""
 
+import itertools
+
 import numpy as np
 import pytest
 import trimesh
@@ -52,7 +54,7 @@ def test_a_sphere_many_diffusion_lengths_across_is_opaque_and_a_small_one_glows(
     # the estimate falls with size, every material
     for preset in ("skin1", "ketchup", "marble"):
         est = [P.estimate_errors(inputs(sphere(r), preset))["opaque"] for r in (1, 4, 15, 60)]
-        assert all(a > b for a, b in zip(est, est[1:])), (preset, est)
+        assert all(a > b for a, b in itertools.pairwise(est)), (preset, est)
 
 
 def test_a_thin_backlit_fin_takes_the_transmission_tier():
@@ -101,7 +103,7 @@ def test_cube_and_proxy_follow_the_prims_pixels():
 def _switch_angle(mesh, preset, px):
     """The first light angle (1° steps, front to back) at which the cheapest tier changes."""
     prev = None
-    for deg in range(0, 181):
+    for deg in range(181):
         tier = P.choose(inputs(mesh, preset, px_per_mm=px, light_deg=deg), BUDGET).tier
         if prev is not None and tier != prev:
             return deg

@@ -12,7 +12,11 @@ import trimesh
 from delegate.bench import scenes as S
 from delegate.reference.metrics import mean_ratio, relmse
 from delegate.render.camera_math import look_at
-from delegate.shading.medium import h_hapke, single_scattering_albedo, slab_transmission_factor
+from delegate.shading.medium import (
+    h_hapke,
+    single_scattering_albedo,
+    slab_transmission_factor,
+)
 from delegate.snapshot import CameraData, Projection, SceneSnapshot
 
 pytestmark = pytest.mark.gl

@@ -118,7 +118,7 @@ def test_editing_an_instance_binding_or_colour_updates_its_look(stage):
         after = {m.material_path: len(m.instance_transforms) for m in snap.meshes}
         assert after["/Looks/white"] == counts["/Looks/white"] - 1
         assert after["/Looks/blue"] == counts["/Looks/blue"] + 1
-        assert any(p.endswith("[/Looks/blue]") or p.endswith("[/Looks/white]") for p in dirty)
+        assert any(p.endswith(("[/Looks/blue]", "[/Looks/white]")) for p in dirty)
         UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Layout/i_5")).GetPrimvar("displayColor").Set(
             Vt.Vec3fArray([Gf.Vec3f(0.0, 0.0, 1.0)]))
         primvar = next(m for m in delegate.sync(0)[0].meshes

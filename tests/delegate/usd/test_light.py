@@ -6,12 +6,14 @@ import numpy as np
 import pytest
 from pxr import UsdLux
 
-from .usd_helpers import snapshot
 from tests.conftest import require_module
+
+from .usd_helpers import snapshot
 
 
 def light_of(stage, path):
-    return next(l for l in snapshot(stage, strict=True).lights if l.prim_path == path)
+    return next(light for light in snapshot(stage, strict=True).lights
+                if light.prim_path == path)
 
 
 def test_distant_light_irradiance(stage):

@@ -120,7 +120,9 @@ def test_sdr_defaults_match_the_design():
 
 def test_sdr_node_source_asset_resolves():
     from pathlib import Path
+
     from pxr import Sdr
+
     from delegate.usd import register_jade_translucent
     assert register_jade_translucent()
     node = Sdr.Registry().GetShaderNodeByIdentifier("JadeTranslucent")

@@ -3,8 +3,15 @@
 import numpy as np
 from pxr import Gf, Sdf, UsdGeom, Vt
 
-from .usd_helpers import (define_mesh, mesh_of, quad, set_primvar, snapshot, triangle_normals,
-                          two_quads)
+from .usd_helpers import (
+    define_mesh,
+    mesh_of,
+    quad,
+    set_primvar,
+    snapshot,
+    triangle_normals,
+    two_quads,
+)
 
 Float3 = Sdf.ValueTypeNames.Color3fArray
 
@@ -119,7 +126,8 @@ def uv_sphere(rings=16, segments=32):
     ring_pts = np.stack([np.outer(np.sin(theta), np.cos(phi)), np.outer(np.sin(theta), np.sin(phi)),
                          np.repeat(np.cos(theta)[:, None], segments, 1)], -1).reshape(-1, 3)
     pts = np.vstack([[0, 0, 1], ring_pts, [0, 0, -1]])
-    v = lambda r, j: 1 + r * segments + j % segments  # noqa: E731
+    def v(r, j):
+        return 1 + r * segments + j % segments
     counts, idx = [], []
     for j in range(segments):
         counts.append(3), idx.extend([0, v(0, j), v(0, j + 1)])

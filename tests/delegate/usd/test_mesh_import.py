@@ -7,9 +7,9 @@ from delegate.errors import StageOpenError
 from delegate.settings import RenderSettings
 from delegate.usd import find_camera, open_stage
 from delegate.usd.mesh_import import import_mesh
+from tests.conftest import require_module
 
 from .usd_helpers import snapshot
-from tests.conftest import require_module
 
 
 def test_import_ply_with_preset(tmp_path):

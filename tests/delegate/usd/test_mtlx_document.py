@@ -6,7 +6,6 @@ import pytest
 from pxr import Usd
 
 from delegate.usd.mtlx_document import find_mtlx_material
-
 from tests.conftest import shared_asset
 
 from .usd_helpers import snapshot

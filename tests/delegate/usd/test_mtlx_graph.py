@@ -8,14 +8,20 @@ import pytest
 from pxr import Sdf, Usd, UsdShade
 
 from delegate.snapshot import RGB_CHANNELS
-from delegate.usd.mtlx_graph import (Const, Primvar, Texture, UnsupportedNode, UsdNode,
-                                     evaluate)
+from delegate.usd.mtlx_graph import (
+    Const,
+    Primvar,
+    Texture,
+    UnsupportedNode,
+    UsdNode,
+    evaluate,
+)
 
 from .usd_helpers import mtlx_node
 
 C3, F, V2, V3 = (Sdf.ValueTypeNames.Color3f, Sdf.ValueTypeNames.Float,
                  Sdf.ValueTypeNames.Float2, Sdf.ValueTypeNames.Vector3f)
-S, A, I = Sdf.ValueTypeNames.String, Sdf.ValueTypeNames.Asset, Sdf.ValueTypeNames.Int
+S, A, INT = Sdf.ValueTypeNames.String, Sdf.ValueTypeNames.Asset, Sdf.ValueTypeNames.Int
 
 
 @pytest.fixture
@@ -52,7 +58,7 @@ def test_image_becomes_a_texture_with_its_parameters(stage, png):
 def test_tiled_image_extract_and_multiply(stage, png):
     tiled = mtlx_node(stage, "/M/tiled", "ND_tiledimage_color3", C3, file=(A, str(png)),
                       uvtiling=(V2, (4.0, 2.0)), uvoffset=(V2, (0.5, 0.25)))
-    red = mtlx_node(stage, "/M/red", "ND_extract_color3", F, index=(I, 0), **{"in": (C3, tiled)})
+    red = mtlx_node(stage, "/M/red", "ND_extract_color3", F, index=(INT, 0), **{"in": (C3, tiled)})
     half = mtlx_node(stage, "/M/half", "ND_multiply_float", F, in1=(F, red), in2=(F, 0.5))
     value, _ = surface_input(stage, "specular_roughness", F, half)
     t = value.data

@@ -13,7 +13,15 @@ from delegate.settings import RenderSettings
 from delegate.shading.subsurface import medium_from_albedo
 from delegate.usd.scene_delegate import UsdSceneDelegate
 
-from .usd_helpers import bind, jade_shader, mesh_of, mtlx_material, mtlx_node, quad, snapshot
+from .usd_helpers import (
+    bind,
+    jade_shader,
+    mesh_of,
+    mtlx_material,
+    mtlx_node,
+    quad,
+    snapshot,
+)
 
 C3, F, V3 = Sdf.ValueTypeNames.Color3f, Sdf.ValueTypeNames.Float, Sdf.ValueTypeNames.Vector3f
 

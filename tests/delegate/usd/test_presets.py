@@ -3,7 +3,11 @@
 import pytest
 from pxr import UsdGeom
 
-from delegate.shading.presets import PRESETS, author_translucent_material, diffuse_reflectance
+from delegate.shading.presets import (
+    PRESETS,
+    author_translucent_material,
+    diffuse_reflectance,
+)
 
 from .usd_helpers import mesh_of, quad, snapshot
 

@@ -235,8 +235,8 @@ def test_skinned_topology_is_read_once_and_arrays_equal_uncached():
 def test_skinned_topology_cache_images_equal_uncached(ctx):
     from delegate.api import StageRenderer
     # the model's passes, not the plan (whose hysteresis follows the frames a renderer saw)
-    small = dict(width=32, shadow_map_size=128, cube_face_size=8, pixel_samples=1,
-                 quality="final")
+    small = {"width": 32, "shadow_map_size": 128, "cube_face_size": 8, "pixel_samples": 1,
+                 "quality": "final"}
     with StageRenderer(str(JADE_BEND), ctx=ctx, **small) as warm:
         frames = [warm.render(t).aovs["color"] for t in CACHE_FRAMES]
     for t, image in zip(CACHE_FRAMES, frames):

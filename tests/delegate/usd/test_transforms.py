@@ -29,8 +29,8 @@ def test_weird_matrix_asset_skips_its_mesh_with_one_warning():
     snap = snapshot(stage, Usd.TimeCode.Default())
     assert "/World/mesh" not in [m.prim_path for m in snap.meshes]
     assert [w for w in snap.warnings if "/World/mesh" in w] == [
-        "</World/mesh>.xformOp: world transform is singular (3×3 part of rank 2: no inverse "
-        "for normals); prim skipped"]
+        ("</World/mesh>.xformOp: world transform is singular (3×3 part of rank 2: no inverse "
+         "for normals); prim skipped")]
     with pytest.raises(PrimDataError) as info:
         snapshot(stage, Usd.TimeCode.Default(), strict=True)
     assert info.value.prim_path == "/World/mesh"
@@ -46,5 +46,5 @@ def test_zero_scale_instances_are_dropped_the_rest_drawn(stage):
     snap = snapshot(stage)
     card = mesh_of(snap, "/pi/protos/card")
     assert np.allclose(card.instance_transforms[:, 0, 3], [0.0, 4.0])
-    assert snap.warnings == ("</pi/protos/card>.xformOp: 1 of 3 instance transforms are "
-                             "singular or non-finite; those instances dropped",)
+    assert snap.warnings == (("</pi/protos/card>.xformOp: 1 of 3 instance transforms are "
+                              "singular or non-finite; those instances dropped"),)
