@@ -19,8 +19,12 @@ BLOCK_NAME = re.compile(r"[a-z0-9][a-z0-9_.-]*\Z")
 
 
 def block_text(command: str, report: str) -> str:
-    """What goes between the markers: the command as a shell block, then its report."""
-    return f"\n```sh\n{command}\n```\n\n{report.strip()}\n\n"
+    """What goes between the markers: the command as a shell block, then its report
+    (markdown as it is; plain text, without a table in it, fenced)."""
+    report = report.strip()
+    if not any(line.startswith("|") for line in report.splitlines()):
+        report = f"```text\n{report}\n```"
+    return f"\n```sh\n{command}\n```\n\n{report}\n\n"
 
 
 def replace_block(page: str, name: str, command: str, report: str, where: str = "page") -> str:

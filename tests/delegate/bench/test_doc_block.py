@@ -11,7 +11,7 @@ from delegate.errors import OutputError
 BEFORE = "# Page\r\n\r\nσ′ kept as is — ² ✓\n\n"
 OLD_A = "\nold table a\n| x |\n"
 BETWEEN = "\nprose between the blocks\n\n"
-OLD_B = "\n```sh\nhdjade bench b\n```\n\nold table b\n\n"
+OLD_B = "\n```sh\nhdjade bench b\n```\n\n| old table b |\n\n"
 AFTER = "\ntrailing text, no final newline"
 
 
@@ -35,9 +35,15 @@ def test_write_block_replaces_one_block_and_keeps_every_other_byte(tmp_path):
 
 def test_rewriting_a_block_with_its_own_text_is_the_identity():
     text = page()
-    once = doc_block.replace_block(text, "b", "hdjade bench b", "old table b")
+    once = doc_block.replace_block(text, "b", "hdjade bench b", "| old table b |")
     assert once == text
-    assert doc_block.replace_block(once, "b", "hdjade bench b", "old table b") == once
+    assert doc_block.replace_block(once, "b", "hdjade bench b", "| old table b |") == once
+
+
+def test_a_report_without_a_table_is_fenced():
+    block = doc_block.block_text("hdjade bench service", "service bench: 48 frames\n  ratio 1.1")
+    assert block == ("\n```sh\nhdjade bench service\n```\n\n```text\nservice bench: 48 frames"
+                     "\n  ratio 1.1\n```\n\n")
 
 
 @pytest.mark.parametrize("text, why", [
