@@ -186,7 +186,7 @@ def write_all(folder: Path) -> list[Path]:
     return out
 
 
-# --- animated shots (issue 5) ----------------------------------------------------------
+# --- animated shots --------------------------------------------------------------------
 SHOT_FRAMES = (1, 24)            # time codes, 24 per second
 BEND_JOINTS = ("base", "base/mid", "base/mid/tip")
 BEND_JOINT_HEIGHTS = (-3.7, -1.2, 1.3)       # cm, along the capsule's axis (+Y)

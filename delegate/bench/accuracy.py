@@ -1,24 +1,9 @@
 """``hdjade bench accuracy``: our renderer against Mitsuba references.
 
-For every (scene, light, material) of the suite: one cached reference (tier A: null
-boundary, our side at η = 1; DESIGN.md §4), then every method of ``methods.py``; each
-record holds the settings, ms per frame (wall, and GPU per pass) and, per region
-(object, interior, back-lit, front-lit, silhouette), relMSE, RMSE, HDR-FLIP and the
-per-channel mean ratio. ``k_fit`` is the translucency scale that minimises the object's
-relMSE for that record (closed form: the relMSE is quadratic in the scale), and
-``relmse_fit`` the relMSE it reaches: how far the *shape* of the term is from the
-reference once its overall calibration is fitted.
-
-Outputs under ``--out``: results.json, charts (ms vs error, Pareto front per scene and
-light), grid.png (ours / reference / error), report.md.
-
-``--figures`` (``run_figures``): the scanned figures at user sizes of ``figures.py`` (256²,
-references ≥ 4096 spp), each rendered through its authored USD stage by
-``api.StageRenderer`` with every ``FIGURE_METHODS`` entry, scored over the whole image:
-relMSE minus the reference's noise relMSE, the same over 8×8-pixel block means (binned),
-HDR-FLIP, Σours/Σref per channel and the warm second frame's ms (light nudged so every
-light-dependent pass reruns); outputs by ``figure_report.py``.
-"""
+The suite (``run_suite``): every method of ``methods.py`` on every (scene, light,
+material) case against one cached reference, per-region metrics and ``k_fit`` (the
+translucency scale that fits best). ``--figures`` (``run_figures``): the scanned figures of
+``figures.py`` through their authored USD stages. Protocol and results: docs/accuracy.md."""
 
 from __future__ import annotations
 

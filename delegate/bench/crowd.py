@@ -1,4 +1,4 @@
-"""A scene of many small separate translucent prims (issue 11's grapes): ``count``
+"""A scene of many small separate translucent prims (the plan bench's grapes): ``count``
 spheres on a jittered grid, each its own Mesh prim (not instances), one material, one
 distant light, a camera framing the bunch. Built as a SceneSnapshot (no USD, no GL)."""
 

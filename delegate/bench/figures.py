@@ -1,22 +1,9 @@
-"""Scanned figures at the sizes users render them (issue 10): the Stanford bunny 10 cm tall
-and the dragon 15 cm long, authored as a user would and scored against ≥4096-spp Mitsuba.
+"""Scanned figures at the sizes users render them: the Stanford bunny 10 cm tall and the
+dragon 15 cm long, each written as the ``.usda`` a user would author (``figure_stage``)
+and read back through the delegate's USD path for both renderers (``figure_case``).
 
-A figure case is a real ``.usda`` file (``figure_stage``): ``metersPerUnit`` (bunny 0.1,
-dragon 0.01, so the bunny is 1 unit and the dragon 15 units across), Y up, defaultPrim
-``/World``, the mesh, ONE JadeTranslucent material with a preset's σ_s′/σ_a (per mm),
-``ior`` 1.3 and ``diffuseColor`` (0.8, 0.8, 0.8) exactly as the README shows (not the
-preset's derived colour), one normalized DistantLight (E = 3 W/m²) and ``/World/main_cam``.
-Our renderer and the reference both read that file through the delegate's USD path
-(``figure_case``), so both see what the user authored.
-
-Geometry: only the largest connected shell of the scan is kept (the dragon's res3 VRIP has
-~1,470 floater shells ≤ 4 mm, hundreds inside the body, through which Mitsuba's medium
-interface tracking leaks), holes are closed by fans (``scenes.fill_holes_fan``), and the
-shell is centred and scaled uniformly — never deformed.
-
-Lights are named by the angle between the light and the view direction, turned about the
-vertical axis at the camera's height: front 27°, back 133°.
-"""
+Only the largest shell of a scan is kept, holes are closed by fans, and the shell is
+centred and scaled uniformly — never deformed. Protocol and results: docs/accuracy.md."""
 
 from __future__ import annotations
 
@@ -32,7 +19,7 @@ IRRADIANCE = 3.0                  # W/m² of the normalized DistantLight
 LIGHT_ANGLES = {"front": 27.0, "back": 133.0}   # degrees between light and view direction
 MATERIALS = ("skin1", "ketchup", "marble")
 USER_IOR = 1.3
-USER_DIFFUSE = (0.8, 0.8, 0.8)    # the README's diffuseColor
+USER_DIFFUSE = (0.8, 0.8, 0.8)    # the diffuseColor of the README's example material
 FRAME_MARGIN = 1.10               # field of view = 1.1 × the figure's projected half-size
 CAMERA_DISTANCE = 3.0             # eye distance in largest extents (mild perspective)
 FOCAL_MM = 50.0                   # USD lens values (tenths of a scene unit); only the ratio

@@ -1,13 +1,7 @@
-"""``hdjade bench speed`` rows on where a frame's time goes (issue 14's bars):
-
-* plain direct-light pass (1 sample, no shadow map, no translucency) vs pyrender at equal
-  work, warm frames interleaved in this process;
-* time outside the GL passes in a 512² default frame (profiled: wall − Σ pass times);
-* 8 distant lights vs 1, the light moving (one of the eight moving, and all eight).
-
-Every mode runs frame by frame interleaved with the others on one context (load drift
-hits all alike); medians over frames.
-"""
+"""``hdjade bench speed`` rows on where a frame's time goes: the plain direct-light pass
+against pyrender at equal work, the time outside the GL passes of a 512² default frame,
+and 8 distant lights against 1. Modes run frame by frame interleaved on one context;
+medians over frames. Figures: docs/benchmarks.md."""
 
 from __future__ import annotations
 

@@ -1,18 +1,9 @@
-"""``hdjade bench plan``: the per-prim translucency plan (issue 11) against the most accurate
-tier, on what it has to hold.
+"""``hdjade bench plan``: the per-prim translucency plan against the most accurate tier, on
+the crowd of 400 prims, the accuracy suite and the scanned figures (``--figures``), with
+the oracle (``--oracle``) and the error model's calibration (``--calibrate``).
 
-* **crowd** — ``crowd.py``'s 400 grapes, each its own prim: warm frames with the light
-  turning 1°/frame (every light-dependent pass reruns) and static ones (cached), for
-  ``quality=auto`` and ``final``, interleaved, medians; the tiers the plan took.
-* **suite** — the accuracy suite (``--suite quick|full``) with methods ``final``, ``auto``
-  and ``draft``: per case each one's relMSE against its Mitsuba reference and its ms; the
-  share of cases where auto's relMSE ≤ final's + the budget, and auto's ms ÷ final's on
-  the median case.
-* **figures** (``--figures``) — the same on the scanned figures, with their references as
-  far as they are rendered (``--spp``, partial renders included).
-
-Ratios come from one process and one warm context, so they hold on any machine.
-"""
+Ratios come from one process and one warm context. Protocol and figures:
+docs/benchmarks.md."""
 
 from __future__ import annotations
 

@@ -1,17 +1,10 @@
 """The accuracy suite's scenes, built directly as SceneSnapshots (no USD, no GL).
 
-Geometry is in scene units with ``mm_per_unit`` millimetres per unit (the snapshot's
-metersPerUnit = mm_per_unit / 1000), so the per-mm Jensen coefficients keep their meaning.
-Every scene is centred at the origin, seen by a perspective camera on +Z; lights are
-distant with irradiance ``E`` (W/m²) and named by the angle between the light and the
-camera direction: front 30°, grazing 90°, back 160° (rotated about the Y axis).
-
-The Stanford bunny and dragon (``ASSET_SCENES``, from ../shared/assets when present) are
-read, centred and uniformly scaled to a half-extent of 1 unit (``ASSET_MM_PER_UNIT``: 4 mm
-across) — never deformed. The bunny's 5 base holes are closed by a fan from each hole's
-centroid (trimesh's ``fill_holes`` only closes 3- and 4-edge holes and fails on them), so
-our renderer and the reference see the same closed surface; the dragon is already closed.
-"""
+Geometry is in scene units of ``mm_per_unit`` millimetres, so the per-mm Jensen
+coefficients keep their meaning; every scene is centred, seen from +Z, and lit by distant
+lights named by their angle to the view (``LIGHT_ANGLES``). The Stanford bunny and dragon
+(``ASSET_SCENES``) are scaled to 4 mm across and closed (``fill_holes_fan``), never
+deformed. The suite: docs/accuracy.md."""
 
 from __future__ import annotations
 

@@ -1,23 +1,9 @@
-"""``hdjade bench accuracy --sizes``: the σ mappings against Mitsuba across object sizes.
+"""``hdjade bench accuracy --sizes``: the seed's σ mappings against Mitsuba across object
+sizes (the unit sphere at radius ``SIZES_MM``, back-lit and grazing, several materials).
 
-The quick suite's objects are 2 mm; the product's are centimetres (scenes/marble_sphere.usda:
-a 2 cm sphere), where σ_t·d reaches ~90 for marble and single scattering predicts no
-back-lit glow while multiple scattering still transmits a diffusion-like one (∝ e^(−σ_tr d)).
-This sweep renders the unit sphere at radius ``SIZES_MM`` (``mm_per_unit`` = radius), lit
-from the back and at grazing angle, in several materials, and compares each attenuation
-mode with a tier-A reference (DESIGN.md §4; cached like the suite's).
-
-The glow of a centimetre sphere is ~10⁻³ of the lit radiance, far below relMSE's ε = 0.01
-(radiance²), and at σ_t·d ≈ 90 a 256-spp reference is mostly zeros with rare bright
-samples (camera paths seldom diffuse to the lit side), so per-pixel errors are noise. The
-sweep therefore compares *profiles*: the back-lit pixels are grouped into ``PROFILE_BINS``
-equal-count bins of our thickness AOV d and the bin means compared —
-``profile_error`` = mean over bins and channels of ln²(ours/ref) (with a floor of
-``PROFILE_FLOOR`` × the brightest bin), ``profile_noise`` the same between the halves / 4;
-``ratio`` the per-channel mean ratio over the region, ``log_ratio`` its mean |ln|; and
-``k_backlit`` the translucency scale that best fits the bins (how far the mode's
-calibration is off at that size), ``profile_error_fit`` the error it reaches.
-"""
+A centimetre sphere's glow is far below relMSE's ε and its reference mostly noise, so the
+sweep compares *profiles* of the back-lit pixels binned by our thickness AOV
+(``PROFILE_BINS`` bins, floor ``PROFILE_FLOOR``). Metrics and results: docs/accuracy.md."""
 
 from __future__ import annotations
 

@@ -1,27 +1,9 @@
 """Start-up: the process wall time of ``hdjade record`` for one small frame, this checkout
-against a baseline checkout (``git worktree add /tmp/old <commit>``), interleaved, with the
-import and the GL-context creation split out (``hdjade bench startup``, and the start-up
-row of ``hdjade bench speed --startup-baseline``):
+against a baseline checkout (``git worktree add /tmp/old <commit>``), interleaved, split
+into import, GL context and the rest, beside the floor no record can skip
+(``FLOOR_PROBE``), with compiled and uncompiled modules (``hdjade bench startup``).
 
-* wall: ``python -m delegate record SCENE OUT -w SIZE`` of that checkout, as its console
-  script runs it (each checkout's own ``__main__``, so its own exit path);
-* import: the sum over top-level modules of ``python -X importtime``'s cumulative time for
-  the same command (everything the command imports, lazily imported modules included);
-* context: a separate process timing ``create_context()`` of that checkout;
-* the rest: wall − import − context (stage, first frame, EXR, exit);
-* floor: a process that does only what no record can skip, with no hdJade code
-  (``FLOOR_PROBE``: the interpreter, numpy, the pxr modules a stage read needs, moderngl,
-  OpenEXR, opening the stage, creating the EGL context), same interpreter and
-  environment: what is left of a bar once it is paid.
-
-Two bytecode modes, both checkouts in each: ``bytecode`` (compiled modules, as after an
-install or a first run: each checkout gets its own ``PYTHONPYCACHEPREFIX``, filled by the
-warm-up run) and ``source`` (``PYTHONDONTWRITEBYTECODE=1`` and no cached bytecode of the
-checkout: every module of the checkout is compiled in every process; site-packages keep
-their installed bytecode). Each checkout runs once untimed first per mode (Mesa's shader
-cache and the proxy cache warm, as on a farm node rendering its second frame). Ratios
-only: the figures depend on the machine and its load, so nothing here is asserted.
-"""
+Ratios only: nothing here is asserted. Protocol and figures: docs/benchmarks.md."""
 
 from __future__ import annotations
 
@@ -46,8 +28,8 @@ FLOOR_PROBE = ("import os, sys, numpy, moderngl, OpenEXR\n"
                "moderngl.create_context(standalone=True, backend='egl')\n"
                "os._exit(0)")
 MODES = ("bytecode", "source")
-# (scene under scenes/, image width): a translucent sphere (the product's case, the
-# README's earlier start-up row) and a plain Lambert sphere
+# (scene under scenes/, image width): a translucent sphere (the product's case) and a
+# plain Lambert sphere
 DEFAULT_CASES = (("marble_sphere.usda", 128), ("lambert_sphere.usda", 64))
 
 

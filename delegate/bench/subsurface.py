@@ -1,19 +1,9 @@
 """``hdjade bench subsurface``: is a MaterialX subsurface look the medium it says it is?
 
-Three measurements of the standard_surface → σ mapping (usd/mtlx_surface.py,
-shading/subsurface.py), each on a look authored as USD and read by the scene delegate:
-
-1. **Twin** — the standard_surface sphere against a JadeTranslucent twin carrying the σ
-   the mapping computes (and the same surface): the images must be equal.
-2. **Albedo** — the promise of the albedo inversion: a medium built from
-   ``subsurface_color`` A reflects A. A sphere 20 mean free paths across (≈ semi-infinite),
-   lit from the camera, path-traced by Mitsuba (tier A: index-matched ``null`` boundary,
-   the inversion's setting); the reflectance π·L/(E·cos θ) over the central disk against A.
-3. **Reference** — the quick suite's 2 mm sphere, front and back lit, our render of the
-   look against Mitsuba's (relMSE, mean ratio per region), with the reference noise floor.
-
-References are small (``WIDTH``² px, ``SPP`` spp) and cached like the accuracy suite's.
-"""
+Three measurements of the standard_surface → σ mapping on looks authored as USD: the
+look against its JadeTranslucent twin (equal images), the albedo the inversion promises
+(Mitsuba), and the look against a Mitsuba reference. References are small (``WIDTH``²,
+``SPP`` spp) and cached like the suite's. Results: docs/accuracy.md."""
 
 from __future__ import annotations
 

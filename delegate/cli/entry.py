@@ -1,20 +1,10 @@
 """The ``hdjade`` console script: as little as possible before ``main()``.
 
-``run()`` is what ``[project.scripts]`` and ``python -m delegate`` call. It only prepares
-the process and dispatches to :func:`delegate.cli.main.main` (which parses exactly as
-before); then, for ``record``, it leaves by ``os._exit`` once ``main`` has returned:
-
-* **Threads:** a one-frame ``record`` does no BLAS work, but OpenBLAS starts one thread
-  per core when numpy is imported; ``OPENBLAS_NUM_THREADS=1`` (unless the caller set it)
-  is put in the environment before anything imports numpy.
-* **Fast exit:** by the time ``main`` returns from ``record`` every frame has been written
-  through ``atomic_write`` (written, fsynced, renamed into place) and the Recorder is
-  closed (writer thread joined, GL objects and the context released). What the normal
-  interpreter exit adds is the teardown of pxr's, numpy's and the GL driver's modules
-  (tens of ms, measured by ``hdjade bench startup``), so the CLI skips it after
-  flushing stdout, stderr and the logging handlers. Only this console entry does so:
-  ``main()`` itself, the library and the service always return normally.
-"""
+``run()`` (``[project.scripts]`` and ``python -m delegate``) limits OpenBLAS to one thread
+before numpy is imported, dispatches to :func:`delegate.cli.main.main`, and after
+``record`` leaves by ``os._exit`` once every frame is written, fsynced and renamed and the
+Recorder is closed: the interpreter's teardown of pxr, numpy and the GL driver is tens of
+ms of a one-frame process (docs/benchmarks.md). ``main()`` and the library always return."""
 
 from __future__ import annotations
 

@@ -1,18 +1,9 @@
 """Frame output by file extension, as usdrecord picks its format: EXR (linear, every AOV,
 provenance header: exr.py) or an 8-bit display image through OpenImageIO.
 
-8-bit formats get usdrecord's display transform: usdrecord's default
-``--colorCorrectionMode sRGB`` encodes the linear colour with the sRGB curve before it is
-quantized, with no exposure and no tone curve (values above 1 clip). We apply it to the
-beauty (``color``) only: ``display = sRGB(clamp(rgb / α))`` with α kept (unassociated
-alpha, what PNG and TIFF readers expect); JPEG has no alpha, so it stores the image over
-black, ``sRGB(clamp(rgb))``. EXR stays linear and premultiplied (scene-referred: the
-data a compositor wants; usdrecord would colour-correct it too).
-
-A path with no or an unknown extension is an error (never EXR bytes in a ``.png``), and so
-is asking an 8-bit format for AOVs other than ``color``. Every writer is atomic
-(atomic.py).
-"""
+8-bit formats hold the beauty only, through usdrecord's default sRGB display transform:
+``sRGB(clamp(rgb / α))`` with α kept for PNG/TIFF, over black for JPEG (docs/cli.md). An
+unknown extension is an error (never EXR bytes in a ``.png``); every writer is atomic."""
 
 from __future__ import annotations
 

@@ -2,5 +2,5 @@
 
 ``mitsuba_export`` turns a SceneSnapshot + camera into a Mitsuba scene description (pure
 data, no Mitsuba import); ``render`` runs it with an on-disk cache and a noise estimate;
-``metrics`` compares our frames with references. DESIGN.md §4 holds the protocol facts.
+``metrics`` compares our frames with references. The protocol: docs/accuracy.md.
 """

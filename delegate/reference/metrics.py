@@ -1,18 +1,9 @@
 """Image error metrics against a reference, over named pixel regions.
 
-All images are (H, W, 3) linear float arrays with row 0 at the top. Regions are boolean
-(H, W) masks built from *our* frame's AOVs (the reference has none): ``object`` (coverage),
-``interior`` (object minus a silhouette band), ``silhouette`` (the band), ``backlit``
-(interior pixels whose shading normal faces away from the light, n·L < 0) and ``frontlit``.
-
-* relMSE = mean((x − r)² / (r² + ε)), ε = 0.01 (docs/accuracy.md), over channels and pixels.
-* RMSE = sqrt(mean((x − r)²)).
-* HDR-FLIP (``flip-evaluator``): the error map of the whole image (its exposure range is
-  taken from the whole reference), averaged over the region.
-* bias: per-channel mean ratio Σx / Σr over the region (1 = unbiased).
-* binned relMSE: relMSE of ``BIN_PX``×``BIN_PX``-pixel block means (robust to the
-  reference's per-pixel noise).
-"""
+Images are (H, W, 3) linear float arrays, row 0 at the top. Regions are boolean masks
+built from *our* frame's AOVs (``object``, ``interior``, ``silhouette``, ``backlit``,
+``frontlit``). relMSE (ε = ``RELMSE_EPSILON``), RMSE, HDR-FLIP, the per-channel mean
+ratio and the binned relMSE; their definitions: docs/accuracy.md."""
 
 from __future__ import annotations
 

@@ -1,27 +1,9 @@
 """SceneSnapshot + camera → a Mitsuba 3 scene description (pure data; Mitsuba not imported).
 
-The result is a :class:`MitsubaScene`: a JSON-able ``description`` (the ``mi.load_dict``
-tree with mesh shapes as ``{"type": "ply", "filename": "<mesh:NAME>"}`` placeholders) plus
-the world-space mesh arrays. ``render.py`` writes the PLY files and resolves the
-placeholders; the cache key is :meth:`MitsubaScene.digest` (the description and the mesh
-bytes), so equal scenes share a reference.
-
-Matching rules (DESIGN.md §4):
-
-* Camera: Mitsuba ``perspective`` with ``fov_axis = "x"`` and the horizontal field of the
-  conformed window (usdrecord's Fit policy, as our rasterizer uses); ``look_at`` from the
-  camera's eye, −Z and +Y; box reconstruction filter (our side antialiases by
-  supersampling). Mitsuba's film and our Frame both have row 0 at the top.
-* Lights: a DistantLight becomes ``directional`` with ``irradiance`` = E (W/m²) and
-  ``direction`` = −to_light; a sphere/point light becomes ``point`` with the same radiant
-  intensity. Dome lights become a ``constant`` emitter of the same radiance.
-* Materials: a preview surface becomes ``diffuse`` with its diffuse colour (Lambert; the
-  specular lobe is not exported). A JadeTranslucent prim becomes an interior
-  ``homogeneous`` medium (σ per mm → per scene unit with ``mm_per_unit``, isotropic phase:
-  the presets' σ_s are reduced coefficients σ_s′) inside a boundary:
-  ``null`` (index-matched, tier A: compare with our renderer at ior = 1), ``dielectric``
-  (tier B: needs area lights) or ``roughdielectric``.
-"""
+A :class:`MitsubaScene` is the JSON-able ``mi.load_dict`` tree (meshes as PLY
+placeholders that ``render.py`` resolves) plus the world-space mesh arrays; its
+:meth:`~MitsubaScene.digest` is the reference cache key, so equal scenes share a
+reference. The matching rules (camera, lights, materials, boundaries): docs/accuracy.md."""
 
 from __future__ import annotations
 

@@ -1,21 +1,10 @@
 """Render a :class:`MitsubaScene` with Mitsuba 3, cached on disk.
 
-A reference is two independent half-sample renders (seeds 0 and 1, ``spp/2`` each):
-their mean is the image, their difference the noise estimate (``noise_relmse`` is the
-relMSE between the halves divided by 4 ≈ the relMSE of the mean against the truth, since
-each half has twice the variance of the mean and the two errors are independent).
-
-Cache: ``<cache_dir>/<key>.exr`` with channels R G B (mean), ``halfA.R/G/B`` and
-``halfB.R/G/B``; key = sha256 of the scene digest, spp and ``CACHE_VERSION``. The
-header records the description, spp, variant and render time. ``refresh=True`` (the CLI's
-``--refresh-references``) re-renders; ``allow_render=False`` raises
-:class:`MissingReference` instead of path tracing (CI uses the committed references).
-
-``chunk_spp`` renders a long reference in chunks (seeds 2, 3, …; even chunks sum into half
-A, odd into half B) and keeps the running sums in ``<key>.partial.exr`` after every chunk,
-so a render that is stopped resumes where it was (the figure references take hours on 2
-cores).
-"""
+A reference is two independent half-sample renders: their mean is the image, their
+difference the noise estimate (``noise_relmse``). Cache: ``<cache_dir>/<key>.exr``
+(R G B, ``halfA.*``, ``halfB.*``; the key hashes the scene digest, spp and
+``CACHE_VERSION``). ``allow_render=False`` raises :class:`MissingReference` instead of
+path tracing; ``chunk_spp`` renders in resumable chunks (``<key>.partial.exr``)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 10 item 5: the default model's glow does not depend on resolution knobs, and it
+"""The default model's glow does not depend on resolution knobs, and it
 fades without a stair-step edge (the demo's marble sphere)."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ RENDER_DEFAULTS = {"quality": "final"}
 
 
 pytestmark = pytest.mark.gl
-GLOW_MAX_CHANGE = 0.10          # the issue's bar: ≤ 10% between the settings compared
+GLOW_MAX_CHANGE = 0.10          # the bar: ≤ 10% between the settings compared
 
 
 def centimetre_sphere(material="skin1", angle=140.0, radius_mm=10.0):

@@ -1,7 +1,7 @@
 """The MaterialX subsurface look and its JadeTranslucent twin (delegate/bench/subsurface.py):
 the standard_surface sphere read from USD renders equal to a JadeTranslucent sphere that
 carries the σ the mapping computes. (The Mitsuba checks of the same looks are the bench's:
-``hdjade bench subsurface``; figures in the README's Accuracy section.)"""
+``hdjade bench subsurface``; figures in docs/accuracy.md.)"""
 
 import numpy as np
 import pytest

@@ -153,7 +153,7 @@ def test_frames_in_one_process_equal_one_process_per_frame(tmp_path, animated_us
             np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-6)
 
 
-# --- usdrecord parity (issue 12) ------------------------------------------------------
+# --- usdrecord parity -------------------------------------------------------------------
 def test_png_output_is_the_display_image_and_no_extension_is_an_error(tmp_path, animated_usd,
                                                                        capsys):
     import OpenImageIO as oiio

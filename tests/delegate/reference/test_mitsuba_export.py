@@ -11,7 +11,7 @@ from delegate.reference import metrics as M
 from delegate.reference.cases import LAMBERT_ALBEDO, LAMBERT_TO_LIGHT, case_snapshot
 from delegate.reference.mitsuba_export import ExportOptions, export_scene
 
-AGREEMENT = 0.01            # 1%: the threshold for the lit interior
+AGREEMENT = 0.01            # 1%: the threshold for the lit interior
 MIN_COS = 0.1               # lit interior: n·L above this (away from the terminator)
 
 

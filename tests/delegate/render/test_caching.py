@@ -1,4 +1,4 @@
-"""Do no more than a frame needs: caches and dirty tracking across frames (issue 5)."""
+"""Do no more than a frame needs: caches and dirty tracking across frames."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""DomeLight (issue 12): drawn as the background through its lat-long image (OpenEXR
+"""DomeLight: drawn as the background through its lat-long image (OpenEXR
 mapping, the dome's rotation applied), lighting every surface through its SH projection,
 and crossing translucent prims through their mean chord (include/dome.glsl)."""
 

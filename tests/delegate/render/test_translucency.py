@@ -116,7 +116,7 @@ def test_two_lights_each_contribute_translucency(ctx):
 
 
 def test_shadowless_and_camera_lights_glow_as_a_shadowed_light_does(ctx):
-    """Issue 12 item 3, for the lights the capture serves (distant and the camera light):
+    """Lights without shadows, for the lights the capture serves (distant and camera light):
     a DistantLight with ``shadow:enable = false`` gives the glow of the shadowed one (one
     convex prim: no other caster to shadow it), and a stage without lights lit by the
     camera light glows where the light leaves through thin parts."""

@@ -1,4 +1,4 @@
-"""Issue 10 item 1: the surface colour follows the medium. The default surface term of a
+"""The surface colour follows the medium. The default surface term of a
 JadeTranslucent prim authored as users author it (diffuseColor 0.8, ior 1.3) against
 Mitsuba renders of a semi-infinite slab of the same medium (scenes/reference/), and a
 front-lit render's response to metersPerUnit against the path tracer's."""
@@ -11,7 +11,7 @@ import pytest
 from delegate.reference.cases import SLAB_MATERIALS, UNIT_SPHERE_MPU, case_snapshot
 
 pytestmark = pytest.mark.gl
-SLAB_TOLERANCE = 0.02           # the issue's bar: medium albedo vs the slab reference
+SLAB_TOLERANCE = 0.02           # the bar: medium albedo vs the slab reference
 # front-lit sphere, mean colour vs the path tracer; measured worst 0.23 (2 mm sphere, blue)
 SPHERE_TOLERANCE = 0.30
 

@@ -1,7 +1,7 @@
 """Per-instance looks of native instances (delegate/usd/instance_looks.py): a layout of
 1,000 instanced models whose instance prims bind MaterialX materials (white, grey, red,
 green, blue) or a displayColor-reading one with a per-instance ``primvars:displayColor``
-— the case where every teapot drew the prototype's fallback colour (issue 12)."""
+— the case where every teapot once drew the prototype's fallback colour."""
 
 import numpy as np
 import pytest

@@ -173,7 +173,7 @@ def test_in_memory_animation_edit_dirties_only_the_skinned_mesh(stage):
 
 def reordered_rig(stage, interpolation: str) -> Usd.Stage:
     """bend_rig with the tube's own ``skel:joints`` order (reversed: a/b, a) and authored
-    normals: the case that crashed in AnimMapper.RemapTransforms (issue 12)."""
+    normals: the case that once crashed in AnimMapper.RemapTransforms."""
     rig = bend_rig(stage)
     tube = UsdGeom.Mesh(rig.GetPrimAtPath("/Root/tube"))
     binding = UsdSkel.BindingAPI(tube.GetPrim())
