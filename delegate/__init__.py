@@ -9,7 +9,7 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "render": "delegate.api", "StageRenderer": "delegate.api",
-    "RenderSettings": "delegate.settings", "Frame": "delegate.render.frame",
+    "RenderSettings": "delegate.settings", "Frame": "delegate.frame",
     "write_exr": "delegate.io.exr", "read_exr": "delegate.io.exr",
     "Recorder": "delegate.record", "RecordOptions": "delegate.record",
 }

@@ -1,24 +1,9 @@
 """``hdjade bench accuracy``: our renderer against Mitsuba references.
 
-For every (scene, light, material) of the suite: one cached reference (tier A: null
-boundary, our side at η = 1; DESIGN.md §4), then every method of ``methods.py``; each
-record holds the settings, ms per frame (wall, and GPU per pass) and, per region
-(object, interior, back-lit, front-lit, silhouette), relMSE, RMSE, HDR-FLIP and the
-per-channel mean ratio. ``k_fit`` is the translucency scale that minimises the object's
-relMSE for that record (closed form: the relMSE is quadratic in the scale), and
-``relmse_fit`` the relMSE it reaches: how far the *shape* of the term is from the
-reference once its overall calibration is fitted.
-
-Outputs under ``--out``: results.json, charts (ms vs error, Pareto front per scene and
-light), grid.png (ours / reference / error), report.md.
-
-``--figures`` (``run_figures``): the scanned figures at user sizes of ``figures.py`` (256²,
-references ≥ 4096 spp), each rendered through its authored USD stage by
-``api.StageRenderer`` with every ``FIGURE_METHODS`` entry, scored over the whole image:
-relMSE minus the reference's noise relMSE, the same over 8×8-pixel block means (binned),
-HDR-FLIP, Σours/Σref per channel and the warm second frame's ms (light nudged so every
-light-dependent pass reruns); outputs by ``figure_report.py``.
-"""
+The suite (``run_suite``): every method of ``methods.py`` on every (scene, light,
+material) case against one cached reference, per-region metrics and ``k_fit`` (the
+translucency scale that fits best). ``--figures`` (``run_figures``): the scanned figures of
+``figures.py`` through their authored USD stages. Protocol and results: docs/accuracy.md."""
 
 from __future__ import annotations
 
@@ -36,6 +21,7 @@ from ..render.renderer import Renderer
 from ..settings import RenderSettings
 from . import methods as methods_mod
 from . import scenes as S
+from .figure_report import write_figure_outputs
 from .report import write_outputs
 
 
@@ -65,8 +51,9 @@ class SuiteConfig:
 
     def cases(self):
         """(scene, light, material) of every case, assets last."""
-        out = [(s, l, m) for s in self.scenes for l in self.lights for m in self.materials]
-        return out + [(s, l, m) for s in self.assets for l in self.asset_lights
+        out = [(s, light, m) for s in self.scenes for light in self.lights
+               for m in self.materials]
+        return out + [(s, light, m) for s in self.assets for light in self.asset_lights
                       for m in self.asset_materials]
 
 
@@ -169,7 +156,6 @@ def save_json(records, path: Path):
 
 
 # --- figures mode (``--figures``): scanned figures at user sizes (bench/figures.py) ---------
-BIN_PX = 8                 # binned relMSE: mean over 8×8-pixel blocks first (noise-robust)
 FIGURE_PIXEL_SAMPLES = 2
 # method → (settings overrides, the stage's colorSource or None)
 FIGURE_METHODS = {
@@ -185,32 +171,20 @@ BRACKET_METHODS = {**FIGURE_METHODS,
                                                "diffuseColor") for r in ("paper", "off")}}
 
 
-def binned(img, block: int = BIN_PX) -> np.ndarray:
-    """Mean over ``block``×``block`` pixel blocks (edges cropped to whole blocks)."""
-    a = np.asarray(img, np.float64)
-    h, w = (a.shape[0] // block) * block, (a.shape[1] // block) * block
-    a = a[:h, :w]
-    return a.reshape(h // block, block, w // block, block, *a.shape[2:]).mean(axis=(1, 3))
-
-
-def binned_relmse(x, r, block: int = BIN_PX) -> float:
-    return M.relmse(binned(x, block), binned(r, block))
-
-
 def score_figure(ours, ref, coverage=None) -> dict:
     """The figure metrics of ``ours`` (H, W, 3) against a Reference (see run_figures);
     ``coverage`` (H, W) from our alpha adds ``relmse_object`` (the background, black in
     both, dilutes the whole-image relMSE by the object's share of the frame)."""
     raw = M.relmse(ours, ref.image)
     noise = ref.noise_relmse
-    noise_binned = binned_relmse(ref.half_a, ref.half_b) / 4.0
+    noise_binned = M.binned_relmse(ref.half_a, ref.half_b) / 4.0
     extra = {}
     if coverage is not None:
         obj = np.asarray(coverage) > 0.5
         extra = {"relmse_object": M.relmse(ours, ref.image, obj)
                  - M.relmse(ref.half_a, ref.half_b, obj) / 4.0, "object_pixels": int(obj.sum())}
     return {"relmse": raw - noise, "relmse_raw": raw, "noise_relmse": noise, **extra,
-            "relmse_binned": binned_relmse(ours, ref.image) - noise_binned,
+            "relmse_binned": M.binned_relmse(ours, ref.image) - noise_binned,
             "noise_relmse_binned": noise_binned,
             "flip": float(M.flip_map(ours, ref.image).mean()),
             "mean_ratio": M.mean_ratio(ours, ref.image)}
@@ -267,7 +241,6 @@ def run_figures(out: Path, cases=None, spp: int = 4096, methods=None, cache_dir=
     from ..gl.context import create_context
     from ..reference.render import MissingReference
     from .figures import IMAGE_SIZE, all_cases, figure_reference
-    from .figure_report import write_figure_outputs
     out.mkdir(parents=True, exist_ok=True)
     methods = methods or FIGURE_METHODS
     base = RenderSettings(width=IMAGE_SIZE, height=IMAGE_SIZE,

@@ -14,7 +14,7 @@ ERROR_GAIN = 4.0          # |ours − reference| is shown ×4 so small errors ar
 
 
 def write_outputs(records, images, out: Path, config):
-    (out / "results.json").write_text(json.dumps(records, indent=1, default=_jsonable))
+    (out / "results.json").write_text(json.dumps(records, indent=1, default=jsonable))
     charts = chart_pareto(records, out)
     grid = image_grid(images, out)
     (out / "report.md").write_text(markdown_report(records, charts, grid, config))
@@ -104,16 +104,23 @@ def image_grid(images, out: Path) -> str:
 
 
 def markdown_report(records, charts, grid, config) -> str:
-    lines = ["# Accuracy report\n",
-             f"Suite: scenes {', '.join(config.scenes)}; lights {', '.join(config.lights)}; "
+    suite = (f"Suite: scenes {', '.join(config.scenes)}; lights {', '.join(config.lights)}; "
              f"materials {', '.join(config.materials)}"
              + (f"; assets {', '.join(config.assets)} ({', '.join(config.asset_lights)}; "
                 f"{', '.join(config.asset_materials)})" if config.assets else "")
-             + f"; {config.width}² px, reference "
-             f"{config.spp} spp (Mitsuba volpathmis, index-matched null boundary, ours at η=1).\n",
-             "## Mean over the suite per method\n",
-             "| method | relMSE object | relMSE back-lit | HDR-FLIP object | k_fit (median) "
-             "| relMSE after fit | ms/frame |", "|---|---|---|---|---|---|---|"]
+             + f"; {config.width}² px, reference {config.spp} spp (Mitsuba volpathmis, "
+             "index-matched null boundary, ours at η=1).")
+    lines = ["# Accuracy report\n", suite + "\n", suite_tables(records, heading="## "), ""]
+    lines += [f"![{c}]({c})" for c in charts] + [f"\n![grid]({grid})\n"]
+    return "\n".join(lines)
+
+
+def suite_tables(records, heading: str = "") -> str:
+    """The mean over the suite per method, the reference's noise floor, and the best
+    method per case: the tables of report.md and of the docs page's block."""
+    lines = [f"{heading}Mean over the suite per method\n",
+             ("| method | relMSE object | relMSE back-lit | HDR-FLIP object | k_fit (median) "
+              "| relMSE after fit | ms/frame |"), "|---|---|---|---|---|---|---|"]
     by_method = defaultdict(list)
     for r in records:
         by_method[r["method"]].append(r)
@@ -125,11 +132,11 @@ def markdown_report(records, charts, grid, config) -> str:
                      f"{_mean(recs, 'relmse_fit'):.4f} | {_mean(recs, 'ms_per_frame'):.1f} |")
     floor_r = np.mean([r["noise_floor"]["object"]["relmse"] for r in records])
     floor_f = np.mean([r["noise_floor"]["object"]["flip"] for r in records])
-    lines += ["", f"Reference noise floor (object): relMSE ≈ {floor_r:.2e} (half-difference/4), "
-              f"HDR-FLIP between the two halves ≈ {floor_f:.4f}.\n",
-              "## Best method per scene and light (lowest object relMSE)\n",
-              "| scene | light | material | best method | relMSE | default relMSE | seed relMSE | direct relMSE |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += ["", (f"Reference noise floor (object): relMSE ≈ {floor_r:.2e} (half-difference/4), "
+                   f"HDR-FLIP between the two halves ≈ {floor_f:.4f}.\n"),
+              f"{heading}Best method per scene and light (lowest object relMSE)\n",
+              ("| scene | light | material | best method | relMSE | default relMSE "
+               "| seed relMSE | direct relMSE |"), "|---|---|---|---|---|---|---|---|"]
     cases = defaultdict(list)
     for r in records:
         cases[(r["scene"], r["light"], r["material"])].append(r)
@@ -138,8 +145,8 @@ def markdown_report(records, charts, grid, config) -> str:
         get = {r["method"]: r["relmse"] for r in recs}
         lines.append(f"| {' | '.join(key)} | {best['method']} | {best['relmse']:.4f} | "
                      f"{get.get('default', float('nan')):.4f} | "
-                     f"{get.get('seed', float('nan')):.4f} | {get.get('direct', float('nan')):.4f} |")
-    lines += [""] + [f"![{c}]({c})" for c in charts] + [f"\n![grid]({grid})\n"]
+                     f"{get.get('seed', float('nan')):.4f} | "
+                     f"{get.get('direct', float('nan')):.4f} |")
     return "\n".join(lines)
 
 
@@ -153,7 +160,7 @@ def _display(img):
     return np.clip(np.nan_to_num(img), 0.0, 1.0) ** (1 / 2.2)
 
 
-def _jsonable(v):
+def jsonable(v):
     if isinstance(v, (np.floating, np.integer)):
         return v.item()
     if isinstance(v, np.ndarray):

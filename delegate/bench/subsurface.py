@@ -1,19 +1,9 @@
 """``hdjade bench subsurface``: is a MaterialX subsurface look the medium it says it is?
 
-Three measurements of the standard_surface → σ mapping (usd/mtlx_surface.py,
-shading/subsurface.py), each on a look authored as USD and read by the scene delegate:
-
-1. **Twin** — the standard_surface sphere against a JadeTranslucent twin carrying the σ
-   the mapping computes (and the same surface): the images must be equal.
-2. **Albedo** — the promise of the albedo inversion: a medium built from
-   ``subsurface_color`` A reflects A. A sphere 20 mean free paths across (≈ semi-infinite),
-   lit from the camera, path-traced by Mitsuba (tier A: index-matched ``null`` boundary,
-   the inversion's setting); the reflectance π·L/(E·cos θ) over the central disk against A.
-3. **Reference** — the quick suite's 2 mm sphere, front and back lit, our render of the
-   look against Mitsuba's (relMSE, mean ratio per region), with the reference noise floor.
-
-References are small (``WIDTH``² px, ``SPP`` spp) and cached like the accuracy suite's.
-"""
+Three measurements of the standard_surface → σ mapping on looks authored as USD: the
+look against its JadeTranslucent twin (equal images), the albedo the inversion promises
+(Mitsuba), and the look against a Mitsuba reference. References are small (``WIDTH``²,
+``SPP`` spp) and cached like the suite's. Results: docs/accuracy.md."""
 
 from __future__ import annotations
 
@@ -184,10 +174,11 @@ def run_subsurface_bench(out: Path, cache_dir=None, refresh=False, looks=tuple(L
 
 
 def subsurface_table(results: dict) -> str:
-    rows = ["| look | twin max abs diff | A (subsurface_color) | Mitsuba albedo ÷ A: "
-            "normal incidence / uniform light | relMSE front / back (noise) | "
-            "mean ratio front-lit / back-lit |", "|---|---|---|---|---|---|"]
-    fmt = lambda v: "/".join(f"{x:.2f}" for x in v)   # noqa: E731
+    rows = [("| look | twin max abs diff | A (subsurface_color) | Mitsuba albedo ÷ A: "
+             "normal incidence / uniform light | relMSE front / back (noise) | "
+             "mean ratio front-lit / back-lit |"), "|---|---|---|---|---|---|"]
+    def fmt(v):
+        return "/".join(f"{x:.2f}" for x in v)
     for name, rec in results.items():
         front, back = rec["reference"]
         albedo = rec["albedo"]

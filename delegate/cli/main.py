@@ -42,6 +42,7 @@ class _VersionAction(argparse.Action):
 def _version() -> str:
     """The installed distribution's version, else the package's own (a source checkout)."""
     from importlib import metadata
+
     from .. import __version__
     try:
         return metadata.version("hdjade")
@@ -73,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING,
                         format="hdjade: %(levelname)s: %(message)s")
     args = build_parser(argv).parse_args(argv)
+    args.argv = list(argv)          # the command line as given (bench --doc writes it)
     try:
         return int(args.func(args) or 0)
     except HdJadeError as e:

@@ -24,7 +24,7 @@ def to_display(rgb: np.ndarray, exposure: float = 0.0, background=(0.0, 0.0, 0.0
 
 def write_preview(path: str | Path, rgb: np.ndarray, exposure: float = 0.0,
                   max_size: int | None = None) -> Path:
-    import OpenImageIO as oiio     # here, not at import: record's EXR path never needs it
+    import OpenImageIO as oiio  # here, not at import: record's EXR path never needs it
     img = np.ascontiguousarray(to_display(rgb[..., :3], exposure))
     h, w = img.shape[:2]
     buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 3, "float"))
@@ -38,10 +38,3 @@ def write_preview(path: str | Path, rgb: np.ndarray, exposure: float = 0.0,
         raise OSError(f"{path}: {buf.geterror()}")
     return path
 
-
-def exr_to_preview(exr_path: str | Path, png_path: str | Path, exposure: float = 0.0,
-                   max_size: int | None = None) -> Path:
-    from .exr import read_exr
-    channels, _ = read_exr(exr_path)
-    rgb = np.stack([channels[c] for c in ("R", "G", "B")], axis=-1)
-    return write_preview(png_path, rgb, exposure, max_size)

@@ -1,27 +1,9 @@
 """SceneSnapshot + camera → a Mitsuba 3 scene description (pure data; Mitsuba not imported).
 
-The result is a :class:`MitsubaScene`: a JSON-able ``description`` (the ``mi.load_dict``
-tree with mesh shapes as ``{"type": "ply", "filename": "<mesh:NAME>"}`` placeholders) plus
-the world-space mesh arrays. ``render.py`` writes the PLY files and resolves the
-placeholders; the cache key is :meth:`MitsubaScene.digest` (the description and the mesh
-bytes), so equal scenes share a reference.
-
-Matching rules (DESIGN.md §4):
-
-* Camera: Mitsuba ``perspective`` with ``fov_axis = "x"`` and the horizontal field of the
-  conformed window (usdrecord's Fit policy, as our rasterizer uses); ``look_at`` from the
-  camera's eye, −Z and +Y; box reconstruction filter (our side antialiases by
-  supersampling). Mitsuba's film and our Frame both have row 0 at the top.
-* Lights: a DistantLight becomes ``directional`` with ``irradiance`` = E (W/m²) and
-  ``direction`` = −to_light; a sphere/point light becomes ``point`` with the same radiant
-  intensity. Dome lights become a ``constant`` emitter of the same radiance.
-* Materials: a preview surface becomes ``diffuse`` with its diffuse colour (Lambert; the
-  specular lobe is not exported). A JadeTranslucent prim becomes an interior
-  ``homogeneous`` medium (σ per mm → per scene unit with ``mm_per_unit``, isotropic phase:
-  the presets' σ_s are reduced coefficients σ_s′) inside a boundary:
-  ``null`` (index-matched, tier A: compare with our renderer at ior = 1), ``dielectric``
-  (tier B: needs area lights) or ``roughdielectric``.
-"""
+A :class:`MitsubaScene` is the JSON-able ``mi.load_dict`` tree (meshes as PLY
+placeholders that ``render.py`` resolves) plus the world-space mesh arrays; its
+:meth:`~MitsubaScene.digest` is the reference cache key, so equal scenes share a
+reference. The matching rules (camera, lights, materials, boundaries): docs/accuracy.md."""
 
 from __future__ import annotations
 
@@ -55,7 +37,6 @@ class ExportOptions:
     max_depth: int = 1024            # path length cap (high-albedo media need long paths)
     rr_depth: int = 1024             # Russian roulette start (late: keep the estimate unbiased)
     integrator: str = "volpathmis"   # far lower variance than volpath for chromatic media
-    export_specular: bool = False    # preview-surface GGX lobe (not matched: off)
     sun_angle: float = 0.0           # degrees: distant lights become a sun disk of this
                                      # angular diameter in an envmap (0: delta directional).
                                      # A rough boundary needs it: light leaving the medium
@@ -115,13 +96,14 @@ def export_scene(snapshot: SceneSnapshot, camera: CameraData, width: int,
 def export_camera(camera: CameraData, width: int, height: int) -> dict:
     if camera.projection != Projection.PERSPECTIVE:
         raise ExportError(f"<{camera.prim_path}>: only perspective cameras are exported")
-    l, r, b, t = conformed_window(camera, width / height)
-    if abs(l + r) > 1e-9 or abs(b + t) > 1e-9:
+    left, right, bottom, top = conformed_window(camera, width / height)
+    if abs(left + right) > 1e-9 or abs(bottom + top) > 1e-9:
         raise ExportError(f"<{camera.prim_path}>: aperture offsets are not exported")
     m = camera.world_from_camera
     eye = m[:3, 3]
     forward = -m[:3, 2] / np.linalg.norm(m[:3, 2])
-    return {"type": "perspective", "fov_axis": "x", "fov": math.degrees(2.0 * math.atan(r)),
+    return {"type": "perspective", "fov_axis": "x",
+            "fov": math.degrees(2.0 * math.atan(right)),
             "near_clip": float(camera.near), "far_clip": float(camera.far),
             "to_world": {"look_at": {"origin": _vec(eye), "target": _vec(eye + forward),
                                      "up": _vec(m[:3, 1])}},

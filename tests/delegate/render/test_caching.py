@@ -1,4 +1,4 @@
-"""Do no more than a frame needs: caches and dirty tracking across frames (issue 5)."""
+"""Do no more than a frame needs: caches and dirty tracking across frames."""
 
 import numpy as np
 import pytest
@@ -10,8 +10,9 @@ from delegate.geometry.camera_math import look_at
 
 from .usd_scenes import add_sphere, add_translucent, new_stage
 
-SMALL = dict(width=24, shadow_map_size=128, cube_face_size=8, pixel_samples=1, tsm_size=64,
-             quality="final")   # the model's passes, not the plan's (tests/delegate/translucency)
+# the model's passes, not the plan's (tests/delegate/translucency)
+SMALL = {"width": 24, "shadow_map_size": 128, "cube_face_size": 8, "pixel_samples": 1,
+         "tsm_size": 64, "quality": "final"}
 # the light-dependent passes of each translucency model (tsm: one capture per light)
 EXPENSIVE = {"tsm": ("shadow", "tsm_capture"), "banterle": ("shadow", "accumulate", "sh_project")}
 MODELS = pytest.mark.parametrize("model", tuple(EXPENSIVE))

@@ -42,7 +42,7 @@ def test_thickness_aov_is_diameter_at_centre_and_zero_on_lit_side(ctx):
 
 # A thin medium (σ per mm; ×10 per cm scene unit): light reaches the far side of a 2 cm
 # sphere under every attenuation mode, so the test does not depend on the calibration.
-THIN_MEDIUM = dict(sigma_s=(0.1, 0.1, 0.1), sigma_a=(0.01, 0.01, 0.01))
+THIN_MEDIUM = {"sigma_s": (0.1, 0.1, 0.1), "sigma_a": (0.01, 0.01, 0.01)}
 
 
 def test_backlit_translucent_sphere_glows_where_opaque_is_dark(ctx):
@@ -116,7 +116,7 @@ def test_two_lights_each_contribute_translucency(ctx):
 
 
 def test_shadowless_and_camera_lights_glow_as_a_shadowed_light_does(ctx):
-    """Issue 12 item 3, for the lights the capture serves (distant and the camera light):
+    """Lights without shadows, for the lights the capture serves (distant and camera light):
     a DistantLight with ``shadow:enable = false`` gives the glow of the shadowed one (one
     convex prim: no other caster to shadow it), and a stage without lights lit by the
     camera light glows where the light leaves through thin parts."""

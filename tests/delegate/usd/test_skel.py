@@ -173,7 +173,7 @@ def test_in_memory_animation_edit_dirties_only_the_skinned_mesh(stage):
 
 def reordered_rig(stage, interpolation: str) -> Usd.Stage:
     """bend_rig with the tube's own ``skel:joints`` order (reversed: a/b, a) and authored
-    normals: the case that crashed in AnimMapper.RemapTransforms (issue 12)."""
+    normals: the case that once crashed in AnimMapper.RemapTransforms."""
     rig = bend_rig(stage)
     tube = UsdGeom.Mesh(rig.GetPrimAtPath("/Root/tube"))
     binding = UsdSkel.BindingAPI(tube.GetPrim())
@@ -235,8 +235,8 @@ def test_skinned_topology_is_read_once_and_arrays_equal_uncached():
 def test_skinned_topology_cache_images_equal_uncached(ctx):
     from delegate.api import StageRenderer
     # the model's passes, not the plan (whose hysteresis follows the frames a renderer saw)
-    small = dict(width=32, shadow_map_size=128, cube_face_size=8, pixel_samples=1,
-                 quality="final")
+    small = {"width": 32, "shadow_map_size": 128, "cube_face_size": 8, "pixel_samples": 1,
+                 "quality": "final"}
     with StageRenderer(str(JADE_BEND), ctx=ctx, **small) as warm:
         frames = [warm.render(t).aovs["color"] for t in CACHE_FRAMES]
     for t, image in zip(CACHE_FRAMES, frames):

@@ -1,4 +1,4 @@
-"""The committed slab and unit-sphere references (delegate/reference/cases.py): their
+"""The committed slab and unit-sphere references (delegate/bench/reference_cases.py): their
 scenes are what the constants say, and the EXRs load without rendering and are quiet."""
 
 import numpy as np
