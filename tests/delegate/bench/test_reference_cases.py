@@ -4,7 +4,7 @@ scenes are what the constants say, and the EXRs load without rendering and are q
 import numpy as np
 import pytest
 
-from delegate.reference import cases as C
+from delegate.bench import reference_cases as C
 from delegate.reference.render import MissingReference
 
 from ...conftest import REPO
