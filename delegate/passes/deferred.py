@@ -46,7 +46,7 @@ class DeferredShading:
         per_prim = max(light_count, 1) * SH_COEFFICIENT_COUNT
         return len(opaque) <= MAX_DEFERRED_PRIMS and translucent * per_prim <= SH_BLOCK_VEC4S
 
-    def run(self, forward, opaque, surface: dict, uniforms: dict, defines: dict, layout):
+    def run(self, forward, opaque, surface: dict, uniforms: dict, defines: dict, inputs):
         """G-buffer of ``opaque`` draws (``surface``: its view and ambient uniforms), then
         the lighting pass (``uniforms``) into ``forward.target``."""
         target = forward.target
@@ -63,15 +63,16 @@ class DeferredShading:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<"
         records, sh_base = [], 0
-        per_prim = max(len(layout.lights), 1) * SH_COEFFICIENT_COUNT
+        per_prim = max(len(inputs.layout.lights), 1) * SH_COEFFICIENT_COUNT
         for slot, (mesh, material, sh_buffer) in enumerate(opaque):
-            u = forward.material_uniforms(mesh, material, sh_buffer)
+            u = forward.material_uniforms(mesh, material, sh_buffer, inputs)
             base = 0
             if u["u_translucent"]:
                 ctx.copy_buffer(self._sh, sh_buffer, per_prim * 16, 0, sh_base * 16)
                 base, sh_base = sh_base, sh_base + per_prim
             records.append(_record(u, base))
-            forward.draw_mesh(gprog, mesh, material, sh_buffer, {"u_prim_slot": float(slot)})
+            forward.draw_mesh(gprog, mesh, material, sh_buffer, inputs,
+                              {"u_prim_slot": float(slot)})
         ctx.disable(moderngl.CULL_FACE)
         forward.unbind_textures()   # mipmapped samplers on the units would leave the
                                     # G-buffer textures incomplete (texelFetch → 0)

@@ -13,6 +13,8 @@ registry in ``translucency/terms.py``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import moderngl
 import numpy as np
 
@@ -25,11 +27,44 @@ from ..shading.optics import mode_id as refraction_mode_id
 from ..snapshot import Projection
 from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
 from ..translucency.terms import term_defines, term_for
+from ..translucency.tiers import TIERS
 from ..shading.medium import surface_albedo
 from ..gl.bindings import SH_BLOCK_BYTES, Ubo, Unit
 
 # shading=auto lights a one-light shadowed frame deferred from this many samples per tile
 AUTO_DEFERRED_SAMPLES = 512 * 512
+
+
+@dataclass(frozen=True)
+class ForwardInputs:
+    """Everything the forward pass reads from the frame's earlier passes: the light layout,
+    the shadow atlas, the capture (None without one), the glow gathered at vertices, the
+    SH buffers and each translucent prim's plan."""
+    layout: object
+    shadows: object
+    capture: object = None
+    glow: object = None
+    sh: object = None
+    plans: dict = field(default_factory=dict)
+
+    def tier(self, prim_path: str):
+        plan = self.plans.get(prim_path)
+        return TIERS[plan.tier] if plan is not None else None
+
+    def self_view(self, prim_path: str) -> float:
+        plan = self.plans.get(prim_path)
+        return plan.self_view if plan is not None else 0.0
+
+    def route(self, draw) -> str:
+        """How a draw is shaded: its tier's route (translucency/tiers.py); blended prims
+        take the light loop unless their tier has a term of its own; a vertex-tier prim
+        without gathered glow walks."""
+        tier = self.tier(draw[0].prim_path)
+        route = tier.route if tier is not None else "light_loop"
+        if route == "vertex" and (_blended(draw) or self.glow is None
+                                  or draw[0].prim_path not in self.glow):
+            return "light_loop"
+        return route
 
 
 class ForwardPass:
@@ -40,10 +75,6 @@ class ForwardPass:
         self.last_shading = "forward"
         self.attachments: tuple[str, ...] = ("color",)
         self._empty_sh = None
-        self.tsm = None                        # the frame's TsmState (Renderer sets it)
-        self.tsm_glow: dict = {}               # prim → per-slot vertex glow (passes/tsm_vertex_glow)
-        self.self_view: dict = {}              # prim → its mean self-view F (the plan's measure)
-        self.transmission: set = set()         # prims of the transmission tier (Renderer sets it)
         self._textures = TextureCache(param)   # UsdUVTexture images, decoded once per file
 
     def layout(self, aovs) -> tuple[str, ...]:
@@ -58,58 +89,45 @@ class ForwardPass:
         gbuffer = 0 if self.param.settings.shading == "forward" else GBUFFER_BYTES_PER_SAMPLE
         return self.target.bytes_per_texel() + gbuffer
 
-    def run(self, draws, view, layout, shadow_atlas, width: int, height: int):
+    def run(self, draws, view, inputs: ForwardInputs, width: int, height: int):
         """``draws``: list of (GpuMesh, MaterialData|None, sh_buffer|None); ``view`` the
         (tile) view of ``width`` × ``height`` pixels. Leaves ``target`` filled: opaque
-        prims lit forward or deferred (``shading``), blended ones forward on top."""
+        prims lit forward or deferred (``shading``), blended ones forward on top; prims of
+        the vertex and term routes forward with their own program."""
         s = self.param.settings.pixel_samples
         self.target.ensure(width * s, height * s)
         ctx = self.param.ctx
-        defines = self._defines(layout)
-        prog = self.param.programs.program("forward.vert", "forward.frag", defines)
+        layout = inputs.layout
+        defines = self._defines(inputs)
         camera = _camera_uniforms(view)
         clip = {"u_clip_from_world": mat4_bytes(view.clip_from_world)}
-        lighting = {**layout.uniforms(), **self._shading_uniforms(), **camera}
+        lighting = {**layout.uniforms(), **self._shading_uniforms(inputs), **camera}
         surface = {**layout.ambient_uniforms(), **camera, **clip}
         uniforms = {**lighting, **surface}
-        set_uniforms(prog, uniforms)
+        programs = _Programs(self.param.programs, defines, uniforms, inputs)
         ordered = _blended_last(draws, view)
-        # prims whose tsm glow was gathered at their vertices: forward, walk compiled out
-        at_vertices = [d for d in ordered if d[0].prim_path in self.tsm_glow and not _blended(d)]
-        # prims of the plan's transmission tier: forward, with the transmission term for
-        # every light (translucency/tiers.py)
-        local = [d for d in ordered if d[0].prim_path in self.transmission and not _blended(d)]
-        ordered = [d for d in ordered if _blended(d) or (d[0].prim_path not in self.tsm_glow
-                                                         and d[0].prim_path not in self.transmission)]
+        routes = {id(d): inputs.route(d) for d in ordered}
+        at_vertices = [d for d in ordered if routes[id(d)] == "vertex"]
+        local = [d for d in ordered if routes[id(d)] == "term" and not _blended(d)]
+        ordered = [d for d in ordered if _blended(d) or routes[id(d)] == "light_loop"]
         opaque = [d for d in ordered if not _blended(d)]
         deferred = self._deferred_for(opaque, layout)
         with self.param.timed_pass("forward"):
-            shadow_atlas.use(Unit.SHADOW_ATLAS)
+            inputs.shadows.bind()
             if deferred:
-                self.deferred.run(self, opaque, surface, lighting, defines, layout)
+                self.deferred.run(self, opaque, surface, lighting, defines, inputs)
                 ordered = ordered[len(opaque):]
             else:
                 self.target.begin((0.0, 0.0, 0.0, 0.0), 1.0)
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
-            if at_vertices:
-                slots = len(self.tsm.clip_from_world)
-                vprog = self.param.programs.program("forward.vert", "forward.frag",
-                                                    {**defines, "TSM_VERTEX_GLOW": slots})
-                set_uniforms(vprog, uniforms)
-                for mesh, material, sh_buffer in at_vertices:
-                    self.draw_mesh(vprog, mesh, material, sh_buffer,
-                                   glow=self.tsm_glow[mesh.prim_path])
-            tprog = None
-            if self.transmission:
-                tprog = self.param.programs.program("forward.vert", "forward.frag",
-                                                    transmission_defines(defines, layout))
-                set_uniforms(tprog, uniforms)
-            for mesh, material, sh_buffer in local:
-                self.draw_mesh(tprog, mesh, material, sh_buffer)
-            for mesh, material, sh_buffer in ordered:
-                self.draw_mesh(tprog if mesh.prim_path in self.transmission else prog, mesh,
-                               material, sh_buffer)
+            for mesh, material, sh_buffer in at_vertices:
+                self.draw_mesh(programs.get("vertex", mesh), mesh, material, sh_buffer, inputs,
+                               glow=inputs.glow.get(mesh.prim_path))
+            for draw in local + ordered:
+                mesh, material, sh_buffer = draw
+                self.draw_mesh(programs.get(routes[id(draw)], mesh), mesh, material, sh_buffer,
+                               inputs)
             ctx.disable(moderngl.CULL_FACE)
             ctx.disable(moderngl.BLEND)
             ctx.depth_mask = True
@@ -130,24 +148,25 @@ class ForwardPass:
         return mode == "deferred" or len(layout.lights) > 1 or \
             (shadowed and w * h >= AUTO_DEFERRED_SAMPLES)
 
-    def material_uniforms(self, mesh, material, sh_buffer) -> dict:
+    def material_uniforms(self, mesh, material, sh_buffer, inputs) -> dict:
         return material_uniforms(mesh, material, sh_buffer, self.param.settings.translucency,
-                                 self.self_view.get(mesh.prim_path, 0.0))
+                                 inputs.self_view(mesh.prim_path))
 
-    def _defines(self, layout) -> dict:
+    def _defines(self, inputs) -> dict:
         st = self.param.settings
+        layout = inputs.layout
         d = {"SH_ORDER": st.sh_order, **layout.light_defines(),
              "SHADOW_PCF_RADIUS": st.shadow_pcf, "PEELED_THICKNESS": int(st.peeled_thickness),
              "ATTENUATION_MODE": attenuation_mode_id(st.attenuation),
              "REFRACTION_MODE": refraction_mode_id(st.refraction), "EXIT_COSINE": int(st.exit_cosine),
              **glsl_defines(), **term_defines(term_for(self.param.settings))}
-        if self.tsm is not None:
-            d.update(self.tsm.defines(len(layout.lights), st.pixel_samples,
-                                      st.tsm_single_scatter))
+        if inputs.capture is not None:
+            d.update(inputs.capture.defines(len(layout.lights), st.pixel_samples,
+                                            st.tsm_single_scatter))
         d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
         return d
 
-    def _shading_uniforms(self) -> dict:
+    def _shading_uniforms(self, inputs) -> dict:
         """The light loop's settings and the capture's uniforms."""
         st = self.param.settings
         return {
@@ -160,12 +179,12 @@ class ForwardPass:
             "u_translucency_scale": st.translucency_scale
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
             "u_translucency_artistic": st.translucency_scale,
-            **(self.tsm.uniforms() if self.tsm is not None else {}),
+            **(inputs.capture.uniforms() if inputs.capture is not None else {}),
         }
 
-    def draw_mesh(self, prog, mesh, material, sh_buffer, extra=None, glow=None):
+    def draw_mesh(self, prog, mesh, material, sh_buffer, inputs, extra=None, glow=None):
         """Bind the prim's uniforms, textures and raster state and draw it with ``prog``."""
-        u = self.material_uniforms(mesh, material, sh_buffer)
+        u = self.material_uniforms(mesh, material, sh_buffer, inputs)
         surf = material.surface if material is not None else None
         data = mesh.data
         # textures, masked and blended opacity (blended: premultiplied over, no depth write)
@@ -252,13 +271,38 @@ def material_uniforms(mesh, material, sh_buffer, translucency: bool = True,
     return u
 
 
-def transmission_defines(defines: dict, layout) -> dict:
-    """The forward program of the transmission tier: the ``transmission`` term for every
-    light, no light served by the translucent shadow map."""
-    d = {**defines, **term_defines("transmission")}
-    for k in range(max(len(layout.lights), 1)):
-        d[f"LIGHT{k}_TSM"] = -1
-    return d
+class _Programs:
+    """The forward programs of one frame by route (compiled, their uniforms set, on first
+    use): ``light_loop`` the default program; ``vertex`` the one reading the vertex glow
+    (TSM_VERTEX_GLOW: the capture's slot count); ``term`` a tier's own term for every
+    light, no light served by the capture."""
+
+    def __init__(self, cache, defines, uniforms, inputs):
+        self._cache, self._defines, self._uniforms = cache, defines, uniforms
+        self._inputs = inputs
+        self._made: dict = {}
+
+    def get(self, route: str, mesh):
+        key = (route, self._term(route, mesh))
+        prog = self._made.get(key)
+        if prog is None:
+            prog = self._cache.program("forward.vert", "forward.frag", self._variant(*key))
+            set_uniforms(prog, self._uniforms)
+            self._made[key] = prog
+        return prog
+
+    def _term(self, route: str, mesh) -> str | None:
+        return self._inputs.tier(mesh.prim_path).term if route == "term" else None
+
+    def _variant(self, route: str, term: str | None) -> dict:
+        d = dict(self._defines)
+        if route == "vertex":
+            d["TSM_VERTEX_GLOW"] = len(self._inputs.capture.clip_from_world)
+        elif route == "term":
+            d.update(term_defines(term))
+            for k in range(max(len(self._inputs.layout.lights), 1)):
+                d[f"LIGHT{k}_TSM"] = -1
+        return d
 
 
 def _blended(draw) -> bool:

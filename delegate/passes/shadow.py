@@ -1,7 +1,9 @@
 """Shadow pass: every shadow tile of every light in one R32F atlas, one instanced draw
 per caster mesh (instances = tiles × mesh instances: the six faces of a point light are
 six instances). Texels store the light's distance metric (lights.glsl); cleared texels
-hold SHADOW_FAR_METRIC.
+hold SHADOW_FAR_METRIC. Each tile is keyed by what it depends on
+(``LightLayout.tile_keys``: the light, its matrix, the casters' versions); a frame redraws
+only the tiles whose key changed (scissored clears) and returns a :class:`ShadowAtlas`.
 
 Casters above ``shadowProxyTriangles`` draw their decimated proxy (render/proxy.py) into
 the tiles whose texel footprint hides it: where the proxy's error (99th percentile of the
@@ -9,6 +11,8 @@ distance from the mesh, world units) is at most SHADOW_PROXY_MAX_TEXELS of the t
 texel at the caster (a second instanced draw for the other tiles)."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import moderngl
 import numpy as np
@@ -18,20 +22,59 @@ from ..gl.uniforms import set_uniforms, tile_clipping
 from ..prims.batches import MergedMeshes
 from ..lighting.layout import LightLayout
 from ..snapshot import LightType
-from ..gl.bindings import SHADOW_FAR_METRIC
+from ..gl.bindings import SHADOW_FAR_METRIC, Unit
+from .thickness_peel import ThicknessPeelPass
 from ..lighting.layout import MAX_SHADOW_TILES
 
 SHADOW_PROXY_MAX_TEXELS = 0.5   # proxy error allowed, in shadow texels at the caster
 
 
+@dataclass(frozen=True)
+class ShadowAtlas:
+    """The frame's shadow maps: the atlas texture (a 1×1 far-metric one when nothing is
+    shadowed), each tile's key (what the translucency passes keyed on a tile compare) and
+    the peeled-thickness atlas when that setting is on."""
+    texture: moderngl.Texture
+    tile_keys: tuple = ()
+    thickness: moderngl.Texture | None = None
+
+    def bind(self):
+        self.texture.use(Unit.SHADOW_ATLAS)
+        if self.thickness is not None:
+            self.thickness.use(Unit.THICKNESS_ATLAS)
+
+
 class ShadowPass:
-    """Owns the shadow atlas; the Renderer calls ``run`` and binds ``atlas`` for later passes."""
+    """Owns the shadow atlas (and, with ``peeled_thickness``, the thickness pass); the
+    Renderer calls ``run`` per frame and ``release`` at close."""
 
     def __init__(self, param):
         self.param = param
         self._target = RenderTarget(param.ctx, (1,))
         self._dummy = None
         self._batches = MergedMeshes(param, "shadow")   # small casters drawn as one
+        self._peel = ThicknessPeelPass(param)
+        self._keys: tuple = ()
+
+    def run(self, layout: LightLayout, casters) -> ShadowAtlas:
+        """The atlas of ``layout``'s tiles over ``casters`` (GpuMesh), redrawing the tiles
+        whose key changed since the last frame."""
+        if not layout.tiles or not casters:
+            self._keys = ()
+            return ShadowAtlas(self.dummy_atlas())
+        keys = tuple(layout.tile_keys(tuple((g.prim_path, g.geometry_version,
+                                             g.transform_version) for g in casters)))
+        if len(keys) != len(self._keys) or self.atlas is None:
+            dirty = None                               # new atlas layout: draw every tile
+        else:
+            dirty = [i for i, (a, b) in enumerate(zip(keys, self._keys)) if a != b]
+        peeled = self.param.settings.peeled_thickness
+        if dirty is None or dirty:
+            self.draw(layout, casters, dirty if dirty and len(dirty) < len(keys) else None)
+            if peeled:
+                self._peel.run(layout, casters)
+        self._keys = keys
+        return ShadowAtlas(self.atlas, keys, self._peel.atlas if peeled else None)
 
     @property
     def atlas(self) -> moderngl.Texture | None:
@@ -44,7 +87,7 @@ class ShadowPass:
                                                  dtype="f4")
         return self._dummy
 
-    def run(self, layout: LightLayout, casters, tiles: list[int] | None = None):
+    def draw(self, layout: LightLayout, casters, tiles: list[int] | None = None):
         """Draw ``tiles`` (atlas tile indices; None = all, clearing the whole atlas)."""
         cols, rows = layout.grid
         s = layout.tile_size
@@ -100,6 +143,8 @@ class ShadowPass:
         return proxy, allowed
 
     def release(self):
+        self._keys = ()
+        self._peel.release()
         self._batches.release()
         self._target.release()
         if self._dummy is not None:

@@ -31,8 +31,9 @@ CAPTURE_BIAS_TEXELS = 1.0     # shadow texels added to the capture's visibility 
 
 
 @dataclass
-class TsmState:
-    """What the gather needs: light index → slot, each slot's matrix, the levels."""
+class TsmCapture:
+    """The capture the gathers read: light index → slot, each slot's matrix, the levels;
+    ``version`` counts the captures drawn (what depends on it keys on it)."""
     slots: dict
     clip_from_world: list
     levels: int
@@ -42,6 +43,7 @@ class TsmState:
     to_light: list = None       # per slot: the light's direction (world, unit)
     centre: np.ndarray = None   # the captured prims' bounding sphere (world)
     radius: float = 0.0
+    version: int = 0
 
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_SLOTS - len(self.clip_from_world))
@@ -101,19 +103,28 @@ class TsmCapturePass:
         self._mips = BoxMips(param.ctx, param.programs)
         self._batches = MergedMeshes(param, "capture")   # small prims drawn as one
         self._key = None
-        self.state: TsmState | None = None
-        self.version = 0            # counts the captures drawn (what depends on it keys on it)
+        self.state: TsmCapture | None = None
+        self._version = 0
 
-    def run(self, layout, prims, shadow_atlas, key) -> TsmState | None:
-        """``prims``: (GpuMesh, TranslucentData) of the frame's translucent prims in view;
-        ``key``: what the capture depends on (skipped when unchanged)."""
+    def run(self, layout, prims, shadows, material_versions) -> TsmCapture | None:
+        """The capture of ``prims`` ((GpuMesh, MaterialData): the frame's glow prims) from
+        every light ``tsm_lights`` serves, redrawn only when what it depends on changed
+        (the lights, their shadow tiles, the prims' versions and materials)."""
         lights = tsm_lights(layout)
         if not lights or not prims:
             self.state, self._key = None, None
             return None
+        light_keys = layout.key()
+        key = (self.param.settings.tsm_size, tuple(light_keys[i] for i in lights),
+               tuple(shadows.tile_keys[layout.first_tile[i]] if layout.first_tile[i] >= 0
+                     else None for i in lights) if shadows.tile_keys else (),
+               tuple((g.prim_path, g.geometry_version, g.transform_version,
+                      material_versions.get(m.prim_path)) for g, m in prims))
         if key == self._key and self.state is not None:
             self._bind()
             return self.state
+        prims = [(g, m.translucent) for g, m in prims]
+        shadow_atlas = shadows.texture
         st = self.param.settings
         size = st.tsm_size
         ctx = self.param.ctx
@@ -132,7 +143,7 @@ class TsmCapturePass:
         back = self.param.programs.program("forward.vert", "tsm_capture.frag",
                                            {"TSM_BACK_FACES": 1})
         for prog in programs.values():
-            set_uniforms(prog, {**layout.uniforms(), "u_shadow_atlas": 0,
+            set_uniforms(prog, {**layout.uniforms(),
                                 "u_shadow_bias_texels": st.shadow_bias_texels,
                                 "u_shadow_pcf": st.shadow_pcf})
         clips = []
@@ -180,12 +191,12 @@ class TsmCapturePass:
         sigma_tr = [np.sqrt(3.0 * t.sigma_a_scene * (t.sigma_s_scene + t.sigma_a_scene))
                     for _, t in prims]
         levels = gather_levels(size, texel, float(np.min(sigma_tr)))
-        self.state = TsmState({i: slot for slot, i in enumerate(lights)}, clips, levels, size,
-                              texel, [texel_axes(c, size) for c in clips],
-                              [np.asarray(layout.lights[i].to_light, float) for i in lights],
-                              centre, radius)
+        self._version += 1
+        self.state = TsmCapture({i: slot for slot, i in enumerate(lights)}, clips, levels, size,
+                                texel, [texel_axes(c, size) for c in clips],
+                                [np.asarray(layout.lights[i].to_light, float) for i in lights],
+                                centre, radius, self._version)
         self._key = key
-        self.version += 1
         self._bind()
         return self.state
 

@@ -10,9 +10,8 @@ these prims with a program variant that reads the interpolated values (TSM_VERTE
 instead of walking; everything per fragment stays per fragment (the glow's share at the
 terminator and in shadow, the surface term, single scattering along the view ray).
 
-Every capture slot (each distant light) is gathered; a prim qualifies when it has one
-instance, it is closed (not double-sided), has no normal map, and its mean edge is at most
-VERTEX_EDGE_FRACTION of the shortest glow length, 1/σ_tr of its clearest channel.
+Every capture slot (each distant light) is gathered, for the prims whose vertices carry
+the glow (``translucency/vertex_rule.py``).
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ import moderngl
 import numpy as np
 
 from ..shading.medium import surface_albedo
-from ..geometry.measure import is_convex, mean_edge, vertex_areas
+from ..geometry.measure import vertex_areas
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
@@ -33,62 +32,53 @@ from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, GlowBatch, GlowEntr
 from ..gl.bindings import TSM_GLOW_GROUP, Ssbo, Unit
 
 SHADER = "tsm_vertex_glow.comp"
-VERTEX_EDGE_FRACTION = 0.5    # mean edge ≤ this × 1/σ_tr,min (world units)
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
 GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT = 0x1
 GL_BUFFER_UPDATE_BARRIER_BIT = 0x200       # before copying a buffer compute wrote
 
 
-@dataclass
-class _Shape:
-    """What the pass measures of a prim's geometry (per geometry and placement)."""
-    versions: tuple
-    edge: float                  # mean edge, world units
-    convex: bool | None = None   # measured when asked (a lone prim's glow bounce)
-    qualifies: tuple | None = None  # (the MaterialData it was decided for, the answer)
+@dataclass(frozen=True)
+class VertexGlow:
+    """Prim path → its glow buffers (one per capture slot) gathered at its vertices."""
+    buffers: dict
 
+    def __contains__(self, prim_path) -> bool:
+        return prim_path in self.buffers
 
-def dense_enough(edge: float, sigma_s, sigma_a) -> bool:
-    """Whether a mesh of mean edge ``edge`` resolves the glow of this medium (σ per world
-    unit): edge ≤ VERTEX_EDGE_FRACTION / σ_tr of the clearest channel."""
-    s, a = np.asarray(sigma_s, float), np.asarray(sigma_a, float)
-    tr = np.sqrt(3.0 * a * (s + a))
-    tr_min = float(np.min(tr))
-    return tr_min <= 0.0 or edge * tr_min <= VERTEX_EDGE_FRACTION
+    def get(self, prim_path: str, default=()):
+        return self.buffers.get(prim_path, default)
 
 
 class TsmVertexGlowPass:
     """Owns one glow buffer per qualifying prim (freed when the prim leaves, or by
     ``release``); the program belongs to the ProgramCache."""
 
-    def __init__(self, param):
+    def __init__(self, param, rule):
         self.param = param
+        self.rule = rule                            # translucency/vertex_rule.py (shared)
         self._entries: dict[str, GlowEntry] = {}
         self._batches: dict[tuple, GlowBatch] = {}  # (material, bounces) → its small prims
-        self._shapes: dict[str, _Shape] = {}
         # the glow capture, one target per capture slot: one target reused for a second
         # slot in the same frame kept the first slot's contents on llvmpipe (its clear and
         # points after the first slot's mips and gather were lost), so none is reused
         self._glow: list[RenderTarget] = []
         self._mips = BoxMips(param.ctx, param.programs)
 
-    def run(self, prims, state, capture_version: int, material_versions,
-            bouncing: set | None = None) -> dict:
-        """``prims``: (GpuMesh, MaterialData) of the frame's translucent prims in view;
-        ``state``: the capture's TsmState; ``bouncing``: the prims whose glow bounces
-        (their plans'; None: all). Returns prim path → its glow buffers (one per capture
-        slot)."""
+    def run(self, prims, state, material_versions, bouncing: set | None = None) -> VertexGlow:
+        """``prims``: (GpuMesh, MaterialData) of the frame's vertex-tier prims; ``state``:
+        the frame's TsmCapture; ``bouncing``: the prims whose glow bounces (their plans';
+        None: all)."""
         st = self.param.settings
         if state is None or st.tsm_vertex_glow == "off":
             self._drop(set())
             self._drop_batches(set())
-            return {}
+            return VertexGlow({})
         drawn, fresh = [], []
         for g, material in prims:
-            if not self.qualifies(g, material):
+            if not self.rule.qualifies(g, material):
                 continue
             bounces = st.tsm_glow_bounce and (bouncing is None or g.prim_path in bouncing)
-            key = (capture_version, g.geometry_version, g.transform_version,
+            key = (state.version, g.geometry_version, g.transform_version,
                    material_versions.get(material.prim_path), bounces)
             entry = self._entry(g, state, key)
             drawn.append((g, material, entry))
@@ -97,11 +87,9 @@ class TsmVertexGlowPass:
             entry.pending, entry.bounces = key, bounces
         out = {g.prim_path: tuple(e.buffers) for g, _, e in drawn}
         self._drop(set(out))
-        seen = {g.prim_path for g, _ in prims}
-        self._shapes = {p: v for p, v in self._shapes.items() if p in seen}
         if fresh:
             group = [d for d in drawn if d[2].bounces]           # the prims that bounce
-            bounce = bool(group) and not (len(group) == 1 and self.convex(group[0][0]))
+            bounce = bool(group) and not (len(group) == 1 and self.rule.convex(group[0][0]))
             # the bounce couples the prims: every one is gathered again with the fresh ones
             gathered = drawn if bounce else fresh
             singles, batches = self._batched(gathered)
@@ -122,7 +110,7 @@ class TsmVertexGlowPass:
                 batch.scatter(self.param.ctx, len(state.clip_from_world))
             for _, _, entry in gathered:
                 entry.key = entry.pending
-        return out
+        return VertexGlow(out)
 
     def _entry(self, g, state, key) -> "GlowEntry":
         size = len(g.data.points) * GLOW_BYTES_PER_SLOT
@@ -175,34 +163,6 @@ class TsmVertexGlowPass:
     def _drop_batches(self, keep: set):
         for path in [p for p in self._batches if p not in keep]:
             self._batches.pop(path).release()
-
-    def qualifies(self, g, material) -> bool:
-        """Whether the prim's vertices can carry its glow (see the module doc)."""
-        shape = self._shape(g)
-        if shape.qualifies is not None and shape.qualifies[0] is material:
-            return shape.qualifies[1]                  # per geometry, placement, material
-        d, trans, surf = g.data, material.translucent, material.surface
-        ok = not (trans is None or d.instance_count != 1 or d.double_sided
-                  or (surf is not None and surf.texture("normal") is not None)) and \
-            dense_enough(shape.edge, trans.sigma_s_scene, trans.sigma_a_scene)
-        shape.qualifies = (material, ok)
-        return ok
-
-    def _shape(self, g) -> _Shape:
-        versions = (g.geometry_version, g.transform_version)
-        shape = self._shapes.get(g.prim_path)
-        if shape is None or shape.versions != versions:
-            shape = self._shapes[g.prim_path] = _Shape(versions, mean_edge(
-                g.data.points, g.data.indices, g.first_instance_world()))
-        return shape
-
-    def convex(self, g) -> bool:
-        """Whether the prim is convex: then no part of it faces another and, alone, its
-        glow has nothing to bounce to."""
-        shape = self._shape(g)
-        if shape.convex is None:
-            shape.convex = is_convex(g.data.points, g.data.indices)
-        return shape.convex
 
     def _dispatch(self, position, normals, count: int, world, normal, out, material, state,
                   slot: int, extra: dict, defines=None):
@@ -285,7 +245,7 @@ class TsmVertexGlowPass:
     def _splat_vao(self, g, entry, prog, slot: int):
         """The splat's vertex array reading one slot's glow buffer (areas rebuilt when the
         geometry or placement changed)."""
-        versions = self._shape(g).versions
+        versions = (g.geometry_version, g.transform_version)
         if entry.areas_key != versions:
             for vao in (entry.splat or {}).values():
                 vao.release()
@@ -318,7 +278,6 @@ class TsmVertexGlowPass:
     def release(self):
         self._drop(set())
         self._drop_batches(set())
-        self._shapes.clear()
         self._mips.release()
         for target in self._glow:
             target.release()

@@ -1,8 +1,11 @@
-"""The Renderer orders passes; it owns no scene parsing and no shading.
+"""The Renderer orders passes; it owns no scene parsing and no shading. A frame is a
+pipeline of values, each pass taking what it reads and returning what it made:
 
-    sync → shadow → accumulate + SH per translucent prim (both only for changed lights:
-         render/light_cache.py)
-         → per tile: forward → resolve (GPU) → readback (pixel-buffer object, asynchronous)
+    sync → layout (lights) → shadows (ShadowAtlas) → plans (per translucent prim)
+         → capture (TsmCapture) → SH bands (ShBuffers) → vertex glow (VertexGlow)
+         → per tile: forward (ForwardInputs) → resolve (GPU) → readback (asynchronous)
+
+Each pass caches its own output and redoes only what changed (``passes/*``).
 
 ``render`` returns a Frame; ``submit`` returns a PendingFrame whose last readback is
 still in flight, so a caller can queue frame N+1 before fetching and writing frame N;
@@ -23,13 +26,11 @@ import numpy as np
 
 from .. import __version__
 from ..gl.context import create_context, make_current, park_framebuffer
-from ..passes.accumulate import AccumulatePass
 from ..gl.readback import Readback
-from ..passes.forward import ForwardPass
+from ..passes.forward import ForwardInputs, ForwardPass
 from ..passes.resolve import ResolvePass
-from ..passes.sh_project import ShProjectPass
+from ..passes.sh_bands import ShBandsPass, ShBuffers
 from ..passes.shadow import ShadowPass
-from ..passes.thickness_peel import ThicknessPeelPass
 from ..passes.tsm_capture import TsmCapturePass
 from ..passes.tsm_vertex_glow import TsmVertexGlowPass
 from ..settings import RenderSettings
@@ -38,10 +39,9 @@ from ..geometry.camera_math import camera_from_world, clip_from_camera, image_si
 from ..frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
 from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
                              store_tile)
-from ..translucency.cache import TranslucencyCache
 from ..translucency.planner import TranslucencyPlanner
-from ..translucency.tiers import TIERS
-from .light_cache import LightPassCache
+from ..translucency.tiers import CHEAPEST, TIERS
+from ..translucency.vertex_rule import VertexRule
 from ..lighting.layout import layout_lights, shadowless_local_lights
 from ..gl.param import RenderParam
 from .render_index import RenderIndex
@@ -94,18 +94,15 @@ class Renderer:
         self.ctx = make_current(ctx or create_context())
         self.param = RenderParam(self.ctx, self.settings, profile)
         self.index = RenderIndex()
+        rule = VertexRule()
+        self.planner = TranslucencyPlanner(self.settings, rule)
         self.shadow = ShadowPass(self.param)
-        self.accumulate = AccumulatePass(self.param)
-        self.sh_project = ShProjectPass(self.ctx, self.param.programs)
+        self.tsm_capture = TsmCapturePass(self.param)
+        self.sh_bands = ShBandsPass(self.param)
+        self.tsm_vertex_glow = TsmVertexGlowPass(self.param, rule)
         self.forward = ForwardPass(self.param)
         self.resolve = ResolvePass(self.param)
         self.readback = Readback(self.ctx)
-        self.thickness_peel = ThicknessPeelPass(self.param)
-        self.tsm_capture = TsmCapturePass(self.param)
-        self.tsm_vertex_glow = TsmVertexGlowPass(self.param)
-        self.lights = LightPassCache(self)
-        self.translucency = TranslucencyCache(self)
-        self.planner = TranslucencyPlanner(self)
         self._warned: set[str] = set()          # lights already warned about
 
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
@@ -170,43 +167,41 @@ class Renderer:
         drawn = [g for g in self.index.meshes.values() if g.data.visible]
         layout = layout_lights(self._lights(snapshot, camera), _bounds(drawn),
                                self.settings.shadow_map_size)
-        shadow_atlas = self.lights.shadows(layout, drawn)
+        shadows = self.shadow.run(layout, drawn)
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
-        sh, plans = self._translucency(snapshot, layout, in_view, shadow_atlas, view)
-        draws = [(g, snapshot.material_of(g.data), sh.get(g.prim_path)) for g in in_view]
+        inputs = self._translucency(snapshot, layout, in_view, shadows, view)
+        draws = [(g, snapshot.material_of(g.data), inputs.sh.get(g.prim_path)) for g in in_view]
         self._warn_untranslucent(layout, draws)
         job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
-        return job, _Scene(view, layout, shadow_atlas, draws, tiles)
+        return job, _Scene(view, inputs, draws, tiles)
 
-    def _translucency(self, snapshot, layout, in_view, shadow_atlas, view):
-        """Ask the plan what each translucent prim in view needs, run what its tier asks
-        (delegate/translucency): the capture and the SH accumulation for the glow tiers,
-        the vertex gather for the vertex tier. Returns (prim → SH buffer, the plans);
-        opaque-tier prims get no buffer (no light crosses them), transmission-tier prims
-        the empty one (their term reads no SH)."""
+    def _translucency(self, snapshot, layout, in_view, shadows, view) -> ForwardInputs:
+        """What the forward pass reads of the translucency: each translucent prim's plan
+        (delegate/translucency), then what its tier asks — the capture and the SH bands for
+        the glow tiers, the vertex gather for the vertex tier. Prims of a tier without glow
+        get no SH buffer (no light crosses them) unless their tier shades with a term of
+        its own (the zero buffer: their term reads no SH)."""
         st = self.settings
+        versions = self.index.material_versions
         prims = [(g, m) for g in in_view for m in [snapshot.material_of(g.data)]
                  if m is not None and m.translucent is not None]
-        plans = self.planner.plan(snapshot, layout, prims, view) if st.translucency else {}
+        plans = self.planner.plan(layout, prims, view, versions, self.index.meshes) \
+            if st.translucency else {}
         tier = {path: TIERS[plan.tier] for path, plan in plans.items()}
-        glow = [(g, m) for g, m in prims if tier.get(g.prim_path, TIERS["opaque"]).glow]
-        sh = self.translucency.sh_buffers(layout, glow, shadow_atlas, self.lights.tile_keys,
-                                          plans) if st.translucency else {}
-        self.forward.tsm = self.translucency.capture(layout, glow, shadow_atlas,
-                                                     self.lights.tile_keys,
-                                                     self.index.material_versions)
-        self.forward.tsm_glow = self.tsm_vertex_glow.run(
-            [(g, m) for g, m in glow if tier[g.prim_path].vertex], self.forward.tsm,
-            self.tsm_capture.version, self.index.material_versions,
-            {p for p, plan in plans.items() if plan.bounce})
-        self.forward.self_view = {p: plan.self_view for p, plan in plans.items()}
-        self.forward.transmission = {p for p, t in tier.items() if t.term == "transmission"}
-        if self.forward.transmission and any(t >= 0 for t in layout.first_tile):
-            empty = self.forward.empty_sh_buffer()
-            sh.update({p: empty for p in self.forward.transmission})
+        glow = [(g, m) for g, m in prims if tier.get(g.prim_path, CHEAPEST).glow]
+        capture = self.tsm_capture.run(layout, glow, shadows, versions) \
+            if st.translucency and st.translucency_model == "tsm" else None
+        sh = self.sh_bands.run(layout, glow, shadows, plans, versions, self.index.meshes) \
+            if st.translucency else ShBuffers({})
+        vertex = [(g, m) for g, m in glow if tier[g.prim_path].vertex]
+        gathered = self.tsm_vertex_glow.run(vertex, capture, versions,
+                                            {p for p, plan in plans.items() if plan.bounce})
+        own_term = {p for p, t in tier.items() if t.term is not None}
+        if own_term and any(t >= 0 for t in layout.first_tile):
+            sh = ShBuffers({**sh.buffers, **{p: self.sh_bands.zero() for p in own_term}})
         self.param.stats.plans = plans
-        return sh, plans
+        return ForwardInputs(layout, shadows, capture, gathered, sh, plans)
 
     def _plan(self, width, height, aovs, half, banded) -> list[Tile]:
         s = self.settings.pixel_samples
@@ -219,9 +214,8 @@ class Renderer:
         view = scene.view if len(scene.tiles) == 1 else scene.view.tile(tile)
         draws = [d for d in scene.draws if len(scene.tiles) == 1 or
                  view.sees(*d[0].data.world_bounds())]
-        self.forward.run(draws, view, scene.layout, scene.shadow_atlas, tile.width,
-                         tile.height)
-        dome = scene.layout.dome if self.settings.dome_background else None
+        self.forward.run(draws, view, scene.inputs, tile.width, tile.height)
+        dome = scene.inputs.layout.dome if self.settings.dome_background else None
         target, planes = self.resolve.run(self.forward.target, self.forward.attachments,
                                           job.aovs, tile.width, tile.height, job.half,
                                           dome, view.clip_from_world)
@@ -261,13 +255,11 @@ class Renderer:
     def close(self):
         make_current(self.ctx)
         park_framebuffer(self.ctx)
-        self.lights.release()
-        self.translucency.release()
         self.planner.release()
         self.tsm_vertex_glow.release()          # before the meshes whose VAOs name its buffers
         self.index.finalize(self.param)
-        for p in (self.shadow, self.thickness_peel, self.tsm_capture, self.accumulate, self.sh_project,
-                  self.forward, self.resolve, self.readback):
+        for p in (self.shadow, self.tsm_capture, self.sh_bands, self.forward, self.resolve,
+                  self.readback):
             p.release()
         self.param.release()
         if self._own_ctx:
@@ -284,8 +276,7 @@ class Renderer:
 class _Scene:
     """What every tile of a frame draws."""
     view: View
-    layout: object
-    shadow_atlas: object
+    inputs: ForwardInputs
     draws: list
     tiles: list
 

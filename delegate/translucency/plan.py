@@ -49,7 +49,7 @@ import numpy as np
 
 from ..shading.medium import slab_reflectance_factor, slab_transmission_factor
 from ..shading.tsm import interreflection_closure
-from .tiers import TIERS, tier_names
+from .tiers import CHEAPEST, TIERS, estimated_tiers, glow_tiers, tier_names
 
 SPREAD_RESIDUAL = 0.5         # share of a thin part's glow the local term misplaces
 BAND_REACH = 1.0              # the band's e-folding width in λ (fitted with BAND_SHARE)
@@ -117,8 +117,8 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     metric's own terms: per visible surface sample (weighted by its projected area) and
     channel, ΔL² / (L² + ε) with L the radiance the most accurate tier shows there."""
     if not p.lights or len(p.chords) == 0:
-        return {**{name: 0.0 for name in tier_names()}, "opaque_energy": 0.0,
-                "transmission_energy": 0.0, "bounce": 0.0}
+        return {**{name: 0.0 for name in tier_names()},
+                **{f"{t.name}_energy": 0.0 for t in estimated_tiers()}, "bounce": 0.0}
     ell = p.diffusion_length
     n = np.asarray(p.normals, float)
     unknown = ~np.isfinite(p.chords)           # no far surface found: an open mesh
@@ -162,9 +162,9 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
     # the local term puts a part's glow where the light crossed it; the diffusion spreads
     # it over min(d, ℓ), against the part's width, over which the lit pattern changes
     spread = SPREAD_RESIDUAL * np.minimum(1.0, np.minimum(chords[:, None], ell) / r) * lateral
-    out = {"opaque": 0.0, "transmission": 0.0, "walk": 0.0, "vertex": 0.0, "bounce": 0.0}
+    out = {**{name: 0.0 for name in tier_names()}, "bounce": 0.0}
     shown = np.zeros(3)                                       # Σ w·L of the accurate tier
-    moved = {"opaque": np.zeros(3), "transmission": np.zeros(3)}   # Σ w·ΔL
+    moved = {t.name: np.zeros(3) for t in estimated_tiers()}  # Σ w·ΔL
     for to_light, irradiance in p.lights:
         e = irradiance / np.pi
         cos = (n @ np.asarray(to_light, float))[:, None]
@@ -179,13 +179,12 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         accurate = np.where(lit, surface * K - loss, glow + gain)  # what `vertex` shows
         thin = np.where(lit, _rel(surface * (1.0 - K) + loss, accurate), 0.0)
         across = np.where(lit, 0.0, _rel(gain, accurate))
-        opaque = np.where(lit, 0.0, _rel(glow, accurate)) + thin + across
-        trans = np.where(lit, 0.0, _rel(glow * spread, accurate)) + thin + across
-        # where the thickness is unknown, assume the worst
-        opaque = np.where(unknown[:, None], 1.0, np.minimum(opaque, 1.0))
-        trans = np.where(unknown[:, None], 1.0, np.minimum(trans, 1.0))
-        out["opaque"] += float(w @ opaque.mean(axis=1))
-        out["transmission"] += float(w @ trans.mean(axis=1))
+        missed = {t.name: t.missed(glow, spread) for t in estimated_tiers()}
+        for name, miss in missed.items():
+            err = np.where(lit, 0.0, _rel(miss, accurate)) + thin + across
+            # where the thickness is unknown, assume the worst
+            err = np.where(unknown[:, None], 1.0, np.minimum(err, 1.0))
+            out[name] += float(w @ err.mean(axis=1))
         # the bounce: what the far side sends out (the light through its thin parts and
         # across the terminator; its mean radiance over all of it) lands on the parts that
         # see the prim itself and is reflected there
@@ -203,13 +202,13 @@ def estimate_errors(p: PrimInputs) -> dict[str, float]:
         # gain alone predicts the visible balance
         kept = np.where(lit, surface * (1.0 - K), 0.0) - gain
         shown += w @ np.where(lit, surface * K, glow + gain)
-        moved["opaque"] += w @ (kept - np.where(lit, 0.0, glow))
-        moved["transmission"] += w @ (kept - np.where(lit, 0.0, glow * spread))
-    out["opaque"] += FLOOR
-    out["transmission"] += FLOOR
+        for name, miss in missed.items():
+            moved[name] += w @ (kept - np.where(lit, 0.0, miss))
     for name, delta in moved.items():           # the share of the light it gains or loses
+        out[name] += FLOOR
         share = np.abs(delta) / np.maximum(shown, 1e-30)
-        out[f"{name}_energy"] = 1.0 if unknown.any() and name == "opaque" else \
+        # where the thickness is unknown, the cheapest tier may lose all of it
+        out[f"{name}_energy"] = 1.0 if unknown.any() and TIERS[name] is CHEAPEST else \
             float(np.max(np.where(shown > 0, share, 0.0)))
     return out
 
@@ -239,7 +238,7 @@ def choose(p: PrimInputs, budget: float, previous: str | None = None,
     prev_rank = TIERS[previous].rank if previous in TIERS else None
     if budget > 0.0:
         for name in allowed:
-            if TIERS[name].glow:
+            if not TIERS[name].estimated:
                 break
             bound = budget * (HYSTERESIS if prev_rank is not None and TIERS[name].rank < prev_rank
                               else 1.0)
@@ -250,11 +249,11 @@ def choose(p: PrimInputs, budget: float, previous: str | None = None,
                                 f"energy {est.get(f'{name}_energy', 0.0):.3f} ≤ {energy:.3f}")
     best, why = _glow_tier(p, allowed, est, budget)
     cube, proxy = _cube(p, cube_max, proxy_max) if TIERS[best].glow else (0, 0)
-    bounce = best == "vertex" and _bounces(p)
+    bounce = TIERS[best].vertex and _bounces(p)
     if bounce and budget > 0.0 and est.get("bounce", 0.0) <= budget:
         bounce = False
         why += f"; no bounce (estimated relMSE {est.get('bounce', 0.0):.4f} ≤ {budget:.4f})"
-    elif best == "vertex":
+    elif TIERS[best].vertex:
         why += "; its glow bounces" if bounce else \
             f"; no bounce (radius < {BOUNCE_MIN_LENGTHS:g} diffusion lengths)"
     return PrimPlan(best, cube, proxy, est, why, bounce)
@@ -262,16 +261,22 @@ def choose(p: PrimInputs, budget: float, previous: str | None = None,
 
 def _glow_tier(p: PrimInputs, allowed, est, budget) -> tuple[str, str]:
     """The glow tiers gather the same glow; the vertex gather adds the bounce and costs
-    nothing while only the camera moves, so it is taken wherever the vertices carry it."""
-    cheaper = ", ".join(f"{k} {est[k]:.4f} / energy {est.get(k + '_energy', 0.0):.3f}"
-                        for k in ("opaque", "transmission") if k in allowed)
+    nothing while only the camera moves, so it is taken wherever the vertices carry it:
+    the most accurate glow tier allowed whose needs the prim meets."""
+    cheaper = ", ".join(f"{t.name} {est[t.name]:.4f} / energy "
+                        f"{est.get(t.name + '_energy', 0.0):.3f}"
+                        for t in estimated_tiers() if t.name in allowed)
     over = f"over budget {budget:.4f} ({cheaper})" if budget > 0 else "budget 0 (final)"
-    if "vertex" in allowed and p.vertex_ok:
-        return "vertex", f"vertex: {over}; its vertices carry the glow"
-    if "walk" in allowed:
+    for tier in reversed(glow_tiers()):
+        if tier.name not in allowed:
+            continue
+        if tier.vertex and not p.vertex_ok:
+            continue
+        if tier.vertex:
+            return tier.name, f"{tier.name}: {over}; its vertices carry the glow"
         reason = "its vertices are too coarse for the glow" if not p.vertex_ok else \
             "the vertex gather is off"
-        return "walk", f"walk: {over}; {reason}"
+        return tier.name, f"{tier.name}: {over}; {reason}"
     return allowed[-1], f"{allowed[-1]}: the only tier allowed"
 
 

@@ -98,8 +98,12 @@ class _FrameInputs:
 
 
 class TranslucencyPlanner:
-    def __init__(self, renderer):
-        self.renderer = renderer
+    """The plans of one Renderer's prims (its settings; ``rule``: the shared
+    ``vertex_rule.VertexRule``). ``release`` forgets everything."""
+
+    def __init__(self, settings, rule):
+        self.settings = settings
+        self.rule = rule
         self._shapes: dict[str, _Shape] = {}
         self._measures: dict[str, dict] = {}       # mesh digest → its measure (shared)
         self._radii: dict[str, tuple] = {}
@@ -110,12 +114,15 @@ class TranslucencyPlanner:
         self._placed: dict[tuple, tuple] = {}
         self._rotations: dict[str, tuple] = {}
         self.decided = 0               # plans (re)decided since creation (tests, stats)
+        self._versions: dict = {}
 
-    def plan(self, snapshot, layout, prims, view) -> dict[str, PrimPlan]:
-        """``prims``: (GpuMesh, MaterialData) of the translucent prims in view. What moves
+    def plan(self, layout, prims, view, material_versions, alive=()) -> dict[str, PrimPlan]:
+        """``prims``: (GpuMesh, MaterialData) of the translucent prims in view; ``alive``:
+        the prim paths still on the stage (the others' plans are forgotten). What moves
         per frame (distance, view and light directions) is computed for all prims at once;
         a prim is re-decided only when its key changed."""
-        st = self.renderer.settings
+        st = self.settings
+        self._versions = material_versions
         budget = st.plan_budget
         allowed = self._allowed(layout)
         if st.translucency_tier != "auto":          # one tier for every prim (as set)
@@ -127,7 +134,7 @@ class TranslucencyPlanner:
         frame = _FrameInputs.of(view, [self._placement(g) for g, _ in prims],
                                 self._crossing_lights(layout))
         common = (budget, allowed, st.tsm_vertex_glow, st.translucency_model)
-        versions = self.renderer.index.material_versions
+        versions = material_versions
         for k, (g, material) in enumerate(prims):
             key = (g.topology_version, g.transform_version, versions.get(material.prim_path),
                    frame.key(k), common)
@@ -168,7 +175,7 @@ class TranslucencyPlanner:
         if len(self._decisions) > 4 * max(len(prims), 64):
             self._decisions.clear()
         seen = {g.prim_path for g, _ in prims}
-        gone = [p for p in self._plans if p not in seen and p not in self.renderer.index.meshes]
+        gone = [p for p in self._plans if p not in seen and p not in alive]
         for path in gone:
             self._plans.pop(path)
             self._shapes.pop(path, None)
@@ -200,7 +207,7 @@ class TranslucencyPlanner:
         """The measure in the world (chords, normals, widths, areas) and its slab factors,
         per shape, placement and material: all that does not move with light or view."""
         key = (self._shape(g).digest, self._rounded(g), material.prim_path,
-               self.renderer.index.material_versions.get(material.prim_path))
+               self._versions.get(material.prim_path))
         hit = self._placed.get(key)
         if hit is None:
             shape = self._shape(g)
@@ -239,18 +246,13 @@ class TranslucencyPlanner:
         return value
 
     def _allowed(self, layout) -> tuple[str, ...]:
-        st = self.renderer.settings
-        names = list(tier_names())
-        if st.translucency_model != "tsm" or not tsm_lights(layout) or \
-                st.tsm_vertex_glow == "off":
-            names.remove("vertex")
-        return tuple(names)
+        captured = bool(tsm_lights(layout))
+        return tuple(n for n in tier_names() if TIERS[n].available(self.settings, captured))
 
     def _crossing_lights(self, layout) -> list:
         """The lights that can cross a prim: shadowed ones (thickness from their shadow
         map) and those the capture serves."""
-        tsm = set(tsm_lights(layout)) if self.renderer.settings.translucency_model == "tsm" \
-            else set()
+        tsm = set(tsm_lights(layout)) if self.settings.translucency_model == "tsm" else set()
         return [light for i, light in enumerate(layout.lights)
                 if i in tsm or layout.first_tile[i] >= 0]
 
@@ -266,11 +268,11 @@ class TranslucencyPlanner:
     def _vertex_ok(self, g, material) -> bool:
         """Whether the vertex gather qualifies, cached per geometry and material."""
         key = (g.geometry_version, g.transform_version,
-               self.renderer.index.material_versions.get(material.prim_path))
+               self._versions.get(material.prim_path))
         hit = self._facts.get(g.prim_path)
         if hit is not None and hit[0] == key:
             return hit[1]
-        ok = self.renderer.tsm_vertex_glow.qualifies(g, material)
+        ok = self.rule.qualifies(g, material)
         self._facts[g.prim_path] = (key, ok)
         return ok
 

@@ -1,17 +1,25 @@
-"""The translucency tiers, cheapest first. A tier is one entry here plus, where it shades
-differently, its term's shader include (``terms.py``). What each entry says:
+"""The translucency tiers, cheapest first (GL-free). A tier is one entry here plus, where it
+shades with a term of its own, that term's shader include (``terms.py``). What each entry
+drives:
 
-* ``term``    — the per-light GLSL term its prims are drawn with (None: the light loop's
-  default — the translucent shadow map for distant lights, ``banterle`` for the others);
-* ``glow``    — its prims enter the translucent-shadow-map capture (distant lights) and
-  the SH accumulation (local lights): the passes that cost per light change;
+* ``glow``    — its prims enter the translucent-shadow-map capture and the SH accumulation
+  (the passes that cost per light change);
 * ``vertex``  — the glow is gathered at the vertices, with its bounce (tsm_vertex_glow);
-* ``cost``    — what a frame pays for it (the README's table of the plan).
+  the plan gives it only to prims whose vertices carry the glow (``vertex_rule.py``);
+* ``route``   — how the forward pass draws its prims: ``light_loop`` (the default program,
+  deferred where that pays), ``vertex`` (the program that reads the gathered glow) or
+  ``term`` (the tier's ``term`` for every light, no capture);
+* ``missed``  — for the tiers the plan estimates, the share of the through-glow the tier
+  does not show: (glow, spread) → missed glow (``plan.estimate_errors``); None for the glow
+  tiers, the reference the others are estimated against;
+* ``available`` — (settings, whether a capture serves any light) → can the plan choose it;
+* ``cost`` and ``help`` — what a frame pays for it (docs, ``--help``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 
 @dataclass(frozen=True)
@@ -20,22 +28,46 @@ class Tier:
     rank: int
     glow: bool
     vertex: bool
-    term: str | None
+    route: str
     cost: str
+    term: str | None = None
+    missed: Callable | None = None
+    available: Callable = lambda settings, captured: True
+
+    @property
+    def estimated(self) -> bool:
+        return self.missed is not None
+
+
+def _vertex_available(settings, captured: bool) -> bool:
+    return settings.translucency_model == "tsm" and captured and \
+        settings.tsm_vertex_glow != "off"
 
 
 TIERS: dict[str, Tier] = {t.name: t for t in (
-    Tier("opaque", 0, False, False, None,
-         "nothing beyond the surface term (the medium's own reflectance)"),
-    Tier("transmission", 1, False, False, "transmission",
-         "one shadow-map tap per light in the forward pass; no pass of its own"),
-    Tier("walk", 2, True, False, None,
+    Tier("opaque", 0, False, False, "light_loop",
+         "nothing beyond the surface term (the medium's own reflectance)",
+         missed=lambda glow, spread: glow),
+    Tier("transmission", 1, False, False, "term",
+         "one shadow-map tap per light in the forward pass; no pass of its own",
+         term="transmission", missed=lambda glow, spread: glow * spread),
+    Tier("walk", 2, True, False, "light_loop",
          "its share of the capture; the gather walk per sample, every frame"),
-    Tier("vertex", 3, True, True, None,
+    Tier("vertex", 3, True, True, "vertex",
          "its share of the capture; the walk per vertex (and the bounce) when the light, "
-         "the prim or its material change, nothing when only the camera moves"),
+         "the prim or its material change, nothing when only the camera moves",
+         available=_vertex_available),
 )}
+CHEAPEST = min(TIERS.values(), key=lambda t: t.rank)
 
 
 def tier_names() -> tuple[str, ...]:
     return tuple(sorted(TIERS, key=lambda n: TIERS[n].rank))
+
+
+def estimated_tiers() -> tuple[Tier, ...]:
+    return tuple(TIERS[n] for n in tier_names() if TIERS[n].estimated)
+
+
+def glow_tiers() -> tuple[Tier, ...]:
+    return tuple(TIERS[n] for n in tier_names() if TIERS[n].glow)

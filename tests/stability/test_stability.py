@@ -156,8 +156,7 @@ def rotating_sphere_flicker(renderer_factory, frames=8, **settings):
         snap = S.suite_snapshot(dataclasses.replace(scene, mesh=mesh), S.light_towards(120.0), mat)
         means.append(object_mean(r.render(snap, scene.camera, aovs=("color", "translucency"))))
         if seed:
-            buf = r.translucency.sh[mesh.prim_path].buffer   # the prim's SH coefficients (L × 9 vec4)
-            dc.append(np.frombuffer(buf.read(), np.float32).reshape(-1, 4)[0, :3])
+            dc.append(r.sh_bands.read(mesh.prim_path, 1)[0, 0])   # the prim's SH DC term
         else:
             dc.append(np.ones(3))
     def rel(x):

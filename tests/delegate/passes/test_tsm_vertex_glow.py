@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from delegate.geometry.measure import mean_edge, vertex_areas
-from delegate.passes.tsm_vertex_glow import dense_enough
+from delegate.translucency.vertex_rule import dense_enough
 from delegate.shading.medium import medium_albedo
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import (

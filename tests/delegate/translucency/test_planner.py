@@ -166,7 +166,7 @@ def test_a_tier_switch_under_a_light_sweep_changes_the_image_within_the_budget(
     tiers = []
     for deg in range(0, 181, 1):
         lit = dataclasses.replace(snap, lights=(S.light_towards(float(deg)),))
-        r.planner.plan(lit, _layout(r, lit, cam), _prims(r, lit), _view(cam, 64))
+        r.planner.plan(_layout(r, lit, cam), _prims(r, lit), _view(cam, 64), {})
         tiers.append(r.planner._plans["/World/s0"][1].tier)
     switches = [k for k in range(1, len(tiers)) if tiers[k] != tiers[k - 1]]
     assert len(switches) == 1, tiers

@@ -7,7 +7,7 @@ from delegate.render.renderer import Renderer
 from delegate.settings import RenderSettings
 from delegate.snapshot import MaterialData, TranslucentData
 
-from .snapshots import distant_light, perspective_camera, point_light, snapshot, sphere
+from tests.delegate.render.snapshots import distant_light, perspective_camera, point_light, snapshot, sphere
 
 
 def scene(key_direction):
@@ -20,7 +20,7 @@ def scene(key_direction):
 
 
 def sh_of(r):
-    return np.frombuffer(r.translucency.sh["/World/s"].buffer.read(), np.float32).reshape(-1, 9, 4)[:3]
+    return r.sh_bands.read("/World/s", 3)
 
 
 def test_moving_one_light_redoes_only_its_passes(ctx):
