@@ -15,11 +15,10 @@ import re
 from dataclasses import dataclass, field, fields
 
 from .errors import SettingsError
+from .shading.attenuation import ATTENUATION_MODES
+from .shading.optics import REFRACTION_MODES
 from .translucency.tiers import tier_names
 
-ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr", "diffusion")
-REFRACTION_MODES = ("off", "enter", "paper")
-CUBE_CAPTURE_MODES = ("centre_outermost",)
 CUBE_TEXEL_MODES = ("irradiance", "radiance")
 # The translucency plan (delegate/translucency/plan.py): per prim the cheapest tier whose
 # estimated relMSE over the most accurate one stays within the budget; final = the most

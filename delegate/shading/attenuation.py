@@ -4,7 +4,7 @@
 Units: d and 1/σ in the same length unit (the caller converts per-mm coefficients with
 the stage's metersPerUnit). Inputs are non-negative; the result is per RGB channel.
 
-Modes (DESIGN §2.6), names as in settings.ATTENUATION_MODES:
+Modes (the ``attenuation`` setting's values, ATTENUATION_MODES):
 
 * ``paper``    σ1 = σ_s, σ2 = σ_a — Banterle & Chalmers read literally; no clamp (it
   peaks at d = 1/σ_a, centimetres deep, and is unbounded when σ_a = 0).
@@ -31,7 +31,6 @@ from enum import IntEnum
 
 import numpy as np
 
-from ..settings import ATTENUATION_MODES
 
 # the largest float32 (dimensionless optical depth): keeps d·σ1 finite so that
 # (d·σ1)·exp(−d·σ2) is never inf·0
@@ -46,7 +45,7 @@ MULTIPLE_SERIES_BELOW = 1e-2   # optical depth: 1 − e^(−τ)(1 + τ) ≈ τ²
 
 
 class AttenuationMode(IntEnum):
-    """Values of the GLSL ``ATTEN_*`` defines; names match settings.ATTENUATION_MODES."""
+    """Values of the GLSL ``ATTEN_*`` defines; their names are the setting's values."""
 
     PAPER = 0
     SIGMA_T = 1
@@ -54,7 +53,7 @@ class AttenuationMode(IntEnum):
     DIFFUSION = 3
 
 
-assert tuple(m.name.lower() for m in AttenuationMode) == ATTENUATION_MODES
+ATTENUATION_MODES = tuple(m.name.lower() for m in AttenuationMode)
 
 
 def mode_id(name: str) -> int:

@@ -26,18 +26,17 @@ from enum import IntEnum
 
 import numpy as np
 
-from ..settings import REFRACTION_MODES
 
 
 class RefractionMode(IntEnum):
-    """Values of the GLSL ``REFRACT_*`` defines; names match settings.REFRACTION_MODES."""
+    """Values of the GLSL ``REFRACT_*`` defines; their names are the setting's values."""
 
     OFF = 0
     ENTER = 1
     PAPER = 2
 
 
-assert tuple(m.name.lower() for m in RefractionMode) == REFRACTION_MODES
+REFRACTION_MODES = tuple(m.name.lower() for m in RefractionMode)
 
 
 def mode_id(name: str) -> int:

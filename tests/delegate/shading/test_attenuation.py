@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from delegate.settings import ATTENUATION_MODES
+from delegate.shading.attenuation import ATTENUATION_MODES
 from delegate.shading import attenuation
 from delegate.shading.attenuation import AttenuationMode
 

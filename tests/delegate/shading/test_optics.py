@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from delegate.settings import REFRACTION_MODES
+from delegate.shading.optics import REFRACTION_MODES
 from delegate.shading import optics
 from delegate.shading.optics import RefractionMode
 
