@@ -30,7 +30,6 @@ uniform mat4 u_world_from_object;
 uniform mat4 u_normal_from_object;
 uniform int u_vertex_count;
 uniform int u_slot;                        // the capture slot gathered (one output buffer each)
-uniform vec3 u_to_light;
 uniform vec3 u_sigma_s;                    // 1/world unit
 uniform vec3 u_sigma_a;
 
@@ -48,7 +47,8 @@ void main() {
     return;
 #endif
     vec3 bounce;
-    vec3 m = tsm_gather(u_slot, tsm_texel(u_slot, x), x, nw, u_to_light, u_sigma_s, u_sigma_a,
+    vec3 to_light = tsm_origin_to_light(u_tsm_origin[u_slot], x);
+    vec3 m = tsm_gather(u_slot, tsm_texel(u_slot, x), x, nw, to_light, u_sigma_s, u_sigma_a,
                         -1, true, bounce);
     glow[2 * i] = vec4(m, 0.0);
     glow[2 * i + 1] = vec4(bounce, 0.0);

@@ -24,12 +24,14 @@ class FrameStats:
     uploaded_bytes: int = 0
     shadow_proxy_tiles: int = 0     # shadow tiles a caster drew as its decimated proxy
     plans: dict = field(default_factory=dict)   # prim → its translucency PrimPlan
+    approximations: list = field(default_factory=list)   # (prim or light, what and why)
 
     def as_dict(self) -> dict:
         return {"passes": dict(self.passes), "gpu_ms": {k: round(v, 3) for k, v in self.gpu_ms.items()},
                 "synced_prims": self.synced_prims, "uploads": self.uploads,
                 "uploaded_bytes": self.uploaded_bytes, "shadow_proxy_tiles": self.shadow_proxy_tiles,
-                "plans": {path: plan.as_dict() for path, plan in sorted(self.plans.items())}}
+                "plans": {path: plan.as_dict() for path, plan in sorted(self.plans.items())},
+                "approximations": [{"subject": s, "what": w} for s, w in self.approximations]}
 
 
 class RenderParam:

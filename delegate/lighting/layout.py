@@ -184,6 +184,21 @@ def distant_clip(to_light, centre, radius) -> np.ndarray:
     return ortho_matrix(-radius, radius, -radius, radius, radius * 0.5, radius * 3.5) @ view
 
 
+def perspective_clip(position, centre, radius, margin: float = 1.0):
+    """(clip_from_world, tan of the half field) of a square perspective view from
+    ``position`` that holds the bounding sphere (``margin`` × its angle), or None when the
+    point lies inside it (no one view holds it)."""
+    position, centre = np.asarray(position, np.float64), np.asarray(centre, np.float64)
+    to = centre - position
+    dist = float(np.linalg.norm(to))
+    if dist <= radius * margin:
+        return None
+    tan_half = radius * margin / np.sqrt(dist * dist - (radius * margin) ** 2)
+    view = np.linalg.inv(look_at(position, centre, _any_up(to / dist)))
+    near, far = max(dist - radius * margin, dist * 1e-4), dist + radius * margin
+    return frustum_matrix(-tan_half, tan_half, -tan_half, tan_half, near, far) @ view, tan_half
+
+
 def _face_clip(position, face: int, centre, radius) -> np.ndarray:
     far = float(np.linalg.norm(np.asarray(position) - centre)) + radius * 1.01
     near = max(radius * NEAR_FRACTION, 1e-6)

@@ -20,7 +20,9 @@ from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..prims.batches import MergedMeshes
-from ..lighting.layout import distant_clip
+from ..geometry.camera_math import look_at
+from ..lighting.kinds import glsl_id, kind_of
+from ..lighting.layout import distant_clip, perspective_clip
 from ..translucency.slots import MAX_TSM_SLOTS, tsm_lights
 from ..snapshot import LightType
 from ..gl.bindings import NO_BACK_FACE, Unit
@@ -44,11 +46,18 @@ class TsmCapture:
     centre: np.ndarray = None   # the captured prims' bounding sphere (world)
     radius: float = 0.0
     version: int = 0
+    origins: list = None        # per slot: (to-light, 0) directional, (position, 1) local
+    texels: list = None         # per slot: world units per level-0 texel (at the prims)
 
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_SLOTS - len(self.clip_from_world))
+        pad = MAX_TSM_SLOTS - len(self.clip_from_world)
+        texels = list(self.texels) if self.texels else [float(self.texel)] * len(mats)
         return {"u_tsm_levels": self.levels,
-                "u_tsm_texel": [float(self.texel)] * MAX_TSM_SLOTS,
+                "u_tsm_texel": [float(t) for t in texels[:len(self.clip_from_world)]]
+                + [float(self.texel)] * pad,
+                "u_tsm_origin": [tuple(float(x) for x in o) for o in self.origins]
+                + [(0.0, 0.0, 1.0, 0.0)] * pad,
                 "u_tsm_axis_u": [tuple(float(x) for x in a[0]) for a in self._axes()],
                 "u_tsm_axis_v": [tuple(float(x) for x in a[1]) for a in self._axes()],
                 "u_tsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes()}
@@ -95,6 +104,52 @@ def texel_axes(clip: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
     return inv[:3, 0] * step, inv[:3, 1] * step
 
 
+@dataclass(frozen=True)
+class _SlotView:
+    """How one capture slot sees its light's prims: an orthographic view along a
+    directional light, a perspective one from a local light outside their bounding sphere."""
+    clip: np.ndarray
+    origin: tuple               # (to-light, 0) or (position, 1)
+    to_light: np.ndarray        # at the prims' centre (the splat's far-side direction)
+    texel: float                # world units per level-0 texel at the prims' centre
+    axes: tuple                 # world steps of one texel along u and v there
+    perspective: bool = False
+    tan_half: float = 0.0
+    distance: float = 0.0       # light → the prims' centre
+    size: int = 0
+
+    def flux_uniforms(self, light) -> dict:
+        if self.perspective:
+            return {"u_texel_tan": 2.0 * self.tan_half / self.size,
+                    "u_tan_half": self.tan_half}
+        return {"u_texel_flux": tuple(float(e) * self.texel * self.texel
+                                      for e in light.irradiance)}
+
+
+def _slot_view(light, centre, radius, size: int) -> _SlotView | None:
+    """The slot's view of the prims' bounding sphere, or None when a local light lies
+    inside it (no one view holds the prims: the light gets no capture, with a warning)."""
+    if kind_of(light).directional:
+        clip = distant_clip(light.to_light, centre, radius)
+        to = np.asarray(light.to_light, float)
+        return _SlotView(clip, (*to, 0.0), to, 2.0 * radius / size, texel_axes(clip, size))
+    made = perspective_clip(light.position, centre, radius)
+    if made is None:
+        return None
+    clip, tan_half = made
+    to = np.asarray(light.position, float) - centre
+    dist = float(np.linalg.norm(to))
+    texel = 2.0 * tan_half * dist / size
+    world_from_view = look_at(light.position, centre, _up_for(-to / dist))
+    axes = (world_from_view[:3, 0] * texel, world_from_view[:3, 1] * texel)
+    return _SlotView(clip, (*np.asarray(light.position, float), 1.0), to / dist, texel, axes,
+                     True, tan_half, dist, size)
+
+
+def _up_for(forward) -> np.ndarray:
+    return np.array([0.0, 0.0, 1.0]) if abs(forward[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+
+
 class TsmCapturePass:
     def __init__(self, param):
         self.param = param
@@ -105,6 +160,7 @@ class TsmCapturePass:
         self._key = None
         self.state: TsmCapture | None = None
         self._version = 0
+        self._notes: list = []          # the lights it could not serve (per frame, stats)
 
     def run(self, layout, prims, shadows, material_versions) -> TsmCapture | None:
         """The capture of ``prims`` ((GpuMesh, MaterialData): the frame's glow prims) from
@@ -120,8 +176,10 @@ class TsmCapturePass:
                      else None for i in lights) if shadows.tile_keys else (),
                tuple((g.prim_path, g.geometry_version, g.transform_version,
                       material_versions.get(m.prim_path)) for g, m in prims))
-        if key == self._key and self.state is not None:
-            self._bind()
+        if key == self._key:
+            self.param.stats.approximations.extend(self._notes)
+            if self.state is not None:
+                self._bind()
             return self.state
         prims = [(g, m.translucent) for g, m in prims]
         shadow_atlas = shadows.texture
@@ -136,10 +194,25 @@ class TsmCapturePass:
         centre = (lo + hi) / 2.0
         radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-9) * MARGIN
         texel = 2.0 * radius / size
-        programs = {shadowed: self.param.programs.program("forward.vert", "tsm_capture.frag", {
-            **layout.light_defines(), "TSM_SHADOWED": int(shadowed),
-            "SHADOW_PCF_RADIUS": st.shadow_pcf})
-            for shadowed in {layout.first_tile[i] >= 0 for i in lights}}
+        views = {i: _slot_view(layout.lights[i], centre, radius, size) for i in lights}
+        self._notes = [(layout.lights[i].prim_path, "lies inside the translucent prims' "
+                        "bounds: no capture view holds them, so it adds no glow (its direct "
+                        "light stays)") for i in lights if views[i] is None]
+        self.param.stats.approximations.extend(self._notes)
+        lights = [i for i in lights if views[i] is not None]
+        if not lights:
+            self.state, self._key = None, key
+            return None
+        programs = {}
+        for i in lights:
+            variant = (layout.first_tile[i] >= 0, glsl_id(layout.lights[i]),
+                       views[i].perspective)
+            if variant not in programs:
+                programs[variant] = self.param.programs.program(
+                    "forward.vert", "tsm_capture.frag", {
+                        **layout.light_defines(), "TSM_SHADOWED": int(variant[0]),
+                        "TSM_LIGHT_TYPE": variant[1], "TSM_PERSPECTIVE": int(variant[2]),
+                        "SHADOW_PCF_RADIUS": st.shadow_pcf})
         back = self.param.programs.program("forward.vert", "tsm_capture.frag",
                                            {"TSM_BACK_FACES": 1})
         for prog in programs.values():
@@ -159,17 +232,15 @@ class TsmCapturePass:
             ctx.depth_func = "<"
             ctx.disable(moderngl.BLEND)
             for slot, i in enumerate(lights):
-                light = layout.lights[i]
-                front = programs[layout.first_tile[i] >= 0]
-                clip = distant_clip(light.to_light, centre, radius)
-                clips.append(clip)
+                light, view = layout.lights[i], views[i]
+                front = programs[(layout.first_tile[i] >= 0, glsl_id(light), view.perspective)]
+                clips.append(view.clip)
                 viewport = (slot * size, 0, size, size)
-                shadow_texel = layout.texel_world[i]
-                common = {"u_clip_from_world": mat4_bytes(clip), "u_light": i,
-                          "u_to_light": tuple(float(x) for x in light.to_light)}
+                shadow_texel = layout.texel_world[i] * (view.distance if view.perspective else 1.0)
+                common = {"u_clip_from_world": mat4_bytes(view.clip), "u_light": i,
+                          "u_origin": tuple(float(x) for x in view.origin)}
                 set_uniforms(front, {**common, "u_capture_bias": CAPTURE_BIAS_TEXELS * shadow_texel,
-                                     "u_texel_flux": tuple(float(e) * texel * texel
-                                                           for e in light.irradiance)})
+                                     **view.flux_uniforms(light)})
                 set_uniforms(back, common)
                 # back faces first: the front draw reads their metric for the chord
                 self._back.fbo.use()
@@ -190,12 +261,14 @@ class TsmCapturePass:
                 tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
         sigma_tr = [np.sqrt(3.0 * t.sigma_a_scene * (t.sigma_s_scene + t.sigma_a_scene))
                     for _, t in prims]
-        levels = gather_levels(size, texel, float(np.min(sigma_tr)))
+        levels = gather_levels(size, max(views[i].texel for i in lights),
+                               float(np.min(sigma_tr)))
         self._version += 1
         self.state = TsmCapture({i: slot for slot, i in enumerate(lights)}, clips, levels, size,
-                                texel, [texel_axes(c, size) for c in clips],
-                                [np.asarray(layout.lights[i].to_light, float) for i in lights],
-                                centre, radius, self._version)
+                                texel, [views[i].axes for i in lights],
+                                [views[i].to_light for i in lights], centre, radius,
+                                self._version, [views[i].origin for i in lights],
+                                [views[i].texel for i in lights])
         self._key = key
         self._bind()
         return self.state

@@ -175,7 +175,6 @@ class TsmVertexGlowPass:
         set_uniforms(prog, {**state.uniforms(), "u_world_from_object": world,
                             "u_normal_from_object": normal, "u_vertex_count": count,
                             "u_slot": slot,
-                            "u_to_light": tuple(float(x) for x in state.to_light[slot]),
                             "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
                             "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene), **extra})
         position.bind_to_storage_buffer(Ssbo.GLOW_POSITIONS)

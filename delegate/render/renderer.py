@@ -103,7 +103,7 @@ class Renderer:
         self.forward = ForwardPass(self.param)
         self.resolve = ResolvePass(self.param)
         self.readback = Readback(self.ctx)
-        self._warned: set[str] = set()          # lights already warned about
+        self._last_notes: tuple = ()           # the last frame's approximations (warned)
 
     def render(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
                aovs=DEFAULT_AOVS, half: bool = False) -> Frame:
@@ -171,7 +171,8 @@ class Renderer:
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
         inputs = self._translucency(snapshot, layout, in_view, shadows, view)
         draws = [(g, snapshot.material_of(g.data), inputs.sh.get(g.prim_path)) for g in in_view]
-        self._warn_untranslucent(layout, draws)
+        self._note_untranslucent(layout, draws, inputs)
+        self._warn_approximations()
         job = FrameJob(width, height, aovs, half, self._metadata(snapshot, view, 0.0),
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
         return job, _Scene(view, inputs, draws, tiles)
@@ -223,17 +224,25 @@ class Renderer:
             return self.readback.issue(target.fbo, planes, (tile.width, tile.height), tile)
 
     # --- scene helpers -------------------------------------------------------------
-    def _warn_untranslucent(self, layout, draws):
-        """Once per light: a shadowless local light on a translucent prim adds no glow."""
+    def _note_untranslucent(self, layout, draws, inputs):
+        """Under the seed's model, a local light without a shadow map adds no glow (the
+        capture notes its own: passes/tsm_capture.py)."""
         if not self.settings.translucency or not any(
                 m is not None and m.translucent is not None for _, m, _ in draws):
             return
-        for path in shadowless_local_lights(layout):
-            if path not in self._warned:
-                self._warned.add(path)
-                log.warning("%s: shadow:enable is false, so this light adds no translucency "
-                            "(local lights read the glow's thickness from their shadow map); "
-                            "enable its shadow for the glow", path)
+        if self.settings.translucency_model != "tsm":
+            for path in shadowless_local_lights(layout):
+                self.param.stats.approximations.append(
+                    (path, "shadow:enable is false: the seed's term reads a local light's "
+                           "thickness from its shadow map, so it adds no translucency"))
+
+    def _warn_approximations(self):
+        """One warning per frame whose approximations differ from the last frame's."""
+        notes = tuple(self.param.stats.approximations)
+        if notes and notes != self._last_notes:
+            log.warning("approximations this frame: %s",
+                        "; ".join(f"{subject}: {what}" for subject, what in notes))
+        self._last_notes = notes
 
     def _lights(self, snapshot: SceneSnapshot, camera: CameraData) -> list[LightData]:
         if snapshot.lights or not self.settings.camera_light:

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from ..lighting.kinds import kind_of
+from ..lighting.layout import MAX_LIGHTS
 
-MAX_TSM_SLOTS = 4             # capture slots (one atlas tile each)
+MAX_TSM_SLOTS = MAX_LIGHTS    # capture slots (one atlas tile each): every shaded light
 
 
 def tsm_lights(layout) -> list[int]:
-    """Indices of the layout's lights the capture serves: directional lights (the camera
-    light included), shadowed or not — a shadowless light's entries are every surface
-    facing it that no other translucent surface hides (the capture's own depth test)."""
+    """Indices of the layout's lights the capture serves: every shaded light — directional
+    ones (the camera light included) orthographically, local ones in perspective —
+    shadowed or not: a shadowless light's entries are every surface facing it that no
+    other translucent surface hides (the capture's own depth test)."""
     return [i for i, light in enumerate(layout.lights)
-            if kind_of(light).directional][:MAX_TSM_SLOTS]
+            if not kind_of(light).ambient][:MAX_TSM_SLOTS]

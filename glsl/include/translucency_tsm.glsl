@@ -27,6 +27,7 @@
 #include "include/common.glsl"
 #include "include/medium.glsl"
 #include "include/surface.glsl"
+#include "include/tsm_origin.glsl"
 
 #ifndef TSM_SIZE
 #define TSM_SIZE 256
@@ -52,6 +53,7 @@ layout(binding = UNIT_TSM_BACK_METRIC) uniform sampler2D u_tsm_back_metric;     
 layout(binding = UNIT_TSM_REFLECTED) uniform sampler2D u_tsm_reflected;         // atlas, mipmapped: power the entry reflects (rgb)
 layout(binding = UNIT_TSM_NORMAL) uniform sampler2D u_tsm_normal;            // atlas, mipmapped: w·n
 uniform mat4 u_tsm_clip_from_world[MAX_TSM_LIGHTS];
+uniform vec4 u_tsm_origin[MAX_TSM_LIGHTS]; // (to-light, 0) directional, (position, 1) local
 uniform float u_tsm_texel[MAX_TSM_LIGHTS]; // world units per level-0 texel
 uniform vec3 u_tsm_axis_u[MAX_TSM_LIGHTS]; // world step of one level-0 texel along u
 uniform vec3 u_tsm_axis_v[MAX_TSM_LIGHTS]; // ... along v
@@ -233,7 +235,7 @@ float tsm_chord(int slot, vec3 x) {
 // matter along the light (between the captured entry and the nearest back face), else −1.
 float tsm_depth_inside(int slot, vec3 y, vec3 to_light) {
     vec3 seg = tsm_segment(slot, y);
-    float m = dot(y, -to_light);
+    float m = tsm_origin_metric(u_tsm_origin[slot], y);
     return (seg.z > 0.5 && m >= seg.x && m <= seg.y) ? m - seg.x : -1.0;
 }
 

@@ -1,4 +1,4 @@
-"""Light-dependent passes redone per light: moving one of three lights redraws its shadow
+"""The seed's SH bands redone per light: moving one of three lights redraws its shadow
 tile, its accumulation band and its SH band only, and the frame equals a fresh render."""
 
 import numpy as np
@@ -26,7 +26,7 @@ def sh_of(r):
 def test_moving_one_light_redoes_only_its_passes(ctx):
     cam = perspective_camera([0, 0, 5], [0, 0, 0], focal=4.0)
     settings = RenderSettings(width=48, height=48, shadow_map_size=128, cube_face_size=16,
-                              quality="final")
+                              quality="final", translucency_model="banterle")
     warm = Renderer(settings, ctx=ctx)
     try:
         warm.render(scene([0.3, 0.5, 1.0]), cam, aovs=("color", "translucency"))

@@ -12,6 +12,7 @@ from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from tests.delegate.render.snapshots import (
     distant_light,
     ortho_camera,
+    point_light,
     snapshot,
     sphere,
 )
@@ -23,11 +24,11 @@ pytestmark = pytest.mark.gl
 RADIUS, E = 1.0, 2.5
 
 
-def _render(renderer_factory, to_light, size=128, **kw):
+def _render(renderer_factory, to_light, size=128, light=None, **kw):
     mat = MaterialData("/Looks/skin", PreviewSurfaceData(), TranslucentData(
         (0.74, 0.88, 1.01), (0.032, 0.17, 0.48), 1.3, mm_per_unit=10.0))
     snap = snapshot([sphere(radius=RADIUS, subdivisions=5, material="/Looks/skin")],
-                    [distant_light(to_light, E)], [mat])
+                    [light or distant_light(to_light, E)], [mat])
     r = renderer_factory(width=32, pixel_samples=1, tsm_size=size, **kw)
     r.render(snap, ortho_camera([0, 0, 5], [0, 0, 0]), aovs=("color",))
     flux, wpos, _, _, back = (np.frombuffer(t.read(), "f4").reshape(t.height, t.width, -1)
@@ -50,6 +51,30 @@ def test_capture_holds_the_flux_the_sphere_intercepts(renderer_factory):
     c = (h // 2, wd // 2)
     chord = back[c[0], c[1], 0] - flux[c[0], c[1], 3]
     assert chord == pytest.approx(2 * RADIUS, rel=0.01)
+
+
+@pytest.mark.parametrize("distance", [2.5, 6.0])
+def test_a_point_light_capture_holds_the_flux_its_cone_sends(renderer_factory, distance):
+    """A point light of intensity J at distance D: the sphere intercepts the flux of the
+    cone it subtends, J·2π(1 − cos θ) with sin θ = R/D (perspective texels: J·r²·Ω each);
+    entries lie on the part of the sphere the light sees (x·L ≥ R/D from its centre)."""
+    J = 4.0
+    L = np.array([0.2, 0.3, 1.0]) / np.linalg.norm([0.2, 0.3, 1.0])
+    _r, flux, wpos, back = _render(renderer_factory, None, size=256,
+                                   light=point_light(L * distance, J))
+    theta = np.arcsin(RADIUS / distance)
+    expected = 3 * J * 2.0 * np.pi * (1.0 - np.cos(theta))
+    assert flux[..., :3].sum() == pytest.approx(expected, rel=0.015)
+    w = wpos[..., 3] > 0
+    x = wpos[w, :3] / wpos[w, 3:]
+    assert np.abs(np.linalg.norm(x, axis=1) - RADIUS).max() < 0.01
+    assert (x @ L).min() > RADIUS * (RADIUS / distance) - 0.03
+    # the metric is the distance from the light: the ray through the centre enters at
+    # D − R and leaves at D + R
+    h, wd = flux.shape[:2]
+    assert flux[h // 2, wd // 2, 3] == pytest.approx(distance - RADIUS, rel=0.01)
+    assert back[h // 2, wd // 2, 0] - flux[h // 2, wd // 2, 3] == pytest.approx(
+        2 * RADIUS, rel=0.01)
 
 
 def test_capture_mip_levels_preserve_total_flux(renderer_factory):

@@ -140,7 +140,11 @@ def test_a_translucent_sphere_in_a_uniform_dome_reads_its_slab_shares(ctx, tmp_p
     assert np.allclose(off["color"][..., :3][inside], albedo, rtol=0.01)
 
 
-def test_a_shadowless_local_light_on_a_translucent_prim_is_named_once(ctx, tmp_path, caplog):
+@pytest.mark.parametrize("model", ["banterle", "tsm"])
+def test_a_local_light_that_adds_no_glow_is_named_once(ctx, tmp_path, caplog, model):
+    """The seed's model: a shadowless local light adds no translucency; tsm: a local light
+    inside the translucent prims' bounds has no capture view. Both are named once, not
+    once per frame."""
     from delegate.render.renderer import Renderer
     from delegate.usd.camera import find_camera
     from delegate.usd.scene_delegate import UsdSceneDelegate
@@ -148,10 +152,12 @@ def test_a_shadowless_local_light_on_a_translucent_prim_is_named_once(ctx, tmp_p
     add_translucent(stage, "/World/sphere", "marble")
     light = UsdLux.SphereLight.Define(stage, "/World/lamp")
     light.CreateRadiusAttr(0.0)
-    UsdGeom.Xformable(light).AddTranslateOp().Set(Gf.Vec3d(0.0, 0.0, -4.0))
+    inside = model == "tsm"                   # at the sphere's centre: inside its bounds
+    UsdGeom.Xformable(light).AddTranslateOp().Set(Gf.Vec3d(0.0, 0.0, 0.0 if inside else -4.0))
     light.CreateIntensityAttr(10.0)
     UsdLux.ShadowAPI.Apply(light.GetPrim()).CreateShadowEnableAttr(False)
-    settings = RenderSettings(width=16, pixel_samples=1)
+    settings = RenderSettings(width=16, pixel_samples=1, translucency_model=model,
+                              quality="final")
     delegate = UsdSceneDelegate(stage, settings, "<memory>")
     renderer = Renderer(settings, ctx=ctx)
     try:
@@ -164,4 +170,6 @@ def test_a_shadowless_local_light_on_a_translucent_prim_is_named_once(ctx, tmp_p
         renderer.close()
         delegate.close()
     named = [r for r in caplog.records if "/World/lamp" in r.getMessage()]
-    assert len(named) == 1 and "no translucency" in named[0].getMessage()
+    assert len(named) == 1
+    assert ("inside the translucent prims' bounds" if inside else "no translucency") in \
+        named[0].getMessage()
