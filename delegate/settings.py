@@ -78,7 +78,10 @@ class RenderSettings:
     translucency_model: str = "tsm"  # tsm: translucent shadow maps with a diffusion kernel
                                      # (distant lights; passes/tsm_capture.py) | banterle:
                                      # the seed's SH accumulation for every light
-    tsm_size: int = 256              # capture texels per side per distant light (tsm)
+    tsm_size: int = 256              # capture texels per side per light (tsm)
+    dome_samples: int = 8            # tsm: a DomeLight as this many shadowed directional
+                                     # lights (median cut; a power of two ≤ 32; 0 = its SH
+                                     # alone, unshadowed: lighting/dome_samples.py)
     tsm_single_scatter: bool = True  # tsm: add single scattering along the view ray where
                                      # the surface term is off (Jensen 2001's L⁽¹⁾)
     tsm_vertex_glow: str = "auto"    # tsm: auto = gather the glow at the vertices of meshes
@@ -148,6 +151,9 @@ class RenderSettings:
              f"{self.translucency_model!r} not one of {', '.join(TRANSLUCENCY_MODELS)}")
         need(32 <= self.tsm_size <= 2048 and self.tsm_size & (self.tsm_size - 1) == 0,
              "tsm_size", "must be a power of two in 32..2048")
+        need(self.dome_samples == 0 or (self.dome_samples <= 32
+                                        and self.dome_samples & (self.dome_samples - 1) == 0),
+             "dome_samples", "must be 0 or a power of two up to 32")
         need(self.tsm_vertex_glow in ("auto", "off"), "tsm_vertex_glow", "not one of auto, off")
         need(self.quality in QUALITY_PRESETS, "quality",
              f"{self.quality!r} not one of {', '.join(QUALITY_PRESETS)}")

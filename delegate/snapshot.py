@@ -140,6 +140,7 @@ class LightType(str, Enum):
     DISK = "disk"
     DOME = "dome"
     CAMERA = "camera"      # the default headlight (a distant light along the view)
+    DOME_SAMPLE = "dome_sample"  # one cell of a dome's median cut (a directional light)
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,7 +157,8 @@ class LightData:
     * dome: ``radiance`` = the mean radiance over the sphere; ``sh_radiance`` its 9 RGB SH
       coefficients in world space (``shading/sh.py`` order; empty: uniform ``radiance``) and
       ``texture_file`` the resolved lat-long image ("" for a colour dome), whose texels
-      times ``texture_scale`` (intensity·2^exposure·color) are the radiance.
+      times ``texture_scale`` (intensity·2^exposure·color) are the radiance; ``samples``
+      the median cut of that radiance (lighting/dome_samples.py: direction, irradiance).
     Spot shaping (ShapingAPI): ``cone_angle`` (degrees, half-angle) and ``cone_softness``.
     """
 
@@ -174,11 +176,13 @@ class LightData:
     cone_angle: float = 180.0
     cone_softness: float = 0.0
     shadow: bool = True
+    cone_tan: float = 0.0  # dome sample: tan of its cell's half-angle (its shadow's softness)
     diffuse: float = 1.0
     specular: float = 1.0
     sh_radiance: tuple = ()
     texture_file: str = ""
     texture_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    samples: tuple = ()    # dome: its median cut's leaves, (dx, dy, dz, Er, Eg, Eb, Ω) world
 
     def __post_init__(self):
         object.__setattr__(self, "world_from_light", _frozen(self.world_from_light, np.float64))

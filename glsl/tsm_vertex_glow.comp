@@ -8,20 +8,35 @@
 // Inputs:  the mesh's vertex buffers as float arrays (3 per vertex), its transform, σ.
 // Output:  binding SSBO_GLOW_OUT (the slot's buffer), vec4 glow[2·vertex] = (M, 0), (bounce, 0).
 // TSM_GLOW_BOUNCE: a second run adds the glow capture's bounce to the bounce.
+// TSM_GLOW_COMBINE: a last run per slot adds its bounce (× its light's diffuse weight) and,
+// for a dome's sample, its M × the glow's share at the vertex (its soft shadow there) to
+// the prim's summed pair (binding SSBO_GLOW_COMBINED: bounce of all, dome glow).
 #define TSM_NO_FRAGMENT
 #include "include/common.glsl"
 #include "include/translucency_tsm.glsl"
 #ifdef TSM_GLOW_BOUNCE
 #include "include/tsm_glow_bounce.glsl"
 #endif
+#ifdef TSM_GLOW_COMBINE
+#include "include/lights.glsl"
+layout(std430, binding = SSBO_GLOW_COMBINED) buffer Combined { vec4 combined[]; };
+uniform bool u_first;                      // the first slot: write, not add
+uniform float u_weight;                    // the slot light's inputs:diffuse
+uniform int u_light;                       // its index in the frame's layout
+uniform bool u_dome;                       // a dome's sample
+uniform bool u_shadowed;
+uniform bool u_soft;
+#endif
 
 
 layout(local_size_x = TSM_GLOW_GROUP) in;
 layout(std430, binding = SSBO_GLOW_POSITIONS) readonly buffer Positions { float positions[]; };
 layout(std430, binding = SSBO_GLOW_NORMALS) readonly buffer Normals { float normals[]; };
-#ifdef TSM_GLOW_BOUNCE
+#if defined(TSM_GLOW_BOUNCE)
 // second run: the glow capture's bounce added to the first run's bounce
 layout(std430, binding = SSBO_GLOW_OUT) buffer Glow { vec4 glow[]; };
+#elif defined(TSM_GLOW_COMBINE)
+layout(std430, binding = SSBO_GLOW_OUT) readonly buffer Glow { vec4 glow[]; };
 #else
 layout(std430, binding = SSBO_GLOW_OUT) writeonly buffer Glow { vec4 glow[]; };
 #endif
@@ -46,10 +61,35 @@ void main() {
     glow[2 * i + 1].rgb += tsm_glow_bounce(x, nw, u_tsm_levels);
     return;
 #endif
+#ifdef TSM_GLOW_COMBINE
+    vec3 bounce_add = glow[2 * i + 1].rgb * u_weight;
+    vec3 dome_add = vec3(0.0);
+    if (u_dome) {
+        LightSample s = light_sample_of_type(u_light, LIGHT_DISTANT, x);
+        float c = dot(nw, s.to_light);
+        float lit = 0.0;
+        if (c > 0.0) {
+            ShadowTexel st = shadow_texel_of(u_light, LIGHT_DISTANT, u_shadowed, x, nw,
+                                             s.to_light);
+            lit = u_soft ? shadow_visibility_soft(u_light, st, x) : shadow_visibility(st);
+        }
+        dome_add = glow[2 * i].rgb * tsm_glow_share(c, lit) * u_weight;
+    }
+    if (u_first) {
+        combined[2 * i] = vec4(bounce_add, 0.0);
+        combined[2 * i + 1] = vec4(dome_add, 0.0);
+    } else {
+        combined[2 * i].rgb += bounce_add;
+        combined[2 * i + 1].rgb += dome_add;
+    }
+    return;
+#endif
+#if !defined(TSM_GLOW_COMBINE)
     vec3 bounce;
     vec3 to_light = tsm_origin_to_light(u_tsm_origin[u_slot], x);
     vec3 m = tsm_gather(u_slot, tsm_texel(u_slot, x), x, nw, to_light, u_sigma_s, u_sigma_a,
                         -1, true, bounce);
     glow[2 * i] = vec4(m, 0.0);
     glow[2 * i + 1] = vec4(bounce, 0.0);
+#endif
 }

@@ -68,6 +68,7 @@ class Ssbo(IntEnum):
     GLOW_NORMALS = 2
     GLOW_OUT = 3
     SH_OUT = 4
+    GLOW_COMBINED = 5
 
 
 class Image(IntEnum):

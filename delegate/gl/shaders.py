@@ -119,12 +119,13 @@ def generators() -> dict:
     """Name → function of the includes the registries generate."""
     from .. import frame
     from ..lighting import kinds
-    from ..translucency import terms
+    from ..translucency import slots, terms
     return {"aov_outputs.glsl": frame.forward_outputs_glsl,
             "aov_resolve_inputs.glsl": frame.resolve_inputs_glsl,
             "aov_resolve.glsl": frame.resolve_outputs_glsl,
             "light_types.glsl": kinds.light_types_glsl,
-            "translucency_terms.glsl": terms.terms_glsl}
+            "translucency_terms.glsl": terms.terms_glsl,
+            "glow_attributes.glsl": slots.glow_attributes_glsl}
 
 
 def _parsed(path: Path):

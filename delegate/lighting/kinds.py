@@ -58,6 +58,8 @@ class LightKind:
     derive: Callable | None = None     # (values, L, normalize, scale) → LightData fields
     help: str = ""
     ambient: bool = False              # lights every surface through the SH ambient term
+    size: Callable = lambda light: (0.0, 0.0)   # (tan α of a directional source, a local
+                                       # source's radius): how soft its shadows are
 
     @property
     def include(self) -> str:
@@ -132,6 +134,27 @@ def cone_cosines(light: LightData) -> tuple[float, float]:
     return outer, (min(inner, 1.0) if inner > outer else outer + 1e-4)
 
 
+SOFT_MIN_TAN = 0.02        # a source narrower than ~1.1° keeps the plain PCF (the sun's 0.53°)
+
+
+def _distant_size(light: LightData):
+    return float(np.tan(np.radians(light.angle) / 2.0)), 0.0
+
+
+def _sphere_size(light: LightData):
+    return 0.0, float(light.radius)
+
+
+def _rect_size(light: LightData):
+    return 0.0, float(np.sqrt(light.width * light.height / np.pi))   # the disk of its area
+
+
+def soft(light: LightData) -> bool:
+    """Whether the light's shadows are drawn soft (percentage-closer soft shadows)."""
+    tan, radius = kind_of(light).size(light)
+    return tan > SOFT_MIN_TAN or radius > 0.0
+
+
 def _directional_sample(light: LightData, x):
     x = np.atleast_2d(np.asarray(x, float))
     to = np.repeat(np.asarray(light.to_light, float)[None], len(x), axis=0)
@@ -156,18 +179,24 @@ def _lobe_sample(light: LightData, x):
 LIGHT_KINDS: dict[LightType, LightKind] = {k.light_type: k for k in (
     LightKind(LightType.DISTANT, "distant", 1, _directional_pack, _directional_sample,
               "DistantLight", {"inputs:angle": 0.53}, _distant_fields,
-              "irradiance E along the light's −Z; one orthographic shadow tile"),
+              "irradiance E along the light's −Z; one orthographic shadow tile",
+              size=_distant_size),
     LightKind(LightType.CAMERA, "distant", 1, _directional_pack, _directional_sample,
               help="the headlight of a stage without lights (a distant light, unshadowed)"),
     LightKind(LightType.SPHERE, "sphere", 6, _local_pack, _point_sample, "SphereLight",
               {"inputs:radius": 0.5, "treatAsPoint": False}, _sphere_fields,
-              "radiant intensity J = L·πr² from its centre; six shadow faces"),
+              "radiant intensity J = L·πr² from its centre; six shadow faces",
+              size=_sphere_size),
     LightKind(LightType.RECT, "rect", 6, _local_pack, _lobe_sample, "RectLight",
               {"inputs:width": 1.0, "inputs:height": 1.0}, _rect_fields,
-              "J = L·w·h along its −Z, cosine lobe; six shadow faces"),
+              "J = L·w·h along its −Z, cosine lobe; six shadow faces", size=_rect_size),
     LightKind(LightType.DISK, "disk", 6, _local_pack, _lobe_sample, "DiskLight",
               {"inputs:radius": 0.5}, _disk_fields,
-              "J = L·πr² along its −Z, cosine lobe; six shadow faces"),
+              "J = L·πr² along its −Z, cosine lobe; six shadow faces", size=_sphere_size),
+    LightKind(LightType.DOME_SAMPLE, "distant", 1, _directional_pack, _directional_sample,
+              help="one cell of a dome's median cut: a shadowed directional light whose "
+                   "shadow occludes the dome's SH term and whose capture gives its glow",
+              size=lambda light: (float(light.cone_tan), 0.0)),
     LightKind(LightType.DOME, "", 0, _directional_pack, _directional_sample, "DomeLight",
               {"inputs:texture:file": None}, None,
               "radiance from every direction (colour or lat-long image) as 9 SH "

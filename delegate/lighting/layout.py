@@ -18,12 +18,13 @@ import numpy as np
 from ..shading.dome import uniform_sh
 from ..shading.sh import SH_COEFFICIENT_COUNT, face_view_matrix
 from ..snapshot import LightData, LightType
-from .kinds import cone_cosines, glsl_id, kind_of
+from .dome_samples import cone_tan, merge
+from .kinds import cone_cosines, glsl_id, kind_of, soft
 from ..geometry.camera_math import frustum_matrix, look_at, ortho_matrix
 
 log = logging.getLogger(__name__)
 
-MAX_LIGHTS = 8
+MAX_LIGHTS = 16                    # shaded lights: the stage's and a dome's samples
 MAX_SHADOW_TILES = MAX_LIGHTS * 6   # every light a cube's six faces
 TILE_COLUMNS = 6
 # Local-light shadow near plane as a fraction of the casters' radius.
@@ -39,6 +40,17 @@ class LightLayout:
     texel_world: list[float] = field(default_factory=list)
     tile_size: int = 0
     dome: LightData | None = None  # the dome drawn as the background (the first)
+    caster_radius: float = 0.0     # the casters' bounding sphere (world units)
+
+    def _reach(self) -> list[float]:
+        """How far a soft shadow's blocker search reaches: a directional light's casters
+        lie within their bounding sphere's diameter; a local light's between it and x (0)."""
+        return [2.0 * self.caster_radius if kind_of(l).directional else 0.0
+                for l in self.lights]
+
+    @property
+    def dome_sample_count(self) -> int:
+        return sum(1 for light in self.lights if light.light_type == LightType.DOME_SAMPLE)
 
     @property
     def grid(self) -> tuple[int, int]:
@@ -69,23 +81,34 @@ class LightLayout:
             "u_light_weights": [(l.diffuse, l.specular) for l in self.lights] + [(0.0, 0.0)] * pad,
             "u_light_shadow_tile": self.first_tile + [-1] * pad,
             "u_light_texel_world": self.texel_world + [0.0] * pad,
+            "u_light_soft": [(*kind_of(l).size(l), reach) for l, reach in
+                             zip(self.lights, self._reach())] + [(0.0, 0.0, 0.0)] * pad,
             "u_shadow_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes(),
             "u_shadow_grid": self.grid,
             "u_shadow_tile_size": self.tile_size,
         }
 
     def ambient_uniforms(self) -> dict[str, object]:
-        """The domes' SH for ``include/dome.glsl`` (the passes that light surfaces)."""
-        return {"u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh]}
+        """The domes' SH for ``include/dome.glsl`` (the passes that light surfaces) and
+        where the dome's samples lie among the lights (``light_loop.glsl``)."""
+        out = {"u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh]}
+        if self.dome_sample_count:
+            out.update(u_dome_first=len(self.lights) - self.dome_sample_count,
+                       u_dome_count=self.dome_sample_count)
+        return out
 
     def light_defines(self) -> dict[str, int]:
         """The light loop's compile-time description (``glsl/include/light_loop.glsl``):
-        count, each light's GLSL type and shadowed flag, the first shadowed light."""
-        d = {"LIGHT_COUNT": len(self.lights)}
-        for k, light in enumerate(self.lights):
+        count, each light's GLSL type, shadowed flag and whether it is a dome's sample,
+        the first shadowed light."""
+        stage = len(self.lights) - self.dome_sample_count     # a dome's samples come last
+        d = {"LIGHT_COUNT": stage, "DOME_SAMPLE_COUNT": self.dome_sample_count}
+        for k, light in enumerate(self.lights[:stage]):
             d[f"LIGHT{k}_TYPE"] = glsl_id(light)
             d[f"LIGHT{k}_SHADOWED"] = int(self.first_tile[k] >= 0)
-        d["FIRST_SHADOWED_LIGHT"] = next((k for k, t in enumerate(self.first_tile) if t >= 0), -1)
+            d[f"LIGHT{k}_SOFT"] = int(self.first_tile[k] >= 0 and soft(light))
+        d["FIRST_SHADOWED_LIGHT"] = next((k for k, t in enumerate(self.first_tile[:stage])
+                                          if t >= 0), -1)
         return d
 
     def tile_uniforms(self) -> dict[str, object]:
@@ -132,6 +155,23 @@ def shadowless_local_lights(layout: LightLayout) -> list[str]:
             if tile < 0 and kind_of(l).shadow_faces == 6]
 
 
+def sample_lights(dome: LightData, count: int) -> list[LightData]:
+    """The dome as ``count`` directional lights: its median cut merged (dome_samples.py),
+    each carrying its cell's irradiance × the dome's diffuse multiplier, shadowed as the
+    dome is. None when the dome has no cut."""
+    if not dome.samples:
+        return []
+    out = []
+    for k, row in enumerate(merge(np.asarray(dome.samples, float), count)):
+        d, e = row[:3], row[3:6] * dome.diffuse
+        m = look_at(np.zeros(3), -d, _any_up(d))      # +Z (to_light) along d
+        out.append(LightData(f"{dome.prim_path}:sample{k}", LightType.DOME_SAMPLE, m,
+                             (1.0, 1.0, 1.0), (0.0, 0.0, 0.0),
+                             irradiance=tuple(float(x) for x in e), shadow=dome.shadow,
+                             specular=0.0, cone_tan=cone_tan(row[6])))
+    return out
+
+
 def dome_sh(light: LightData) -> np.ndarray:
     """The dome's radiance SH (9, 3): as read, or of its uniform ``radiance``."""
     if light.sh_radiance:
@@ -139,21 +179,26 @@ def dome_sh(light: LightData) -> np.ndarray:
     return uniform_sh(light.radiance)
 
 
-def layout_lights(lights, caster_bounds, shadow_map_size: int) -> LightLayout:
-    """Choose the shaded lights and place their shadow tiles around ``caster_bounds``."""
+def layout_lights(lights, caster_bounds, shadow_map_size: int,
+                  dome_samples: int = 0) -> LightLayout:
+    """Choose the shaded lights and place their shadow tiles around ``caster_bounds``; the
+    first dome with a median cut also becomes ``dome_samples`` directional lights."""
     dome = [l for l in lights if kind_of(l).ambient]
     shaded = [l for l in lights if not kind_of(l).ambient]
-    if len(shaded) > MAX_LIGHTS:
+    samples = sample_lights(dome[0], dome_samples) if dome and dome_samples else []
+    room = MAX_LIGHTS - len(samples)
+    if len(shaded) > room:
         shaded.sort(key=lambda l: -float(np.sum(l.irradiance) + np.sum(l.intensity)))
-        log.warning("%d lights: only the %d brightest are shaded", len(shaded), MAX_LIGHTS)
-        shaded = shaded[:MAX_LIGHTS]
+        log.warning("%d lights: only the %d brightest are shaded", len(shaded), room)
+        shaded = shaded[:room]
+    shaded = shaded + samples
     ambient_sh = np.sum([dome_sh(l) * l.diffuse for l in dome], axis=0) if dome \
         else np.zeros((SH_COEFFICIENT_COUNT, 3))
-    layout = LightLayout(lights=shaded, ambient_sh=ambient_sh, tile_size=shadow_map_size,
-                         dome=dome[0] if dome else None)
     lo, hi = caster_bounds
     centre = (np.asarray(lo) + np.asarray(hi)) / 2.0
     radius = max(float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) / 2.0, 1e-6)
+    layout = LightLayout(lights=shaded, ambient_sh=ambient_sh, tile_size=shadow_map_size,
+                         dome=dome[0] if dome else None, caster_radius=radius)
     for light in shaded:
         if not light.shadow:
             layout.first_tile.append(-1)

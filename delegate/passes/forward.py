@@ -101,7 +101,8 @@ class ForwardPass:
         defines = self._defines(inputs)
         camera = _camera_uniforms(view)
         clip = {"u_clip_from_world": mat4_bytes(view.clip_from_world)}
-        lighting = {**layout.uniforms(), **self._shading_uniforms(inputs), **camera}
+        lighting = {**layout.uniforms(), **layout.ambient_uniforms(),
+                    **self._shading_uniforms(inputs), **camera}
         surface = {**layout.ambient_uniforms(), **camera, **clip}
         uniforms = {**lighting, **surface}
         programs = _Programs(self.param.programs, defines, uniforms, inputs)
@@ -297,7 +298,7 @@ class _Programs:
     def _variant(self, route: str, term: str | None) -> dict:
         d = dict(self._defines)
         if route == "vertex":
-            d["TSM_VERTEX_GLOW"] = len(self._inputs.capture.clip_from_world)
+            d["TSM_VERTEX_GLOW"] = self._inputs.glow.read_slots
         elif route == "term":
             d.update(term_defines(term))
             for k in range(max(len(self._inputs.layout.lights), 1)):

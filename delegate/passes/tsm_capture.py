@@ -22,7 +22,7 @@ from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..prims.batches import MergedMeshes
 from ..geometry.camera_math import look_at
 from ..lighting.kinds import glsl_id, kind_of
-from ..lighting.layout import distant_clip, perspective_clip
+from ..lighting.layout import MAX_LIGHTS, distant_clip, perspective_clip
 from ..translucency.slots import MAX_TSM_SLOTS, tsm_lights
 from ..snapshot import LightType
 from ..gl.bindings import NO_BACK_FACE, Unit
@@ -48,6 +48,7 @@ class TsmCapture:
     version: int = 0
     origins: list = None        # per slot: (to-light, 0) directional, (position, 1) local
     texels: list = None         # per slot: world units per level-0 texel (at the prims)
+    stage_slots: int = 0        # the first slots: the stage's lights (a dome's samples after)
 
     def uniforms(self) -> dict:
         mats = self.clip_from_world + [np.eye(4)] * (MAX_TSM_SLOTS - len(self.clip_from_world))
@@ -58,6 +59,7 @@ class TsmCapture:
                 + [float(self.texel)] * pad,
                 "u_tsm_origin": [tuple(float(x) for x in o) for o in self.origins]
                 + [(0.0, 0.0, 1.0, 0.0)] * pad,
+                "u_light_tsm_slot": [self.slots.get(i, -1) for i in range(MAX_LIGHTS)],
                 "u_tsm_axis_u": [tuple(float(x) for x in a[0]) for a in self._axes()],
                 "u_tsm_axis_v": [tuple(float(x) for x in a[1]) for a in self._axes()],
                 "u_tsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes()}
@@ -268,7 +270,9 @@ class TsmCapturePass:
                                 texel, [views[i].axes for i in lights],
                                 [views[i].to_light for i in lights], centre, radius,
                                 self._version, [views[i].origin for i in lights],
-                                [views[i].texel for i in lights])
+                                [views[i].texel for i in lights],
+                                sum(1 for i in lights if layout.lights[i].light_type
+                                    != LightType.DOME_SAMPLE))
         self._key = key
         self._bind()
         return self.state

@@ -27,10 +27,11 @@ class GlowEntry:
     splat: dict = None           # slot → the splat program's vertex array
     pending: tuple = None        # the key it is being gathered for this frame
     bounces: bool = False        # its glow bounces this frame (its plan's)
+    combined: object = None      # per vertex, two vec4: every slot's bounce, a dome's glow
 
     def release(self):
         self.mesh.drop_vaos()
-        for obj in (*(self.splat or {}).values(), self.areas, *self.buffers):
+        for obj in (*(self.splat or {}).values(), self.areas, *self.buffers, self.combined):
             if obj is not None:
                 obj.release()
 
@@ -51,6 +52,7 @@ class GlowBatch:
     entries: list = None
     splat: dict = None
     bounces: bool = True
+    combined: object = None
 
     @classmethod
     def build(cls, ctx, key, items, slots: int) -> "GlowBatch":
@@ -62,7 +64,8 @@ class GlowBatch:
         return cls(key, buf(merged.points), buf(merged.normals),
                    buf(vertex_areas(merged.points, merged.indices)),
                    [ctx.buffer(reserve=count * GLOW_BYTES_PER_SLOT) for _ in range(slots)],
-                   list(zip(firsts.tolist(), counts)), count, splat={})
+                   list(zip(firsts.tolist(), counts)), count, splat={},
+                   combined=ctx.buffer(reserve=count * GLOW_BYTES_PER_SLOT))
 
     def source(self):
         return self.positions, self.normals, self.count, IDENTITY, IDENTITY
@@ -77,12 +80,14 @@ class GlowBatch:
 
     def scatter(self, ctx, slots: int):
         """Each prim's range of the batch's glow into its own buffers."""
-        for slot in range(slots):
-            for entry, (first, count) in zip(self.entries, self.ranges):
+        for entry, (first, count) in zip(self.entries, self.ranges):
+            for slot in range(slots):
                 ctx.copy_buffer(entry.buffers[slot], self.glow[slot],
                                 count * GLOW_BYTES_PER_SLOT, first * GLOW_BYTES_PER_SLOT, 0)
+            ctx.copy_buffer(entry.combined, self.combined, count * GLOW_BYTES_PER_SLOT,
+                            first * GLOW_BYTES_PER_SLOT, 0)
 
     def release(self):
         for obj in (*(self.splat or {}).values(), self.positions, self.normals, self.areas,
-                    *self.glow):
+                    *self.glow, self.combined):
             obj.release()

@@ -30,6 +30,9 @@ from ..prims.batches import BATCH_VERTICES
 from ..lighting.layout import distant_clip
 from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, GlowBatch, GlowEntry
 from ..gl.bindings import TSM_GLOW_GROUP, Ssbo, Unit
+from ..lighting.kinds import soft
+from ..snapshot import LightType
+from ..translucency.slots import VERTEX_GLOW_SLOTS
 
 SHADER = "tsm_vertex_glow.comp"
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
@@ -39,8 +42,11 @@ GL_BUFFER_UPDATE_BARRIER_BIT = 0x200       # before copying a buffer compute wro
 
 @dataclass(frozen=True)
 class VertexGlow:
-    """Prim path → its glow buffers (one per capture slot) gathered at its vertices."""
+    """Prim path → its glow gathered at its vertices: (the buffers of the first
+    ``read_slots`` capture slots, M each, and the summed pair: every slot's bounce, a
+    dome's samples' glow)."""
     buffers: dict
+    read_slots: int = 0
 
     def __contains__(self, prim_path) -> bool:
         return prim_path in self.buffers
@@ -64,10 +70,12 @@ class TsmVertexGlowPass:
         self._glow: list[RenderTarget] = []
         self._mips = BoxMips(param.ctx, param.programs)
 
-    def run(self, prims, state, material_versions, bouncing: set | None = None) -> VertexGlow:
+    def run(self, prims, state, layout, shadows, material_versions,
+            bouncing: set | None = None) -> VertexGlow:
         """``prims``: (GpuMesh, MaterialData) of the frame's vertex-tier prims; ``state``:
-        the frame's TsmCapture; ``bouncing``: the prims whose glow bounces (their plans';
-        None: all)."""
+        the frame's TsmCapture of ``layout``'s lights; ``shadows``: their ShadowAtlas (a
+        dome sample's share at the vertices reads it); ``bouncing``: the prims whose glow
+        bounces (their plans'; None: all)."""
         st = self.param.settings
         if state is None or st.tsm_vertex_glow == "off":
             self._drop(set())
@@ -85,7 +93,8 @@ class TsmVertexGlowPass:
             if entry.key != key:
                 fresh.append((g, material, entry))
             entry.pending, entry.bounces = key, bounces
-        out = {g.prim_path: tuple(e.buffers) for g, _, e in drawn}
+        read = min(state.stage_slots, VERTEX_GLOW_SLOTS)
+        out = {g.prim_path: (tuple(e.buffers[:read]), e.combined) for g, _, e in drawn}
         self._drop(set(out))
         if fresh:
             group = [d for d in drawn if d[2].bounces]           # the prims that bounce
@@ -106,11 +115,33 @@ class TsmVertexGlowPass:
             if bounce:
                 self._glow_bounce([d for d in singles if d[2].bounces],
                                   [b for b in batches if b.bounces], state)
+            shadows.bind()
+            with self.param.timed_pass("tsm_vertex_glow"):
+                for g, material, entry in singles:
+                    self._combine(self._source(g), entry.buffers, entry.combined, material,
+                                  state, layout)
+                for batch in batches:
+                    self._combine(batch.source(), batch.glow, batch.combined, batch.material,
+                                  state, layout)
+                self._barrier()
             for batch in batches:
                 batch.scatter(self.param.ctx, len(state.clip_from_world))
             for _, _, entry in gathered:
                 entry.key = entry.pending
-        return VertexGlow(out)
+        return VertexGlow(out, read)
+
+    def _combine(self, source, buffers, combined, material, state, layout):
+        """Every slot's bounce (× its light's diffuse weight) and a dome's samples' glow
+        (× their share at each vertex) summed into ``combined``, one run per slot."""
+        slot_light = {slot: i for i, slot in state.slots.items()}
+        for slot in range(len(state.clip_from_world)):
+            i = slot_light[slot]
+            light = layout.lights[i]
+            self._dispatch(*source, buffers[slot], material, state, slot, {
+                **layout.uniforms(), "u_first": slot == 0, "u_weight": float(light.diffuse),
+                "u_light": i, "u_dome": light.light_type == LightType.DOME_SAMPLE,
+                "u_shadowed": layout.first_tile[i] >= 0, "u_soft": bool(soft(light))},
+                {"TSM_GLOW_COMBINE": 1}, combined=combined)
 
     def _entry(self, g, state, key) -> "GlowEntry":
         size = len(g.data.points) * GLOW_BYTES_PER_SLOT
@@ -120,7 +151,8 @@ class TsmVertexGlowPass:
             if entry is not None:
                 entry.release()
             entry = self._entries[g.prim_path] = GlowEntry(
-                None, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g)
+                None, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g,
+                combined=self.param.ctx.buffer(reserve=len(g.data.points) * GLOW_BYTES_PER_SLOT))
         return entry
 
     def _source(self, g):
@@ -165,7 +197,7 @@ class TsmVertexGlowPass:
             self._batches.pop(path).release()
 
     def _dispatch(self, position, normals, count: int, world, normal, out, material, state,
-                  slot: int, extra: dict, defines=None):
+                  slot: int, extra: dict, defines=None, combined=None):
         """One run of tsm_vertex_glow.comp over ``count`` vertices (3 floats each in
         ``position`` and ``normals``, placed by ``world``/``normal``) for one capture slot,
         into ``out``."""
@@ -180,6 +212,8 @@ class TsmVertexGlowPass:
         position.bind_to_storage_buffer(Ssbo.GLOW_POSITIONS)
         normals.bind_to_storage_buffer(Ssbo.GLOW_NORMALS)
         out.bind_to_storage_buffer(Ssbo.GLOW_OUT)
+        if combined is not None:
+            combined.bind_to_storage_buffer(Ssbo.GLOW_COMBINED)
         prog.run((count + TSM_GLOW_GROUP - 1) // TSM_GLOW_GROUP, 1, 1)
 
     def _barrier(self):

@@ -123,9 +123,11 @@ class GpuMesh:
              glow: tuple = ()):
         """Draw ``instances`` × this mesh's instance count with ``program``; ``proxy``: the
         triangle budget of a decimated level (``ensure_proxy`` first), 0 = the mesh;
-        ``glow``: per capture slot k, the per-vertex tsm glow buffer (passes/
-        tsm_vertex_glow.py) for ``in_tsm_glow<k>`` / ``in_tsm_bounce<k>``."""
-        key = (id(program), proxy, tuple(id(b) for b in glow))
+        ``glow``: (per capture slot k the per-vertex tsm glow buffer, for ``in_tsm_glow<k>``;
+        the summed pair, for ``in_tsm_bounce_all`` / ``in_tsm_dome``): passes/
+        tsm_vertex_glow.py."""
+        slots, combined = glow if glow else ((), None)
+        key = (id(program), proxy, tuple(id(b) for b in slots), id(combined))
         vao = self._vaos.get(key)
         if vao is None:
             pos, nrm, col, idx = self._proxies[proxy].buffers if proxy else (
@@ -136,9 +138,9 @@ class GpuMesh:
                        ((pos, "3f", "in_position"), (nrm, "3f", "in_normal"), (col, "4f", "in_color"),
                         (uv, "2f", "in_uv"))
                        if name in program and buf is not None]  # attributes the program kept
-            if "in_tsm_glow0" in program:
-                content += [(b, "4f 4f", f"in_tsm_glow{k}", f"in_tsm_bounce{k}")
-                            for k, b in enumerate(glow)]
+            if combined is not None:
+                content += [(b, "4f 4x4", f"in_tsm_glow{k}") for k, b in enumerate(slots)]
+                content.append((combined, "4f 4f", "in_tsm_bounce_all", "in_tsm_dome"))
             vao = program.ctx.vertex_array(program, content, index_buffer=idx,
                                            index_element_size=4)
             self._vaos[key] = vao

@@ -166,7 +166,7 @@ class Renderer:
         view = View.of(camera, width, height)
         drawn = [g for g in self.index.meshes.values() if g.data.visible]
         layout = layout_lights(self._lights(snapshot, camera), _bounds(drawn),
-                               self.settings.shadow_map_size)
+                               self.settings.shadow_map_size, self._dome_samples())
         shadows = self.shadow.run(layout, drawn)
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
         inputs = self._translucency(snapshot, layout, in_view, shadows, view)
@@ -196,7 +196,7 @@ class Renderer:
         sh = self.sh_bands.run(layout, glow, shadows, plans, versions, self.index.meshes) \
             if st.translucency else ShBuffers({})
         vertex = [(g, m) for g, m in glow if tier[g.prim_path].vertex]
-        gathered = self.tsm_vertex_glow.run(vertex, capture, versions,
+        gathered = self.tsm_vertex_glow.run(vertex, capture, layout, shadows, versions,
                                             {p for p, plan in plans.items() if plan.bounce})
         own_term = {p for p, t in tier.items() if t.term is not None}
         if own_term and any(t >= 0 for t in layout.first_tile):
@@ -243,6 +243,11 @@ class Renderer:
             log.warning("approximations this frame: %s",
                         "; ".join(f"{subject}: {what}" for subject, what in notes))
         self._last_notes = notes
+
+    def _dome_samples(self) -> int:
+        """A dome's shadowed samples under the default model (the seed's keeps its SH)."""
+        st = self.settings
+        return st.dome_samples if st.translucency_model == "tsm" else 0
 
     def _lights(self, snapshot: SceneSnapshot, camera: CameraData) -> list[LightData]:
         if snapshot.lights or not self.settings.camera_light:

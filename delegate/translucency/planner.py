@@ -29,7 +29,7 @@ import numpy as np
 
 from ..geometry.measure import inward_chords
 from .slots import tsm_lights
-from ..snapshot import LightType
+from ..lighting.kinds import kind_of
 from .plan import (PrimInputs, PrimPlan, choose, closure_view, estimate_errors,
                    slab_factors)
 from .tiers import TIERS, tier_names
@@ -77,15 +77,10 @@ class _FrameInputs:
             px = view.width * cam.focal_length / max(cam.horizontal_aperture, 1e-30) / depth
             to_eye = _units(eye - c)
         to_light, irradiance = [], []
-        for light in lights:
-            if light.light_type in (LightType.DISTANT, LightType.CAMERA):
-                to_light.append(np.repeat(_unit(light.to_light)[None], len(c), axis=0))
-                irradiance.append(np.full(len(c), float(np.mean(light.irradiance))))
-            else:
-                to = np.asarray(light.position, float) - c
-                r2 = np.maximum((to * to).sum(axis=1), 1e-30)
-                to_light.append(_units(to))
-                irradiance.append(float(np.mean(light.intensity)) / r2)
+        for light in lights:              # each light's numpy twin (lighting/kinds.py)
+            to, e = kind_of(light).sample(light, c)
+            to_light.append(to)
+            irradiance.append(e.mean(axis=1))
         bins = [np.round(np.log(np.maximum(px, 1e-30)) / np.log(PIXEL_STEP)).astype(int)
                 .tolist(), [tuple(b) for b in np.round(to_eye / VIEW_STEP).astype(int).tolist()]]
         for d, e in zip(to_light, irradiance):

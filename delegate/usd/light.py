@@ -30,6 +30,7 @@ import numpy as np
 from pxr import UsdLux
 
 from ..io.texture_image import TextureReadError, read_texture_image
+from ..lighting.dome_samples import median_cut, uniform_leaves
 from ..lighting.kinds import USD_LIGHT_TYPES, LightScale
 from ..shading.dome import mean_radiance, project_latlong, uniform_sh
 from ..snapshot import LightData
@@ -100,10 +101,11 @@ def _cone(prim, time) -> tuple[float, float]:
 def _dome(prim, time, L, diag: Diagnostics, world_from_dome: np.ndarray) -> dict:
     asset = _input(prim, "texture:file", time)
     path = asset.resolvedPath or asset.path if asset is not None else ""
-    uniform = {"radiance": L, "sh_radiance": _sh_tuple(uniform_sh(L))}
+    rotation = np.ascontiguousarray(np.asarray(world_from_dome, np.float64)[:3, :3])
+    uniform = {"radiance": L, "sh_radiance": _sh_tuple(uniform_sh(L)),
+               "samples": _sh_tuple(uniform_leaves(L))}
     if not path:
         return uniform
-    rotation = np.ascontiguousarray(np.asarray(world_from_dome, np.float64)[:3, :3])
     projected = _image_sh(path, _stamp(path), rotation.tobytes())
     if projected is None:
         diag.problem(str(prim.GetPath()), "inputs:texture:file",
@@ -111,8 +113,9 @@ def _dome(prim, time, L, diag: Diagnostics, world_from_dome: np.ndarray) -> dict
                      consequence="uniform colour used")
         return uniform
     sh = projected * L[None, :]
+    leaves = _image_leaves(path, _stamp(path), rotation.tobytes()) * np.r_[np.ones(3), L, 1.0]
     return {"radiance": mean_radiance(sh), "sh_radiance": _sh_tuple(sh), "texture_file": path,
-            "texture_scale": L}
+            "texture_scale": L, "samples": _sh_tuple(leaves)}
 
 
 def _sh_tuple(sh: np.ndarray) -> tuple:
@@ -137,6 +140,13 @@ def _latlong_rgb(path: str, stamp: int | None) -> np.ndarray | None:
     except (ImportError, OSError, TextureReadError):
         return None
     return rgba[::-1, :, :3]                     # rows come bottom first
+
+
+@functools.lru_cache(maxsize=32)
+def _image_leaves(path: str, stamp: int | None, rotation: bytes) -> np.ndarray:
+    """The median cut's leaves of a lat-long image turned by ``rotation`` (the image is
+    readable: ``_image_sh`` read it first)."""
+    return median_cut(_latlong_rgb(path, stamp), np.frombuffer(rotation, np.float64).reshape(3, 3))
 
 
 @functools.lru_cache(maxsize=32)

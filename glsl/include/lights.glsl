@@ -90,6 +90,8 @@ struct ShadowTexel {
     ivec2 centre;      // x's texel in the tile (unclamped)
     float metric;      // x's distance metric (world units)
     float bias;        // world units
+    float texel;       // world units per shadow texel at x
+    float slope;       // the bias's slope term (tan of the light's incidence, capped)
 };
 
 // ``type`` and ``shadowed`` as the pass knows them (constants in the light loop).
@@ -101,6 +103,8 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     st.centre = ivec2(0);
     st.metric = 0.0;
     st.bias = 0.0;
+    st.texel = 0.0;
+    st.slope = 0.0;
     if (!st.shadowed) return st;
     int tile = first;
     float texel = u_light_texel_world[i];
@@ -117,6 +121,8 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     float slope = min(sqrt(1.0 - cos_t * cos_t) / cos_t, MAX_BIAS_SLOPE);
     // constant + slope-scaled bias; PCF taps k texels away see the slope k times more
     st.bias = texel * (u_shadow_bias_texels * (1.0 + slope) + float(PCF_RADIUS) * slope);
+    st.texel = texel;
+    st.slope = slope;
     return st;
 }
 
@@ -140,6 +146,54 @@ float shadow_visibility(ShadowTexel st) {
             taps += 1.0;
         }
     return lit / taps;
+}
+
+// Soft shadows of a light with an angular size (percentage-closer soft shadows, Fernando
+// 2005): the blockers' mean metric within reach, then a PCF whose radius is the penumbra
+// (receiver − blocker)·tan α, α the source's angular radius as x sees it: a dome sample's
+// cell, an area light's radius over its distance. u_light_soft[i] = (tan α of a
+// directional source, a local source's radius, how far blockers are searched: world).
+// SOFT_TAPS Poisson taps turned per point (noise the supersamples average).
+uniform vec3 u_light_soft[MAX_LIGHTS];
+#define SOFT_TAPS 16
+const float SOFT_MAX_TEXELS = 24.0;        // penumbra radius cap (texels)
+const vec2 SOFT_DISK[SOFT_TAPS] = vec2[](
+    vec2(-0.942, -0.399), vec2(0.946, -0.769), vec2(-0.094, -0.929), vec2(0.345, 0.294),
+    vec2(-0.916, 0.458), vec2(-0.815, -0.879), vec2(-0.383, 0.277), vec2(0.975, 0.756),
+    vec2(0.443, -0.975), vec2(0.537, -0.474), vec2(-0.265, -0.419), vec2(0.792, 0.191),
+    vec2(-0.242, 0.997), vec2(-0.814, 0.914), vec2(0.200, 0.786), vec2(0.144, -0.141));
+
+float soft_angle(vec3 x) {                 // a per-point rotation in [0, 2π)
+    return 6.2831853 * fract(52.9829189 * fract(dot(x, vec3(0.06711056, 0.00583715, 0.1731))));
+}
+
+float shadow_visibility_soft(int i, ShadowTexel st, vec3 x) {
+    if (!st.shadowed) return 1.0;
+    vec3 soft = u_light_soft[i];
+    float tan_a = soft.x + soft.y / max(st.metric, 1e-6);
+    float reach = soft.z > 0.0 ? soft.z : st.metric;
+    float search = clamp(tan_a * reach / st.texel, 1.0, SOFT_MAX_TEXELS);
+    float a = soft_angle(x);
+    mat2 rot = mat2(cos(a), sin(a), -sin(a), cos(a));
+    float blockers = 0.0, count = 0.0;
+    for (int k = 0; k < SOFT_TAPS; ++k) {
+        vec2 o = rot * SOFT_DISK[k] * search;
+        float stored = shadow_stored(st, ivec2(round(o)));
+        if (st.metric - stored > st.bias + length(o) * st.texel * st.slope) {
+            blockers += stored;
+            count += 1.0;
+        }
+    }
+    if (count == 0.0) return 1.0;
+    float penumbra = clamp((st.metric - blockers / count) * tan_a / st.texel, 1.0,
+                           SOFT_MAX_TEXELS);
+    float lit = 0.0;
+    for (int k = 0; k < SOFT_TAPS; ++k) {
+        vec2 o = rot * SOFT_DISK[k] * penumbra;
+        float stored = shadow_stored(st, ivec2(round(o)));
+        lit += (st.metric - stored <= st.bias + length(o) * st.texel * st.slope) ? 1.0 : 0.0;
+    }
+    return lit / float(SOFT_TAPS);
 }
 
 // Thickness d (world units) from the light's entry point to x: one tap.

@@ -62,8 +62,12 @@ SurfacePoint evaluate_surface(out float alpha, out vec3 direct_start) {
     vec3 f0 = u_specular_workflow ? u_specular
             : mix(vec3(pow((u_ior - 1.0) / (u_ior + 1.0), 2.0)), base, metallic);
     vec3 diffuse_albedo = u_specular_workflow ? base : base * (1.0 - metallic);
+#if defined(DOME_SAMPLE_COUNT) && DOME_SAMPLE_COUNT > 0
+    direct_start = emissive;          // the light loop adds the dome, occluded
+#else
     direct_start = emissive + dome_radiance_out(n, diffuse_albedo, u_medium_surface,
                                                 u_mean_chord, u_sigma_s, u_sigma_a);
+#endif
     return SurfacePoint(v_world, n, v, diffuse_albedo, f0, roughness, u_has_specular,
                         u_translucent, u_medium_surface, u_sigma_s, u_sigma_a, u_ior, 0,
                         u_self_view);

@@ -54,6 +54,7 @@ layout(binding = UNIT_TSM_REFLECTED) uniform sampler2D u_tsm_reflected;         
 layout(binding = UNIT_TSM_NORMAL) uniform sampler2D u_tsm_normal;            // atlas, mipmapped: w·n
 uniform mat4 u_tsm_clip_from_world[MAX_TSM_LIGHTS];
 uniform vec4 u_tsm_origin[MAX_TSM_LIGHTS]; // (to-light, 0) directional, (position, 1) local
+uniform int u_light_tsm_slot[MAX_LIGHTS];  // each light's slot (-1: none; a dome's samples)
 uniform float u_tsm_texel[MAX_TSM_LIGHTS]; // world units per level-0 texel
 uniform vec3 u_tsm_axis_u[MAX_TSM_LIGHTS]; // world step of one level-0 texel along u
 uniform vec3 u_tsm_axis_v[MAX_TSM_LIGHTS]; // ... along v
@@ -327,13 +328,19 @@ vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 
 }
 
 #ifdef TSM_VERTEX_GLOW
-// TSM_VERTEX_GLOW (the slot count): every slot's M and bounce were gathered at the
-// vertices (tsm_vertex_glow.comp) and interpolated; the fragment only weighs them.
-in vec3 v_tsm_glow[TSM_VERTEX_GLOW];        // forward.vert
-in vec3 v_tsm_bounce[TSM_VERTEX_GLOW];
+// TSM_VERTEX_GLOW (the stage's lights' slots): their M was gathered at the vertices
+// (tsm_vertex_glow.comp) and interpolated; the fragment only weighs it. Every slot's bounce
+// and a dome's samples' glow come summed (v_tsm_bounce_all, v_tsm_dome): added once.
+in vec3 v_tsm_glow[TSM_VERTEX_GLOW > 0 ? TSM_VERTEX_GLOW : 1];   // forward.vert
+in vec3 v_tsm_bounce_all;
+in vec3 v_tsm_dome;
 vec3 translucency_tsm_vertex(int slot, SurfacePoint sp, vec3 to_light, float lit) {
-    return tsm_exit_radiance(sp, v_tsm_glow[slot], v_tsm_bounce[slot],
+    return tsm_exit_radiance(sp, v_tsm_glow[slot], vec3(0.0),
                              tsm_glow_share(dot(sp.n, to_light), lit));
+}
+
+vec3 translucency_tsm_vertex_once(SurfacePoint sp) {
+    return tsm_exit_radiance(sp, v_tsm_dome, v_tsm_bounce_all, 1.0);
 }
 #endif
 
