@@ -11,7 +11,8 @@ def register(subparsers):
     imp.add_argument("mesh_file")
     imp.add_argument("usd_out")
     imp.add_argument("--preset", help="translucent preset: marble, skin1, skin2, wholemilk, "
-                     "skimmilk, ketchup, apple, potato, cream, jade (synthetic)")
+                     "skimmilk, ketchup, apple, potato, cream, chicken1, chicken2, "
+                     "jade (synthetic)")
     imp.add_argument("--meters-per-unit", type=float, default=0.01,
                      help="the mesh file's unit in metres (0.01 = cm)")
     imp.add_argument("--up-axis", default="Y", choices=("Y", "Z"))

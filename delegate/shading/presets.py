@@ -68,6 +68,8 @@ PRESETS: dict[str, TranslucentPreset] = {
     "apple": TranslucentPreset((2.29, 2.39, 1.97), (0.0030, 0.0034, 0.046)),
     "potato": TranslucentPreset((0.68, 0.70, 0.55), (0.0024, 0.0090, 0.12)),
     "cream": TranslucentPreset((7.38, 5.47, 3.15), (0.0002, 0.0028, 0.0163)),
+    "chicken1": TranslucentPreset((0.15, 0.21, 0.38), (0.015, 0.077, 0.19)),
+    "chicken2": TranslucentPreset((0.19, 0.25, 0.32), (0.018, 0.088, 0.20)),
     # SYNTHETIC — not a measurement (see the module docstring).
     "jade": TranslucentPreset((0.90, 1.10, 1.00), (0.12, 0.015, 0.07),
                               source="synthetic, chosen by eye", synthetic=True),
