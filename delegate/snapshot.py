@@ -158,6 +158,8 @@ class LightData:
       ``texture_file`` the resolved lat-long image ("" for a colour dome), whose texels
       times ``texture_scale`` (intensity·2^exposure·color) are the radiance.
     Spot shaping (ShapingAPI): ``cone_angle`` (degrees, half-angle) and ``cone_softness``.
+    ``normalize``: the authored ``inputs:normalize`` (the radiance was divided by the
+    authored area; the reference exporter redoes it with the world-space area).
     """
 
     prim_path: str
@@ -179,6 +181,7 @@ class LightData:
     sh_radiance: tuple = ()
     texture_file: str = ""
     texture_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    normalize: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "world_from_light", _frozen(self.world_from_light, np.float64))

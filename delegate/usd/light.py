@@ -70,7 +70,7 @@ def read_light(prim, time, world_from_light: np.ndarray, diag: Diagnostics) -> L
         cone_angle=cone_angle, cone_softness=softness,
         shadow=bool(_input(prim, "shadow:enable", time, True)),
         diffuse=float(api.GetDiffuseAttr().Get(time)),
-        specular=float(api.GetSpecularAttr().Get(time)),
+        specular=float(api.GetSpecularAttr().Get(time)), normalize=normalize,
         **{k: (tuple(float(x) for x in v) if isinstance(v, np.ndarray) else v)
            for k, v in fields.items()})
 

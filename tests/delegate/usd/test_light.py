@@ -53,6 +53,7 @@ def test_rect_and_disk_lights(stage):
     assert light_of(stage, "/rect").intensity[0] == pytest.approx(24.0)
     rect_norm = light_of(stage, "/rect_norm")
     assert rect_norm.intensity[0] == pytest.approx(4.0) and rect_norm.radiance[0] == pytest.approx(4 / 6)
+    assert rect_norm.normalize and not light_of(stage, "/rect").normalize
     assert light_of(stage, "/disk").intensity[0] == pytest.approx(2 * math.pi * 0.25)
 
 
