@@ -125,10 +125,19 @@ def author_user_stage(path: Path, mesh, meters_per_unit: float, preset: str, to_
     """Write the stage a user would author: ``mesh`` (a trimesh, scene units) with the
     preset's σ at ior 1.3 and diffuseColor 0.8, one DistantLight towards ``to_light``,
     and ``/World/main_cam`` at ``eye`` looking at the origin with a square aperture."""
-    from pxr import Sdf, Usd, UsdGeom, UsdShade
-
     from .. import scenes
-    from ..shading.presets import PRESETS, author_translucent_material
+    stage = new_user_stage(path, meters_per_unit)
+    author_figure(stage, f"/World/{prim_name}", mesh, preset, MATERIAL_PATH, color_source)
+    scenes.distant_light(stage, "/World/key_light", to_light, IRRADIANCE)
+    author_camera(stage, eye, tan_half)
+    stage.GetRootLayer().Save()
+    return Path(path)
+
+
+def new_user_stage(path: Path, meters_per_unit: float):
+    """A new stage at ``path`` (replacing one there): ``metersPerUnit``, Y up, defaultPrim
+    ``/World``."""
+    from pxr import Usd, UsdGeom
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.unlink(missing_ok=True)
@@ -136,21 +145,34 @@ def author_user_stage(path: Path, mesh, meters_per_unit: float, preset: str, to_
     UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
-    mesh_path = f"/World/{prim_name}"
+    return stage
+
+
+def author_figure(stage, mesh_path: str, mesh, preset: str, material_path: str,
+                  color_source: str | None = None):
+    """``mesh`` at ``mesh_path`` bound to a JadeTranslucent material at ``material_path``
+    as the README shows: the preset's sigmaS/sigmaA (per mm), ior 1.3, diffuseColor 0.8."""
+    from pxr import Sdf, UsdShade
+
+    from .. import scenes
+    from ..shading.presets import PRESETS, author_translucent_material
     scenes.author_mesh(stage, mesh_path, mesh)
     p = PRESETS[preset]
-    author_translucent_material(stage, MATERIAL_PATH, {
+    author_translucent_material(stage, material_path, {
         "sigma_s": p.sigma_s, "sigma_a": p.sigma_a, "ior": USER_IOR,
         "diffuse_color": USER_DIFFUSE}, bind_to=[mesh_path])
     if color_source is not None:
-        shader = UsdShade.Shader.Get(stage, f"{MATERIAL_PATH}/{SHADER_NAME}")
+        shader = UsdShade.Shader.Get(stage, f"{material_path}/{SHADER_NAME}")
         shader.CreateInput("colorSource", Sdf.ValueTypeNames.Token).Set(color_source)
-    scenes.distant_light(stage, "/World/key_light", to_light, IRRADIANCE)
+
+
+def author_camera(stage, eye, tan_half: float):
+    """``/World/main_cam`` at ``eye`` looking at the origin, square aperture of half-field
+    tangent ``tan_half``."""
+    from .. import scenes
     aperture = 2.0 * tan_half * FOCAL_MM
     scenes.camera(stage, eye, [0, 0, 0], focal_mm=FOCAL_MM, aperture_mm=(aperture, aperture),
                   path=CAMERA_PATH)
-    stage.GetRootLayer().Save()
-    return path
 
 
 def figure_stage(name: str, material: str, light: str, path,
