@@ -62,3 +62,8 @@ class EmptyRenderError(HdJadeError):
 class FrameTooLargeError(HdJadeError):
     """A frame whose smallest working set (two image bands and one tile's targets) needs
     more memory than the machine has; the message says how much."""
+
+
+class ExportError(HdJadeError):
+    """A snapshot holds something the Mitsuba reference exporter cannot express (the
+    message names the prim and the attribute)."""

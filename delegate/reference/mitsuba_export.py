@@ -1,10 +1,11 @@
 """SceneSnapshot + camera → a Mitsuba 3 scene description (pure data; Mitsuba not imported).
 
 The result is a :class:`MitsubaScene`: a JSON-able ``description`` (the ``mi.load_dict``
-tree with mesh shapes as ``{"type": "ply", "filename": "<mesh:NAME>"}`` placeholders) plus
-the world-space mesh arrays. ``render.py`` writes the PLY files and resolves the
-placeholders; the cache key is :meth:`MitsubaScene.digest` (the description and the mesh
-bytes), so equal scenes share a reference.
+tree with mesh shapes as ``{"type": "ply", "filename": "<mesh:NAME>"}`` placeholders,
+environment images as ``"<image:NAME>"`` and transforms as ``{"matrix": …}``) plus the
+world-space mesh arrays and images. ``render.py`` writes the PLY and EXR files and resolves
+the placeholders; the cache key is :meth:`MitsubaScene.digest` (the description, the mesh
+and the image bytes), so equal scenes share a reference.
 
 Matching rules (DESIGN.md §4):
 
@@ -12,11 +13,14 @@ Matching rules (DESIGN.md §4):
   conformed window (usdrecord's Fit policy, as our rasterizer uses); ``look_at`` from the
   camera's eye, −Z and +Y; box reconstruction filter (our side antialiases by
   supersampling). Mitsuba's film and our Frame both have row 0 at the top.
-* Lights: a DistantLight becomes ``directional`` with ``irradiance`` = E (W/m²) and
-  ``direction`` = −to_light; a sphere/point light becomes ``point`` with the same radiant
-  intensity. Dome lights become a ``constant`` emitter of the same radiance.
+* Lights (``mitsuba_lights.py``): a DistantLight becomes ``directional`` with
+  ``irradiance`` = E (W/m²) and ``direction`` = −to_light; point lights ``point`` (a cone:
+  ``spot``); sphere, rect and disk lights emitting shapes sized by the light's world matrix
+  as UsdLux specifies; a colour dome ``constant``, a textured one ``envmap``.
 * Materials: a preview surface becomes ``diffuse`` with its diffuse colour (Lambert; the
-  specular lobe is not exported). A JadeTranslucent prim becomes an interior
+  specular lobe is not exported: author ``useSpecularWorkflow`` 1 with a black
+  ``specularColor`` for a surface both sides render alike; a textured diffuse colour is
+  refused). A JadeTranslucent prim becomes an interior
   ``homogeneous`` medium (σ per mm → per scene unit with ``mm_per_unit``, isotropic phase:
   the presets' σ_s are reduced coefficients σ_s′) inside a boundary:
   ``null`` (index-matched, tier A: compare with our renderer at ior = 1), ``dielectric``
@@ -32,21 +36,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import HdJadeError
+from ..errors import ExportError
 from ..render.camera_math import conformed_window, image_size
-from ..snapshot import CameraData, LightType, Projection, SceneSnapshot
+from ..snapshot import CameraData, Projection, SceneSnapshot
+from .mitsuba_lights import IMAGE_PLACEHOLDER, SUN_PLACEHOLDER, export_light
+
+__all__ = ["BOUNDARIES", "ExportError", "ExportOptions", "IMAGE_PLACEHOLDER",
+           "MESH_PLACEHOLDER", "MitsubaScene", "SUN_PLACEHOLDER", "export_scene", "sun_envmap",
+           "write_ply"]
 
 BOUNDARIES = ("null", "dielectric", "roughdielectric")
 MESH_PLACEHOLDER = "<mesh:{}>"
-SUN_PLACEHOLDER = "<sun:{}>"     # to_light x,y,z, angular diameter (deg), irradiance r,g,b
 SUN_MAP_HEIGHT = 1024            # envmap rows (0.18° texels: a 5° disk spans ~28)
 # Roughness (GGX α) of the ``roughdielectric`` boundary: rough enough that a distant light
 # reaches the medium by next-event estimation, smooth enough to look like a polish.
 ROUGH_BOUNDARY_ALPHA = 0.1
-
-
-class ExportError(HdJadeError):
-    """The snapshot holds something the reference exporter cannot express."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +59,8 @@ class ExportOptions:
     max_depth: int = 1024            # path length cap (high-albedo media need long paths)
     rr_depth: int = 1024             # Russian roulette start (late: keep the estimate unbiased)
     integrator: str = "volpathmis"   # far lower variance than volpath for chromatic media
-    export_specular: bool = False    # preview-surface GGX lobe (not matched: off)
+    export_specular: bool = False    # preview-surface GGX lobe: no Mitsuba BSDF matches
+                                     # UsdPreviewSurface's sum of lobes, so True is refused
     sun_angle: float = 0.0           # degrees: distant lights become a sun disk of this
                                      # angular diameter in an envmap (0: delta directional).
                                      # A rough boundary needs it: light leaving the medium
@@ -70,14 +75,19 @@ class MitsubaScene:
     meshes: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
     width: int = 0
     height: int = 0
+    images: dict[str, np.ndarray] = field(default_factory=dict)   # (H, W, 3) float32
 
     def digest(self) -> str:
-        """sha256 of the description and every mesh's bytes (the reference cache key)."""
+        """sha256 of the description, every mesh's and every image's bytes (the reference
+        cache key)."""
         h = hashlib.sha256(json.dumps(self.description, sort_keys=True).encode())
         for name in sorted(self.meshes):
             h.update(name.encode())
             for arr in self.meshes[name]:
                 h.update(np.ascontiguousarray(arr).tobytes())
+        for name in sorted(self.images):
+            h.update(name.encode())
+            h.update(np.ascontiguousarray(self.images[name], np.float32).tobytes())
         return h.hexdigest()
 
 
@@ -87,16 +97,18 @@ def export_scene(snapshot: SceneSnapshot, camera: CameraData, width: int,
     options = options or ExportOptions()
     if options.boundary not in BOUNDARIES:
         raise ExportError(f"reference boundary {options.boundary!r} not one of {BOUNDARIES}")
+    if options.export_specular:
+        raise ExportError("export_specular: UsdPreviewSurface's specular lobe has no matching "
+                          "Mitsuba BSDF")
     width, height = image_size(camera, width, height)
     desc = {"type": "scene",
             "integrator": {"type": options.integrator, "max_depth": options.max_depth,
                            "rr_depth": options.rr_depth},
             "sensor": export_camera(camera, width, height)}
+    images: dict[str, np.ndarray] = {}
     for i, light in enumerate(snapshot.lights):
-        emitter = export_light(light, options.sun_angle)
-        if emitter is not None:
-            desc[f"emitter_{i}"] = emitter
-    scene = MitsubaScene(desc, width=width, height=height)
+        desc[f"emitter_{i}"] = export_light(light, options.sun_angle, images)
+    scene = MitsubaScene(desc, width=width, height=height, images=images)
     for mesh in snapshot.meshes:
         if not mesh.visible:
             continue
@@ -129,27 +141,15 @@ def export_camera(camera: CameraData, width: int, height: int) -> dict:
                      "rfilter": {"type": "box"}, "pixel_format": "rgb"}}
 
 
-def export_light(light, sun_angle: float = 0.0) -> dict | None:
-    if light.light_type in (LightType.DISTANT, LightType.CAMERA):
-        if sun_angle > 0.0:
-            params = ",".join(f"{x:.9g}" for x in (*light.to_light, sun_angle, *light.irradiance))
-            return {"type": "envmap", "filename": SUN_PLACEHOLDER.format(params)}
-        return {"type": "directional", "direction": _vec(-light.to_light),
-                "irradiance": _rgb(light.irradiance)}
-    if light.light_type == LightType.SPHERE and light.radius == 0.0 and not light.is_spot:
-        return {"type": "point", "position": _vec(light.position),
-                "intensity": _rgb(light.intensity)}
-    if light.light_type == LightType.DOME:
-        return {"type": "constant", "radiance": _rgb(light.radiance)}
-    raise ExportError(f"<{light.prim_path}>: {light.light_type.value} lights are not exported")
-
-
 def export_material(material, options: ExportOptions, prim_path: str) -> dict:
     """``bsdf`` (+ ``interior`` medium for translucent prims) entries of a shape."""
     if material is None:
         return {"bsdf": {"type": "diffuse", "reflectance": _rgb((0.5, 0.5, 0.5))}}
     trans = material.translucent
     if trans is None:
+        if material.surface.texture("diffuseColor") is not None:
+            raise ExportError(f"<{prim_path}>: {material.prim_path} has a diffuseColor "
+                              "texture; textured surfaces are not exported")
         return {"bsdf": {"type": "diffuse",
                          "reflectance": _rgb(material.surface.diffuse_color)}}
     return {"bsdf": _boundary(options.boundary, trans.ior), "interior": export_medium(trans)}

@@ -32,7 +32,8 @@ import numpy as np
 from ..errors import HdJadeError
 from ..io.exr import read_exr, write_exr
 from ..render.frame import Frame
-from .mitsuba_export import MESH_PLACEHOLDER, MitsubaScene, sun_envmap, write_ply
+from .mitsuba_export import (IMAGE_PLACEHOLDER, MESH_PLACEHOLDER, MitsubaScene, sun_envmap,
+                             write_ply)
 
 CACHE_VERSION = 1
 VARIANTS = ("llvm_ad_rgb", "scalar_rgb")
@@ -204,18 +205,26 @@ def _save(ref: Reference, scene: MitsubaScene, path: Path, pixel_type: str = "fl
 
 
 def _resolve(scene: MitsubaScene, folder: Path, mi) -> dict:
-    """Placeholders → PLY files in ``folder``; ``look_at`` dicts → transforms."""
+    """Placeholders → PLY and EXR files in ``folder``; ``look_at`` and ``matrix`` dicts →
+    transforms."""
     def walk(node):
         if isinstance(node, dict):
             if set(node) == {"look_at"}:
                 la = node["look_at"]
                 return mi.ScalarTransform4f().look_at(origin=la["origin"], target=la["target"],
                                                       up=la["up"])
+            if set(node) == {"matrix"}:
+                return mi.ScalarTransform4f(node["matrix"])
             return {k: walk(v) for k, v in node.items()}
         if isinstance(node, str) and node.startswith("<sun:"):
             x, y, z, angle, r, g, b = (float(t) for t in node[len("<sun:"):-1].split(","))
             path = folder / f"sun_{len(list(folder.glob('sun_*')))}.exr"
             mi.Bitmap(sun_envmap((x, y, z), angle, (r, g, b))).write(str(path))
+            return str(path)
+        if isinstance(node, str) and node.startswith("<image:"):
+            name = node[len("<image:"):-1]
+            path = folder / f"{name}.exr"
+            mi.Bitmap(np.ascontiguousarray(scene.images[name], np.float32)).write(str(path))
             return str(path)
         if isinstance(node, str) and node.startswith("<mesh:"):
             name = node[len("<mesh:"):-1]
@@ -223,5 +232,5 @@ def _resolve(scene: MitsubaScene, folder: Path, mi) -> dict:
             write_ply(ply, *scene.meshes[name])
             return str(ply)
         return node
-    assert MESH_PLACEHOLDER.startswith("<mesh:")
+    assert MESH_PLACEHOLDER.startswith("<mesh:") and IMAGE_PLACEHOLDER.startswith("<image:")
     return walk(scene.description)
