@@ -112,9 +112,9 @@ def _cases() -> dict[str, LookCase]:
                  "top side (90°, 60° up, 20 cm)", "local",
                  (Light("disk", {"at": (90.0, 60.0, 2.0), "radius": 0.25, "intensity": 12.0,
                                  "scale": 2.0}),)),
-        LookCase("spot_key", "point light + ShapingAPI cone 15° (hard), key (30°, 40° up, "
-                 "30 cm)", "local",
-                 (Light("spot", {"at": (30.0, 40.0, 3.0), "cone_deg": 15.0,
+        LookCase("spot_key", "point light + ShapingAPI cone 8° (hard), a pin spot whose edge "
+                 "crosses the figure (30°, 40° up, 30 cm)", "local",
+                 (Light("spot", {"at": (30.0, 40.0, 3.0), "cone_deg": 8.0,
                                  "intensity": 27.0}),)),
         LookCase("dome_white", "constant white DomeLight alone (L = 1)", "dome",
                  (Light("dome", {"intensity": 1.0}),)),

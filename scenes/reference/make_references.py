@@ -3,6 +3,7 @@ or render the big figure references into the user cache.
 
     python scenes/reference/make_references.py [--prune] [--only NAME,...]
     python scenes/reference/make_references.py --figures [--spp 4096] [--cases bunny/back/skin1,...]
+    python scenes/reference/make_references.py --looks [--cases sphere_back,dome_white,...]
 
 Files are named by the reference cache key (``delegate.reference.render.cache_key``): any
 change to a test scene or to the exporter changes the key, so stale files are never read;
@@ -10,7 +11,10 @@ change to a test scene or to the exporter changes the key, so stale files are ne
 figure references (delegate/bench/figures.py, 256², ≥ 4096 spp: 10 min – 2 h each) into
 scenes/reference/figure_refs in ``figures.REFERENCE_ORDER``, skipping those already there,
 resuming one that was stopped (its ``.partial.exr``), and logs each one's time and noise
-relMSE.
+relMSE. ``--looks`` does the same for the look-dev suite (delegate/bench/looks.py, 256²,
+each case's own spp, 512 unless it says otherwise) into scenes/reference/look_refs in
+``looks.REFERENCE_ORDER``; cases the figure suite already holds are read from figure_refs.
+Run it niced in the background: ``nohup nice -n 19 python … --looks > looks.log 2>&1 &``.
 """
 
 from __future__ import annotations
@@ -58,17 +62,39 @@ def figure_references(spp: int, cases: list[str] | None) -> int:
     return 0
 
 
+def look_references(cases: list[str] | None, spp: int | None) -> int:
+    from delegate.bench.looks import LOOK_CASES, REFERENCE_ORDER, look_reference
+    unknown = sorted(set(cases or ()) - set(LOOK_CASES))
+    if unknown:
+        print(f"unknown look case(s): {', '.join(unknown)} (known: {', '.join(LOOK_CASES)})",
+              file=sys.stderr)
+        return 1
+    for name in [n for n in REFERENCE_ORDER if not cases or n in cases]:
+        t0 = time.perf_counter()
+        ref = look_reference(name, spp)
+        print(f"{name}: {ref.path} ({ref.spp} spp, render {ref.render_s:.0f} s, wall "
+              f"{time.perf_counter() - t0:.0f} s, noise relMSE {ref.noise_relmse:.2e})",
+              flush=True)
+    return 0
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--prune", action="store_true")
     p.add_argument("--only", default=None, help="re-render only these small cases (comma list)")
     p.add_argument("--figures", action="store_true", help="the big figure references instead")
-    p.add_argument("--spp", type=int, default=4096)
-    p.add_argument("--cases", default=None, help="figure cases name/light/material[/boundary]")
+    p.add_argument("--looks", action="store_true", help="the look-dev suite's references")
+    p.add_argument("--spp", type=int, default=None,
+                   help="--figures: default 4096; --looks: default each case's own")
+    p.add_argument("--cases", default=None, help="figure cases name/light/material[/boundary]; "
+                   "--looks: case names")
     args = p.parse_args()
+    cases = args.cases.split(",") if args.cases else None
+    if args.looks:
+        return look_references(cases, args.spp)
     if args.figures:
-        return figure_references(args.spp, args.cases.split(",") if args.cases else None)
+        return figure_references(args.spp or 4096, cases)
     return small_references(args.prune, args.only.split(",") if args.only else None)
 
 
