@@ -39,20 +39,27 @@ def _accuracy_args(p: argparse.ArgumentParser):
                    help="scanned figures at user sizes (bunny 10 cm, dragon 15 cm; front/back; "
                         "skin1/ketchup/marble) against 256² Mitsuba references (needs "
                         "../shared/assets; references take minutes each unless cached)")
+    p.add_argument("--looks", action="store_true",
+                   help="the look-dev suite: user-authored scenes (local lights, domes, floor "
+                        "and corner, two objects, ten media, three sizes) against committed "
+                        "Mitsuba references, ours vs direct-only, with the acceptance bars "
+                        "(needs ../shared/assets)")
     p.add_argument("--spp", type=lambda v: tuple(int(x) for x in v.split(",")), default=(4096,),
                    help="--figures: reference samples per pixel; a comma list takes the first "
                         "cached one per case (e.g. 4096,1024)")
     p.add_argument("--cases", default=None,
-                   help="--figures: comma list of figure/light/material, e.g. bunny/back/skin1")
+                   help="--figures: comma list of figure/light/material, e.g. bunny/back/skin1; "
+                        "--looks: comma list of case names, e.g. sphere_back,dome_white")
     p.add_argument("--boundary", default="null", choices=("null", "roughdielectric"),
                    help="--figures: the reference's boundary (roughdielectric: the η = 1.3 "
                         "bracket, GGX α 0.1, with the seed's refraction readings as methods)")
     p.add_argument("--no-render", action="store_true",
-                   help="--figures: never path trace; cases without a cached reference "
-                        "are skipped")
+                   help="--figures, --looks: never path trace; cases without a cached "
+                        "reference are skipped (the look references are committed; "
+                        "scenes/reference/make_references.py --looks renders missing ones)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (results.json, charts); "
-                        "--figures: default bench_out/figures")
+                        "--figures: default bench_out/figures, --looks: bench_out/looks")
     p.add_argument("--refresh-references", action="store_true",
                    help="re-render Mitsuba references even when cached")
     p.add_argument("--reference-cache", type=Path, default=None,
@@ -66,6 +73,8 @@ def _accuracy_run(args) -> int:
     t0 = time.perf_counter()
     if args.figures:
         return _figures_run(args)
+    if args.looks:
+        return _looks_run(args)
     if args.out is None:
         raise HdJadeError("bench accuracy: --out is required (except with --figures)")
     out = Path(args.out)
@@ -116,6 +125,26 @@ def _figures_run(args) -> int:
                           allow_render=not args.no_render, refresh=args.refresh_references,
                           log=print, boundary=args.boundary,
                           methods=BRACKET_METHODS if args.boundary != "null" else None)
+    print(f"{len(records)} records → {out / 'report.md'}")
+    return 0
+
+
+def _looks_run(args) -> int:
+    from ..bench.figures import available_figures
+    from ..bench.look_score import run_looks
+    from ..bench.looks import BASE_FIGURE, LOOK_CASES
+    from ..errors import HdJadeError
+    cases = args.cases.split(",") if args.cases else None
+    unknown = sorted(set(cases or ()) - set(LOOK_CASES))
+    if unknown:
+        raise HdJadeError(f"--looks --cases: unknown case(s) {', '.join(unknown)} "
+                          f"(known: {', '.join(LOOK_CASES)})")
+    if BASE_FIGURE not in available_figures():
+        raise HdJadeError(f"--looks: the {BASE_FIGURE} asset is not under ../shared/assets")
+    out = Path(args.out or "bench_out/looks")
+    records = run_looks(out, cases, allow_render=not args.no_render,
+                        refresh=args.refresh_references,
+                        log=print)
     print(f"{len(records)} records → {out / 'report.md'}")
     return 0
 
