@@ -261,5 +261,9 @@ def look_reference(name: str, spp: int | None = None, cache_dir=None,
             return render_reference(scene, spp, F.FIGURE_REFERENCES, allow_render=False)
         except MissingReference:
             pass
-    return render_reference(scene, spp, folder, refresh, allow_render, chunk_spp=F.CHUNK_SPP,
-                            pixel_type="half", partial=partial)
+    try:
+        return render_reference(scene, spp, folder, refresh, allow_render,
+                                chunk_spp=F.CHUNK_SPP, pixel_type="half", partial=partial)
+    except MissingReference as e:
+        raise MissingReference(f"{name}: {e} — render it with `python scenes/reference/"
+                               f"make_references.py --looks --cases {name}`") from e

@@ -16,8 +16,8 @@ where our reader simplifies it:
   ``cutoff_angle`` = ``beam_width`` = the cone's half-angle: a hard cone, exact at
   ``cone:softness`` 0. Softness s > 0 would map to ``beam_width = (1 − s)·cutoff``, but
   UsdLux ramps emission down by a smoothstep in angle over that band and Mitsuba's spot
-  linearly, so it is refused (:class:`ExportError`), as are shaping on an area light and
-  cones of 90° or more (Mitsuba's spot covers a half-space at most).
+  linearly, so it is refused (:class:`ExportError`), as is shaping on an area light. Cones
+  of 90° to 180° are exported as authored (our reader's ``is_spot`` ignores them).
 * DomeLight: a colour → ``constant``; a lat-long texture → ``envmap`` of
   :func:`mitsuba_envmap` (the image times ``texture_scale``) with the dome's rotation as
   ``to_world``.
@@ -40,7 +40,6 @@ SUN_PLACEHOLDER = "<sun:{}>"     # to_light x,y,z, angular diameter (deg), irrad
 FLIP_Z = np.diag([1.0, -1.0, -1.0, 1.0])   # 180° about x: the shape's +Z becomes −Z
 UNIFORM_SCALE_TOLERANCE = 1e-6             # relative: a sphere light's scale must be uniform
 NO_CONE = 180.0                            # LightData.cone_angle without a ShapingAPI cone
-MAX_SPOT_CONE = 90.0                       # degrees (half-angle)
 NON_EMITTING = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
 
 
@@ -134,9 +133,6 @@ def _sphere(light, sun_angle, images):
 
 def _spot(light) -> dict:
     cone = float(light.cone_angle)
-    if cone >= MAX_SPOT_CONE:
-        raise ExportError(f"<{light.prim_path}>.inputs:shaping:cone:angle = {cone}: cones of "
-                          f"{MAX_SPOT_CONE}° or more are not exported")
     if light.cone_softness > 0.0:
         raise ExportError(f"<{light.prim_path}>.inputs:shaping:cone:softness = "
                           f"{light.cone_softness}: UsdLux's smoothstep edge has no Mitsuba "

@@ -121,9 +121,15 @@ def test_point_light_with_a_cone_becomes_a_hard_spot():
     np.testing.assert_allclose(axis, -m[:3, 2] / np.linalg.norm(m[:3, 2]), atol=1e-12)
 
 
+def test_wide_cone_is_exported_as_authored():
+    light = _light(LightType.SPHERE, radiance=(1, 1, 1), intensity=(1, 1, 1), cone_angle=120.0)
+    assert not light.is_spot                       # our reader ignores it …
+    em = export_light(light)                       # … the reference follows UsdLux
+    assert em["type"] == "spot" and em["cutoff_angle"] == em["beam_width"] == 120.0
+
+
 @pytest.mark.parametrize("kind,fields,attribute", [
     (LightType.SPHERE, {"cone_angle": 20.0, "cone_softness": 0.3}, "cone:softness"),
-    (LightType.SPHERE, {"cone_angle": 120.0}, "cone:angle"),
     (LightType.SPHERE, {"cone_angle": 20.0, "radius": 0.1}, "cone:angle"),
     (LightType.RECT, {"cone_angle": 20.0, "width": 1.0, "height": 1.0}, "cone:angle"),
     (LightType.DISTANT, {"shadow": False}, "shadow:enable"),
