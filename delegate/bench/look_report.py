@@ -50,7 +50,7 @@ def write_look_strip(name: str, images: dict, out: Path) -> str:
     draw = ImageDraw.Draw(img)
     w = images["reference"].shape[1]
     for j, column in enumerate(c for c in STRIP_COLUMNS if c in images):
-        draw.text((4 + j * w, 4), f"{column} ×{gain:.2g}" if j == 0 else column,
+        draw.text((4 + j * w, 4), f"{column} x{gain:.2g}" if j == 0 else column,
                   fill=(255, 255, 0))
     file = f"strip_{name}.png"
     img.save(out / file)
