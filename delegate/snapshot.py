@@ -160,6 +160,8 @@ class LightData:
       times ``texture_scale`` (intensity·2^exposure·color) are the radiance; ``samples``
       the median cut of that radiance (lighting/dome_samples.py: direction, irradiance).
     Spot shaping (ShapingAPI): ``cone_angle`` (degrees, half-angle) and ``cone_softness``.
+    ``normalize``: the authored ``inputs:normalize`` (the radiance was divided by the
+    authored area; the reference exporter redoes it with the world-space area).
     """
 
     prim_path: str
@@ -183,6 +185,7 @@ class LightData:
     texture_file: str = ""
     texture_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     samples: tuple = ()    # dome: its median cut's leaves, (dx, dy, dz, Er, Eg, Eb, Ω) world
+    normalize: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "world_from_light", _frozen(self.world_from_light, np.float64))
