@@ -79,6 +79,9 @@ class RenderSettings:
                                      # (distant lights; passes/tsm_capture.py) | banterle:
                                      # the seed's SH accumulation for every light
     tsm_size: int = 256              # capture texels per side per light (tsm)
+    bounce: bool = True              # one bounce of each light off the opaque surfaces it
+                                     # lights, onto every surface (passes/rsm.py)
+    rsm_size: int = 256              # texels per side of each light's reflective shadow map
     dome_samples: int = 8            # tsm: a DomeLight as this many shadowed directional
                                      # lights (median cut; a power of two ≤ 32; 0 = its SH
                                      # alone, unshadowed: lighting/dome_samples.py)
@@ -151,6 +154,8 @@ class RenderSettings:
              f"{self.translucency_model!r} not one of {', '.join(TRANSLUCENCY_MODELS)}")
         need(32 <= self.tsm_size <= 2048 and self.tsm_size & (self.tsm_size - 1) == 0,
              "tsm_size", "must be a power of two in 32..2048")
+        need(32 <= self.rsm_size <= 2048 and self.rsm_size & (self.rsm_size - 1) == 0,
+             "rsm_size", "must be a power of two in 32..2048")
         need(self.dome_samples == 0 or (self.dome_samples <= 32
                                         and self.dome_samples & (self.dome_samples - 1) == 0),
              "dome_samples", "must be 0 or a power of two up to 32")

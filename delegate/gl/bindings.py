@@ -53,6 +53,9 @@ class Unit(IntEnum):
     RESOLVE_AUX = 26
     DOME_TEXTURE = 27
     SH_ATLAS = 28                    # the cube atlas the SH projection reads
+    RSM_POSITION = 29                # the reflective shadow maps (passes/rsm.py)
+    RSM_NORMAL = 30
+    RSM_POWER = 31
 
 
 class Ubo(IntEnum):

@@ -29,6 +29,8 @@ MAX_SHADOW_TILES = MAX_LIGHTS * 6   # every light a cube's six faces
 TILE_COLUMNS = 6
 # Local-light shadow near plane as a fraction of the casters' radius.
 NEAR_FRACTION = 1e-3
+FOCUS_MARGIN = 1.25   # the focus tile's sphere around the focus
+FOCUS_GAIN = 2.0      # a focus tile only where its texels are this much finer
 
 
 @dataclass
@@ -41,6 +43,11 @@ class LightLayout:
     tile_size: int = 0
     dome: LightData | None = None  # the dome drawn as the background (the first)
     caster_radius: float = 0.0     # the casters' bounding sphere (world units)
+    # per light: a second, finer tile fitted to the focus (what the camera sees closely),
+    # looked up first where it holds the point (-1: none), and its texel size
+    focus_tile: list[int] = field(default_factory=list)
+    focus_texel: list[float] = field(default_factory=list)
+    tile_texels: list[float] = field(default_factory=list)   # per tile (shadow proxies)
 
     def _reach(self) -> list[float]:
         """How far a soft shadow's blocker search reaches: a directional light's casters
@@ -81,6 +88,8 @@ class LightLayout:
             "u_light_weights": [(l.diffuse, l.specular) for l in self.lights] + [(0.0, 0.0)] * pad,
             "u_light_shadow_tile": self.first_tile + [-1] * pad,
             "u_light_texel_world": self.texel_world + [0.0] * pad,
+            "u_light_focus_tile": self.focus_tile + [-1] * pad,
+            "u_light_focus_texel": self.focus_texel + [0.0] * pad,
             "u_light_soft": [(*kind_of(l).size(l), reach) for l, reach in
                              zip(self.lights, self._reach())] + [(0.0, 0.0, 0.0)] * pad,
             "u_shadow_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes(),
@@ -89,13 +98,15 @@ class LightLayout:
         }
 
     def ambient_uniforms(self) -> dict[str, object]:
-        """The domes' SH for ``include/dome.glsl`` (the passes that light surfaces) and
-        where the dome's samples lie among the lights (``light_loop.glsl``)."""
-        out = {"u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh]}
-        if self.dome_sample_count:
-            out.update(u_dome_first=len(self.lights) - self.dome_sample_count,
-                       u_dome_count=self.dome_sample_count)
-        return out
+        """The domes' SH for ``include/dome.glsl`` (the passes that light surfaces)."""
+        return {"u_ambient_sh": [tuple(float(x) for x in row) for row in self.ambient_sh]}
+
+    def loop_uniforms(self) -> dict[str, object]:
+        """Where a dome's samples lie among the lights (``light_loop.glsl``)."""
+        if not self.dome_sample_count:
+            return {}
+        return {"u_dome_first": len(self.lights) - self.dome_sample_count,
+                "u_dome_count": self.dome_sample_count}
 
     def light_defines(self) -> dict[str, int]:
         """The light loop's compile-time description (``glsl/include/light_loop.glsl``):
@@ -180,9 +191,10 @@ def dome_sh(light: LightData) -> np.ndarray:
 
 
 def layout_lights(lights, caster_bounds, shadow_map_size: int,
-                  dome_samples: int = 0) -> LightLayout:
+                  dome_samples: int = 0, focus=None) -> LightLayout:
     """Choose the shaded lights and place their shadow tiles around ``caster_bounds``; the
-    first dome with a median cut also becomes ``dome_samples`` directional lights."""
+    first dome with a median cut also becomes ``dome_samples`` directional lights.
+    ``focus`` (centre, radius): what the camera sees closely, given finer tiles."""
     dome = [l for l in lights if kind_of(l).ambient]
     shaded = [l for l in lights if not kind_of(l).ambient]
     samples = sample_lights(dome[0], dome_samples) if dome and dome_samples else []
@@ -203,17 +215,66 @@ def layout_lights(lights, caster_bounds, shadow_map_size: int,
         if not light.shadow:
             layout.first_tile.append(-1)
             layout.texel_world.append(0.0)
+            layout.focus_tile.append(-1)
+            layout.focus_texel.append(0.0)
             continue
         layout.first_tile.append(len(layout.tiles))
         index = len(layout.first_tile) - 1
         if kind_of(light).directional:
-            layout.tiles.append((index, _distant_clip(light, centre, radius)))
-            layout.texel_world.append(2.0 * radius / shadow_map_size)
+            _add_tile(layout, index, _distant_clip(light, centre, radius),
+                      2.0 * radius / shadow_map_size)
         else:
-            for face in range(6):
-                layout.tiles.append((index, _face_clip(light.position, face, centre, radius)))
-            layout.texel_world.append(2.0 / shadow_map_size)  # 90° face: 2·r per side
+            for face in range(6):       # 90° faces: 2 units per side at unit distance
+                _add_tile(layout, index, _face_clip(light.position, face, centre, radius),
+                          2.0 / shadow_map_size)
+        layout.texel_world.append(layout.tile_texels[layout.first_tile[-1]])
+        _add_focus(layout, index, light, focus, centre, radius, shadow_map_size)
     return layout
+
+
+def _add_tile(layout, light: int, clip, texel: float):
+    layout.tiles.append((light, clip))
+    layout.tile_texels.append(texel)
+
+
+def _add_focus(layout, index: int, light, focus, centre, radius, size: int):
+    """A finer tile fitted to the focus sphere (a margin around it) when its texels beat
+    the light's own tiles there by more than FOCUS_GAIN: a floor's extent no longer
+    coarsens the shadows on the figure standing on it."""
+    layout.focus_tile.append(-1)
+    layout.focus_texel.append(0.0)
+    if focus is None:
+        return
+    f_centre, f_radius = np.asarray(focus[0], float), float(focus[1]) * FOCUS_MARGIN
+    if kind_of(light).directional:
+        texel = 2.0 * f_radius / size
+        if texel * FOCUS_GAIN > layout.texel_world[index]:
+            return
+        clip = focus_clip(light.to_light, f_centre, f_radius, centre, radius)
+    else:
+        made = perspective_clip(light.position, f_centre, f_radius)
+        if made is None:
+            return
+        clip, tan_half = made
+        texel = 2.0 * tan_half / size                 # per unit distance
+        if texel * FOCUS_GAIN > layout.texel_world[index]:
+            return
+    layout.focus_tile[-1] = len(layout.tiles)
+    layout.focus_texel[-1] = texel
+    _add_tile(layout, index, clip, texel)
+
+
+def focus_clip(to_light, f_centre, f_radius, centre, radius) -> np.ndarray:
+    """Orthographic clip_from_world along −to_light holding the focus sphere laterally and
+    every caster (the bounding sphere ``centre``, ``radius``) in depth, so a caster outside
+    the focus still shadows it."""
+    axis = np.asarray(to_light, np.float64)
+    reach = float(np.dot(np.asarray(centre) - f_centre, axis)) + radius   # casters towards
+    eye = f_centre + axis * (max(reach, f_radius) + f_radius)             # the light
+    view = np.linalg.inv(look_at(eye, f_centre, _any_up(axis)))
+    depth = float(np.linalg.norm(eye - f_centre))
+    far = depth + max(radius + float(np.linalg.norm(np.asarray(centre) - f_centre)), f_radius)
+    return ortho_matrix(-f_radius, f_radius, -f_radius, f_radius, f_radius * 0.5, far) @ view
 
 
 def _distant_clip(light: LightData, centre, radius) -> np.ndarray:

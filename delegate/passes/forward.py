@@ -46,6 +46,7 @@ class ForwardInputs:
     glow: object = None
     sh: object = None
     plans: dict = field(default_factory=dict)
+    rsm: object = None             # the lights' reflective shadow maps (passes/rsm.py)
 
     def tier(self, prim_path: str):
         plan = self.plans.get(prim_path)
@@ -101,7 +102,7 @@ class ForwardPass:
         defines = self._defines(inputs)
         camera = _camera_uniforms(view)
         clip = {"u_clip_from_world": mat4_bytes(view.clip_from_world)}
-        lighting = {**layout.uniforms(), **layout.ambient_uniforms(),
+        lighting = {**layout.uniforms(), **layout.ambient_uniforms(), **layout.loop_uniforms(),
                     **self._shading_uniforms(inputs), **camera}
         surface = {**layout.ambient_uniforms(), **camera, **clip}
         uniforms = {**lighting, **surface}
@@ -164,6 +165,8 @@ class ForwardPass:
         if inputs.capture is not None:
             d.update(inputs.capture.defines(len(layout.lights), st.pixel_samples,
                                             st.tsm_single_scatter))
+        if inputs.rsm is not None:
+            d.update(inputs.rsm.defines(len(layout.lights)))
         d.update({f"LOC_{a.upper()}": i for i, a in enumerate(self.attachments) if i > 0})
         return d
 
@@ -181,6 +184,7 @@ class ForwardPass:
             * (1.0 / np.pi if st.cube_texel == "radiance" else 1.0),
             "u_translucency_artistic": st.translucency_scale,
             **(inputs.capture.uniforms() if inputs.capture is not None else {}),
+            **(inputs.rsm.uniforms() if inputs.rsm is not None else {}),
         }
 
     def draw_mesh(self, prog, mesh, material, sh_buffer, inputs, extra=None, glow=None):

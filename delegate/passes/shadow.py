@@ -134,7 +134,7 @@ class ShadowPass:
         allowed = []
         for t in tiles:
             index = layout.tiles[t][0]
-            light, texel = layout.lights[index], layout.texel_world[index]
+            light, texel = layout.lights[index], layout.tile_texels[t]
             if light.light_type != LightType.DISTANT:     # world units per unit distance
                 texel *= max(float(np.linalg.norm(light.position - centre)) - radius,
                              radius * 1e-3)

@@ -17,6 +17,7 @@ created it).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -29,12 +30,13 @@ from ..gl.context import create_context, make_current, park_framebuffer
 from ..gl.readback import Readback
 from ..passes.forward import ForwardInputs, ForwardPass
 from ..passes.resolve import ResolvePass
+from ..passes.rsm import RsmPass
 from ..passes.sh_bands import ShBandsPass, ShBuffers
 from ..passes.shadow import ShadowPass
 from ..passes.tsm_capture import TsmCapturePass
 from ..passes.tsm_vertex_glow import TsmVertexGlowPass
 from ..settings import RenderSettings
-from ..snapshot import CameraData, LightData, LightType, SceneSnapshot
+from ..snapshot import CameraData, LightData, LightType, Projection, SceneSnapshot
 from ..geometry.camera_math import camera_from_world, clip_from_camera, image_size
 from ..frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
 from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
@@ -53,6 +55,7 @@ log = logging.getLogger(__name__)
 # The camera light (usdrecord's default when a stage has no lights): a distant light
 # along the view whose irradiance makes a white Lambert surface facing it read 1.0.
 CAMERA_LIGHT_IRRADIANCE = float(np.pi)
+FOCUS_VIEWS = 4.0            # a prim wider than this many views is scenery, not the focus
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,28 @@ class View:
         """The camera sub-frustum of ``tile`` (its pixels keep their full-frame samples)."""
         clip = tile_from_frame_ndc(self.width, self.height, tile) @ self.clip_from_world
         return View(self.camera, tile.width, tile.height, self.camera_from_world, clip)
+
+    def focus(self, meshes):
+        """(centre, radius) of what the camera sees closely: the bounding sphere of the
+        prims at most FOCUS_VIEWS times as wide as the view at their distance (a figure
+        filling the frame is; a floor or a wall is not), or None when every prim is."""
+        cam = self.camera
+        eye = cam.world_from_camera[:3, 3]
+        half = cam.horizontal_aperture / 2.0
+        boxes = []
+        for g in meshes:
+            lo, hi = g.data.world_bounds()
+            radius = float(np.linalg.norm(hi - lo)) / 2.0
+            depth = float(np.linalg.norm((lo + hi) / 2.0 - eye))
+            width = half if cam.projection == Projection.ORTHOGRAPHIC else \
+                half / cam.focal_length * depth
+            if radius <= FOCUS_VIEWS * width:
+                boxes.append((lo, hi))
+        if not boxes or len(boxes) == len(meshes):
+            return None
+        lo = np.min([b[0] for b in boxes], axis=0)
+        hi = np.max([b[1] for b in boxes], axis=0)
+        return (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-9)
 
     def sees(self, lo: np.ndarray, hi: np.ndarray) -> bool:
         """Conservative frustum test of a world box (False only when fully outside)."""
@@ -97,6 +122,7 @@ class Renderer:
         rule = VertexRule()
         self.planner = TranslucencyPlanner(self.settings, rule)
         self.shadow = ShadowPass(self.param)
+        self.rsm = RsmPass(self.param)
         self.tsm_capture = TsmCapturePass(self.param)
         self.sh_bands = ShBandsPass(self.param)
         self.tsm_vertex_glow = TsmVertexGlowPass(self.param, rule)
@@ -165,11 +191,16 @@ class Renderer:
         self.index.sync(snapshot, dirty, self.param)
         view = View.of(camera, width, height)
         drawn = [g for g in self.index.meshes.values() if g.data.visible]
-        layout = layout_lights(self._lights(snapshot, camera), _bounds(drawn),
-                               self.settings.shadow_map_size, self._dome_samples())
-        shadows = self.shadow.run(layout, drawn)
         in_view = [g for g in drawn if view.sees(*g.data.world_bounds())]
-        inputs = self._translucency(snapshot, layout, in_view, shadows, view)
+        focus = view.focus(in_view)
+        layout = layout_lights(self._lights(snapshot, camera), _bounds(drawn),
+                               self.settings.shadow_map_size, self._dome_samples(), focus)
+        shadows = self.shadow.run(layout, drawn)
+        opaque = [(g, m) for g in drawn for m in [snapshot.material_of(g.data)]
+                  if m is None or m.translucent is None]
+        rsm = self.rsm.run(layout, opaque, shadows, focus, self.index.material_versions)
+        inputs = dataclasses.replace(self._translucency(snapshot, layout, in_view, shadows, view),
+                                     rsm=rsm)
         draws = [(g, snapshot.material_of(g.data), inputs.sh.get(g.prim_path)) for g in in_view]
         self._note_untranslucent(layout, draws, inputs)
         self._warn_approximations()
@@ -272,8 +303,8 @@ class Renderer:
         self.planner.release()
         self.tsm_vertex_glow.release()          # before the meshes whose VAOs name its buffers
         self.index.finalize(self.param)
-        for p in (self.shadow, self.tsm_capture, self.sh_bands, self.forward, self.resolve,
-                  self.readback):
+        for p in (self.shadow, self.rsm, self.tsm_capture, self.sh_bands, self.forward,
+                  self.resolve, self.readback):
             p.release()
         self.param.release()
         if self._own_ctx:

@@ -10,6 +10,9 @@
 #include "include/direct_term.glsl"
 #include "include/translucency_terms.glsl"
 #include "include/dome.glsl"
+#ifdef RSM_ENABLED
+#include "include/rsm.glsl"
+#endif
 #ifdef TSM_ENABLED
 #include "include/translucency_tsm.glsl"
 #endif
@@ -24,11 +27,17 @@
 #ifndef LIGHT0_SOFT
 #define LIGHT0_SOFT 0
 #endif
+#ifndef LIGHT0_RSM
+#define LIGHT0_RSM -1
+#endif
 #ifndef LIGHT1_TSM
 #define LIGHT1_TSM -1
 #endif
 #ifndef LIGHT1_SOFT
 #define LIGHT1_SOFT 0
+#endif
+#ifndef LIGHT1_RSM
+#define LIGHT1_RSM -1
 #endif
 #ifndef LIGHT2_TSM
 #define LIGHT2_TSM -1
@@ -36,11 +45,17 @@
 #ifndef LIGHT2_SOFT
 #define LIGHT2_SOFT 0
 #endif
+#ifndef LIGHT2_RSM
+#define LIGHT2_RSM -1
+#endif
 #ifndef LIGHT3_TSM
 #define LIGHT3_TSM -1
 #endif
 #ifndef LIGHT3_SOFT
 #define LIGHT3_SOFT 0
+#endif
+#ifndef LIGHT3_RSM
+#define LIGHT3_RSM -1
 #endif
 #ifndef LIGHT4_TSM
 #define LIGHT4_TSM -1
@@ -48,11 +63,17 @@
 #ifndef LIGHT4_SOFT
 #define LIGHT4_SOFT 0
 #endif
+#ifndef LIGHT4_RSM
+#define LIGHT4_RSM -1
+#endif
 #ifndef LIGHT5_TSM
 #define LIGHT5_TSM -1
 #endif
 #ifndef LIGHT5_SOFT
 #define LIGHT5_SOFT 0
+#endif
+#ifndef LIGHT5_RSM
+#define LIGHT5_RSM -1
 #endif
 #ifndef LIGHT6_TSM
 #define LIGHT6_TSM -1
@@ -60,11 +81,17 @@
 #ifndef LIGHT6_SOFT
 #define LIGHT6_SOFT 0
 #endif
+#ifndef LIGHT6_RSM
+#define LIGHT6_RSM -1
+#endif
 #ifndef LIGHT7_TSM
 #define LIGHT7_TSM -1
 #endif
 #ifndef LIGHT7_SOFT
 #define LIGHT7_SOFT 0
+#endif
+#ifndef LIGHT7_RSM
+#define LIGHT7_RSM -1
 #endif
 #ifndef LIGHT8_TSM
 #define LIGHT8_TSM -1
@@ -72,11 +99,17 @@
 #ifndef LIGHT8_SOFT
 #define LIGHT8_SOFT 0
 #endif
+#ifndef LIGHT8_RSM
+#define LIGHT8_RSM -1
+#endif
 #ifndef LIGHT9_TSM
 #define LIGHT9_TSM -1
 #endif
 #ifndef LIGHT9_SOFT
 #define LIGHT9_SOFT 0
+#endif
+#ifndef LIGHT9_RSM
+#define LIGHT9_RSM -1
 #endif
 #ifndef LIGHT10_TSM
 #define LIGHT10_TSM -1
@@ -84,11 +117,17 @@
 #ifndef LIGHT10_SOFT
 #define LIGHT10_SOFT 0
 #endif
+#ifndef LIGHT10_RSM
+#define LIGHT10_RSM -1
+#endif
 #ifndef LIGHT11_TSM
 #define LIGHT11_TSM -1
 #endif
 #ifndef LIGHT11_SOFT
 #define LIGHT11_SOFT 0
+#endif
+#ifndef LIGHT11_RSM
+#define LIGHT11_RSM -1
 #endif
 #ifndef LIGHT12_TSM
 #define LIGHT12_TSM -1
@@ -96,11 +135,17 @@
 #ifndef LIGHT12_SOFT
 #define LIGHT12_SOFT 0
 #endif
+#ifndef LIGHT12_RSM
+#define LIGHT12_RSM -1
+#endif
 #ifndef LIGHT13_TSM
 #define LIGHT13_TSM -1
 #endif
 #ifndef LIGHT13_SOFT
 #define LIGHT13_SOFT 0
+#endif
+#ifndef LIGHT13_RSM
+#define LIGHT13_RSM -1
 #endif
 #ifndef LIGHT14_TSM
 #define LIGHT14_TSM -1
@@ -108,11 +153,17 @@
 #ifndef LIGHT14_SOFT
 #define LIGHT14_SOFT 0
 #endif
+#ifndef LIGHT14_RSM
+#define LIGHT14_RSM -1
+#endif
 #ifndef LIGHT15_TSM
 #define LIGHT15_TSM -1
 #endif
 #ifndef LIGHT15_SOFT
 #define LIGHT15_SOFT 0
+#endif
+#ifndef LIGHT15_RSM
+#define LIGHT15_RSM -1
 #endif
 
 #ifndef DOME_SAMPLE_COUNT
@@ -135,9 +186,14 @@ struct LightTotals {
 // term vanishes at d = 0 in every mode).
 // One of the stage's lights (unrolled by shade_lights: its type, shadowed and soft flags
 // and its capture slot are constants, so only the code it needs is compiled).
-void shade_light(int i, int type, bool shadowed, int tsm_slot, bool soft, SurfacePoint sp,
-                 inout LightTotals t) {
+void shade_light(int i, int type, bool shadowed, int tsm_slot, bool soft, int rsm_slot,
+                 SurfacePoint sp, inout LightTotals t) {
     LightSample s = light_sample_of_type(i, type, sp.x);
+#ifdef RSM_ENABLED
+    if (rsm_slot >= 0)        // the light's bounce off the opaque surfaces (include/rsm.glsl)
+        t.direct += sp.diffuse_albedo * rsm_irradiance(rsm_slot, sp.x, sp.n)
+                    * (INV_PI * u_light_weights[i].x);
+#endif
     ShadowTexel st = shadow_texel_of(i, type, shadowed, sp.x, sp.n, s.to_light);
     float d = shadow_thickness(st);
     if (i == FIRST_SHADOWED_LIGHT) {
@@ -233,67 +289,67 @@ LightTotals shade_lights(SurfacePoint sp, vec3 direct_start) {
     LightTotals t = LightTotals(direct_start, vec3(0.0), 0.0, false, vec3(0.0), 0.0);
 #if LIGHT_COUNT > 0
     shade_light(0, LIGHT0_TYPE, LIGHT0_SHADOWED != 0, LIGHT0_TSM,
-                LIGHT0_SOFT != 0, sp, t);
+                LIGHT0_SOFT != 0, LIGHT0_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 1
     shade_light(1, LIGHT1_TYPE, LIGHT1_SHADOWED != 0, LIGHT1_TSM,
-                LIGHT1_SOFT != 0, sp, t);
+                LIGHT1_SOFT != 0, LIGHT1_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 2
     shade_light(2, LIGHT2_TYPE, LIGHT2_SHADOWED != 0, LIGHT2_TSM,
-                LIGHT2_SOFT != 0, sp, t);
+                LIGHT2_SOFT != 0, LIGHT2_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 3
     shade_light(3, LIGHT3_TYPE, LIGHT3_SHADOWED != 0, LIGHT3_TSM,
-                LIGHT3_SOFT != 0, sp, t);
+                LIGHT3_SOFT != 0, LIGHT3_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 4
     shade_light(4, LIGHT4_TYPE, LIGHT4_SHADOWED != 0, LIGHT4_TSM,
-                LIGHT4_SOFT != 0, sp, t);
+                LIGHT4_SOFT != 0, LIGHT4_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 5
     shade_light(5, LIGHT5_TYPE, LIGHT5_SHADOWED != 0, LIGHT5_TSM,
-                LIGHT5_SOFT != 0, sp, t);
+                LIGHT5_SOFT != 0, LIGHT5_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 6
     shade_light(6, LIGHT6_TYPE, LIGHT6_SHADOWED != 0, LIGHT6_TSM,
-                LIGHT6_SOFT != 0, sp, t);
+                LIGHT6_SOFT != 0, LIGHT6_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 7
     shade_light(7, LIGHT7_TYPE, LIGHT7_SHADOWED != 0, LIGHT7_TSM,
-                LIGHT7_SOFT != 0, sp, t);
+                LIGHT7_SOFT != 0, LIGHT7_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 8
     shade_light(8, LIGHT8_TYPE, LIGHT8_SHADOWED != 0, LIGHT8_TSM,
-                LIGHT8_SOFT != 0, sp, t);
+                LIGHT8_SOFT != 0, LIGHT8_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 9
     shade_light(9, LIGHT9_TYPE, LIGHT9_SHADOWED != 0, LIGHT9_TSM,
-                LIGHT9_SOFT != 0, sp, t);
+                LIGHT9_SOFT != 0, LIGHT9_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 10
     shade_light(10, LIGHT10_TYPE, LIGHT10_SHADOWED != 0, LIGHT10_TSM,
-                LIGHT10_SOFT != 0, sp, t);
+                LIGHT10_SOFT != 0, LIGHT10_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 11
     shade_light(11, LIGHT11_TYPE, LIGHT11_SHADOWED != 0, LIGHT11_TSM,
-                LIGHT11_SOFT != 0, sp, t);
+                LIGHT11_SOFT != 0, LIGHT11_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 12
     shade_light(12, LIGHT12_TYPE, LIGHT12_SHADOWED != 0, LIGHT12_TSM,
-                LIGHT12_SOFT != 0, sp, t);
+                LIGHT12_SOFT != 0, LIGHT12_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 13
     shade_light(13, LIGHT13_TYPE, LIGHT13_SHADOWED != 0, LIGHT13_TSM,
-                LIGHT13_SOFT != 0, sp, t);
+                LIGHT13_SOFT != 0, LIGHT13_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 14
     shade_light(14, LIGHT14_TYPE, LIGHT14_SHADOWED != 0, LIGHT14_TSM,
-                LIGHT14_SOFT != 0, sp, t);
+                LIGHT14_SOFT != 0, LIGHT14_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 15
     shade_light(15, LIGHT15_TYPE, LIGHT15_SHADOWED != 0, LIGHT15_TSM,
-                LIGHT15_SOFT != 0, sp, t);
+                LIGHT15_SOFT != 0, LIGHT15_RSM, sp, t);
 #endif
 #if LIGHT_COUNT > 16
 #error "LIGHT_COUNT above 16: extend the unrolled loop with MAX_LIGHTS"

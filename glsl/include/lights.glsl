@@ -17,6 +17,9 @@
 
 // A grazing-angle cap on the slope-scaled shadow bias (tan of ~84°).
 const float MAX_BIAS_SLOPE = 10.0;
+// The focus tile serves points at least this many of its texels inside its edges (the
+// PCF and soft-shadow taps stay in it).
+const float FOCUS_EDGE_TEXELS = 24.0;
 
 uniform int u_light_count;
 uniform int u_light_type[MAX_LIGHTS];
@@ -26,6 +29,8 @@ uniform vec3 u_light_power[MAX_LIGHTS];      // distant: irradiance; local: inte
 uniform vec3 u_light_cone[MAX_LIGHTS];       // cos(outer), cos(inner), 1 = spot shaping on
 uniform vec2 u_light_weights[MAX_LIGHTS];    // inputs:diffuse, inputs:specular
 uniform int u_light_shadow_tile[MAX_LIGHTS]; // first shadow tile, -1 = unshadowed
+uniform int u_light_focus_tile[MAX_LIGHTS];  // a finer tile fitted to the focus, -1 = none
+uniform float u_light_focus_texel[MAX_LIGHTS]; // its texel size (as u_light_texel_world)
 uniform float u_light_texel_world[MAX_LIGHTS]; // shadow texel size: world units (distant),
                                                // world units per unit distance (local)
 uniform mat4 u_shadow_clip_from_world[MAX_SHADOW_TILES];
@@ -108,11 +113,23 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     if (!st.shadowed) return st;
     int tile = first;
     float texel = u_light_texel_world[i];
-    if (!light_is_directional(type)) {
+    float scale = light_is_directional(type) ? 1.0 : length(x - u_light_pos[i]);
+    if (!light_is_directional(type))
         tile += shadow_face(x - u_light_pos[i]);
-        texel *= length(x - u_light_pos[i]);
-    }
     vec4 clip = u_shadow_clip_from_world[tile] * vec4(x, 1.0);
+    // the focus tile where it holds x (a margin of FOCUS_EDGE_TEXELS inside its edges)
+    int focus = u_light_focus_tile[i];
+    if (focus >= 0) {
+        vec4 fc = u_shadow_clip_from_world[focus] * vec4(x, 1.0);
+        vec3 ndc = fc.xyz / fc.w;
+        float inside = 1.0 - FOCUS_EDGE_TEXELS * 2.0 / float(u_shadow_tile_size);
+        if (fc.w > 0.0 && all(lessThan(abs(ndc), vec3(inside, inside, 1.0)))) {
+            tile = focus;
+            clip = fc;
+            texel = u_light_focus_texel[i];
+        }
+    }
+    texel *= scale;
     vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
     st.origin = ivec2(tile % u_shadow_grid.x, tile / u_shadow_grid.x) * u_shadow_tile_size;
     st.centre = ivec2(floor(uv * float(u_shadow_tile_size)));
