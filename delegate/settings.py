@@ -15,6 +15,7 @@ import re
 from dataclasses import dataclass, field, fields
 
 from .errors import SettingsError
+from .limits import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
 from .translucency.tiers import tier_names
 
 ATTENUATION_MODES = ("paper", "sigma_t", "sigma_tr", "diffusion")
@@ -37,11 +38,6 @@ EXR_TYPES = ("half", "float")
 # How opaque prims are lit (passes/deferred.py): auto picks deferred when it fits the
 # frame; both give the same pixels up to float rounding.
 SHADING_MODES = ("auto", "forward", "deferred")
-# The output format's limit: OpenEXR data windows are 32-bit. Frames beyond one render
-# target render in tiles, and beyond delegate/render/tiling.py's FRAME_BUDGET_BYTES stream
-# to the file in bands, so memory is not what bounds the size (render/memory.py says
-# what a frame needs when it is).
-MAX_IMAGE_SIDE = 2**31 - 1
 EXR_COMPRESSIONS = ("zip", "piz", "none", "zips", "rle", "dwaa")
 
 
@@ -135,10 +131,10 @@ class RenderSettings:
             if not cond:
                 raise SettingsError(f"render setting {camel_case(key)}: {msg}")
 
-        need(16 <= self.width <= MAX_IMAGE_SIDE, "width",
-             f"{self.width} not in [16, {MAX_IMAGE_SIDE}] (the EXR limit)")
-        need(self.height is None or 16 <= self.height <= MAX_IMAGE_SIDE, "height",
-             f"{self.height} not in [16, {MAX_IMAGE_SIDE}] (the EXR limit)")
+        need(MIN_IMAGE_SIDE <= self.width <= MAX_IMAGE_SIDE, "width",
+             f"{self.width} not in [{MIN_IMAGE_SIDE}, {MAX_IMAGE_SIDE}] (the EXR limit)")
+        need(self.height is None or MIN_IMAGE_SIDE <= self.height <= MAX_IMAGE_SIDE, "height",
+             f"{self.height} not in [{MIN_IMAGE_SIDE}, {MAX_IMAGE_SIDE}] (the EXR limit)")
         need(self.tile_size >= 0, "tile_size", "must be >= 0 (0 = automatic)")
         need(self.shading in SHADING_MODES, "shading",
              f"{self.shading!r} not one of {', '.join(SHADING_MODES)}")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from delegate.cli.service_commands import register
+from .commands import register
 
 
 def main(argv=None) -> int:

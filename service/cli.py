@@ -1,4 +1,4 @@
-"""Bodies of the service subcommands (argparse lives in ``delegate/cli/service_commands.py``).
+"""Bodies of the service subcommands (argparse lives in ``commands.py``).
 
 Client commands use only ``service.client`` (standard library); ``serve`` and ``worker``
 import the engines when they run. A user error prints one line to stderr and returns 1.
@@ -16,7 +16,7 @@ from .client import Client, ServiceClientError
 
 log = logging.getLogger(__name__)
 _CONFIG_FLAGS = ("data_dir", "queue_url", "db_url", "queue_name", "lease_s", "heartbeat_s",
-                 "reaper_s", "max_attempts", "frame_timeout_s", "poll_s")
+                 "reaper_s", "max_attempts", "frame_timeout_s", "prepare_timeout_s", "poll_s")
 
 
 def serve(args) -> int:
@@ -29,6 +29,8 @@ def serve(args) -> int:
                                                 "http_max_connections")}
         if args.min_free_mb is not None:
             limits["min_free_bytes"] = int(args.min_free_mb * 2**20)
+        if args.stall_s is not None:
+            limits["stall_s"] = args.stall_s
         config = _config(args, host=args.host, port=args.port, workers=args.workers,
                          token=args.token, default_chunk=args.default_chunk,
                          input_roots=tuple(args.root + args.input_root) or None,
@@ -81,27 +83,19 @@ def submit(args) -> int:
 
 
 def record_options(args) -> dict:
-    """`hdjade submit` flags → RecordOptions through `hdjade record`'s own parser, so both
-    commands accept exactly the same options; paths are made absolute here (client side)."""
-    from delegate.cli.record import options_from_args, record_parser
-    from delegate.cli.service_commands import RECORD_SWITCHES, RECORD_VALUE_FLAGS
+    """`hdjade submit` flags → RecordOptions by the record options' own definition
+    (``delegate.record_options``, what `hdjade record` parses), so both commands accept
+    exactly the same options; paths are made absolute here (client side)."""
+    from delegate.record_options import options_from_namespace
     from delegate.settings import env_overrides
 
     from .recording import options_to_dict
 
-    argv = [os.path.abspath(args.usd_path), os.path.abspath(args.output)]
-    if args.frames is not None:
-        argv += ["--frames", args.frames]
-    for flag in RECORD_VALUE_FLAGS:
-        value = getattr(args, flag)
-        if value is not None:
-            if flag == "sessionLayer":
-                value = os.path.abspath(value)
-            argv += [f"--{flag}", str(value)]
-    argv += [f"--{flag}" for flag in RECORD_SWITCHES if getattr(args, flag)]
-    for item in args.set:
-        argv += ["--set", item]
-    data = options_to_dict(options_from_args(record_parser().parse_args(argv)))
+    if args.sessionLayer:
+        args.sessionLayer = os.path.abspath(args.sessionLayer)
+    options = options_from_namespace(args, os.path.abspath(args.usd_path),
+                                     os.path.abspath(args.output))
+    data = options_to_dict(options)
     # The submitter's HDJADE_SET, stored with the job: the workers' never applies.
     data["environment"] = sorted(env_overrides().items())
     return data

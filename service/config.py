@@ -18,6 +18,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from delegate.limits import MAX_FRAMES
+
 from .errors import ConfigError
 
 DEFAULT_PORT = 8642
@@ -54,6 +56,10 @@ class ServiceConfig:
     reaper_s: float = 5.0              # seconds between scans for expired leases
     max_attempts: int = 3              # tries per chunk before the job fails
     frame_timeout_s: float = 1800.0    # a frame taking longer kills the render server
+    prepare_timeout_s: float = 120.0   # opening a job's stage (layers, assets, pipeline)
+                                       # taking longer kills the render server
+    stall_s: float = 900.0             # /healthz says "stalled" when work waits and no
+                                       # claim, frame or tile happened for this long
     default_chunk: int = 4             # frames per chunk when the submitter gives none
     poll_s: float = 0.2                # idle wait between queue polls (SQLite has no push)
 
@@ -95,7 +101,10 @@ class ServiceConfig:
         need(self.reaper_s > 0 and self.poll_s > 0, "reaper_s and poll_s must be > 0")
         need(self.max_attempts >= 1, "max_attempts must be >= 1")
         need(self.frame_timeout_s > 0, "frame_timeout_s must be > 0")
-        need(1 <= self.default_chunk <= 100000, "default_chunk must be >= 1")
+        need(0 < self.prepare_timeout_s <= self.frame_timeout_s,
+             "prepare_timeout_s must be > 0 and at most frame_timeout_s")
+        need(self.stall_s > 0, "stall_s must be > 0")
+        need(1 <= self.default_chunk <= MAX_FRAMES, f"default_chunk not in 1..{MAX_FRAMES}")
         need(re.fullmatch(r"[A-Za-z0-9_]+", self.queue_name) is not None,
              f"queue name {self.queue_name!r}: letters, digits and _ only")
         scheme = self.resolved_queue_url.split(":", 1)[0]

@@ -41,7 +41,8 @@ def worker_command(config: ServiceConfig, worker_id: str | None = None) -> list[
             "--queue-name", config.queue_name, "--data-dir", str(config.data_path),
             "--lease", str(config.lease_s), "--heartbeat", str(config.heartbeat_s),
             "--reaper", str(config.reaper_s), "--max-attempts", str(config.max_attempts),
-            "--frame-timeout", str(config.frame_timeout_s), "--poll", str(config.poll_s)]
+            "--frame-timeout", str(config.frame_timeout_s),
+            "--prepare-timeout", str(config.prepare_timeout_s), "--poll", str(config.poll_s)]
 
 
 class LocalWorkers:

@@ -57,11 +57,11 @@ def _command(argv: list[str] | None) -> str | None:
 def _register_optional(sub):
     """Subcommands living in other modules (bench, scenes, import, service)."""
     import importlib
-    for module in ("delegate.cli.bench", "delegate.cli.scenes", "delegate.cli.service_commands"):
+    for module in ("delegate.cli.bench", "delegate.cli.scenes", "service.commands"):
         try:
             mod = importlib.import_module(module)
-        except ModuleNotFoundError as e:
-            if e.name != module:
+        except ModuleNotFoundError as e:  # the package is not installed (service extras)
+            if e.name is None or not (module + ".").startswith(e.name + "."):
                 raise
             continue
         mod.register(sub)

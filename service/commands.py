@@ -1,9 +1,11 @@
 """Subcommands of the batch render service: serve, worker, submit, jobs, job, cancel, pause,
 resume, retry.
 
-``register(subparsers)`` is called by ``delegate/cli/main.py``. Only argparse lives here:
-each command's body is in ``service/cli.py`` and is imported when the command runs, so
-``hdjade record`` works without the service extras (FastAPI, Huey, SQLAlchemy).
+``register(subparsers)`` is called by ``delegate/cli/main.py`` (``hdjade``) and
+``service/__main__.py`` (``python -m service``). Only argparse lives here: each command's
+body is in ``service/cli.py`` and is imported when the command runs, so ``hdjade record``
+works without the service extras (FastAPI, Huey, SQLAlchemy). ``submit`` takes the record
+options from their one definition, ``delegate/record_options.py``.
 """
 
 from __future__ import annotations
@@ -77,7 +79,11 @@ def _engine_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-attempts", type=int, default=None,
                    help="tries per chunk before its job fails (default 3)")
     g.add_argument("--frame-timeout", dest="frame_timeout_s", type=float, default=None,
-                   metavar="S", help="kill the render server after S seconds on one frame")
+                   metavar="S", help="kill the render server after S seconds on one frame "
+                                     "(default 1800)")
+    g.add_argument("--prepare-timeout", dest="prepare_timeout_s", type=float, default=None,
+                   metavar="S", help="kill the render server after S seconds opening a "
+                                     "job's stage (default 120)")
     g.add_argument("--poll", dest="poll_s", type=float, default=None, metavar="S",
                    help=argparse.SUPPRESS)
 
@@ -111,6 +117,9 @@ def _serve(p: argparse.ArgumentParser) -> None:
                    help="open connections beyond this are closed at once (default 512)")
     g.add_argument("--min-free-mb", type=float, default=None, metavar="MB",
                    help="/healthz reports degraded below this free space (default 512)")
+    g.add_argument("--stall", dest="stall_s", type=float, default=None, metavar="S",
+                   help="/healthz reports stalled when work waits and nothing progressed "
+                        "for S seconds (default 900)")
     _engine_args(p)
     p.set_defaults(func=_run("serve"))
 
@@ -123,10 +132,9 @@ def _worker(p: argparse.ArgumentParser) -> None:
 
 
 def _submit(p: argparse.ArgumentParser) -> None:
+    from delegate.record_options import add_record_options
     _client_args(p)
     p.add_argument("usd_path", metavar="FILE", help="USD file to render")
-    p.add_argument("--frames", "-f", default=None, metavar="SPEC",
-                   help="USD frame spec (1:48, 1:10x2, 1,3,5)")
     p.add_argument("--output", "-o", required=True, metavar="PATTERN",
                    help="output image pattern, e.g. out/shot.####.exr")
     p.add_argument("--chunk", type=int, default=None, help="frames per chunk")
@@ -135,23 +143,5 @@ def _submit(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the job as JSON")
     p.add_argument("--wait", action="store_true",
                    help="wait for the job to finish; exit 1 unless it is done")
-    g = p.add_argument_group("record options (as hdjade record)")
-    g.add_argument("--camera", "-cam", default=None)
-    g.add_argument("--defaultTime", "-d", action="store_true")
-    g.add_argument("--imageWidth", "-w", default=None)
-    g.add_argument("--imageHeight", default=None)
-    g.add_argument("--purposes", default=None)
-    g.add_argument("--complexity", "-c", default=None)
-    g.add_argument("--renderSettingsPrimPath", "-rs", default=None)
-    g.add_argument("--mask", default=None)
-    g.add_argument("--sessionLayer", default=None)
-    g.add_argument("--disableCameraLight", action="store_true")
-    g.add_argument("--aovs", default=None)
-    g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    add_record_options(p)  # the very flags of `hdjade record` (delegate/record_options.py)
     p.set_defaults(func=_run("submit"))
-
-
-# Flags of `hdjade submit` passed through to `hdjade record`'s parser unchanged.
-RECORD_VALUE_FLAGS = ("camera", "imageWidth", "imageHeight", "purposes", "complexity",
-                      "renderSettingsPrimPath", "mask", "sessionLayer", "aovs")
-RECORD_SWITCHES = ("defaultTime", "disableCameraLight")
