@@ -12,23 +12,20 @@ this frame's file is complete. Frames too big to hold whole stream band by band.
 
 from __future__ import annotations
 
-import itertools
 import logging
-import math
 import os
-import re
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-from .errors import CameraError, EmptyRenderError, HdJadeError, OutputError, SettingsError
+from .errors import CameraError, EmptyRenderError, HdJadeError, SettingsError
+from .frames import frame_list, output_path, parse_frames  # noqa: F401  (the record API)
+from .limits import MAX_FRAMES
 from .render.frame import AOV_CHANNELS
 from .settings import RenderSettings, env_overrides
 
 log = logging.getLogger(__name__)
 
-_PLACEHOLDER = re.compile(r"(#+)(?:\.(#+))?")
-MAX_FRAMES = 100_000  # per call of parse_frames: one job, one `hdjade record`
 
 
 @dataclass(frozen=True)
@@ -51,77 +48,6 @@ class RecordOptions:
     # The environment layer (HDJADE_SET pairs); None: read this process's environment
     # (hdjade record). The service stores the submitter's, so a worker's cannot matter.
     environment: tuple[tuple[str, str], ...] | None = None
-
-
-def parse_frames(spec: str | None, default_time: bool = False,
-                 limit: int = MAX_FRAMES) -> list[float]:
-    """usdrecord frame specs: ``1:10``, ``1:10x2``, ``10:1``, comma lists. Without a spec:
-    the earliest time code, or USD's default time (NaN) with ``default_time``.
-
-    Each part is a lazy ``UsdUtils.TimeCodeRange`` whose length is computed before any
-    list exists, so ``inf`` or ``1:100000000`` fail at once (bounds must be finite, at
-    most ``limit`` frames in all) instead of filling memory."""
-    if spec is None:
-        from pxr import Usd
-        code = Usd.TimeCode.Default() if default_time else Usd.TimeCode.EarliestTime()
-        return [code.GetValue()]
-    from pxr import Tf, UsdUtils
-    ranges, total = [], 0
-    for part in spec.split(","):
-        part = part.strip()
-        try:
-            r = UsdUtils.TimeCodeRange.CreateFromFrameSpec(part)
-        except (Tf.ErrorException, UnicodeError) as e:
-            raise SettingsError(f"--frames {_short(spec)}: invalid frame spec "
-                                f"{_short(part)}") from e
-        total += _range_length(r, spec, part, limit)
-        if total > limit:
-            raise SettingsError(f"--frames {_short(spec)}: more than {limit} frames")
-        ranges.append(r)
-    times: list[float] = []
-    for r in ranges:  # the predicted length may be off by one: cap the real iteration too
-        times += [t.GetValue() for t in itertools.islice(r, limit + 1 - len(times))]
-        if len(times) > limit:
-            raise SettingsError(f"--frames {_short(spec)}: more than {limit} frames")
-    if not times:
-        raise SettingsError(f"--frames {_short(spec)}: no frames")
-    return times
-
-
-def _range_length(r, spec: str, part: str, limit: int) -> int:
-    """Frames in one TimeCodeRange, in O(1); more than ``limit`` answers ``limit + 1``."""
-    start, end = r.startTimeCode.GetValue(), r.endTimeCode.GetValue()
-    if not (math.isfinite(start) and math.isfinite(end)):
-        raise SettingsError(f"--frames {_short(spec)}: {_short(part)} has a bound that is "
-                            "not a finite number")
-    if not r.IsValid():
-        return 0  # an empty part: no frames
-    steps = (end - start) / r.stride
-    if not math.isfinite(steps) or steps >= limit:
-        return limit + 1
-    return int(math.floor(steps + 1e-9)) + 1
-
-
-def _short(text: str, keep: int = 60) -> str:
-    """A user's text quoted for a one-line message, cut to ``keep`` characters."""
-    return repr(text if len(text) <= keep else text[:keep] + "…")
-
-
-def output_path(pattern: str, time_code: float, has_frames: bool) -> str:
-    """usdrecord's placeholder rules: with frames, exactly one ``#…`` or ``#….#…``."""
-    if not has_frames:
-        return pattern  # usdrecord: without --frames the path is taken literally
-    matches = list(_PLACEHOLDER.finditer(pattern))
-    if len(matches) != 1:
-        raise OutputError(f"{pattern}: output path must contain exactly one frame placeholder "
-                          "('#', '####' or '###.##') when --frames is given")
-    m = matches[0]
-    ints, fracs = len(m.group(1)), len(m.group(2) or "")
-    if fracs:
-        text = f"{time_code:0{ints + fracs + 1}.{fracs}f}"
-    else:
-        text = f"{int(round(time_code)):0{ints}d}"
-    return pattern[: m.start()] + text + pattern[m.end():]
 
 
 def frame_is_done(path: str, width: int, height: int, aovs) -> bool:

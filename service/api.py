@@ -16,15 +16,17 @@ with the same ``Idempotency-Key`` returns the job it created.
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import hmac
 import json
 import logging
 import os
 import shutil
+import time
 from pathlib import Path
 from typing import Literal
 
-from fastapi import APIRouter, Depends, FastAPI, Header, Path as PathParam, Query, Request, Response
+from fastapi import APIRouter, Depends, FastAPI, Header, Path as PathParam, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
@@ -32,11 +34,13 @@ from fastapi.staticfiles import StaticFiles
 from sqlalchemy import text
 
 from . import views
+from delegate.limits import MAX_FRAMES
+
 from .config import ServiceConfig
 from .db import JOB_STATES, Database
 from .errors import JobNotFound, RequestRejected, ServiceError, Unauthorized
 from .http import Guard
-from .jobs import MAX_FRAMES, Jobs
+from .jobs import Jobs
 from .paths import inside
 from .queue import ChunkQueue
 from .schemas import (EventInfo, FrameInfo, Health, JobCreated, JobDetail, JobSubmit,
@@ -75,18 +79,20 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
                                        "service log"}, status_code=500)
 
     @app.get("/healthz", response_model=Health, tags=["service"],
-             responses={503: {"description": "degraded: database, queue or disk space"}})
+             responses={503: {"description": "degraded (database, queue or disk space) or "
+                                             "stalled (work waits, nothing progresses)"}})
     def healthz():
         try:
             with db.read() as s:
                 s.execute(text("SELECT 1"))
             alive = sum(w["state"] != "offline" for w in views.list_workers(db, _stale(config)))
             size = queue.size()
+            waiting, progress_at = views.queue_progress(db)
         except Exception as e:  # not ready: the database or the queue is unreachable
             log.warning("health check failed: %s", e)
             return JSONResponse({"ok": False, "status": "down", "detail": str(e)},
                                 status_code=503)
-        health = _disk_health(config, alive, size)
+        health = _health(config, alive, size, waiting, progress_at)
         return JSONResponse(health.model_dump(), status_code=200 if health.ok else 503)
 
     app.include_router(_api_router(config, db, jobs), prefix="/api",
@@ -104,22 +110,24 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
     r = APIRouter(tags=["jobs"])
 
     @r.post("/jobs", response_model=JobCreated, status_code=201,
-            responses={200: {"description": "resubmitted: the job this Idempotency-Key made"},
-                       409: {"description": "an output file is taken"},
+            responses={409: {"description": "an output file is taken"},
+                       422: {"description": "invalid job, or an Idempotency-Key already "
+                                            "used with another body"},
                        503: {"description": "database failed mid-commit: the job may exist"},
                        507: {"description": "database disk full: no job was created"}})
-    def submit(body: JobSubmit, response: Response, idempotency_key: str | None = Header(
-            None, pattern=IDEMPOTENCY_KEY, description="a retry with the same key returns "
-            "the job the first request created instead of a second one")):
-        job_id = jobs.find_submitted(idempotency_key)
+    def submit(body: JobSubmit, idempotency_key: str | None = Header(
+            None, pattern=IDEMPOTENCY_KEY, description="a retry with the same key and body "
+            "gets the very answer of the first request (201 and the same body) instead of a "
+            "second job; the same key with another body is a 422")):
+        digest = body_hash(body)
+        job_id = jobs.find_submitted(idempotency_key, digest)
         if job_id is None:
             request = jobs.validate(body.record_options(), name=body.name, chunk=body.chunk,
-                                    priority=body.priority, submit_key=idempotency_key)
-            job_id = jobs.submit(request)
-        else:
-            response.status_code = 200
-        job = views.get_job(db, job_id, with_frames=False)
-        return JobCreated(id=job_id, state=job["state"], frames_total=job["frames_total"])
+                                    priority=body.priority, submit_key=idempotency_key,
+                                    submit_hash=digest)
+            job_id = jobs.submit_once(request)
+        total = views.get_job(db, job_id, with_frames=False)["frames_total"]
+        return JobCreated(id=job_id, state="queued", frames_total=total)
 
     @r.get("/jobs", response_model=list[JobSummary])
     def list_jobs(state: Literal[JOB_STATES] | None = None,
@@ -127,12 +135,15 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
         return views.list_jobs(db, state, limit)
 
     @r.get("/jobs/{job_id}", response_model=JobDetail)
-    def get_job(job_id: str, frames: bool = True):
-        return views.get_job(db, job_id, with_frames=frames)
+    def get_job(job_id: str, frames: bool = True, offset: int = Query(0, ge=0, lt=MAX_FRAMES),
+                limit: int = Query(views.FRAMES_PAGE, ge=1, le=views.MAX_FRAMES_PAGE)):
+        """The job, its chunk counts and one page of its frames (``offset``, ``limit``)."""
+        return views.get_job(db, job_id, with_frames=frames, offset=offset, limit=limit)
 
     @r.get("/jobs/{job_id}/frames", response_model=list[FrameInfo])
-    def get_frames(job_id: str):
-        return views.get_frames(db, job_id)
+    def get_frames(job_id: str, offset: int = Query(0, ge=0, lt=MAX_FRAMES),
+                   limit: int = Query(views.FRAMES_PAGE, ge=1, le=views.MAX_FRAMES_PAGE)):
+        return views.get_frames(db, job_id, offset, limit)
 
     @r.get("/jobs/{job_id}/frames/{index}/thumbnail", response_class=FileResponse)
     def get_thumbnail(job_id: str, index: int = PathParam(ge=0, lt=MAX_FRAMES)):
@@ -185,6 +196,13 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
     return r
 
 
+def body_hash(body: JobSubmit) -> str:
+    """What an Idempotency-Key is bound to: the submission as parsed (key order and
+    spacing of the JSON do not matter)."""
+    canonical = json.dumps(body.model_dump(mode="json", exclude_unset=True), sort_keys=True)
+    return hashlib.sha256(canonical.encode("utf-8", "surrogatepass")).hexdigest()
+
+
 def _one_line(errors) -> str:
     """Pydantic's errors → ``field: message; field: message`` (never the input itself,
     which may be megabytes or not encodable)."""
@@ -214,17 +232,25 @@ def _free_bytes(path) -> int:
     return shutil.disk_usage(path).free
 
 
-def _disk_health(config: ServiceConfig, workers: int, queue_size: int) -> Health:
+def _health(config: ServiceConfig, workers: int, queue_size: int, waiting: int,
+            progress_at: float | None) -> Health:
     data = _free_bytes(config.data_path)
     outputs = min(_free_bytes(r) for r in config.roots("output"))
-    low = [f"{what} has {free / 2**20:.0f} MiB free" for what, free in
-           (("the data folder's disk", data), ("an output root's disk", outputs))
-           if free < config.min_free_bytes]
-    return Health(ok=not low, status="degraded" if low else "ok", workers=workers,
-                  queue=queue_size, data_free_bytes=data, output_free_bytes=outputs,
+    problems = [f"{what} has {free / 2**20:.0f} MiB free (below "
+                f"{config.min_free_bytes / 2**20:.0f} MiB)" for what, free in
+                (("the data folder's disk", data), ("an output root's disk", outputs))
+                if free < config.min_free_bytes]
+    idle = None if progress_at is None else max(0.0, time.time() - progress_at)
+    stalled = bool(waiting) and idle is not None and idle > config.stall_s
+    if stalled:
+        problems.append(f"stalled: {waiting} job(s) wait for a worker and nothing progressed "
+                        f"(no claim, frame or tile) for {idle:.0f} s (limit {config.stall_s:g} s)")
+    status = "stalled" if stalled else "degraded" if problems else "ok"
+    return Health(ok=not problems, status=status, workers=workers, queue=queue_size,
+                  waiting_jobs=waiting, idle_s=None if idle is None else round(idle, 1),
+                  data_free_bytes=data, output_free_bytes=outputs,
                   min_free_bytes=config.min_free_bytes,
-                  detail="; ".join(low) + f" (below {config.min_free_bytes / 2**20:.0f} MiB)"
-                  if low else None)
+                  detail="; ".join(problems) if problems else None)
 
 
 def _control(jobs: Jobs, verb: str):

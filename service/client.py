@@ -26,8 +26,8 @@ import uuid
 
 DEFAULT_URL = "http://127.0.0.1:8642"
 FINAL_STATES = ("done", "failed", "canceled")
-SUBMIT_TRIES = 3        # a submission lost in transit is sent again with the same key
-SUBMIT_BACKOFF_S = 0.5
+SUBMIT_TRIES = 6        # a submission lost in transit is sent again with the same key
+SUBMIT_BACKOFF_S = 0.5  # then 1, 1.5, … s between tries
 
 
 class ServiceClientError(Exception):
@@ -71,9 +71,10 @@ class Client:
         return self._submit(body)
 
     def _submit(self, body: dict) -> str:
-        """POST with an Idempotency-Key: when the answer is lost (connection error) or the
-        server could not tell whether the job was stored (503), the retry returns the job
-        the first attempt created instead of making a second one."""
+        """POST with an Idempotency-Key: when the answer is lost (timeout, connection
+        error) or the server could not tell whether the job was stored (503), the same
+        body goes again with the same key, and the server answers with the job the first
+        attempt created (201, the same body) instead of making a second one."""
         headers = {"Idempotency-Key": uuid.uuid4().hex}
         for attempt in range(SUBMIT_TRIES):
             try:
@@ -83,16 +84,19 @@ class Client:
                     raise
             time.sleep(SUBMIT_BACKOFF_S * (attempt + 1))
 
-    def job(self, job_id: str, frames: bool = True) -> dict:
-        q = "" if frames else "?frames=false"
+    def job(self, job_id: str, frames: bool = True, offset: int = 0,
+            limit: int | None = None) -> dict:
+        """The job with one page of its frames (the server's default page size unless
+        ``limit``); ``frames=False`` omits them."""
+        q = "?frames=false" if not frames else _page(offset, limit)
         return self.request("GET", f"/api/jobs/{_q(job_id)}{q}")
 
     def jobs(self, state: str | None = None) -> list[dict]:
         q = f"?state={_q(state)}" if state else ""
         return self.request("GET", f"/api/jobs{q}")
 
-    def frames(self, job_id: str) -> list[dict]:
-        return self.request("GET", f"/api/jobs/{_q(job_id)}/frames")
+    def frames(self, job_id: str, offset: int = 0, limit: int | None = None) -> list[dict]:
+        return self.request("GET", f"/api/jobs/{_q(job_id)}/frames{_page(offset, limit)}")
 
     def log(self, job_id: str, tail: int = 100) -> list[dict]:
         return self.request("GET", f"/api/jobs/{_q(job_id)}/log?tail={int(tail)}")
@@ -159,6 +163,12 @@ class Client:
 
     def _control(self, job_id: str, verb: str) -> str:
         return self.request("POST", f"/api/jobs/{_q(job_id)}/{verb}")["state"]
+
+
+def _page(offset: int, limit: int | None) -> str:
+    q = [f"offset={int(offset)}"] if offset else []
+    q += [f"limit={int(limit)}"] if limit is not None else []
+    return "?" + "&".join(q) if q else ""
 
 
 def _q(text: str) -> str:

@@ -15,8 +15,8 @@ import contextlib
 import time
 from pathlib import Path
 
-from sqlalchemy import (Boolean, Float, ForeignKey, Integer, String, Text, create_engine,
-                        event, inspect, select, text)
+from sqlalchemy import (Boolean, Float, ForeignKey, Index, Integer, String, Text,
+                        create_engine, event, inspect, select, text)
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 
@@ -49,13 +49,28 @@ class Job(Base):
     finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
     # The submitter's Idempotency-Key: a resubmission with it returns this job.
     submit_key: Mapped[str | None] = mapped_column(String(64), nullable=True, unique=True)
+    # sha256 of the submitted body: the same key with another body is refused (422).
+    submit_hash: Mapped[str | None] = mapped_column(String(64), nullable=True)
     # The roots the API confined the job to, {"input_roots": [...], "output_roots": [...]}:
     # the render server enforces the same ones on every layer, asset and output.
     policy_json: Mapped[str | None] = mapped_column(Text, nullable=True)
+    # Frames [0, next_index) have chunk and frame rows; the rest exist only as the frame
+    # spec until a claim takes them (None: a job of an earlier version, all rows made).
+    next_index: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    # The epoch of the job's queue hints: bumped by resume, retry and priority changes, so
+    # earlier hints are dropped when dequeued. ``hint_due``: when the reconcile pass gives
+    # the job another hint if no claim happened meanwhile (doubling each time: ``rehints``).
+    hint_ticket: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    hint_due: Mapped[float | None] = mapped_column(Float, nullable=True, index=True)
+    rehints: Mapped[int | None] = mapped_column(Integer, nullable=True)
 
 
 class Chunk(Base):
+    """Frames [index × chunk_size, …) of a job, made when a worker first claims them."""
+
     __tablename__ = "chunks"
+    __table_args__ = (Index("ix_chunks_state_expires", "state", "lease_expires"),
+                      Index("ix_chunks_job_state", "job_id", "state"))
     id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
     job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
     index: Mapped[int] = mapped_column(Integer)
@@ -65,11 +80,12 @@ class Chunk(Base):
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     lease_token: Mapped[str | None] = mapped_column(String(40), nullable=True)
     lease_expires: Mapped[float | None] = mapped_column(Float, nullable=True)
-    worker_id: Mapped[str | None] = mapped_column(String(120), nullable=True)
-    queued_at: Mapped[float | None] = mapped_column(Float, nullable=True)
-    started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    worker_id: Mapped[str | None] = mapped_column(String(120), nullable=True, index=True)
+    queued_at: Mapped[float | None] = mapped_column(Float, nullable=True, index=True)
+    started_at: Mapped[float | None] = mapped_column(Float, nullable=True, index=True)
     finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
     error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    not_before: Mapped[float | None] = mapped_column(Float, nullable=True)  # retry back-off
 
 
 class Frame(Base):
@@ -87,17 +103,23 @@ class Frame(Base):
     wall_ms: Mapped[float | None] = mapped_column(Float, nullable=True)
     worker_id: Mapped[str | None] = mapped_column(String(120), nullable=True)
     started_at: Mapped[float | None] = mapped_column(Float, nullable=True)
-    finished_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    finished_at: Mapped[float | None] = mapped_column(Float, nullable=True, index=True)
+    warnings_json: Mapped[str | None] = mapped_column(Text, nullable=True)  # render warnings
+    tiles_done: Mapped[int | None] = mapped_column(Integer, nullable=True)  # a tiled frame's
+    tiles_total: Mapped[int | None] = mapped_column(Integer, nullable=True)  # progress
+    progress_at: Mapped[float | None] = mapped_column(Float, nullable=True, index=True)
 
 
-class OutputClaim(Base):
-    """One output file of a live job (queued, running, paused): two live jobs cannot claim
-    the same file (the primary key makes the check race-free). Deleted when the job ends."""
+class FolderClaim(Base):
+    """A live job (queued, running, paused) owns its frame files in one output folder: a
+    submission whose files meet another live job's in that folder is refused. One row per
+    job and folder, whatever the number of frames; deleted when the job ends."""
 
-    __tablename__ = "output_claims"
-    path_hash: Mapped[str] = mapped_column(String(64), primary_key=True)  # sha256 of path
+    __tablename__ = "folder_claims"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
     job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
-    path: Mapped[str] = mapped_column(Text)
+    folder_hash: Mapped[str] = mapped_column(String(64), index=True)  # sha256 of the folder
+    folder: Mapped[str] = mapped_column(Text)
 
 
 class Worker(Base):
@@ -185,7 +207,8 @@ class Database:
 
 def _add_missing_columns(engine) -> None:
     """A state database made by an earlier version lacks the nullable columns added since
-    (``create_all`` only creates missing tables): add them, and their unique indexes."""
+    (``create_all`` only creates missing tables): add them, their unique indexes and the
+    indexes declared since."""
     existing = {t: {c["name"] for c in inspect(engine).get_columns(t)}
                 for t in inspect(engine).get_table_names()}
     with engine.begin() as conn:
@@ -199,6 +222,9 @@ def _add_missing_columns(engine) -> None:
                     conn.execute(text(f'CREATE UNIQUE INDEX IF NOT EXISTS '
                                       f'ix_{table.name}_{column.name} ON {table.name} '
                                       f'("{column.name}")'))
+            if table.name in existing:
+                for index in table.indexes:
+                    index.create(conn, checkfirst=True)
 
 
 def _configure_sqlite(engine) -> None:

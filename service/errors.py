@@ -40,6 +40,16 @@ class PathNotAllowed(JobSpecError):
         self.path = path
 
 
+class IdempotencyMismatch(JobSpecError):
+    """An Idempotency-Key already used for a job with a different body (422): the key names
+    one submission, so it cannot create a second job or return the first for this one."""
+
+    def __init__(self, key: str, job_id: str):
+        super().__init__(f"Idempotency-Key {key[:64]!r} was used for job {job_id} with a "
+                         "different body; send this job with a new key")
+        self.job_id = job_id
+
+
 class OutputConflict(JobSpecError):
     """An output file would replace a file that is not a frame of this job (another job's
     frame, a scene, notes…), or another live job has claimed the same output file."""

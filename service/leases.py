@@ -1,8 +1,12 @@
 """Chunk leases: claim, heartbeat, fenced frame updates, settle, reap and reconcile.
 
 Who calls it: workers (``worker.py``) and the reaper thread of ``hdjade serve``.
-A claim moves a chunk ``queued → leased`` only if the message's ticket is current and
-gives it a fresh token and expiry. Every later write by the holder is fenced by that token:
+A claim takes a job hint whose ticket is the job's current one and leases the job's next
+chunk — a re-queued chunk whose back-off has passed, else the next ``chunk_size`` frames
+of its spec, whose chunk and frame rows are made then — with a fresh token and expiry,
+and puts one hint back while the job has more work (``queue.py``). The background passes
+are incremental: ``reap`` reads expired leases through an index, ``reconcile`` re-hints a
+bounded batch of jobs whose hints are overdue; neither reads the queue. Every later write by the holder is fenced by that token:
 once a reaper, a retry, a resume or a cancel has changed or revoked the token, a slow or
 stalled holder's writes match no row and change nothing. Files are fenced too: a frame's
 temp file is renamed into place inside ``advance``'s transaction, under the job's lock,
@@ -22,9 +26,11 @@ from dataclasses import dataclass
 from sqlalchemy import func, select, update
 
 from . import claims
-from .db import Chunk, Database, Frame, Job, Worker
+from .db import Chunk, Database, Frame, Job
 from .errors import ChunkStopped, LeaseLost, ServiceError
-from .queue import ChunkMessage, ChunkQueue
+from .queue import ChunkQueue, JobHint
+from .recovery import LeaseRecovery
+from .scheduling import REHINT_S, has_work, next_chunk, unhanded_chunks
 
 log = logging.getLogger(__name__)
 
@@ -56,32 +62,31 @@ class ChunkPlan:
     policy: dict  # the job's roots: {"input_roots": [...], "output_roots": [...]}
 
 
-class Leases:
+class Leases(LeaseRecovery):
     def __init__(self, db: Database, queue: ChunkQueue, worker_id: str, lease_s: float,
                  max_attempts: int):
         self.db, self.queue, self.worker_id = db, queue, worker_id
         self.lease_s, self.max_attempts = lease_s, max_attempts
 
     # --- holder side -----------------------------------------------------------
-    def claim(self, msg: ChunkMessage) -> ChunkPlan | None:
-        """Lease the chunk for this worker, or None when the message is stale."""
+    def claim(self, hint: JobHint) -> ChunkPlan | None:
+        """Lease the job's next chunk for this worker, or None when the hint is stale or
+        the job has nothing ready."""
         token, now = uuid.uuid4().hex, time.time()
         with self.db.session() as s:
-            job_id = s.scalar(select(Chunk.job_id).where(Chunk.id == msg.chunk_id))
-            if job_id is None or self.db.lock_job(s, job_id) is None:  # lock order: job first
+            job = self.db.lock_job(s, hint.job_id)  # lock order: job first
+            if job is None or job.state not in ("queued", "running") \
+                    or hint.ticket != (job.hint_ticket or 0):
                 return None
-            n = s.execute(update(Chunk)
-                          .where(Chunk.id == msg.chunk_id, Chunk.state == "queued",
-                                 Chunk.ticket == msg.ticket)
-                          .values(state="leased", lease_token=token,
-                                  lease_expires=now + self.lease_s, worker_id=self.worker_id,
-                                  attempts=Chunk.attempts + 1, started_at=now)).rowcount
-            if n != 1:
+            chunk = next_chunk(s, job, now)
+            if chunk is None:
                 return None
-            chunk = s.get(Chunk, msg.chunk_id)
-            job = s.get(Job, chunk.job_id)
+            chunk.state, chunk.lease_token, chunk.lease_expires = "leased", token, now + self.lease_s
+            chunk.worker_id, chunk.attempts, chunk.started_at = self.worker_id, chunk.attempts + 1, now
             if job.state == "queued":
                 job.state, job.started_at = "running", now
+            job.hint_due, job.rehints = now + REHINT_S, 0
+            more = has_work(s, job)
             frames = s.scalars(select(Frame).where(Frame.chunk_id == chunk.id)
                                .order_by(Frame.index)).all()
             plan = ChunkPlan(Lease(chunk.id, job.id, token, chunk.attempts),
@@ -91,6 +96,9 @@ class Leases:
                              json.loads(job.policy_json or "{}"))
             self.db.log(s, "claimed", f"chunk {chunk.index} claimed (attempt {chunk.attempts})",
                         job.id, source=self.worker_id)
+            refill = (job.id, job.hint_ticket or 0, job.priority)
+        if more:
+            self._put(*refill)
         return plan
 
     def heartbeat(self, lease: Lease) -> bool:
@@ -168,16 +176,16 @@ class Leases:
                 raise LeaseLost(f"chunk {lease.chunk_id}: lease taken over")
             left = s.scalar(select(func.count()).select_from(Chunk)
                             .where(Chunk.job_id == job.id, Chunk.state != "done"))
-            if left == 0 and job.state in ("queued", "running"):
+            if left == 0 and not unhanded_chunks(job) and job.state in ("queued", "running"):
                 job.state, job.finished_at = "done", time.time()
                 claims.release(s, job.id)
                 self.db.log(s, "done", f"job {job.id} done", job.id, source=self.worker_id)
 
     def retry(self, lease: Lease, reason: str, delay: float = 0.0) -> bool:
-        """Requeue after a retryable error; fail the job once attempts are used up.
-        True when requeued."""
+        """Requeue after a retryable error (claimable again after ``delay`` s); fail the
+        job once attempts are used up. True when requeued."""
         with self.db.session() as s:
-            self.db.lock_job(s, lease.job_id)
+            job = self.db.lock_job(s, lease.job_id)
             chunk = s.get(Chunk, lease.chunk_id)
             if chunk is None or chunk.lease_token != lease.token or chunk.state != "leased":
                 return False
@@ -185,9 +193,9 @@ class Leases:
                 self._fail_job(s, lease.job_id, f"chunk {chunk.index}: {reason} "
                                f"(gave up after {chunk.attempts} attempts)")
                 return False
-            ticket = self._requeue_chunk(s, chunk, reason)
-            priority = chunk.priority
-        self.queue.put(lease.chunk_id, ticket, priority, delay=delay or None)
+            self._requeue_chunk(s, chunk, reason, delay)
+            hint = (job.id, job.hint_ticket or 0, job.priority)
+        self._put(*hint, delay=delay)
         return True
 
     def fail(self, lease: Lease, reason: str) -> None:
@@ -208,7 +216,9 @@ class Leases:
                 return
             if chunk.state == "leased" and shutdown:
                 chunk.attempts = max(0, chunk.attempts - 1)
-                ticket, priority = self._requeue_chunk(s, chunk, "worker shut down"), chunk.priority
+                self._requeue_chunk(s, chunk, "worker shut down")
+                job = s.get(Job, lease.job_id)
+                hint = (job.id, job.hint_ticket or 0, job.priority)
             else:
                 if chunk.state == "paused":  # a pause is not a failed attempt either
                     chunk.attempts = max(0, chunk.attempts - 1)
@@ -217,80 +227,33 @@ class Leases:
                               .values(state="queued"))
                 chunk.lease_token = chunk.lease_expires = None
                 return
-        self.queue.put(lease.chunk_id, ticket, priority)
-
-    def worker_lost(self, worker_id: str, reason: str) -> int:
-        """A worker known to be dead (its supervisor saw the process exit): its chunks come
-        back now instead of when their leases expire. Returns how many."""
-        with self.db.session() as s:
-            rows = s.execute(select(Chunk.id, Chunk.job_id, Chunk.lease_token, Chunk.attempts)
-                             .where(Chunk.worker_id == worker_id,
-                                    Chunk.state.in_(("leased", "paused")),
-                                    Chunk.lease_token.is_not(None))).all()
-            s.execute(update(Worker).where(Worker.id == worker_id)
-                      .values(state="offline", chunk_id=None))
-        for row in rows:
-            lease = Lease(row.id, row.job_id, row.lease_token, row.attempts)
-            if not self.retry(lease, reason):
-                self.stop(lease, shutdown=False)  # paused: its frames go back to queued
-        return len(rows)
-
-    # --- reaper side -----------------------------------------------------------
-    def reap(self, now: float | None = None) -> int:
-        """Expired leases → retry (or fail when attempts are used up). Safe to run anywhere,
-        any number of times: each step is conditional on the token it read."""
-        now = time.time() if now is None else now
-        with self.db.session() as s:
-            expired = s.execute(select(Chunk.id, Chunk.job_id, Chunk.lease_token,
-                                       Chunk.attempts, Chunk.worker_id)
-                                .where(Chunk.state == "leased", Chunk.lease_expires < now)).all()
-        for row in expired:
-            lease = Lease(row.id, row.job_id, row.lease_token, row.attempts)
-            if self.retry(lease, f"lease expired (worker {row.worker_id} lost)"):
-                log.warning("chunk %s: lease of %s expired, requeued", row.id, row.worker_id)
-            with self.db.session() as s:  # silent for a whole lease: show it offline
-                s.execute(update(Worker).where(Worker.id == row.worker_id,
-                                               Worker.last_seen < now - self.lease_s)
-                          .values(state="offline", chunk_id=None))
-        return len(expired)
-
-    def reconcile(self, grace_s: float = 2.0) -> int:
-        """Queued chunks with no message in the queue (lost by a crash between commit and
-        enqueue, or by a consumer killed after dequeue) get a fresh ticket and message."""
-        if self.queue.immediate:
-            return 0
-        pending = {(m.chunk_id, m.ticket) for m in self.queue.pending()}
-        with self.db.session() as s:
-            rows = s.execute(select(Chunk.id, Chunk.ticket, Chunk.priority)
-                             .where(Chunk.state == "queued",
-                                    Chunk.queued_at < time.time() - grace_s)).all()
-        count = 0
-        for row in rows:
-            if (row.id, row.ticket) in pending:
-                continue
-            with self.db.session() as s:  # one row per transaction: no lock-order cycles
-                n = s.execute(update(Chunk).where(Chunk.id == row.id, Chunk.state == "queued",
-                                                  Chunk.ticket == row.ticket)
-                              .values(ticket=row.ticket + 1)).rowcount
-            if n == 1:
-                self.queue.put(row.id, row.ticket + 1, row.priority)
-                count += 1
-        return count
+        self._put(*hint)
 
     # --- helpers ---------------------------------------------------------------
+    @staticmethod
+    def _lease_of(row) -> Lease:
+        return Lease(row.id, row.job_id, row.lease_token, row.attempts)
+
     @staticmethod
     def _owned(lease: Lease):
         return (Chunk.lease_token == lease.token) & (Chunk.state == "leased")
 
-    def _requeue_chunk(self, s, chunk: Chunk, reason: str) -> int:
-        chunk.state, chunk.ticket, chunk.queued_at = "queued", chunk.ticket + 1, time.time()
+    def _put(self, job_id: str, ticket: int, priority: int, delay: float = 0.0) -> None:
+        try:
+            self.queue.put(job_id, ticket, priority, delay=delay or None)
+        except Exception as e:  # committed: reconcile hints the job again
+            log.warning("queue unavailable (%s): job %s will be hinted by reconcile", e, job_id)
+
+    def _requeue_chunk(self, s, chunk: Chunk, reason: str, delay: float = 0.0) -> None:
+        now = time.time()
+        chunk.state, chunk.queued_at = "queued", now
+        chunk.not_before = now + delay if delay else None
         chunk.lease_token = chunk.lease_expires = chunk.worker_id = None
         chunk.error = reason
         s.execute(update(Frame).where(Frame.chunk_id == chunk.id, Frame.state == "rendering")
                   .values(state="queued"))
         self.db.log(s, "retry", f"chunk {chunk.index} requeued: {reason}", chunk.job_id,
                     level="warning", source=self.worker_id)
-        return chunk.ticket
 
     def _fail_job(self, s, job_id: str, reason: str) -> None:
         job = s.get(Job, job_id)

@@ -4,11 +4,15 @@
 ``PriorityRedisHuey`` (plain RedisHuey has no priorities), ``memory://`` → Huey immediate
 mode (``put`` runs the handler inline: tests step the queue without sleeps).
 
-A message is only a hint — ``render_chunk(chunk_id, ticket)``. The tables in ``db.py`` own
-the truth: a worker claims the chunk only if its state is ``queued`` and its ticket still
-matches, so a stale, duplicated or re-prioritised message is dropped harmlessly. Huey loses
-a message whose consumer is killed mid-task; leases and ``reconcile`` cover that.
-Higher ``priority`` is dequeued first on both storages; equal priorities are FIFO.
+A message is only a hint — ``render_chunk(job_id, ticket)``: "this job may have a chunk for
+you". The tables in ``db.py`` own the truth: the worker that takes a hint claims the job's
+next chunk (a re-queued one, else the next frames of its spec) only if the job is live and
+the ticket is the job's current one, and then puts one hint back while the job has more
+work. So a job holds a few hints whatever its size (``scheduling.HINT_WINDOW``), a stale or
+duplicated hint costs one claim that finds nothing, and jobs of equal priority take turns
+(each refill goes to the back). Higher ``priority`` is dequeued first on both storages;
+equal priorities are FIFO. Huey loses a message whose consumer is killed mid-task; leases
+and ``Leases.reconcile`` cover that.
 """
 
 from __future__ import annotations
@@ -27,12 +31,12 @@ TASK_NAME = "render_chunk"
 
 
 @dataclass(frozen=True)
-class ChunkMessage:
-    chunk_id: int
+class JobHint:
+    job_id: str
     ticket: int
 
 
-Handler = Callable[[ChunkMessage], None]
+Handler = Callable[[JobHint], None]
 
 
 class ChunkQueue:
@@ -45,6 +49,8 @@ class ChunkQueue:
         self.huey = _make_huey(url, name)
         self._handler: Handler | None = None
         self._task = self.huey.task(retries=0, name=TASK_NAME)(self._dispatch)
+        self._deferred: list[tuple[str, int, int]] = []  # immediate mode: puts made by a
+        self._draining = False                           # handler run after it returns
 
     @property
     def immediate(self) -> bool:
@@ -57,12 +63,29 @@ class ChunkQueue:
     def bind(self, handler: Handler) -> None:
         self._handler = handler
 
-    def put(self, chunk_id: int, ticket: int, priority: int = 0, delay: float | None = None):
-        """Enqueue one chunk hint; ``delay`` seconds go through Huey's schedule."""
+    def put(self, job_id: str, ticket: int, priority: int = 0, delay: float | None = None):
+        """Enqueue one job hint; ``delay`` seconds go through Huey's schedule."""
+        if self.immediate:
+            return self._put_inline(job_id, ticket, priority)
         kwargs = {"priority": int(priority)}
         if delay:
             kwargs["delay"] = float(delay)
-        self.huey.enqueue(self._task.s(int(chunk_id), int(ticket), **kwargs))
+        self.huey.enqueue(self._task.s(str(job_id), int(ticket), **kwargs))
+
+    def _put_inline(self, job_id: str, ticket: int, priority: int) -> None:
+        """Immediate mode runs a hint at once; one put by a running handler (a refill)
+        waits until that handler returns, so chunks run one after another, not nested."""
+        self._deferred.append((str(job_id), int(ticket), int(priority)))
+        if self._draining:
+            return
+        self._draining = True
+        try:
+            while self._deferred:
+                job, ticket, priority = self._deferred.pop(0)
+                self.huey.enqueue(self._task.s(job, ticket, priority=priority))
+        finally:
+            self._draining = False
+            self._deferred.clear()
 
     def run_next(self, timeout: float, poll: float = 0.2) -> bool:
         """Move due scheduled hints to the queue, then execute at most one message,
@@ -80,10 +103,11 @@ class ChunkQueue:
             if not self.blocking:  # Redis BZPOPMIN already waited read_timeout
                 time.sleep(min(poll, left))
 
-    def pending(self) -> list[ChunkMessage]:
-        """Messages waiting in the queue or the schedule (for ``reconcile``)."""
+    def pending(self) -> list[JobHint]:
+        """Hints waiting in the queue or the schedule (tests and diagnostics; the service's
+        own passes never read the whole queue)."""
         tasks = list(self.huey.pending()) + list(self.huey.scheduled())
-        return [ChunkMessage(int(t.args[0]), int(t.args[1])) for t in tasks
+        return [JobHint(str(t.args[0]), int(t.args[1])) for t in tasks
                 if t.name == TASK_NAME and len(t.args) == 2]
 
     def size(self) -> int:
@@ -106,11 +130,14 @@ class ChunkQueue:
         for task in self.huey.read_schedule():
             self.huey.enqueue(task)
 
-    def _dispatch(self, chunk_id: int, ticket: int) -> None:
-        if self._handler is None:
-            log.error("chunk %s dequeued by a process with no handler; dropped", chunk_id)
+    def _dispatch(self, job_id, ticket) -> None:
+        if not isinstance(job_id, str):  # a chunk hint of an earlier version: reconcile
+            log.debug("hint %r of an earlier version dropped", job_id)  # re-hints its job
             return
-        self._handler(ChunkMessage(chunk_id, ticket))
+        if self._handler is None:
+            log.error("hint for job %s dequeued by a process with no handler; dropped", job_id)
+            return
+        self._handler(JobHint(job_id, int(ticket)))
 
 
 def _make_huey(url: str, name: str):

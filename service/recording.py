@@ -1,15 +1,18 @@
 """The service's one boundary with the renderer (``delegate.record``).
 
-Jobs store ``RecordOptions`` as JSON; this module converts both ways and expands a job's
-frame list into (time code, output path) pairs with the renderer's own rules (at most
-``MAX_FRAMES``, bounded before any list exists). ``delegate.record`` is imported lazily so
+Jobs store ``RecordOptions`` as JSON; this module converts both ways and numbers a job's
+frames into (time code, output path) with the renderer's own rules (at most ``MAX_FRAMES``,
+bounded before any list exists) without holding them as a list: :class:`JobFrames`. ``delegate.record`` is imported lazily so
 the API process never loads pxr or GL until it must.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
+import math
+import os
 import re
 
 from .errors import JobSpecError
@@ -60,24 +63,57 @@ def options_key(options: dict, job_id: str = "") -> str:
     return json.dumps([job_id, body], sort_keys=True)
 
 
-def expand_frames(options) -> list[tuple[float, str]]:
-    """(time code, output path) for every frame of the job, by the renderer's rules."""
-    from delegate.errors import HdJadeError
+class JobFrames:
+    """A job's frames as the renderer numbers them: index → (time code, output path),
+    computed from its frame spec and pattern (``delegate.frames``), never stored as a list.
+    Every frame lies in one folder (placeholders live in the file name)."""
 
-    record = record_module()
-    try:
-        times = record.parse_frames(options.frames, options.default_time)
-        has_frames = options.frames is not None
-        pairs = [(t, record.output_path(options.output_pattern, t, has_frames)) for t in times]
-    except HdJadeError as e:
-        raise JobSpecError(str(e)) from e
-    if not pairs:
+    def __init__(self, options):
+        from delegate.errors import HdJadeError
+        from delegate.frames import OutputNames, frame_list
+        try:
+            self.times = frame_list(options.frames, options.default_time)
+            self.names = OutputNames(options.output_pattern, options.frames is not None)
+        except HdJadeError as e:
+            raise JobSpecError(str(e)) from e
+        self.folder = os.path.dirname(options.output_pattern)
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def time_code(self, index: int) -> float | None:
+        """None for USD's default time (NaN), as the frame rows store it."""
+        t = self.times[index]
+        return None if math.isnan(t) else t
+
+    def path(self, index: int) -> str:
+        return self.names(self.times[index])
+
+    def paths(self, start: int = 0, stop: int | None = None) -> list[str]:
+        stop = len(self) if stop is None else min(stop, len(self))
+        if start == 0 and stop == len(self):
+            return [self.names(t) for t in self.times]
+        return [self.names(self.times[i]) for i in range(start, stop)]
+
+    def longest_paths(self) -> list[str]:
+        """The paths of the first and last frame of each part: the longest names."""
+        return [self.names(t) for t in self.times.extremes()]
+
+
+def job_frames(options) -> JobFrames:
+    """The frames of a job's options; a spec selecting no frame or mapping two frames to
+    one file is a JobSpecError."""
+    frames = JobFrames(options)
+    if len(frames) == 0:
         raise JobSpecError(f"frame spec {options.frames!r} selects no frames")
-    paths = [p for _, p in pairs]
-    if len(set(paths)) != len(paths):
-        raise JobSpecError(f"output pattern {options.output_pattern!r} maps several frames "
-                           f"to the same file")
-    return pairs
+    return frames
+
+
+@functools.lru_cache(maxsize=32)
+def stored_frames(job_id: str, options_json: str) -> JobFrames:
+    """The frames of a stored job (workers claiming its chunks, views paging it), computed
+    once per process and job."""
+    return JobFrames(options_from_dict(json.loads(options_json)))
 
 
 def _str_tuple(key: str, value) -> tuple[str, ...]:

@@ -76,10 +76,13 @@ class RenderServer:
         so the first chunk does not pay for interpreter start and imports."""
         self._ensure_started()
 
-    def prepare(self, options: dict, job_id: str = "", policy: dict | None = None
-                ) -> tuple[int, int]:
+    def prepare(self, options: dict, job_id: str = "", policy: dict | None = None,
+                timeout_s: float | None = None, interrupted=None) -> tuple[int, int]:
         """Make the Recorder of this job warm (reused for its next chunks); returns the
-        image size. ``policy`` holds the job's input roots."""
+        image size. ``policy`` holds the job's input roots. Opening the stage is a phase
+        of its own: killed after ``timeout_s`` (default ``start_timeout_s``), or at once
+        when ``interrupted()`` says so — a stage stuck in ``open()`` (a slow mount) frees
+        the worker as a frame in flight does."""
         key = options_key(options, job_id)
         if self._proc is not None and not self._alive():
             self._reset()
@@ -88,7 +91,8 @@ class RenderServer:
         self._ensure_started()
         self._key = self._size = None  # until the server says this job is loaded
         self._send(("prepare", key, options, policy or {}), "opening the stage")
-        size = self._reply(self.start_timeout_s, "opening the stage")
+        size = self._reply(timeout_s or self.start_timeout_s, "opening the stage",
+                           interrupted)
         self._key, self._size = key, tuple(size)
         return self._size
 

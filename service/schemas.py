@@ -6,11 +6,12 @@ import dataclasses
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from delegate.limits import MAX_FRAMES, image_side_range
 from delegate.record import RecordOptions
 from delegate.settings import RenderSettings
 
-from .validation import (MAX_LIST, MAX_SETTINGS, KeyText, NameText, PathText, PrimText,
-                         ShortText, SpecText, ValueText)
+from .validation import (MAX_LIST, MAX_PRIORITY, MAX_SETTINGS, KeyText, NameText, PathText,
+                         PrimText, ShortText, SpecText, ValueText)
 
 # The renderer's defaults, shown in the schema (unset fields are left to RecordOptions).
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(RecordOptions)
@@ -27,11 +28,13 @@ class JobSubmit(BaseModel):
     usd_path: PathText = Field(description="USD file to render (the root layer)")
     output_pattern: PathText = Field(description="e.g. /shots/out/shot.####.exr")
     frames: SpecText | None = Field(None, description="USD frame spec: 1:8, 1:10x2, 1,3,5 "
-                                    "(at most 100,000 frames)")
+                                    f"(at most {MAX_FRAMES:,} frames)")
     default_time: bool = False
     camera: PrimText | None = Field(None, description="prim path or name")
-    width: int | None = Field(None, description=f"pixels (default {RenderSettings.width})")
-    height: int | None = None
+    width: int | None = Field(None, description=f"pixels (default {RenderSettings.width}), "
+                              f"{image_side_range()}")
+    height: int | None = Field(None, description=f"pixels (default: the camera's aspect), "
+                               f"{image_side_range()}")
     purposes: list[ShortText] = Field(list(_DEFAULTS["purposes"]), max_length=MAX_LIST)
     complexity: ShortText = _DEFAULTS["complexity"]
     render_settings_prim: PrimText | None = None
@@ -47,9 +50,9 @@ class JobSubmit(BaseModel):
         description="the submitter's HDJADE_SET pairs (below the file and the flags); the "
                     "workers' environment never changes a job's frames")
     name: NameText | None = None
-    chunk: int | None = Field(None, ge=1, le=100_000,
+    chunk: int | None = Field(None, ge=1, le=MAX_FRAMES,
                               description="frames per chunk (default: server's)")
-    priority: int = Field(0, ge=-1000, le=1000, description="higher runs first")
+    priority: int = Field(0, ge=-MAX_PRIORITY, le=MAX_PRIORITY, description="higher runs first")
 
     def record_options(self) -> dict:
         """Only the fields the client set: the renderer's RecordOptions keeps its defaults."""
@@ -64,12 +67,15 @@ class JobSubmit(BaseModel):
 
 
 class PriorityChange(BaseModel):
-    priority: int = Field(ge=-1000, le=1000)
+    priority: int = Field(ge=-MAX_PRIORITY, le=MAX_PRIORITY)
 
 
 class JobCreated(BaseModel):
+    """The answer to a submission, and to every retry of it with the same
+    Idempotency-Key and body (replayed: 201 and this very body)."""
+
     id: str
-    state: str
+    state: str = Field(description="the state at creation: queued")
     frames_total: int
 
 
@@ -104,12 +110,18 @@ class FrameInfo(BaseModel):
     worker: str | None
     started_at: float | None
     finished_at: float | None
+    warnings: list[str] = Field([], description="the renderer's warnings for this frame "
+                                "(a skipped prim, a clamped material value…)")
+    tiles_done: int | None = Field(None, description="a frame drawn in tiles: tiles done")
+    tiles_total: int | None = None
 
 
 class JobDetail(JobSummary):
     options: dict
     chunks: dict[str, int]
-    frames: list[FrameInfo] = []
+    frames: list[FrameInfo] = Field([], description="one page: frames_offset, frames_limit")
+    frames_offset: int = 0
+    frames_limit: int = 0
 
 
 class WorkerInfo(BaseModel):
@@ -141,9 +153,13 @@ class StateChange(BaseModel):
 
 class Health(BaseModel):
     ok: bool
-    status: str = Field(description="ok | degraded (low disk space)")
+    status: str = Field(description="ok | degraded (low disk space) | stalled (work waits "
+                                    "and nothing progressed for stall_s)")
     workers: int
-    queue: int
+    queue: int = Field(description="hints in the queue (a few per live job, not per frame)")
+    waiting_jobs: int = Field(0, description="live jobs with frames waiting for a worker")
+    idle_s: float | None = Field(None, description="seconds since the last claim, frame or "
+                                 "tile, or since work last arrived")
     data_free_bytes: int = Field(description="free space of the data folder's disk")
     output_free_bytes: int = Field(description="least free space among the output roots")
     min_free_bytes: int = Field(description="below this the service reports degraded")

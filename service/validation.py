@@ -23,6 +23,7 @@ MAX_PRIM_PATH = 1024     # characters of a camera, mask or render-settings prim 
 MAX_FRAME_SPEC = 10_000  # characters of a frame spec
 MAX_SETTINGS = 64        # --set pairs per job
 MAX_LIST = 256           # items of aovs, purposes, mask
+MAX_PRIORITY = 1000      # priorities lie in -MAX_PRIORITY..MAX_PRIORITY
 _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 _SURROGATE = re.compile(r"[\ud800-\udfff]")
 USD_PURPOSES = ("default", "render", "proxy", "guide")

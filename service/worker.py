@@ -26,7 +26,7 @@ from .errors import (ChunkStopped, OutputConflict, Outcome, RenderServerCrashed,
                      as_storage_error, outcome_of)
 from .leases import ChunkPlan, FramePlan, Lease, Leases
 from .outputs import OutputFolder, open_existing
-from .queue import ChunkMessage, ChunkQueue
+from .queue import ChunkQueue, JobHint
 from .render_server import DEFAULT_FACTORY, RenderServer
 
 log = logging.getLogger(__name__)
@@ -82,15 +82,15 @@ class Worker:
     def request_stop(self, *_args) -> None:
         self.stop_event.set()
 
-    def handle(self, msg: ChunkMessage) -> None:
+    def handle(self, hint: JobHint) -> None:
         """Queue task body: never raises."""
         try:
-            plan = self.leases.claim(msg)
+            plan = self.leases.claim(hint)
         except Exception:
-            log.exception("worker %s: cannot claim chunk %s", self.id, msg.chunk_id)
+            log.exception("worker %s: cannot claim a chunk of job %s", self.id, hint.job_id)
             return
         if plan is None:
-            log.debug("stale hint for chunk %s ticket %s dropped", msg.chunk_id, msg.ticket)
+            log.debug("hint for job %s (ticket %s): nothing to claim", hint.job_id, hint.ticket)
             return
         self._lease = plan.lease
         self._publish("busy")
@@ -109,7 +109,9 @@ class Worker:
             out = OutputFolder.open(_folder(plan), _output_roots(plan))
         with out:
             out.remove_temps([os.path.basename(f.path) for f in plan.frames])
-            size = self.server.prepare(plan.options, plan.lease.job_id, plan.policy)
+            size = self.server.prepare(plan.options, plan.lease.job_id, plan.policy,
+                                       self.config.prepare_timeout_s,
+                                       interrupted=lambda: self.leases.interrupted(plan.lease))
             if self.server.pid != self._render_pid:  # a new render server: show its pid
                 self._render_pid = self.server.pid
                 self._publish("busy")

@@ -61,17 +61,17 @@ def test_priority_redis_queue_hands_out_higher_priority_first(redis_queue):
     taken = []
     queue.bind(taken.append)
     try:
-        for chunk_id, priority in ((1, 0), (2, 0), (3, 5), (4, -1), (5, 5)):
-            queue.put(chunk_id, 1, priority)
+        for job_id, priority in (("j1", 0), ("j2", 0), ("j3", 5), ("j4", -1), ("j5", 5)):
+            queue.put(job_id, 1, priority)
         assert queue.size() == 5
         while queue.run_next(timeout=0):
             pass
-        assert [m.chunk_id for m in taken] == [3, 5, 1, 2, 4]
-        queue.put(6, 1, 0, delay=0.5)                 # a delayed retry waits in the schedule
+        assert [m.job_id for m in taken] == ["j3", "j5", "j1", "j2", "j4"]
+        queue.put("j6", 1, 0, delay=0.5)              # a delayed retry waits in the schedule
         start = time.monotonic()
         while len(taken) < 6 and time.monotonic() - start < 10:
             queue.run_next(timeout=0.1)
-        assert taken[-1].chunk_id == 6 and time.monotonic() - start >= 0.45
+        assert taken[-1].job_id == "j6" and time.monotonic() - start >= 0.45
     finally:
         queue.flush()
         queue.close()

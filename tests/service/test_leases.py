@@ -1,5 +1,5 @@
 """The chunk state machine on a real SQLite database and a real SqliteHuey queue, stepped by
-hand (no workers, no renderer): tickets, fencing, reaping, reconcile, outcomes."""
+hand (no workers, no renderer): hints and tickets, fencing, reaping, reconcile, outcomes."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from service.config import ServiceConfig
 from service.db import Database
 from service.errors import ChunkStopped, LeaseLost
 from service.jobs import Jobs
+from service.scheduling import HINT_WINDOW, REHINT_S
 from service.leases import Leases
 from service.queue import ChunkQueue
 from service import views
@@ -170,7 +171,26 @@ def test_reconcile_restores_a_lost_message(farm):
     job_id = farm.submit(frames="1:2", chunk=2)
     farm.queue.flush()                                 # e.g. a consumer killed after dequeue
     assert farm.queue.size() == 0
-    assert farm.leases().reconcile(grace_s=0.0) == 1
+    assert farm.leases().reconcile() == 0              # not overdue yet: no claim expected
+    later = time.time() + REHINT_S + 1
+    assert farm.leases().reconcile(now=later) == 1
+    assert farm.leases().reconcile(now=later) == 0     # overdue again only after 2 × REHINT_S
     plan = farm.leases().claim(farm.next_message())
     assert plan is not None and plan.lease.job_id == job_id
-    assert farm.leases().reconcile(grace_s=0.0) == 0  # leased chunks are not touched
+    assert farm.leases().reconcile(now=later + 1e4) == 0  # nothing waits: all of it is leased
+
+
+def test_a_job_holds_a_few_hints_whatever_its_size_and_equal_jobs_take_turns(farm):
+    big = farm.submit(frames="1:5000", chunk=1)
+    assert farm.queue.size() == HINT_WINDOW            # not 5,000 messages
+    assert views.get_job(farm.db, big, with_frames=False)["chunks"] == {"queued": 5000}
+    small = farm.submit(frames="1:2", chunk=1)
+    order = []
+    for _ in range(HINT_WINDOW + 2):                    # each claim puts one hint back
+        plan = farm.leases().claim(farm.next_message())
+        order.append(plan.lease.job_id)
+    assert order[:HINT_WINDOW] == [big] * HINT_WINDOW   # the big job's hints came first
+    assert order[HINT_WINDOW:] == [small, small]        # then the small one, not 4,996 more
+    frames = views.get_job(farm.db, big, offset=4998, limit=5)["frames"]
+    assert [(f["index"], f["time_code"], f["state"]) for f in frames] == [
+        (4998, 4999.0, "queued"), (4999, 5000.0, "queued")]

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from service.scheduling import REHINT_S
 from service.leases import Leases
 from tests.conftest import require
 
@@ -84,11 +85,12 @@ def test_11_submit_on_a_full_database_disk_says_no_job_was_created(api, tmp_path
     monkeypatch.undo()
     event.remove(engine, "before_cursor_execute", note)
     assert client.get("/api/jobs").json() == []
-    # The client retries with the same key: one job, whatever number of tries.
+    # The client retries with the same key: one job, whatever number of tries; the retry
+    # gets the first answer again.
     first = post_json(client, job_body(tmp_path), **{"Idempotency-Key": "k" * 16})
     again = post_json(client, job_body(tmp_path), **{"Idempotency-Key": "k" * 16})
-    assert (first.status_code, again.status_code) == (201, 200)
-    assert first.json()["id"] == again.json()["id"]
+    assert (first.status_code, again.status_code) == (201, 201)
+    assert first.json() == again.json()
     assert len(client.get("/api/jobs").json()) == 1
 
 
@@ -104,7 +106,8 @@ def test_11_a_queue_failure_after_the_commit_still_answers_the_created_job(api, 
     monkeypatch.undo()
     assert client.queue.size() == 0
     leases = Leases(client.db, client.queue, "reaper", 30, 3)
-    assert leases.reconcile(grace_s=0.0) == 2 and client.queue.size() == 2  # 2 chunks back
+    assert leases.reconcile(now=time.time() + REHINT_S + 1) == 1  # its hint back
+    assert client.queue.size() == 1
 
 
 @pytest.fixture

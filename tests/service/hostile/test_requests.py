@@ -84,6 +84,9 @@ def test_10_ids_indexes_and_event_ids_answer_4xx(api, tmp_path):
     from sqlalchemy import update
 
     from service.db import Frame
+    from service.leases import Leases
+    from service.queue import JobHint
+    assert Leases(client.db, client.queue, "w", 30, 3).claim(JobHint(job_id, 1)) is not None
     with client.db.session() as s:  # a done frame whose file is now a link out of the root
         s.execute(update(Frame).where(Frame.job_id == job_id, Frame.index == 0)
                   .values(state="done", path="/etc/passwd"))
