@@ -26,7 +26,10 @@ class StageRenderer:
     per-pass GPU times into ``frame.stats``."""
 
     def __init__(self, stage, camera: str | None = None, settings: RenderSettings | None = None,
-                 ctx=None, profile: bool = False, stage_path: str | None = None, **overrides):
+                 ctx=None, profile: bool = False, stage_path: str | None = None, inputs=None,
+                 **overrides):
+        """``inputs``: an InputPolicy (delegate/usd/inputs.py) for the files the readers
+        open (MaterialX documents and what they name); None refuses special files only."""
         from .render.renderer import Renderer
         from .usd.scene_delegate import UsdSceneDelegate
         from .usd.stage import open_stage
@@ -39,7 +42,7 @@ class StageRenderer:
         self.stage = stage
         self.settings = settings.validate()
         self.camera_name = camera
-        self.delegate = UsdSceneDelegate(stage, self.settings, stage_path)
+        self.delegate = UsdSceneDelegate(stage, self.settings, stage_path, inputs)
         self.renderer = Renderer(self.settings, ctx=ctx, profile=profile)
         self._camera = None
         self._camera_is_framing = False

@@ -62,3 +62,14 @@ class EmptyRenderError(HdJadeError):
 class FrameTooLargeError(HdJadeError):
     """A frame whose smallest working set (two image bands and one tile's targets) needs
     more memory than the machine has; the message says how much."""
+
+
+class InputRefused(HdJadeError):
+    """A file a render would open is refused before it is opened: it lies outside the
+    allowed input roots, or it is not a regular file (a FIFO, a device, a socket would
+    block or never end). The message names the file and what named it."""
+
+    def __init__(self, kind: str, path: str, referrer: str | None, reason: str):
+        via = f" (named by {referrer})" if referrer else ""
+        super().__init__(f"input {kind} {path!r}{via} {reason}")
+        self.path, self.referrer = path, referrer

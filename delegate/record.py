@@ -96,21 +96,31 @@ class Recorder:
     """Warm renderer for one RecordOptions: a StageRenderer plus the output rules.
     Call ``close()`` (or use ``with``)."""
 
-    def __init__(self, options: RecordOptions, profile: bool = False):
-        """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on)."""
+    def __init__(self, options: RecordOptions, profile: bool = False, inputs=None):
+        """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on).
+        ``inputs``: an InputPolicy (delegate/usd/inputs.py) with the roots every file the
+        render opens must lie in — layers (each checked before USD opens it), assets,
+        MaterialX documents and their files; without roots only special files (FIFOs,
+        devices, sockets) are refused."""
         from .api import StageRenderer
         from .io.images import check_output
+        from .usd.inputs import ANYWHERE
         from .usd.stage import open_stage
         unknown = [a for a in options.aovs if a not in AOV_CHANNELS]
         if unknown:
             raise SettingsError(f"--aovs: unknown AOV {unknown[0]!r} "
                                 f"(known: {', '.join(AOV_CHANNELS)})")
         check_output(options.output_pattern, options.aovs, folder=False)   # before any frame
-        self.options = options
+        self.options, self.inputs = options, inputs or ANYWHERE
+        held = self.inputs.open_layers(options.usd_path, options.session_layer)
         stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
+        del held  # the stage holds its layers now
+        if self.inputs.roots:
+            self.inputs.check_stage(stage)
         settings = resolve_settings(options, stage)
         self.pipeline = StageRenderer(stage, options.camera or _settings_camera(options, stage),
-                                      settings, profile=profile, stage_path=options.usd_path)
+                                      settings, profile=profile, stage_path=options.usd_path,
+                                      inputs=self.inputs)
         self.stage, self.settings = stage, self.pipeline.settings
         self._prefetch = None      # (time code, PendingFrame) rendered ahead
         self._pool: ThreadPoolExecutor | None = None

@@ -1,7 +1,10 @@
-"""Confine job paths to the configured input and output roots.
+"""Confine submitted paths to the configured input and output roots.
 
 A relative path is taken relative to the first root; every path is resolved with
 ``os.path.realpath`` (so ``..`` and symlinks cannot escape) before the containment test.
+What a render opens afterwards — layers, assets, MaterialX documents and their files — is
+checked by the same rule in the render server (``delegate.usd.inputs.InputPolicy``, given
+the job's roots).
 """
 
 from __future__ import annotations
@@ -26,7 +29,13 @@ def confine(kind: str, path: str, roots: tuple[str, ...]) -> str:
 
 
 def confine_input(path: str, roots: tuple[str, ...]) -> str:
+    """The real path of a submitted stage or session layer: inside the roots and a regular
+    file (a FIFO or a device is refused by ``os.stat``, never opened)."""
+    from delegate.io.file_kind import special_file
     real = confine("input", path, roots)
+    what = special_file(real)
+    if what is not None:
+        raise JobSpecError(f"input path {path!r} is {what}, not a regular file")
     if not os.path.isfile(real):
         raise JobSpecError(f"input path {path!r}: no such file")
     return real
@@ -47,72 +56,6 @@ def confine_output_pattern(pattern: str, roots: tuple[str, ...]) -> str:
     return os.path.join(real_folder, name)
 
 
-# --- everything a stage reads (render server, before the first frame) ------------------
 def inside(path: str, roots) -> bool:
     real = os.path.realpath(path)
     return any(real == r or real.startswith(r.rstrip(os.sep) + os.sep) for r in roots)
-
-
-def confine_layers(usd_path: str, session_layer: str | None, roots) -> list:
-    """Before USD composes the stage: open the root and session layers and, breadth first,
-    every layer their sublayers, references and payloads name — each resolved path checked
-    against ``roots`` *before* it is opened, so a layer outside is never read. Returns the
-    opened layers: hold them while the stage opens (it finds them in the layer registry)."""
-    from pxr import Sdf, Tf
-
-    held, todo, seen = [], [(p, None) for p in (usd_path, session_layer) if p], set()
-    while todo:
-        identifier, referrer = todo.pop(0)
-        if identifier in seen:
-            continue
-        seen.add(identifier)
-        _check_input(identifier, referrer, "layer", roots)
-        try:
-            layer = Sdf.Layer.FindOrOpen(identifier)
-        except Tf.ErrorException:
-            layer = None
-        if layer is None:
-            continue  # missing or broken: the stage open reports it, naming the file
-        held.append(layer)
-        for dependency in layer.GetCompositionAssetDependencies():
-            resolved = _resolve(layer, dependency)
-            if resolved:
-                todo.append((resolved, layer.realPath or layer.identifier))
-    return held
-
-
-def confine_assets(stage, roots) -> None:
-    """After the stage is open, before anything is drawn: every layer it uses (variable
-    expressions and variants included) and every asset its layers name — textures, clips,
-    other asset-valued attributes (``UsdUtils.ComputeAllDependencies``)."""
-    from pxr import Sdf, UsdUtils
-
-    for layer in stage.GetUsedLayers():
-        if not layer.anonymous:
-            _check_input(layer.realPath or layer.identifier, None, "layer", roots)
-    tops = [stage.GetRootLayer(), stage.GetSessionLayer()]
-    for top in (t for t in tops if t is not None and not t.anonymous):
-        layers, assets, _unresolved = UsdUtils.ComputeAllDependencies(
-            Sdf.AssetPath(top.identifier))
-        for layer in layers:
-            _check_input(layer.realPath or layer.identifier, top.realPath, "layer", roots)
-        for asset in assets:
-            _check_input(asset, top.realPath, "asset", roots)
-
-
-def _resolve(layer, asset_path: str) -> str:
-    from pxr import Ar, Sdf
-
-    path, _args = Sdf.Layer.SplitIdentifier(asset_path)
-    anchored = Sdf.ComputeAssetPathRelativeToLayer(layer, path) if path else ""
-    return str(Ar.GetResolver().Resolve(anchored)) if anchored else ""
-
-
-def _check_input(path: str, referrer: str | None, kind: str, roots) -> None:
-    from pxr import Ar
-
-    outer = Ar.SplitPackageRelativePathOuter(path)[0] if "[" in path else path
-    if outer and not inside(outer, roots):
-        via = f" (named by {referrer})" if referrer else ""
-        raise JobSpecError(f"input {kind} {path!r}{via} is outside the allowed roots "
-                           f"({', '.join(roots)})")

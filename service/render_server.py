@@ -11,10 +11,11 @@ it when its parent dies (``PR_SET_PDEATHSIG``), so an orphan never writes a stal
 
 Per-job isolation: a Recorder belongs to one job (its key is the job id plus its options).
 Preparing another job first closes the warm one; a failed prepare leaves no Recorder and no
-key on either side, so the next job — on this very server — starts clean. Before the
-Recorder opens the stage every layer it composes is checked against the job's input roots
-(``paths.confine_layers``: none outside is even opened), and after it, every layer and
-asset the stage uses (``paths.confine_assets``): textures, clips, payloads.
+key on either side, so the next job — on this very server — starts clean. The Recorder is
+given the job's input roots (``delegate.usd.inputs.InputPolicy``): every layer the stage
+composes is checked before USD opens it (none outside, no FIFO or device, is even
+opened), every layer and asset the stage uses before the first frame, and every MaterialX
+document, include and texture before the reader opens it.
 
 Frames are written to a per-attempt temp file in a verified folder handle
 (``outputs.OutputFolder``); the worker renames them into place only while it holds the
@@ -237,22 +238,18 @@ class _Job:
         self.key, self.recorder = None, None
 
     def prepare(self, key: str, options: dict, policy: dict) -> tuple[int, int]:
-        from .paths import confine_assets, confine_layers
+        from delegate.usd.inputs import InputPolicy
         if key == self.key:
             return tuple(self.recorder.image_size())
         self.close()  # nothing of the previous job survives a switch or a failed load
         opts = _options(self.record, options)
-        roots = policy.get("input_roots")
-        held = confine_layers(opts.usd_path, opts.session_layer, roots) if roots else []
-        recorder = self.recorder_cls(opts)
+        roots = tuple(policy.get("input_roots") or ())
+        recorder = self.recorder_cls(opts, inputs=InputPolicy(roots))
         try:
-            if roots:
-                confine_assets(recorder.stage, roots)
             size = tuple(recorder.image_size())
         except BaseException:
             recorder.close()
             raise
-        del held  # the stage holds its layers now
         self.key, self.recorder = key, recorder
         return size
 

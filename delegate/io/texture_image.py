@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .file_kind import special_file
+
 log = logging.getLogger(__name__)
 
 SRGB_LINEAR_KNEE = 0.04045     # sRGB-encoded value below which the curve is linear
@@ -60,8 +62,12 @@ def local_file(path: str) -> str:
 
 def read_texture_image(path: str, color_space: str = "auto",
                        max_size: int | None = None) -> np.ndarray:
-    """(H, W, 4) float32 linear RGBA, row 0 = bottom. Raises TextureReadError."""
+    """(H, W, 4) float32 linear RGBA, row 0 = bottom. Raises TextureReadError (also for a
+    FIFO, a device or a socket, refused before it is opened)."""
     import OpenImageIO as oiio
+    what = special_file(path)
+    if what is not None:
+        raise TextureReadError(path, f"is {what}, not a regular file; not opened")
     buf = oiio.ImageBuf(local_file(path))
     if buf.has_error:
         message = buf.geterror()           # reading the error clears it: read it once

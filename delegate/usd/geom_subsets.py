@@ -24,14 +24,15 @@ from .material import bound_material_path
 MATERIAL_BIND_FAMILY = UsdShade.Tokens.materialBind
 
 
-def read_material_subsets(prim, time) -> tuple[MaterialSubset, ...]:
-    """The mesh's materialBind face subsets (empty for a mesh without any)."""
+def read_material_subsets(prim, time, inputs=None) -> tuple[MaterialSubset, ...]:
+    """The mesh's materialBind face subsets (empty for a mesh without any); ``inputs``:
+    the InputPolicy of bindings to .mtlx documents."""
     subsets = UsdGeom.Subset.GetGeomSubsets(UsdGeom.Imageable(prim), UsdGeom.Tokens.face,
                                             MATERIAL_BIND_FAMILY)
     out = []
     for subset in subsets:
         faces = np.asarray(subset.GetIndicesAttr().Get(time) or [], np.int64)
-        out.append(MaterialSubset(str(subset.GetPath()), bound_material_path(subset.GetPrim()),
+        out.append(MaterialSubset(str(subset.GetPath()), bound_material_path(subset.GetPrim(), inputs),
                                   tuple(int(f) for f in faces)))
     return tuple(out)
 

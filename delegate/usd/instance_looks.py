@@ -31,13 +31,14 @@ from .mesh import FALLBACK_DISPLAY_COLOR
 DISPLAY_COLOR = "displayColor"
 
 
-def instance_looks(prim, time) -> dict:
+def instance_looks(prim, time, inputs=None) -> dict:
     """``instance_materials`` / ``instance_colors`` for a prototype mesh (both None when
-    every instance looks like the prototype itself)."""
+    every instance looks like the prototype itself); ``inputs``: the InputPolicy of
+    bindings to .mtlx documents."""
     stage = prim.GetStage()
     proxies = [stage.GetPrimAtPath(p) for p in instance_proxy_paths(prim, time)]
-    own = bound_material_path(prim)
-    materials = tuple(bound_material_path(p) if p else own for p in proxies)
+    own = bound_material_path(prim, inputs)
+    materials = tuple(bound_material_path(p, inputs) if p else own for p in proxies)
     colors = None
     if not UsdGeom.PrimvarsAPI(prim).HasPrimvar(DISPLAY_COLOR) or not \
             UsdGeom.PrimvarsAPI(prim).GetPrimvar(DISPLAY_COLOR).HasAuthoredValue():

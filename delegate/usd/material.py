@@ -34,10 +34,11 @@ MTLX_RENDER_CONTEXT = "mtlx"
 TEXTURED_INPUTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "opacity", "normal")
 
 
-def bound_material_path(prim) -> str | None:
+def bound_material_path(prim, inputs=None) -> str | None:
     """Path of the material bound to ``prim`` (purpose full, then preview), or None. A
     direct binding to a material defined only in a referenced .mtlx document (a prim
-    usd-core cannot compose) keeps its path: read_material_path reads the document."""
+    usd-core cannot compose) keeps its path: read_material_path reads the document
+    (``inputs``: the InputPolicy its files are checked by)."""
     api = UsdShade.MaterialBindingAPI(prim)
     missing = []
     for purpose in (UsdShade.Tokens.full, UsdShade.Tokens.preview):
@@ -46,9 +47,10 @@ def bound_material_path(prim) -> str | None:
             return str(material.GetPath())
         missing += [str(t) for t in (rel.GetTargets() if rel else [])]
     if missing:
+        from .inputs import ANYWHERE
         from .mtlx_document import find_mtlx_material
     for target in missing:               # the binding that won points at a missing prim
-        if find_mtlx_material(prim.GetStage(), target) is not None:
+        if find_mtlx_material(prim.GetStage(), target, inputs or ANYWHERE) is not None:
             return target
     return None
 
@@ -61,14 +63,16 @@ def material_might_vary(material_prim) -> bool:
 
 
 def read_material_path(stage, path: str, time, meters_per_unit: float,
-                       diag: Diagnostics) -> MaterialData | None:
+                       diag: Diagnostics, inputs=None) -> MaterialData | None:
     """The material at ``path``: a UsdShade Material, or one from a referenced .mtlx
-    document (mtlx_document.py); None when neither exists."""
+    document (mtlx_document.py, its files checked by ``inputs``); None when neither
+    exists."""
     prim = stage.GetPrimAtPath(path)
     if prim:
         return read_material(prim, time, meters_per_unit, diag)
+    from .inputs import ANYWHERE
     from .mtlx_document import find_mtlx_material, surface_node
-    ref = find_mtlx_material(stage, path)
+    ref = find_mtlx_material(stage, path, inputs or ANYWHERE)
     node = surface_node(ref) if ref is not None else None
     if node is None:
         return None

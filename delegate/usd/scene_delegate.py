@@ -46,9 +46,13 @@ LOOK_BITS = Dirty.MATERIAL_BINDING | Dirty.VISIBILITY | Dirty.PRIMVARS | Dirty.A
 class UsdSceneDelegate:
     """Reads meshes, implicit shapes, cameras, lights and their bound materials."""
 
-    def __init__(self, stage: Usd.Stage, settings: RenderSettings, stage_path: str | None = None):
+    def __init__(self, stage: Usd.Stage, settings: RenderSettings, stage_path: str | None = None,
+                 inputs=None):
+        """``inputs``: the InputPolicy that files the readers open (.mtlx documents, their
+        includes and textures) are checked by; None: special files are refused."""
         self.stage = stage
         self.settings = settings
+        self.inputs = inputs
         self.stage_path = stage_path or stage.GetRootLayer().identifier
         self._time_key = None
         self._instancer_cache: dict[str, dict] = {}
@@ -108,7 +112,8 @@ class UsdSceneDelegate:
         bits = entry.bits
         try:
             if entry.kind == MATERIAL:          # a prim, or a material in a .mtlx document
-                entry.data = read_material_path(self.stage, path, time, mpu, diag)
+                entry.data = read_material_path(self.stage, path, time, mpu, diag,
+                                                self.inputs)
             elif not prim:
                 entry.data = None
             elif entry.kind == MESH and entry.data is not None and not bits & REREAD:
@@ -192,13 +197,15 @@ class UsdSceneDelegate:
     def _placement(self, prim, time, looks=None) -> dict:
         """Visibility, purpose, bindings and (prototype meshes) per-instance looks;
         ``looks`` given: those, kept from the previous read."""
-        subsets = read_material_subsets(prim, time) if prim.GetTypeName() == "Mesh" else ()
+        subsets = read_material_subsets(prim, time, self.inputs) \
+            if prim.GetTypeName() == "Mesh" else ()
         if looks is None:
-            looks = instance_looks(prim, time) if prim.IsInPrototype() else \
+            looks = instance_looks(prim, time, self.inputs) if prim.IsInPrototype() else \
                 {"instance_materials": None, "instance_colors": None}
         return {"visible": self._visible(prim, time),
                 "purpose": str(UsdGeom.Imageable(prim).ComputePurpose()),
-                "material_path": bound_material_path(prim), "material_subsets": subsets, **looks}
+                "material_path": bound_material_path(prim, self.inputs),
+                "material_subsets": subsets, **looks}
 
     def _replace_placement(self, prim, old: MeshData, time, xcache, diag,
                            bits=Dirty.ALL) -> MeshData | None:
