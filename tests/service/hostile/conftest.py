@@ -12,7 +12,7 @@ from service import views
 from service.config import ServiceConfig
 from service.jobs import Jobs
 from service.worker import Worker
-from ..conftest import FAST_OPTIONS
+from ..conftest import FAST_OPTIONS, ServiceProcess, WorkerProcess, engine_args, wait_for
 
 SLOW_FRAME = {"width": 96, "height": 96, "settings": {"pixelSamples": "3"}}
 # a frame several cancel polls long (~1.4 s here; the vertex glow made the old 384², 5²
@@ -84,3 +84,25 @@ def stepped(tmp_path, shot_dir):
 
 def file_bytes(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+@pytest.fixture(params=["embedded", "distributed"])
+def one_worker(request, shot_dir, tmp_path):
+    """A service with one worker: ``serve --workers 1`` (SQLite), or an API-only ``serve``
+    and one ``hdjade worker`` on Redis + PostgreSQL."""
+    if request.param == "embedded":
+        svc = ServiceProcess(shot_dir, workers=1, data_dir=tmp_path / "data")
+        yield svc
+        svc.stop()
+        return
+    queue_url, name = request.getfixturevalue("redis_queue")
+    db = request.getfixturevalue("pg_database")
+    engines = ["--queue", queue_url, "--queue-name", name, "--db", db]
+    svc = ServiceProcess(shot_dir, workers=0, data_dir=tmp_path / "api", extra=engines)
+    worker = WorkerProcess(tmp_path, engine_args(tmp_path / "w", queue_url, db, name))
+    try:
+        wait_for(lambda: [w for w in svc.client.workers() if w["render_pid"]], 60, "a worker")
+        yield svc
+    finally:
+        worker.stop()
+        svc.stop()

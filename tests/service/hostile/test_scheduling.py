@@ -16,8 +16,7 @@ from service.leases import Leases
 from service.queue import JobHint
 from service.scheduling import HINT_WINDOW
 
-from ..conftest import (ServiceProcess, WorkerProcess, engine_args, job_body,
-                        submit, wait_for)
+from ..conftest import job_body, submit, wait_for
 from .conftest import MiB, post_json
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(300)]
@@ -98,28 +97,6 @@ def test_healthz_says_stalled_when_queued_work_makes_no_progress(api, tmp_path, 
     assert "1 job(s) wait for a worker and nothing progressed" in health["detail"]
     assert Leases(client.db, client.queue, "w", 30, 3).claim(JobHint(job_id, 1)) is not None
     assert client.get("/healthz").json()["status"] == "ok"  # a claim is progress
-
-
-@pytest.fixture(params=["embedded", "distributed"])
-def one_worker(request, shot_dir, tmp_path):
-    """A service with one worker: ``serve --workers 1`` (SQLite), or an API-only ``serve``
-    and one ``hdjade worker`` on Redis + PostgreSQL."""
-    if request.param == "embedded":
-        svc = ServiceProcess(shot_dir, workers=1, data_dir=tmp_path / "data")
-        yield svc
-        svc.stop()
-        return
-    queue_url, name = request.getfixturevalue("redis_queue")
-    db = request.getfixturevalue("pg_database")
-    engines = ["--queue", queue_url, "--queue-name", name, "--db", db]
-    svc = ServiceProcess(shot_dir, workers=0, data_dir=tmp_path / "api", extra=engines)
-    worker = WorkerProcess(tmp_path, engine_args(tmp_path / "w", queue_url, db, name))
-    try:
-        wait_for(lambda: [w for w in svc.client.workers() if w["render_pid"]], 60, "a worker")
-        yield svc
-    finally:
-        worker.stop()
-        svc.stop()
 
 
 def test_a_small_high_priority_job_runs_next_behind_a_100000_frame_job(one_worker, shot_dir):
