@@ -44,7 +44,8 @@ class StageRenderer:
         self.camera_name = camera
         self.delegate = UsdSceneDelegate(stage, self.settings, stage_path, inputs)
         self.renderer = Renderer(self.settings, ctx=ctx, profile=profile)
-        self._camera = None
+        self.warnings: tuple[str, ...] = ()   # the last synced snapshot's (skipped prims,
+        self._camera = None                   # clamped material values…)
         self._camera_is_framing = False
 
     def camera_at(self, time_code: float):
@@ -83,6 +84,7 @@ class StageRenderer:
     def _sync(self, time_code):
         t = _time(time_code)
         snapshot, dirty = self.delegate.sync(t)
+        self.warnings = snapshot.warnings
         return snapshot, dirty, self.camera_at(t)
 
     def close(self):

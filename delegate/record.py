@@ -161,8 +161,15 @@ class Recorder:
             stats = writing.result()
         finite = time_code == time_code and abs(time_code) < 1e300
         stats.update(path=os.fspath(path), time=time_code if finite else None,
-                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
+                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3),
+                     warnings=list(self.warnings))
         return stats
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The warnings of the frame rendered last: prims skipped, material values clamped
+        (each also logged once when its prim is read)."""
+        return self.pipeline.warnings
 
     def record(self, times=None):
         """Render and write ``times`` (default: the options' frames) in order, each

@@ -276,7 +276,8 @@ class _Job:
         stats = _plain(frame.stats)
         finite = time_code == time_code and abs(time_code) < 1e300
         stats.update(temp=target["temp"], time=time_code if finite else None,
-                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
+                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3),
+                     warnings=[str(w) for w in getattr(self.recorder, "warnings", ())])
         return stats
 
     def close(self) -> None:

@@ -16,11 +16,14 @@ connected network (a texture on specularColor, an unknown node) gives its author
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from pxr import Usd, UsdShade
 
 from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from .diagnostics import Diagnostics
+from .material_values import JADE_BOUNDS, PREVIEW_BOUNDS, checked
 from .schema import COLOR_SOURCES, JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
 from .texture_network import read_texture, source_of
 
@@ -226,7 +229,15 @@ def _preview_surface(shader, time, textured: list[str], path: str,
                 values["diffuse_from_display_color"] = True
         if value is not None and field is not None:
             values[field] = _convert(value, kind)
+    for field, (bounds, open_low) in PREVIEW_BOUNDS.items():
+        if field in values:
+            values[field] = checked(values[field], str(shader.GetPath()), _PREVIEW_NAMES[field],
+                                    diag, _PREVIEW_DEFAULTS[field], bounds, open_low)
     return PreviewSurfaceData(**values, textures=tuple(textures))
+
+
+_PREVIEW_NAMES = {field: name for name, (field, _kind) in PREVIEW_INPUTS.items()}
+_PREVIEW_DEFAULTS = {f.name: f.default for f in dataclasses.fields(PreviewSurfaceData)}
 
 
 def _convert(value, kind):
@@ -251,6 +262,9 @@ def _translucent(shader, time, mm_per_unit: float, textured: list[str], path: st
         if value is not None:
             authored.add(name)
         values[name] = defaults[name] if value is None else value
+    for name, (bounds, open_low) in JADE_BOUNDS.items():
+        values[name] = checked(values[name], str(shader.GetPath()), name, diag,
+                               defaults[name], bounds, open_low)
     color = lambda v: tuple(float(c) for c in np.asarray(v, np.float64).ravel()[:3])  # noqa: E731
     source = str(values["colorSource"] or "medium")
     if source not in COLOR_SOURCES:

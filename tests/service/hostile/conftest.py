@@ -33,13 +33,14 @@ class Farm:
     ``renders`` is the output root."""
 
     def __init__(self, tmp_path: Path, shot_dir: Path, stepped: bool = False,
-                 renders: Path | None = None):
+                 renders: Path | None = None, db_url: str | None = None):
         self.inside, self.outside = tmp_path / "in", tmp_path / "out"
         self.renders = renders or tmp_path / "renders"
         for d in (self.inside, self.outside, self.renders):
             d.mkdir(exist_ok=True)
         queue = f"sqlite:///{tmp_path / 'queue.db'}" if stepped else "memory://"
         self.config = ServiceConfig(data_dir=str(tmp_path / "data"), queue_url=queue,
+                                    db_url=db_url,
                                     input_roots=(str(self.inside), str(shot_dir)),
                                     output_roots=(str(self.renders),), max_attempts=3,
                                     lease_s=30, heartbeat_s=1).validate()
