@@ -62,20 +62,24 @@ class StageRenderer:
         self._camera = camera
         return camera
 
-    def render(self, time_code: float | None = None, aovs=("color",), half: bool = False) -> Frame:
+    def render(self, time_code: float | None = None, aovs=("color",), half: bool = False,
+               progress=None) -> Frame:
         """One frame; ``half``: colour-like AOVs as float16 (what a half EXR stores)."""
-        return self.submit(time_code, aovs, half).result()
+        return self.submit(time_code, aovs, half, progress).result()
 
-    def submit(self, time_code: float | None = None, aovs=("color",), half: bool = False):
+    def submit(self, time_code: float | None = None, aovs=("color",), half: bool = False,
+               progress=None):
         """Render and queue the readback: a PendingFrame (``result()`` → Frame). Submit
-        the next frame before fetching this one to overlap them."""
+        the next frame before fetching this one to overlap them. ``progress(tiles_done,
+        tiles_total)`` after each tile of a frame drawn in tiles (one call otherwise)."""
         snapshot, dirty, camera = self._sync(time_code)
-        return self.renderer.submit(snapshot, camera, dirty, aovs, half)
+        return self.renderer.submit(snapshot, camera, dirty, aovs, half, progress)
 
-    def render_bands(self, time_code: float | None = None, aovs=("color",), half: bool = False):
+    def render_bands(self, time_code: float | None = None, aovs=("color",), half: bool = False,
+                     progress=None):
         """A frame too big to hold whole, as a BandedFrame (iterate: bands, top first)."""
         snapshot, dirty, camera = self._sync(time_code)
-        return self.renderer.render_bands(snapshot, camera, dirty, aovs, half)
+        return self.renderer.render_bands(snapshot, camera, dirty, aovs, half, progress)
 
     def streams(self, time_code: float | None = None, aovs=("color",), half: bool = False) -> bool:
         """True when the frame at this time must be streamed (``render_bands``)."""

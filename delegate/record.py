@@ -96,12 +96,14 @@ class Recorder:
     """Warm renderer for one RecordOptions: a StageRenderer plus the output rules.
     Call ``close()`` (or use ``with``)."""
 
-    def __init__(self, options: RecordOptions, profile: bool = False, inputs=None):
+    def __init__(self, options: RecordOptions, profile: bool = False, inputs=None,
+                 progress=None):
         """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on).
         ``inputs``: an InputPolicy (delegate/usd/inputs.py) with the roots every file the
         render opens must lie in — layers (each checked before USD opens it), assets,
         MaterialX documents and their files; without roots only special files (FIFOs,
-        devices, sockets) are refused."""
+        devices, sockets) are refused. ``progress(tiles_done, tiles_total)``: called as
+        each tile of a frame is drawn (a big frame draws in many)."""
         from .api import StageRenderer
         from .io.images import check_output
         from .usd.inputs import ANYWHERE
@@ -111,7 +113,7 @@ class Recorder:
             raise SettingsError(f"--aovs: unknown AOV {unknown[0]!r} "
                                 f"(known: {', '.join(AOV_CHANNELS)})")
         check_output(options.output_pattern, options.aovs, folder=False)   # before any frame
-        self.options, self.inputs = options, inputs or ANYWHERE
+        self.options, self.inputs, self.progress = options, inputs or ANYWHERE, progress
         held = self.inputs.open_layers(options.usd_path, options.session_layer)
         stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
         del held  # the stage holds its layers now
@@ -140,7 +142,7 @@ class Recorder:
 
     def render(self, time_code: float):
         """Render one time code to a Frame (no file written)."""
-        return self.pipeline.render(time_code, self.options.aovs, self.half)
+        return self.pipeline.render(time_code, self.options.aovs, self.half, self.progress)
 
     def render_frame(self, time_code: float, next_time: float | None = None) -> dict:
         """Render and write one frame atomically; returns its stats (with ``path``) once
@@ -179,7 +181,7 @@ class Recorder:
             yield self.render_frame(t, times[i + 1] if i + 1 < len(times) else None)
 
     def _submit(self, time_code: float):
-        return self.pipeline.submit(time_code, self.options.aovs, self.half)
+        return self.pipeline.submit(time_code, self.options.aovs, self.half, self.progress)
 
     def _render_ahead(self, time_code: float):
         """The next frame's PendingFrame; None when it streams (it renders when asked);
@@ -219,7 +221,8 @@ class Recorder:
 
     def _write_banded(self, path: str, time_code: float) -> dict:
         from .io.exr_stream import write_exr_bands
-        banded = self.pipeline.render_bands(time_code, self.options.aovs, self.half)
+        banded = self.pipeline.render_bands(time_code, self.options.aovs, self.half,
+                                            self.progress)
         write_exr_bands(path, banded, {a: AOV_CHANNELS[a] for a in self.options.aovs},
                         self.settings.exr_type, self.settings.exr_compression)
         return dict(banded.stats)

@@ -28,13 +28,12 @@ from sqlalchemy import func, select, update
 from . import claims
 from .db import Chunk, Database, Frame, Job
 from .errors import ChunkStopped, LeaseLost, ServiceError
+from .frame_notes import WarningLog, bounded_warnings
 from .queue import ChunkQueue, JobHint
 from .recovery import LeaseRecovery
 from .scheduling import REHINT_S, has_work, next_chunk, unhanded_chunks
 
 log = logging.getLogger(__name__)
-MAX_FRAME_WARNINGS = 20   # renderer warnings kept per frame row
-MAX_WARNED_JOBS = 64      # jobs whose logged warnings a worker remembers
 
 
 @dataclass(frozen=True)
@@ -69,7 +68,7 @@ class Leases(LeaseRecovery):
                  max_attempts: int):
         self.db, self.queue, self.worker_id = db, queue, worker_id
         self.lease_s, self.max_attempts = lease_s, max_attempts
-        self._warned: dict[str, set[str]] = {}
+        self._warned = WarningLog()
 
     # --- holder side -----------------------------------------------------------
     def claim(self, hint: JobHint) -> ChunkPlan | None:
@@ -147,16 +146,19 @@ class Leases(LeaseRecovery):
                 if publish is not None:
                     publish()
                 wall = (stats or {}).get("wall_ms")
-                warnings = _bounded((stats or {}).get("warnings") or [])
+                warnings = bounded_warnings((stats or {}).get("warnings") or [])
+                tiles = (stats or {}).get("tiles") or 1
                 s.execute(update(Frame).where(Frame.id == done.frame_id)
                           .values(state="done", wall_ms=wall, skipped=skipped,
                                   worker_id=self.worker_id, finished_at=now,
-                                  warnings_json=json.dumps(warnings) if warnings else None))
+                                  warnings_json=json.dumps(warnings) if warnings else None,
+                                  **({"tiles_done": tiles, "tiles_total": tiles}
+                                     if tiles > 1 else {})))
                 what = "found valid, kept" if skipped else f"rendered in {wall or 0:.0f} ms"
                 note = f" with {len(warnings)} warning(s)" if warnings else ""
                 self.db.log(s, "frame", f"frame {done.index} (t={_t(done.time_code)}) "
                             f"{what}{note}", lease.job_id, source=self.worker_id)
-                for warning in self._first_seen(lease.job_id, warnings):
+                for warning in self._warned.first_seen(lease.job_id, warnings):
                     self.db.log(s, "warning", warning, lease.job_id, level="warning",
                                 source=self.worker_id)
             error = _fence_error(row, lease, ("leased",)) if start is not None else None
@@ -167,6 +169,13 @@ class Leases(LeaseRecovery):
                                   started_at=func.coalesce(Frame.started_at, now)))
         if error is not None:
             raise error
+
+    def frame_progress(self, lease: Lease, frame: FramePlan, done: int, total: int) -> None:
+        """Tiles drawn of the frame in flight (``/healthz`` counts them as progress)."""
+        with self.db.session() as s:
+            s.execute(update(Frame).where(Frame.id == frame.frame_id, Frame.state == "rendering",
+                                          Frame.worker_id == self.worker_id)
+                      .values(tiles_done=done, tiles_total=total, progress_at=time.time()))
 
     def frame_started(self, lease: Lease, frame: FramePlan) -> None:
         self.advance(lease, start=frame)
@@ -239,16 +248,6 @@ class Leases(LeaseRecovery):
         self._put(*hint)
 
     # --- helpers ---------------------------------------------------------------
-    def _first_seen(self, job_id: str, warnings: list[str]) -> list[str]:
-        """The warnings this worker has not logged for the job yet (each goes to the job's
-        log once per worker; every frame keeps its own list)."""
-        if len(self._warned) > MAX_WARNED_JOBS:
-            self._warned.clear()
-        seen = self._warned.setdefault(job_id, set())
-        new = [w for w in warnings if w not in seen]
-        seen.update(new)
-        return new
-
     @staticmethod
     def _lease_of(row) -> Lease:
         return Lease(row.id, row.job_id, row.lease_token, row.attempts)
@@ -286,14 +285,6 @@ class Leases(LeaseRecovery):
                   .values(state="failed"))
         self.db.log(s, "failed", f"job {job_id} failed: {reason}", job_id, level="error",
                     source=self.worker_id)
-
-
-def _bounded(warnings) -> list[str]:
-    """At most MAX_FRAME_WARNINGS warnings of at most 500 characters, the rest counted."""
-    out = [str(w)[:500] for w in warnings[:MAX_FRAME_WARNINGS]]
-    if len(warnings) > MAX_FRAME_WARNINGS:
-        out.append(f"(and {len(warnings) - MAX_FRAME_WARNINGS} more warnings)")
-    return out
 
 
 def _fence_error(row, lease: Lease, allow) -> ServiceError | None:

@@ -31,6 +31,7 @@ from .render_server import DEFAULT_FACTORY, RenderServer
 
 log = logging.getLogger(__name__)
 RECONCILE_EVERY_S = 10.0
+TILE_PROGRESS_S = 1.0  # least time between two tile-progress writes of a frame
 IDLE_WAIT_S = 0.25  # an idle worker notices a stop request this fast (Redis: its read timeout)
 
 
@@ -132,7 +133,8 @@ class Worker:
                 self._advance(lease, out, done, start=frame)
                 finished = (frame, self.server.render(
                     frame.time_code, self.config.frame_timeout_s, self._target(plan, frame),
-                    interrupted=lambda: self.leases.interrupted(lease)))
+                    interrupted=lambda: self.leases.interrupted(lease),
+                    on_progress=self._tile_notes(lease, frame)))
                 self._rendered += 1
         except Exception:
             if finished is not None:  # keep the frame that was written before the error
@@ -140,6 +142,20 @@ class Worker:
             raise
         if finished is not None:
             self._advance(lease, out, finished)
+
+    def _tile_notes(self, lease: Lease, frame: FramePlan):
+        """Tile progress of a frame in flight → its row, at most once a second."""
+        due = [0.0]
+
+        def note(done: int, total: int) -> None:
+            now = time.monotonic()
+            if now >= due[0] or done == total:
+                due[0] = now + TILE_PROGRESS_S
+                try:
+                    self.leases.frame_progress(lease, frame, done, total)
+                except Exception as e:  # progress is a note; the frame goes on
+                    log.info("tile progress of frame %s not recorded: %s", frame.index, e)
+        return note
 
     def _target(self, plan: ChunkPlan, frame: FramePlan) -> dict:
         """Where the render server writes the frame: a temp name of this attempt."""

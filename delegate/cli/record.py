@@ -41,10 +41,13 @@ def run_record(a: argparse.Namespace) -> int:
     check_output(options.output_pattern, options.aovs)   # the folder too, before any frame
     frames_stats = []
     t0 = time.perf_counter()
-    with Recorder(options, profile=bool(a.stats)) as recorder:
+    terminal = sys.stderr.isatty()
+    tiles = TileProgress(terminal, a.stats, frames_stats)
+    with Recorder(options, profile=bool(a.stats), progress=tiles) as recorder:
         times = recorder.times()
-        terminal = sys.stderr.isatty()
+        tiles.bar_wanted = len(times) < 2       # sequences show frames, one frame its tiles
         for i, stats in enumerate(_progress(recorder.record(times), len(times), terminal)):
+            tiles.close()
             frames_stats.append(stats)
             if not terminal:
                 _frame_line(i, len(times), times[i], stats)
@@ -52,6 +55,37 @@ def run_record(a: argparse.Namespace) -> int:
                 _write_stats(a.stats, frames_stats)
     _summary_line(frames_stats, time.perf_counter() - t0)
     return 0
+
+
+class TileProgress:
+    """Tiles drawn of the frame in flight (``Recorder(progress=…)``): a bar on a terminal
+    when one frame is recorded, and ``"current": {"tiles_done", "tiles_total"}`` in the
+    ``--stats`` file, rewritten at most every STATS_EVERY_S while a big frame draws."""
+
+    STATS_EVERY_S = 1.0
+
+    def __init__(self, terminal: bool, stats_path: str | None, frames_stats: list):
+        self.terminal, self.stats_path, self.frames_stats = terminal, stats_path, frames_stats
+        self.bar_wanted, self.bar, self._next_write = False, None, 0.0
+
+    def __call__(self, done: int, total: int) -> None:
+        if total < 2:
+            return
+        if self.terminal and self.bar_wanted:
+            if self.bar is None:
+                from tqdm import tqdm
+                self.bar = tqdm(total=total, unit="tile", file=sys.stderr)
+            self.bar.update(done - self.bar.n)
+        now = time.monotonic()
+        if self.stats_path and (now >= self._next_write or done == total):
+            self._next_write = now + self.STATS_EVERY_S
+            _write_stats(self.stats_path, self.frames_stats,
+                         {"tiles_done": done, "tiles_total": total})
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 def _progress(frames, count: int, terminal: bool):
@@ -78,8 +112,8 @@ def _summary_line(frames: list[dict], seconds: float):
           f"({per:.2f} s/frame) → {where}", file=sys.stderr, flush=True)
 
 
-def _write_stats(path: str, frames: list[dict]):
+def _write_stats(path: str, frames: list[dict], current: dict | None = None):
     tmp = f"{path}.tmp"
     with open(tmp, "w") as f:
-        json.dump({"frames": frames}, f, indent=1)
+        json.dump({"frames": frames, **({"current": current} if current else {})}, f, indent=1)
     os.replace(tmp, path)

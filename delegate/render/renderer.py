@@ -114,14 +114,17 @@ class Renderer:
         return self.submit(snapshot, camera, dirty, aovs, half).result()
 
     def submit(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
-               aovs=DEFAULT_AOVS, half: bool = False) -> PendingFrame:
+               aovs=DEFAULT_AOVS, half: bool = False, progress=None) -> PendingFrame:
         """Render a frame and queue its readback; fetch it with ``result()`` (after queueing
-        the next frame, to overlap the two)."""
+        the next frame, to overlap the two). ``progress(tiles_done, tiles_total)`` is
+        called after each tile is drawn."""
         job, scene = self._prepare(snapshot, camera, dirty, aovs, half)
         job.arrays = frame_arrays(job.width, job.height, job.aovs, half)
         last = None
-        for tile in scene.tiles:
+        for done, tile in enumerate(scene.tiles, 1):
             ticket = self._draw_tile(scene, job, tile)
+            if progress is not None:
+                progress(done, len(scene.tiles))
             if last is not None:
                 store_tile(last, job.arrays)      # tile k's copy overlaps tile k+1's drawing
             last = ticket
@@ -129,24 +132,29 @@ class Renderer:
         return PendingFrame(job, last)
 
     def render_bands(self, snapshot: SceneSnapshot, camera: CameraData, dirty=None,
-                     aovs=DEFAULT_AOVS, half: bool = False) -> BandedFrame:
-        """A frame streamed one tile row at a time (memory: one band, not the frame)."""
+                     aovs=DEFAULT_AOVS, half: bool = False, progress=None) -> BandedFrame:
+        """A frame streamed one tile row at a time (memory: one band, not the frame);
+        ``progress`` as for :meth:`submit`."""
         job, scene = self._prepare(snapshot, camera, dirty, aovs, half, banded=True)
         job.submit_ms = (time.perf_counter() - job.started) * 1e3
-        return BandedFrame(job, self._bands(scene, job))
+        return BandedFrame(job, self._bands(scene, job, progress))
 
     def streams(self, camera: CameraData, aovs=DEFAULT_AOVS, half: bool = False) -> bool:
         """True when this camera's frame is too big to hold whole (use ``render_bands``)."""
         width, height = image_size(camera, self.settings.width, self.settings.height)
         return memory.frame_streams(width, height, aovs, half)
 
-    def _bands(self, scene, job):
+    def _bands(self, scene, job, progress=None):
+        done = 0
         for row in tile_rows(scene.tiles):
             y0, y1 = row[0].y0, row[0].y1
             arrays = frame_arrays(job.width, y1 - y0, job.aovs, job.half)
             pending = None
             for tile in row:
                 ticket = self._draw_tile(scene, job, tile)
+                done += 1
+                if progress is not None:
+                    progress(done, len(scene.tiles))
                 if pending is not None:
                     store_tile(pending, arrays, (0, y0))
                 pending = ticket
