@@ -1,9 +1,14 @@
-"""The HTTP API (FastAPI, OpenAPI at ``/openapi.json``, docs at ``/docs``) and the monitor.
+"""The HTTP API (FastAPI, OpenAPI at ``/openapi.json``, a reference page at ``/docs``) and
+the monitor.
 
 Who builds it: ``server.py`` for ``hdjade serve`` and tests (``create_app``). It reads
 through ``views.py`` and changes state only through ``jobs.Jobs``. When a token is
-configured every ``/api`` route needs ``Authorization: Bearer <token>`` (or ``?token=`` for
-``<img>`` and ``EventSource``, which cannot set headers); ``/healthz`` stays open.
+configured every ``/api`` route needs it: ``Authorization: Bearer <token>`` first, else the
+monitor's cookie. ``/?token=…`` is taken once, by the monitor page's first load: it sets an
+``HttpOnly; SameSite=Strict`` cookie and redirects to ``/``, so the token is in no history
+entry, referrer or access log afterwards; ``?token=`` on an ``/api`` route is refused.
+``/healthz`` stays open. ``/docs`` is generated from the schema here (``api_page.py``):
+nothing is loaded from a CDN.
 
 No request can take it down or answer a bare 500: bodies, hosts and connections are
 bounded in ``http.py``; every field is validated (``schemas.py``, ``validation.py``) and
@@ -17,28 +22,29 @@ from __future__ import annotations
 
 import asyncio
 import hashlib
-import hmac
 import json
 import logging
 import os
-import shutil
-import time
 from pathlib import Path
 from typing import Literal
 
 from fastapi import APIRouter, Depends, FastAPI, Header, Path as PathParam, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import text
 
-from . import views
 from delegate.limits import MAX_FRAMES
 
+from . import views
+from .api_page import api_page
+from .auth import first_load, require_token
+from .commands import CONTROL_VERBS
 from .config import ServiceConfig
 from .db import JOB_STATES, Database
-from .errors import JobNotFound, RequestRejected, ServiceError, Unauthorized
+from .errors import JobNotFound, RequestRejected, ServiceError
+from .health import health as service_health
 from .http import Guard
 from .jobs import Jobs
 from .paths import inside
@@ -58,7 +64,7 @@ IDEMPOTENCY_KEY = r"^[A-Za-z0-9_.:-]{8,64}$"
 
 def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAPI:
     jobs = Jobs(config, db, queue)
-    app = FastAPI(title="hdJade render service", version="1",
+    app = FastAPI(title="hdJade render service", version="1", docs_url=None, redoc_url=None,
                   description="Batch rendering of USD shots with hdJade: jobs, chunks, "
                               "frames, workers, logs and live events.")
     app.state.config, app.state.db, app.state.jobs = config, db, jobs
@@ -92,15 +98,22 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
             log.warning("health check failed: %s", e)
             return JSONResponse({"ok": False, "status": "down", "detail": str(e)},
                                 status_code=503)
-        health = _health(config, alive, size, waiting, progress_at)
+        health = service_health(config, alive, size, waiting, progress_at)
         return JSONResponse(health.model_dump(), status_code=200 if health.ok else 503)
 
     app.include_router(_api_router(config, db, jobs), prefix="/api",
-                       dependencies=[Depends(_auth(config))])
+                       dependencies=[Depends(require_token(config))])
 
     @app.get("/", include_in_schema=False)
-    def monitor_page():
-        return FileResponse(MONITOR_DIR / "index.html")
+    def monitor_page(request: Request):
+        given = request.query_params.get("token")
+        if given is None:
+            return FileResponse(MONITOR_DIR / "index.html")
+        return first_load(config, given)                # the token leaves the URL at once
+
+    @app.get("/docs", include_in_schema=False, response_class=HTMLResponse)
+    def docs_page():
+        return HTMLResponse(api_page(app.openapi()))
 
     app.mount("/monitor", StaticFiles(directory=MONITOR_DIR), name="monitor")
     return app
@@ -224,42 +237,14 @@ def _last_event_id(value: str | None) -> int | None:
     return int(value)
 
 
-def _free_bytes(path) -> int:
-    """Free space of the disk holding ``path`` (its nearest existing folder)."""
-    path = Path(path)
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return shutil.disk_usage(path).free
-
-
-def _health(config: ServiceConfig, workers: int, queue_size: int, waiting: int,
-            progress_at: float | None) -> Health:
-    data = _free_bytes(config.data_path)
-    outputs = min(_free_bytes(r) for r in config.roots("output"))
-    problems = [f"{what} has {free / 2**20:.0f} MiB free (below "
-                f"{config.min_free_bytes / 2**20:.0f} MiB)" for what, free in
-                (("the data folder's disk", data), ("an output root's disk", outputs))
-                if free < config.min_free_bytes]
-    idle = None if progress_at is None else max(0.0, time.time() - progress_at)
-    stalled = bool(waiting) and idle is not None and idle > config.stall_s
-    if stalled:
-        problems.append(f"stalled: {waiting} job(s) wait for a worker and nothing progressed "
-                        f"(no claim, frame or tile) for {idle:.0f} s (limit {config.stall_s:g} s)")
-    status = "stalled" if stalled else "degraded" if problems else "ok"
-    return Health(ok=not problems, status=status, workers=workers, queue=queue_size,
-                  waiting_jobs=waiting, idle_s=None if idle is None else round(idle, 1),
-                  data_free_bytes=data, output_free_bytes=outputs,
-                  min_free_bytes=config.min_free_bytes,
-                  detail="; ".join(problems) if problems else None)
-
-
 def _control(jobs: Jobs, verb: str):
     method = getattr(jobs, verb)
 
     def control(job_id: str) -> StateChange:
         return StateChange(id=job_id, state=method(job_id))
 
-    control.__doc__ = f"{verb.title()} a job."
+    text = CONTROL_VERBS[verb]
+    control.__doc__ = text[0].upper() + text[1:] + "."
     return control
 
 
@@ -276,18 +261,6 @@ async def _sse(request: Request, db: Database, job_id: str | None, after: int):
             idle = 0.0
             yield ": keep-alive\n\n"
         await asyncio.sleep(SSE_POLL_S)
-
-
-def _auth(config: ServiceConfig):
-    def check(request: Request):
-        if not config.token:
-            return
-        header = request.headers.get("authorization", "")
-        given = header[7:] if header.lower().startswith("bearer ") else \
-            request.query_params.get("token", "")
-        if not hmac.compare_digest(given.encode(), config.token.encode()):
-            raise Unauthorized("missing or wrong token (Authorization: Bearer <token>)")
-    return check
 
 
 def _stale(config: ServiceConfig) -> float:

@@ -135,6 +135,11 @@ def job(args) -> int:
         ms = f"{f['wall_ms']:.0f}" if f["wall_ms"] is not None else "-"
         t = "default" if f["time_code"] is None else f"{f['time_code']:g}"
         print(f"{f['index']:>5} {t:>9}  {f['state']:9} {ms:>7}  {f['path']}")
+        for warning in f.get("warnings", []):
+            print(f"      warning: {warning}")
+    more = j["frames_total"] - len(j["frames"])
+    if more > 0:
+        print(f"… and {more} more frames (GET /api/jobs/{j['id']}/frames?offset=&limit=)")
     for e in lines:
         print(f"[{e['level']}] {e['source']}: {e['message']}")
     return 0

@@ -14,6 +14,17 @@ import argparse
 import os
 
 DEFAULT_SERVER = "http://127.0.0.1:8642"
+# What each control does, stated once: each command's --help, the API's descriptions
+# (api.py) and the README's service section say these very words (a test compares them).
+CONTROL_VERBS = {
+    "cancel": "cancel a job: the frame in flight is abandoned at once (its render server is "
+              "killed, so that frame is never written), no further frame starts, and the "
+              "frames already done are kept",
+    "pause": "pause a job: the frame in flight finishes and is kept, then no frame starts "
+             "until it is resumed",
+    "resume": "resume a paused job",
+    "retry": "re-run the failed or canceled frames of a job (done frames are kept)",
+}
 
 
 def register(subparsers) -> None:
@@ -34,11 +45,8 @@ def register(subparsers) -> None:
     job.add_argument("--json", action="store_true", help="print JSON")
     job.add_argument("--log", type=int, default=0, metavar="N", help="also show N log lines")
     job.set_defaults(func=_run("job"))
-    for verb, text in (("cancel", "cancel a job (the frame in flight finishes)"),
-                       ("pause", "pause a job (running chunks stop after their frame)"),
-                       ("resume", "resume a paused job"),
-                       ("retry", "re-run the failed or canceled frames of a job")):
-        p = subparsers.add_parser(verb, help=text)
+    for verb, text in CONTROL_VERBS.items():
+        p = subparsers.add_parser(verb, help=text, description=text[0].upper() + text[1:] + ".")
         _client_args(p)
         p.add_argument("job_id", metavar="ID")
         p.set_defaults(func=_run("control"), verb=verb)

@@ -10,7 +10,7 @@ server-sent events still stream); ``server.serve`` runs uvicorn with
 - **Security headers** on every response: a strict Content-Security-Policy (scripts,
   styles, images and connections from this origin only; ``frame-ancestors 'none'``),
   ``X-Frame-Options: DENY``, ``X-Content-Type-Options: nosniff``, no referrer.
-  ``/docs`` and ``/redoc`` load FastAPI's pages from a CDN: they keep only the frame rules.
+  ``/docs`` is generated here (``api_page.py``): it lives under the same policy.
 - **Body limit**: a ``Content-Length`` above the limit answers 413 (a body up to
   ``DRAIN_FACTOR`` times the limit is drained first; larger ones are never read); a body
   without a length (chunked) answers 411.
@@ -36,8 +36,6 @@ LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1")
 MONITOR_CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
                "connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'none'; "
                "frame-ancestors 'none'")
-DOCS_CSP = "frame-ancestors 'none'"
-_DOCS_PATHS = ("/docs", "/redoc")
 # an over-limit body up to this many times the limit is read (and dropped) before the 413,
 # so a client that sends it whole gets the answer instead of a connection reset; larger
 # ones are refused from the headers alone and the connection closed
@@ -79,7 +77,7 @@ class Guard:
             if problem[0] == 413 and int(headers["content-length"]) <= DRAIN_FACTOR * self.max_body:
                 await _drain(receive)   # a client still sending would see a reset, not the 413
             return await _plain_error(send, *problem)
-        csp = DOCS_CSP if scope["path"].startswith(_DOCS_PATHS) else MONITOR_CSP
+        csp = MONITOR_CSP
 
         async def with_headers(message):
             if message["type"] == "http.response.start":

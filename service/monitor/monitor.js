@@ -1,23 +1,19 @@
 // hdJade monitor: polls the JSON API (and listens to /api/events to refresh at once).
-// The token, when the service needs one, comes from ?token=… or #token=… in the page URL.
+// The token, when the service needs one, is a cookie: the page opened once as /?token=…
+// set it and redirected to / (so the token is in no history entry, log or referrer);
+// fetch, EventSource and <img> send it with every request to this origin.
 "use strict";
 
-const params = new URLSearchParams(location.search + "&" + location.hash.slice(1));
-const token = params.get("token") || sessionStorage.getItem("hdjade-token") || "";
-if (token) sessionStorage.setItem("hdjade-token", token);
+const params = new URLSearchParams(location.search);
 const POLL_MS = 1000;
 let selected = params.get("job") || null;
 let refreshing = false, again = false;
 const shownThumbs = new Map(); // job id → Set of frame indices with a thumbnail
 
-function withToken(url) {
-  return token ? url + (url.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token) : url;
-}
-
 async function api(path, options = {}) {
   const headers = Object.assign({ Accept: "application/json" }, options.headers || {});
-  if (token) headers.Authorization = "Bearer " + token;
-  const response = await fetch(path, Object.assign({}, options, { headers }));
+  const response = await fetch(path, Object.assign({ credentials: "same-origin" }, options,
+                                                   { headers }));
   if (!response.ok) {
     let detail = response.statusText;
     try { detail = (await response.json()).detail || detail; } catch (e) { /* not JSON */ }
@@ -96,7 +92,7 @@ function renderDetail(job, log) {
     if (f.state !== "done" || seen.has(f.index)) continue;
     seen.add(f.index);
     thumbs.append(el("figure", {}, el("img", {
-      src: withToken(`/api/jobs/${job.id}/frames/${f.index}/thumbnail`), alt: `frame ${f.index}`,
+      src: `/api/jobs/${job.id}/frames/${f.index}/thumbnail`, alt: `frame ${f.index}`,
       loading: "lazy" }), `t=${f.time_code ?? "default"}`));
   }
   document.getElementById("log").textContent = log.map(e =>
@@ -140,7 +136,7 @@ async function refresh() {
 
 function listen() {
   if (!window.EventSource) return;
-  const source = new EventSource(withToken("/api/events"));
+  const source = new EventSource("/api/events");
   source.onmessage = refresh;
   for (const kind of ["submitted", "claimed", "frame", "done", "failed", "retry", "canceled",
                       "paused", "resumed", "retried", "priority"]) {

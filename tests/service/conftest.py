@@ -75,18 +75,18 @@ class ServiceProcess:
     """``python -m service serve`` in a subprocess; ``stop()`` sends SIGTERM and waits."""
 
     def __init__(self, root: Path, workers: int, extra: list[str] = (), data_dir=None,
-                 port: int | None = None, idle: bool = True):
+                 port: int | None = None, idle: bool = True, token: str | None = None):
         self.root, self.port = root, port or free_port()
         self.data_dir = data_dir or root / "service-data"
         self.url = f"http://127.0.0.1:{self.port}"
         self.log_path = root / f"serve-{self.port}-{uuid.uuid4().hex[:4]}.log"
         cmd = [sys.executable, "-m", "service", "serve", "--port", str(self.port),
                "--workers", str(workers), "--root", str(root), *engine_args(self.data_dir),
-               *extra]
+               *extra, *(["--token", token] if token else [])]
         self._log = open(self.log_path, "wb")
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=service_env(), cwd=root)
-        self.client = Client(self.url, timeout_s=10)
+        self.client = Client(self.url, token=token, timeout_s=10)
         try:
             self.wait_healthy(workers, idle=idle)
         except BaseException:

@@ -22,7 +22,7 @@ def test_public_bind_needs_a_token_and_every_api_route_checks_it(api, tmp_path):
     assert client.get("/api/jobs", headers={"Authorization": "Bearer nope"}).status_code == 401
     good = {"Authorization": f"Bearer {TOKEN}"}
     assert client.get("/api/jobs", headers=good).json() == []
-    assert client.get(f"/api/workers?token={TOKEN}").status_code == 200
+    assert client.get(f"/api/workers?token={TOKEN}").status_code == 401  # header or cookie
     created = client.post("/api/jobs", json=job_body(tmp_path), headers=good)
     assert created.status_code == 201 and created.json()["frames_total"] == 4
 

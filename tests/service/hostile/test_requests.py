@@ -17,6 +17,7 @@ import pytest
 from service.config import ServiceConfig
 from service.db import Job
 from service.errors import ConfigError, Outcome, StorageError, as_storage_error, outcome_of
+from service.http import MONITOR_CSP
 
 from ..conftest import ServiceProcess, job_body, refused_bind, submit, wait_for
 from .conftest import post_json, MiB
@@ -194,7 +195,7 @@ def test_7_host_allow_list_and_security_headers(api, tmp_path):
         assert h["x-frame-options"] == "DENY" and h["x-content-type-options"] == "nosniff"
         assert "frame-ancestors 'none'" in h["content-security-policy"]
         assert "script-src 'self'" in h["content-security-policy"]
-    assert client.get("/docs").headers["content-security-policy"] == "frame-ancestors 'none'"
+    assert client.get("/docs").headers["content-security-policy"] == MONITOR_CSP  # no CDN
 
 
 # === 8. idle connections were never closed; bodies were unlimited ====================
