@@ -11,8 +11,9 @@ import pytest
 from delegate.gl.shaders import ProgramCache
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
+SHARED = Path(os.environ.get("HDJADE_SHARED") or REPO.parent / "shared")
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+_SHARED_SKIPS: list[str] = []   # tests skipped for want of ../shared (one summary line)
 
 
 def require(condition: bool, reason: str):
@@ -35,9 +36,21 @@ def require_module(name: str):
 
 
 def shared_asset(relative: str) -> Path:
+    """A file of ../shared/assets; absent, the test fails in CI and is skipped elsewhere,
+    and the run ends with one line saying how many were skipped and why."""
     path = SHARED / "assets" / relative
+    if not path.exists() and not IN_CI:
+        _SHARED_SKIPS.append(relative)
     require(path.exists(), f"../shared/assets/{relative} not present")
     return path
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _SHARED_SKIPS:
+        terminalreporter.write_line(
+            f"hdjade: {len(_SHARED_SKIPS)} test(s) skipped: the shared assets are missing "
+            f"({SHARED / 'assets'} not found; clone them next to the repository, or set "
+            "HDJADE_SHARED); with CI=true they fail instead")
 
 
 @pytest.fixture(scope="session", autouse=True)
