@@ -76,7 +76,8 @@ class Chunk(Base):
     index: Mapped[int] = mapped_column(Integer)
     state: Mapped[str] = mapped_column(String(16), index=True)
     priority: Mapped[int] = mapped_column(Integer, default=0)
-    ticket: Mapped[int] = mapped_column(Integer, default=0)   # bumped at each enqueue
+    ticket: Mapped[int] = mapped_column(Integer, default=0)   # unused: hints name jobs now
+                                                              # (kept for older databases)
     attempts: Mapped[int] = mapped_column(Integer, default=0)
     lease_token: Mapped[str | None] = mapped_column(String(40), nullable=True)
     lease_expires: Mapped[float | None] = mapped_column(Float, nullable=True)

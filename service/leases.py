@@ -4,10 +4,9 @@ Who calls it: workers (``worker.py``) and the reaper thread of ``hdjade serve``.
 A claim takes a job hint whose ticket is the job's current one and leases the job's next
 chunk — a re-queued chunk whose back-off has passed, else the next ``chunk_size`` frames
 of its spec, whose chunk and frame rows are made then — with a fresh token and expiry,
-and puts one hint back while the job has more work (``queue.py``). The background passes
-are incremental: ``reap`` reads expired leases through an index, ``reconcile`` re-hints a
-bounded batch of jobs whose hints are overdue; neither reads the queue. Every later write by the holder is fenced by that token:
-once a reaper, a retry, a resume or a cancel has changed or revoked the token, a slow or
+and puts one hint back while the job has more work (``queue.py``, ``scheduling.py``); the
+reaper side (``reap``, ``reconcile``, ``worker_lost``) is mixed in from ``recovery.py``.
+Every later write by the holder is fenced by that token: once a reaper, a retry, a resume or a cancel has changed or revoked the token, a slow or
 stalled holder's writes match no row and change nothing. Files are fenced too: a frame's
 temp file is renamed into place inside ``advance``'s transaction, under the job's lock,
 right after the token compare-and-set — so a frozen worker that wakes after its lease was
