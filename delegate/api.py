@@ -26,7 +26,10 @@ class StageRenderer:
     per-pass GPU times into ``frame.stats``."""
 
     def __init__(self, stage, camera: str | None = None, settings: RenderSettings | None = None,
-                 ctx=None, profile: bool = False, stage_path: str | None = None, **overrides):
+                 ctx=None, profile: bool = False, stage_path: str | None = None, inputs=None,
+                 **overrides):
+        """``inputs``: an InputPolicy (delegate/usd/inputs.py) for the files the readers
+        open (MaterialX documents and what they name); None refuses special files only."""
         from .render.renderer import Renderer
         from .usd.scene_delegate import UsdSceneDelegate
         from .usd.stage import open_stage
@@ -39,9 +42,10 @@ class StageRenderer:
         self.stage = stage
         self.settings = settings.validate()
         self.camera_name = camera
-        self.delegate = UsdSceneDelegate(stage, self.settings, stage_path)
+        self.delegate = UsdSceneDelegate(stage, self.settings, stage_path, inputs)
         self.renderer = Renderer(self.settings, ctx=ctx, profile=profile)
-        self._camera = None
+        self.warnings: tuple[str, ...] = ()   # the last synced snapshot's (skipped prims,
+        self._camera = None                   # clamped material values…)
         self._camera_is_framing = False
 
     def camera_at(self, time_code: float):
@@ -58,20 +62,24 @@ class StageRenderer:
         self._camera = camera
         return camera
 
-    def render(self, time_code: float | None = None, aovs=("color",), half: bool = False) -> Frame:
+    def render(self, time_code: float | None = None, aovs=("color",), half: bool = False,
+               progress=None) -> Frame:
         """One frame; ``half``: colour-like AOVs as float16 (what a half EXR stores)."""
-        return self.submit(time_code, aovs, half).result()
+        return self.submit(time_code, aovs, half, progress).result()
 
-    def submit(self, time_code: float | None = None, aovs=("color",), half: bool = False):
+    def submit(self, time_code: float | None = None, aovs=("color",), half: bool = False,
+               progress=None):
         """Render and queue the readback: a PendingFrame (``result()`` → Frame). Submit
-        the next frame before fetching this one to overlap them."""
+        the next frame before fetching this one to overlap them. ``progress(tiles_done,
+        tiles_total)`` after each tile of a frame drawn in tiles (one call otherwise)."""
         snapshot, dirty, camera = self._sync(time_code)
-        return self.renderer.submit(snapshot, camera, dirty, aovs, half)
+        return self.renderer.submit(snapshot, camera, dirty, aovs, half, progress)
 
-    def render_bands(self, time_code: float | None = None, aovs=("color",), half: bool = False):
+    def render_bands(self, time_code: float | None = None, aovs=("color",), half: bool = False,
+                     progress=None):
         """A frame too big to hold whole, as a BandedFrame (iterate: bands, top first)."""
         snapshot, dirty, camera = self._sync(time_code)
-        return self.renderer.render_bands(snapshot, camera, dirty, aovs, half)
+        return self.renderer.render_bands(snapshot, camera, dirty, aovs, half, progress)
 
     def streams(self, time_code: float | None = None, aovs=("color",), half: bool = False) -> bool:
         """True when the frame at this time must be streamed (``render_bands``)."""
@@ -80,6 +88,7 @@ class StageRenderer:
     def _sync(self, time_code):
         t = _time(time_code)
         snapshot, dirty = self.delegate.sync(t)
+        self.warnings = snapshot.warnings
         return snapshot, dirty, self.camera_at(t)
 
     def close(self):

@@ -12,29 +12,20 @@ this frame's file is complete. Frames too big to hold whole stream band by band.
 
 from __future__ import annotations
 
-import itertools
 import logging
-import math
 import os
-import re
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-from .errors import (
-    CameraError,
-    EmptyRenderError,
-    HdJadeError,
-    OutputError,
-    SettingsError,
-)
+from .errors import CameraError, EmptyRenderError, HdJadeError, SettingsError
+from .frames import frame_list, output_path, parse_frames  # noqa: F401  (the record API)
+from .limits import MAX_FRAMES
 from .frame import AOV_CHANNELS
 from .settings import RenderSettings, env_overrides
 
 log = logging.getLogger(__name__)
 
-_PLACEHOLDER = re.compile(r"(#+)(?:\.(#+))?")
-MAX_FRAMES = 100_000  # per call of parse_frames: one job, one `hdjade record`
 
 
 @dataclass(frozen=True)
@@ -57,77 +48,6 @@ class RecordOptions:
     # The environment layer (HDJADE_SET pairs); None: read this process's environment
     # (hdjade record). The service stores the submitter's, so a worker's cannot matter.
     environment: tuple[tuple[str, str], ...] | None = None
-
-
-def parse_frames(spec: str | None, default_time: bool = False,
-                 limit: int = MAX_FRAMES) -> list[float]:
-    """usdrecord frame specs: ``1:10``, ``1:10x2``, ``10:1``, comma lists. Without a spec:
-    the earliest time code, or USD's default time (NaN) with ``default_time``.
-
-    Each part is a lazy ``UsdUtils.TimeCodeRange`` whose length is computed before any
-    list exists, so ``inf`` or ``1:100000000`` fail at once (bounds must be finite, at
-    most ``limit`` frames in all) instead of filling memory."""
-    if spec is None:
-        from pxr import Usd
-        code = Usd.TimeCode.Default() if default_time else Usd.TimeCode.EarliestTime()
-        return [code.GetValue()]
-    from pxr import Tf, UsdUtils
-    ranges, total = [], 0
-    for part in spec.split(","):
-        part = part.strip()
-        try:
-            r = UsdUtils.TimeCodeRange.CreateFromFrameSpec(part)
-        except (Tf.ErrorException, UnicodeError) as e:
-            raise SettingsError(f"--frames {_short(spec)}: invalid frame spec "
-                                f"{_short(part)}") from e
-        total += _range_length(r, spec, part, limit)
-        if total > limit:
-            raise SettingsError(f"--frames {_short(spec)}: more than {limit} frames")
-        ranges.append(r)
-    times: list[float] = []
-    for r in ranges:  # the predicted length may be off by one: cap the real iteration too
-        times += [t.GetValue() for t in itertools.islice(r, limit + 1 - len(times))]
-        if len(times) > limit:
-            raise SettingsError(f"--frames {_short(spec)}: more than {limit} frames")
-    if not times:
-        raise SettingsError(f"--frames {_short(spec)}: no frames")
-    return times
-
-
-def _range_length(r, spec: str, part: str, limit: int) -> int:
-    """Frames in one TimeCodeRange, in O(1); more than ``limit`` answers ``limit + 1``."""
-    start, end = r.startTimeCode.GetValue(), r.endTimeCode.GetValue()
-    if not (math.isfinite(start) and math.isfinite(end)):
-        raise SettingsError(f"--frames {_short(spec)}: {_short(part)} has a bound that is "
-                            "not a finite number")
-    if not r.IsValid():
-        return 0  # an empty part: no frames
-    steps = (end - start) / r.stride
-    if not math.isfinite(steps) or steps >= limit:
-        return limit + 1
-    return math.floor(steps + 1e-9) + 1
-
-
-def _short(text: str, keep: int = 60) -> str:
-    """A user's text quoted for a one-line message, cut to ``keep`` characters."""
-    return repr(text if len(text) <= keep else text[:keep] + "…")
-
-
-def output_path(pattern: str, time_code: float, has_frames: bool) -> str:
-    """usdrecord's placeholder rules: with frames, exactly one ``#…`` or ``#….#…``."""
-    if not has_frames:
-        return pattern  # usdrecord: without --frames the path is taken literally
-    matches = list(_PLACEHOLDER.finditer(pattern))
-    if len(matches) != 1:
-        raise OutputError(f"{pattern}: output path must contain exactly one frame placeholder "
-                          "('#', '####' or '###.##') when --frames is given")
-    m = matches[0]
-    ints, fracs = len(m.group(1)), len(m.group(2) or "")
-    if fracs:
-        text = f"{time_code:0{ints + fracs + 1}.{fracs}f}"
-    else:
-        text = f"{round(float(time_code)):0{ints}d}"
-    return pattern[: m.start()] + text + pattern[m.end():]
 
 
 def frame_is_done(path: str, width: int, height: int, aovs) -> bool:
@@ -176,21 +96,33 @@ class Recorder:
     """Warm renderer for one RecordOptions: a StageRenderer plus the output rules.
     Call ``close()`` (or use ``with``)."""
 
-    def __init__(self, options: RecordOptions, profile: bool = False):
-        """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on)."""
+    def __init__(self, options: RecordOptions, profile: bool = False, inputs=None,
+                 progress=None):
+        """``profile``: per-pass GPU times in each frame's stats (``--stats`` turns it on).
+        ``inputs``: an InputPolicy (delegate/usd/inputs.py) with the roots every file the
+        render opens must lie in — layers (each checked before USD opens it), assets,
+        MaterialX documents and their files; without roots only special files (FIFOs,
+        devices, sockets) are refused. ``progress(tiles_done, tiles_total)``: called as
+        each tile of a frame is drawn (a big frame draws in many)."""
         from .api import StageRenderer
         from .io.images import check_output
+        from .usd.inputs import ANYWHERE
         from .usd.stage import open_stage
         unknown = [a for a in options.aovs if a not in AOV_CHANNELS]
         if unknown:
             raise SettingsError(f"--aovs: unknown AOV {unknown[0]!r} "
                                 f"(known: {', '.join(AOV_CHANNELS)})")
         check_output(options.output_pattern, options.aovs, folder=False)   # before any frame
-        self.options = options
+        self.options, self.inputs, self.progress = options, inputs or ANYWHERE, progress
+        held = self.inputs.open_layers(options.usd_path, options.session_layer)
         stage = open_stage(options.usd_path, options.session_layer, list(options.mask) or None)
+        del held  # the stage holds its layers now
+        if self.inputs.roots:
+            self.inputs.check_stage(stage)
         settings = resolve_settings(options, stage)
         self.pipeline = StageRenderer(stage, options.camera or _settings_camera(options, stage),
-                                      settings, profile=profile, stage_path=options.usd_path)
+                                      settings, profile=profile, stage_path=options.usd_path,
+                                      inputs=self.inputs)
         self.stage, self.settings = stage, self.pipeline.settings
         self._prefetch = None      # (time code, PendingFrame) rendered ahead
         self._pool: ThreadPoolExecutor | None = None
@@ -210,7 +142,7 @@ class Recorder:
 
     def render(self, time_code: float):
         """Render one time code to a Frame (no file written)."""
-        return self.pipeline.render(time_code, self.options.aovs, self.half)
+        return self.pipeline.render(time_code, self.options.aovs, self.half, self.progress)
 
     def render_frame(self, time_code: float, next_time: float | None = None) -> dict:
         """Render and write one frame atomically; returns its stats (with ``path``) once
@@ -231,8 +163,15 @@ class Recorder:
             stats = writing.result()
         finite = math.isfinite(time_code) and abs(time_code) < 1e300
         stats.update(path=os.fspath(path), time=time_code if finite else None,
-                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3))
+                     wall_ms=round((time.perf_counter() - t0) * 1e3, 3),
+                     warnings=list(self.warnings))
         return stats
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The warnings of the frame rendered last: prims skipped, material values clamped
+        (each also logged once when its prim is read)."""
+        return self.pipeline.warnings
 
     def record(self, times=None):
         """Render and write ``times`` (default: the options' frames) in order, each
@@ -242,7 +181,7 @@ class Recorder:
             yield self.render_frame(t, times[i + 1] if i + 1 < len(times) else None)
 
     def _submit(self, time_code: float):
-        return self.pipeline.submit(time_code, self.options.aovs, self.half)
+        return self.pipeline.submit(time_code, self.options.aovs, self.half, self.progress)
 
     def _render_ahead(self, time_code: float):
         """The next frame's PendingFrame; None when it streams (it renders when asked);
@@ -282,7 +221,8 @@ class Recorder:
 
     def _write_banded(self, path: str, time_code: float) -> dict:
         from .io.exr_stream import write_exr_bands
-        banded = self.pipeline.render_bands(time_code, self.options.aovs, self.half)
+        banded = self.pipeline.render_bands(time_code, self.options.aovs, self.half,
+                                            self.progress)
         write_exr_bands(path, banded, {a: AOV_CHANNELS[a] for a in self.options.aovs},
                         self.settings.exr_type, self.settings.exr_compression)
         return dict(banded.stats)

@@ -1,9 +1,14 @@
-"""The HTTP API (FastAPI, OpenAPI at ``/openapi.json``, docs at ``/docs``) and the monitor.
+"""The HTTP API (FastAPI, OpenAPI at ``/openapi.json``, a reference page at ``/docs``) and
+the monitor.
 
 Who builds it: ``server.py`` for ``hdjade serve`` and tests (``create_app``). It reads
 through ``views.py`` and changes state only through ``jobs.Jobs``. When a token is
-configured every ``/api`` route needs ``Authorization: Bearer <token>`` (or ``?token=`` for
-``<img>`` and ``EventSource``, which cannot set headers); ``/healthz`` stays open.
+configured every ``/api`` route needs it: ``Authorization: Bearer <token>`` first, else the
+monitor's cookie. ``/?token=…`` is taken once, by the monitor page's first load: it sets an
+``HttpOnly; SameSite=Strict`` cookie and redirects to ``/``, so the token is in no history
+entry, referrer or access log afterwards; ``?token=`` on an ``/api`` route is refused.
+``/healthz`` stays open. ``/docs`` is generated from the schema here (``api_page.py``):
+nothing is loaded from a CDN.
 
 No request can take it down or answer a bare 500: bodies, hosts and connections are
 bounded in ``http.py``; every field is validated (``schemas.py``, ``validation.py``) and
@@ -16,27 +21,32 @@ with the same ``Idempotency-Key`` returns the job it created.
 from __future__ import annotations
 
 import asyncio
-import hmac
+import hashlib
 import json
 import logging
 import os
-import shutil
 from pathlib import Path
 from typing import Literal
 
-from fastapi import APIRouter, Depends, FastAPI, Header, Path as PathParam, Query, Request, Response
+from fastapi import APIRouter, Depends, FastAPI, Header, Path as PathParam, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import text
 
+from delegate.limits import MAX_FRAMES
+
 from . import views
+from .api_page import api_page
+from .auth import first_load, require_token
+from .commands import CONTROL_VERBS
 from .config import ServiceConfig
 from .db import JOB_STATES, Database
-from .errors import JobNotFound, RequestRejected, ServiceError, Unauthorized
+from .errors import JobNotFound, RequestRejected, ServiceError
+from .health import health as service_health
 from .http import Guard
-from .jobs import MAX_FRAMES, Jobs
+from .jobs import Jobs
 from .paths import inside
 from .queue import ChunkQueue
 from .schemas import (EventInfo, FrameInfo, Health, JobCreated, JobDetail, JobSubmit,
@@ -54,7 +64,7 @@ IDEMPOTENCY_KEY = r"^[A-Za-z0-9_.:-]{8,64}$"
 
 def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAPI:
     jobs = Jobs(config, db, queue)
-    app = FastAPI(title="hdJade render service", version="1",
+    app = FastAPI(title="hdJade render service", version="1", docs_url=None, redoc_url=None,
                   description="Batch rendering of USD shots with hdJade: jobs, chunks, "
                               "frames, workers, logs and live events.")
     app.state.config, app.state.db, app.state.jobs = config, db, jobs
@@ -75,26 +85,35 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
                                        "service log"}, status_code=500)
 
     @app.get("/healthz", response_model=Health, tags=["service"],
-             responses={503: {"description": "degraded: database, queue or disk space"}})
+             responses={503: {"description": "degraded (database, queue or disk space) or "
+                                             "stalled (work waits, nothing progresses)"}})
     def healthz():
         try:
             with db.read() as s:
                 s.execute(text("SELECT 1"))
             alive = sum(w["state"] != "offline" for w in views.list_workers(db, _stale(config)))
             size = queue.size()
+            waiting, progress_at = views.queue_progress(db)
         except Exception as e:  # not ready: the database or the queue is unreachable
             log.warning("health check failed: %s", e)
             return JSONResponse({"ok": False, "status": "down", "detail": str(e)},
                                 status_code=503)
-        health = _disk_health(config, alive, size)
+        health = service_health(config, alive, size, waiting, progress_at)
         return JSONResponse(health.model_dump(), status_code=200 if health.ok else 503)
 
     app.include_router(_api_router(config, db, jobs), prefix="/api",
-                       dependencies=[Depends(_auth(config))])
+                       dependencies=[Depends(require_token(config))])
 
     @app.get("/", include_in_schema=False)
-    def monitor_page():
-        return FileResponse(MONITOR_DIR / "index.html")
+    def monitor_page(request: Request):
+        given = request.query_params.get("token")
+        if given is None:
+            return FileResponse(MONITOR_DIR / "index.html")
+        return first_load(config, given)                # the token leaves the URL at once
+
+    @app.get("/docs", include_in_schema=False, response_class=HTMLResponse)
+    def docs_page():
+        return HTMLResponse(api_page(app.openapi()))
 
     app.mount("/monitor", StaticFiles(directory=MONITOR_DIR), name="monitor")
     return app
@@ -104,22 +123,24 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
     r = APIRouter(tags=["jobs"])
 
     @r.post("/jobs", response_model=JobCreated, status_code=201,
-            responses={200: {"description": "resubmitted: the job this Idempotency-Key made"},
-                       409: {"description": "an output file is taken"},
+            responses={409: {"description": "an output file is taken"},
+                       422: {"description": "invalid job, or an Idempotency-Key already "
+                                            "used with another body"},
                        503: {"description": "database failed mid-commit: the job may exist"},
                        507: {"description": "database disk full: no job was created"}})
-    def submit(body: JobSubmit, response: Response, idempotency_key: str | None = Header(
-            None, pattern=IDEMPOTENCY_KEY, description="a retry with the same key returns "
-            "the job the first request created instead of a second one")):
-        job_id = jobs.find_submitted(idempotency_key)
+    def submit(body: JobSubmit, idempotency_key: str | None = Header(
+            None, pattern=IDEMPOTENCY_KEY, description="a retry with the same key and body "
+            "gets the very answer of the first request (201 and the same body) instead of a "
+            "second job; the same key with another body is a 422")):
+        digest = body_hash(body)
+        job_id = jobs.find_submitted(idempotency_key, digest)
         if job_id is None:
             request = jobs.validate(body.record_options(), name=body.name, chunk=body.chunk,
-                                    priority=body.priority, submit_key=idempotency_key)
-            job_id = jobs.submit(request)
-        else:
-            response.status_code = 200
-        job = views.get_job(db, job_id, with_frames=False)
-        return JobCreated(id=job_id, state=job["state"], frames_total=job["frames_total"])
+                                    priority=body.priority, submit_key=idempotency_key,
+                                    submit_hash=digest)
+            job_id = jobs.submit_once(request)
+        total = views.get_job(db, job_id, with_frames=False)["frames_total"]
+        return JobCreated(id=job_id, state="queued", frames_total=total)
 
     @r.get("/jobs", response_model=list[JobSummary])
     def list_jobs(state: Literal[JOB_STATES] | None = None,
@@ -127,12 +148,15 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
         return views.list_jobs(db, state, limit)
 
     @r.get("/jobs/{job_id}", response_model=JobDetail)
-    def get_job(job_id: str, frames: bool = True):
-        return views.get_job(db, job_id, with_frames=frames)
+    def get_job(job_id: str, frames: bool = True, offset: int = Query(0, ge=0, lt=MAX_FRAMES),
+                limit: int = Query(views.FRAMES_PAGE, ge=1, le=views.MAX_FRAMES_PAGE)):
+        """The job, its chunk counts and one page of its frames (``offset``, ``limit``)."""
+        return views.get_job(db, job_id, with_frames=frames, offset=offset, limit=limit)
 
     @r.get("/jobs/{job_id}/frames", response_model=list[FrameInfo])
-    def get_frames(job_id: str):
-        return views.get_frames(db, job_id)
+    def get_frames(job_id: str, offset: int = Query(0, ge=0, lt=MAX_FRAMES),
+                   limit: int = Query(views.FRAMES_PAGE, ge=1, le=views.MAX_FRAMES_PAGE)):
+        return views.get_frames(db, job_id, offset, limit)
 
     @r.get("/jobs/{job_id}/frames/{index}/thumbnail", response_class=FileResponse)
     def get_thumbnail(job_id: str, index: int = PathParam(ge=0, lt=MAX_FRAMES)):
@@ -185,6 +209,13 @@ def _api_router(config: ServiceConfig, db: Database, jobs: Jobs) -> APIRouter:
     return r
 
 
+def body_hash(body: JobSubmit) -> str:
+    """What an Idempotency-Key is bound to: the submission as parsed (key order and
+    spacing of the JSON do not matter)."""
+    canonical = json.dumps(body.model_dump(mode="json", exclude_unset=True), sort_keys=True)
+    return hashlib.sha256(canonical.encode("utf-8", "surrogatepass")).hexdigest()
+
+
 def _one_line(errors) -> str:
     """Pydantic's errors → ``field: message; field: message`` (never the input itself,
     which may be megabytes or not encodable)."""
@@ -206,34 +237,14 @@ def _last_event_id(value: str | None) -> int | None:
     return int(value)
 
 
-def _free_bytes(path) -> int:
-    """Free space of the disk holding ``path`` (its nearest existing folder)."""
-    path = Path(path)
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return shutil.disk_usage(path).free
-
-
-def _disk_health(config: ServiceConfig, workers: int, queue_size: int) -> Health:
-    data = _free_bytes(config.data_path)
-    outputs = min(_free_bytes(r) for r in config.roots("output"))
-    low = [f"{what} has {free / 2**20:.0f} MiB free" for what, free in
-           (("the data folder's disk", data), ("an output root's disk", outputs))
-           if free < config.min_free_bytes]
-    return Health(ok=not low, status="degraded" if low else "ok", workers=workers,
-                  queue=queue_size, data_free_bytes=data, output_free_bytes=outputs,
-                  min_free_bytes=config.min_free_bytes,
-                  detail="; ".join(low) + f" (below {config.min_free_bytes / 2**20:.0f} MiB)"
-                  if low else None)
-
-
 def _control(jobs: Jobs, verb: str):
     method = getattr(jobs, verb)
 
     def control(job_id: str) -> StateChange:
         return StateChange(id=job_id, state=method(job_id))
 
-    control.__doc__ = f"{verb.title()} a job."
+    text = CONTROL_VERBS[verb]
+    control.__doc__ = text[0].upper() + text[1:] + "."
     return control
 
 
@@ -250,18 +261,6 @@ async def _sse(request: Request, db: Database, job_id: str | None, after: int):
             idle = 0.0
             yield ": keep-alive\n\n"
         await asyncio.sleep(SSE_POLL_S)
-
-
-def _auth(config: ServiceConfig):
-    def check(request: Request):
-        if not config.token:
-            return
-        header = request.headers.get("authorization", "")
-        given = header[7:] if header.lower().startswith("bearer ") else \
-            request.query_params.get("token", "")
-        if not hmac.compare_digest(given.encode(), config.token.encode()):
-            raise Unauthorized("missing or wrong token (Authorization: Bearer <token>)")
-    return check
 
 
 def _stale(config: ServiceConfig) -> float:

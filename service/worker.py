@@ -26,11 +26,12 @@ from .errors import (ChunkStopped, OutputConflict, Outcome, RenderServerCrashed,
                      as_storage_error, outcome_of)
 from .leases import ChunkPlan, FramePlan, Lease, Leases
 from .outputs import OutputFolder, open_existing
-from .queue import ChunkMessage, ChunkQueue
+from .queue import ChunkQueue, JobHint
 from .render_server import DEFAULT_FACTORY, RenderServer
 
 log = logging.getLogger(__name__)
 RECONCILE_EVERY_S = 10.0
+TILE_PROGRESS_S = 1.0  # least time between two tile-progress writes of a frame
 IDLE_WAIT_S = 0.25  # an idle worker notices a stop request this fast (Redis: its read timeout)
 
 
@@ -82,15 +83,15 @@ class Worker:
     def request_stop(self, *_args) -> None:
         self.stop_event.set()
 
-    def handle(self, msg: ChunkMessage) -> None:
+    def handle(self, hint: JobHint) -> None:
         """Queue task body: never raises."""
         try:
-            plan = self.leases.claim(msg)
+            plan = self.leases.claim(hint)
         except Exception:
-            log.exception("worker %s: cannot claim chunk %s", self.id, msg.chunk_id)
+            log.exception("worker %s: cannot claim a chunk of job %s", self.id, hint.job_id)
             return
         if plan is None:
-            log.debug("stale hint for chunk %s ticket %s dropped", msg.chunk_id, msg.ticket)
+            log.debug("hint for job %s (ticket %s): nothing to claim", hint.job_id, hint.ticket)
             return
         self._lease = plan.lease
         self._publish("busy")
@@ -109,7 +110,9 @@ class Worker:
             out = OutputFolder.open(_folder(plan), _output_roots(plan))
         with out:
             out.remove_temps([os.path.basename(f.path) for f in plan.frames])
-            size = self.server.prepare(plan.options, plan.lease.job_id, plan.policy)
+            size = self.server.prepare(plan.options, plan.lease.job_id, plan.policy,
+                                       self.config.prepare_timeout_s,
+                                       interrupted=lambda: self.leases.interrupted(plan.lease))
             if self.server.pid != self._render_pid:  # a new render server: show its pid
                 self._render_pid = self.server.pid
                 self._publish("busy")
@@ -130,7 +133,8 @@ class Worker:
                 self._advance(lease, out, done, start=frame)
                 finished = (frame, self.server.render(
                     frame.time_code, self.config.frame_timeout_s, self._target(plan, frame),
-                    interrupted=lambda: self.leases.interrupted(lease)))
+                    interrupted=lambda: self.leases.interrupted(lease),
+                    on_progress=self._tile_notes(lease, frame)))
                 self._rendered += 1
         except Exception:
             if finished is not None:  # keep the frame that was written before the error
@@ -138,6 +142,20 @@ class Worker:
             raise
         if finished is not None:
             self._advance(lease, out, finished)
+
+    def _tile_notes(self, lease: Lease, frame: FramePlan):
+        """Tile progress of a frame in flight → its row, at most once a second."""
+        due = [0.0]
+
+        def note(done: int, total: int) -> None:
+            now = time.monotonic()
+            if now >= due[0] or done == total:
+                due[0] = now + TILE_PROGRESS_S
+                try:
+                    self.leases.frame_progress(lease, frame, done, total)
+                except Exception as e:  # progress is a note; the frame goes on
+                    log.info("tile progress of frame %s not recorded: %s", frame.index, e)
+        return note
 
     def _target(self, plan: ChunkPlan, frame: FramePlan) -> dict:
         """Where the render server writes the frame: a temp name of this attempt."""

@@ -16,11 +16,14 @@ connected network (a texture on specularColor, an unknown node) gives its author
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from pxr import Usd, UsdShade
 
 from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from .diagnostics import Diagnostics
+from .material_values import JADE_BOUNDS, PREVIEW_BOUNDS, checked
 from .schema import COLOR_SOURCES, JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
 from .texture_network import read_texture, source_of
 from ..shading.medium import surface_albedo
@@ -35,10 +38,11 @@ MTLX_RENDER_CONTEXT = "mtlx"
 TEXTURED_INPUTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "opacity", "normal")
 
 
-def bound_material_path(prim) -> str | None:
+def bound_material_path(prim, inputs=None) -> str | None:
     """Path of the material bound to ``prim`` (purpose full, then preview), or None. A
     direct binding to a material defined only in a referenced .mtlx document (a prim
-    usd-core cannot compose) keeps its path: read_material_path reads the document."""
+    usd-core cannot compose) keeps its path: read_material_path reads the document
+    (``inputs``: the InputPolicy its files are checked by)."""
     api = UsdShade.MaterialBindingAPI(prim)
     missing = []
     for purpose in (UsdShade.Tokens.full, UsdShade.Tokens.preview):
@@ -47,9 +51,10 @@ def bound_material_path(prim) -> str | None:
             return str(material.GetPath())
         missing += [str(t) for t in (rel.GetTargets() if rel else [])]
     if missing:
+        from .inputs import ANYWHERE
         from .mtlx_document import find_mtlx_material
     for target in missing:               # the binding that won points at a missing prim
-        if find_mtlx_material(prim.GetStage(), target) is not None:
+        if find_mtlx_material(prim.GetStage(), target, inputs or ANYWHERE) is not None:
             return target
     return None
 
@@ -62,14 +67,16 @@ def material_might_vary(material_prim) -> bool:
 
 
 def read_material_path(stage, path: str, time, meters_per_unit: float,
-                       diag: Diagnostics) -> MaterialData | None:
+                       diag: Diagnostics, inputs=None) -> MaterialData | None:
     """The material at ``path``: a UsdShade Material, or one from a referenced .mtlx
-    document (mtlx_document.py); None when neither exists."""
+    document (mtlx_document.py, its files checked by ``inputs``); None when neither
+    exists."""
     prim = stage.GetPrimAtPath(path)
     if prim:
         return read_material(prim, time, meters_per_unit, diag)
+    from .inputs import ANYWHERE
     from .mtlx_document import find_mtlx_material, surface_node
-    ref = find_mtlx_material(stage, path)
+    ref = find_mtlx_material(stage, path, inputs or ANYWHERE)
     node = surface_node(ref) if ref is not None else None
     if node is None:
         return None
@@ -223,7 +230,15 @@ def _preview_surface(shader, time, textured: list[str], path: str,
                 values["diffuse_from_display_color"] = True
         if value is not None and field is not None:
             values[field] = _convert(value, kind)
+    for field, (bounds, open_low) in PREVIEW_BOUNDS.items():
+        if field in values:
+            values[field] = checked(values[field], str(shader.GetPath()), _PREVIEW_NAMES[field],
+                                    diag, _PREVIEW_DEFAULTS[field], bounds, open_low)
     return PreviewSurfaceData(**values, textures=tuple(textures))
+
+
+_PREVIEW_NAMES = {field: name for name, (field, _kind) in PREVIEW_INPUTS.items()}
+_PREVIEW_DEFAULTS = {f.name: f.default for f in dataclasses.fields(PreviewSurfaceData)}
 
 
 def _convert(value, kind):
@@ -248,6 +263,9 @@ def _translucent(shader, time, mm_per_unit: float, textured: list[str], path: st
         if value is not None:
             authored.add(name)
         values[name] = defaults[name] if value is None else value
+    for name, (bounds, open_low) in JADE_BOUNDS.items():
+        values[name] = checked(values[name], str(shader.GetPath()), name, diag,
+                               defaults[name], bounds, open_low)
     color = lambda v: tuple(float(c) for c in np.asarray(v, np.float64).ravel()[:3])  # noqa: E731
     source = str(values["colorSource"] or "medium")
     if source not in COLOR_SOURCES:
