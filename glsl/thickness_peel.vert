@@ -26,6 +26,5 @@ void main() {
     v_light = u_tile_light[tile];
     vec4 clip = u_shadow_clip_from_world[tile] * world;
     set_tile_clip_distances(clip);
-    gl_Position = clip_to_tile(clip, ivec2(tile % u_shadow_grid.x, tile / u_shadow_grid.x),
-                               u_shadow_grid);
+    gl_Position = clip_to_rect(clip, u_shadow_tile_rect[tile], u_shadow_atlas_size);
 }

@@ -68,12 +68,10 @@ void main() {
         LightSample s = light_sample_of_type(u_light, LIGHT_DISTANT, x);
         float c = dot(nw, s.to_light);
         float lit = 0.0;
-        if (c > 0.0) {
-            ShadowTexel st = shadow_texel_of(u_light, LIGHT_DISTANT, u_shadowed, x, nw,
-                                             s.to_light);
-            lit = u_soft ? shadow_visibility_soft(u_light, st, x) : shadow_visibility(st);
-        }
-        dome_add = glow[2 * i].rgb * tsm_glow_share(c, lit) * u_weight;
+        // the capture's own notion (the point is its first surface): where it is, the
+        // dome's SH term holds its light
+        lit = tsm_entered(u_slot, x, c);
+        dome_add = glow[2 * i].rgb * tsm_dome_share(c, lit) * u_weight;
     }
     if (u_first) {
         combined[2 * i] = vec4(bounce_add, 0.0);

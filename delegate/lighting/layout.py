@@ -26,7 +26,9 @@ log = logging.getLogger(__name__)
 
 MAX_LIGHTS = 16                    # shaded lights: the stage's and a dome's samples
 MAX_SHADOW_TILES = MAX_LIGHTS * 6   # every light a cube's six faces
-TILE_COLUMNS = 6
+ATLAS_COLUMNS = 6     # the atlas is at most this many of its largest tiles wide
+DOME_TILE_SHARE = 4   # a dome sample's tiles: this fraction of the shadow map size
+MIN_TILE_SIZE = 64
 # Local-light shadow near plane as a fraction of the casters' radius.
 NEAR_FRACTION = 1e-3
 FOCUS_MARGIN = 1.25   # the focus tile's sphere around the focus
@@ -48,6 +50,30 @@ class LightLayout:
     focus_tile: list[int] = field(default_factory=list)
     focus_texel: list[float] = field(default_factory=list)
     tile_texels: list[float] = field(default_factory=list)   # per tile (shadow proxies)
+    tile_sizes: list[int] = field(default_factory=list)      # per tile: texels per side
+    rects: list = field(default_factory=list)   # per tile (x, y, size) in the atlas
+    atlas_size: tuple = (1, 1)                  # (width, height) of the packed atlas
+
+    def pack(self):
+        """Place the tiles in the atlas: shelves of decreasing size, each no wider than
+        ATLAS_COLUMNS tiles of the largest."""
+        if not self.tiles:
+            self.rects, self.atlas_size = [], (1, 1)
+            return
+        largest = max(self.tile_sizes)
+        width = largest * min(ATLAS_COLUMNS, len(self.tiles))
+        order = sorted(range(len(self.tiles)), key=lambda t: -self.tile_sizes[t])
+        rects = [None] * len(self.tiles)
+        x = y = shelf = 0
+        for t in order:
+            s = self.tile_sizes[t]
+            if x + s > width:
+                x, y = 0, y + shelf
+                shelf = 0
+            rects[t] = (x, y, s)
+            x += s
+            shelf = max(shelf, s)
+        self.rects, self.atlas_size = rects, (width, y + shelf)
 
     def _reach(self) -> list[float]:
         """How far a soft shadow's blocker search reaches: a directional light's casters
@@ -58,12 +84,6 @@ class LightLayout:
     @property
     def dome_sample_count(self) -> int:
         return sum(1 for light in self.lights if light.light_type == LightType.DOME_SAMPLE)
-
-    @property
-    def grid(self) -> tuple[int, int]:
-        n = len(self.tiles)
-        cols = min(max(n, 1), TILE_COLUMNS)
-        return cols, max(1, -(-n // cols))
 
     def uniforms(self) -> dict[str, object]:
         """Name → value (lists for arrays) for the ``lights.glsl`` uniform block."""
@@ -93,8 +113,9 @@ class LightLayout:
             "u_light_soft": [(*kind_of(l).size(l), reach) for l, reach in
                              zip(self.lights, self._reach())] + [(0.0, 0.0, 0.0)] * pad,
             "u_shadow_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes(),
-            "u_shadow_grid": self.grid,
-            "u_shadow_tile_size": self.tile_size,
+            "u_shadow_tile_rect": [tuple(r) for r in self.rects]
+            + [(0, 0, 1)] * (MAX_SHADOW_TILES - len(self.rects)),
+            "u_shadow_atlas_size": tuple(self.atlas_size),
         }
 
     def ambient_uniforms(self) -> dict[str, object]:
@@ -133,15 +154,14 @@ class LightLayout:
 
     def tile_rect(self, tile: int) -> tuple[int, int, int, int]:
         """(x, y, width, height) of an atlas tile in texels."""
-        cols = self.grid[0]
-        return (tile % cols) * self.tile_size, (tile // cols) * self.tile_size, \
-            self.tile_size, self.tile_size
+        x, y, s = self.rects[tile]
+        return x, y, s, s
 
     def tile_keys(self, casters_key) -> list[tuple]:
         """Per atlas tile: what its shadow map depends on (light, matrix, casters)."""
         lights = self.key()
-        return [(self.tile_size, self.grid, i, lights[light], m.tobytes(), casters_key)
-                for i, (light, m) in enumerate(self.tiles)]
+        return [(tuple(self.rects[i]), self.atlas_size, i, lights[light], m.tobytes(),
+                 casters_key) for i, (light, m) in enumerate(self.tiles)]
 
     def band_keys(self, tile_keys) -> list[tuple]:
         """Per light: what its accumulation band depends on (the light, its shadow tiles)."""
@@ -220,21 +240,32 @@ def layout_lights(lights, caster_bounds, shadow_map_size: int,
             continue
         layout.first_tile.append(len(layout.tiles))
         index = len(layout.first_tile) - 1
+        size = light_tile_size(light, shadow_map_size)
         if kind_of(light).directional:
             _add_tile(layout, index, _distant_clip(light, centre, radius),
-                      2.0 * radius / shadow_map_size)
+                      2.0 * radius / size, size)
         else:
             for face in range(6):       # 90° faces: 2 units per side at unit distance
                 _add_tile(layout, index, _face_clip(light.position, face, centre, radius),
-                          2.0 / shadow_map_size)
+                          2.0 / size, size)
         layout.texel_world.append(layout.tile_texels[layout.first_tile[-1]])
-        _add_focus(layout, index, light, focus, centre, radius, shadow_map_size)
+        _add_focus(layout, index, light, focus, centre, radius, size)
+    layout.pack()
     return layout
 
 
-def _add_tile(layout, light: int, clip, texel: float):
+def light_tile_size(light: LightData, shadow_map_size: int) -> int:
+    """Texels per side of a light's shadow tiles: the setting's, a dome sample's
+    DOME_TILE_SHARE of it (its shadow is a soft cone's: a penumbra of many texels)."""
+    if light.light_type == LightType.DOME_SAMPLE:
+        return max(MIN_TILE_SIZE, shadow_map_size // DOME_TILE_SHARE)
+    return shadow_map_size
+
+
+def _add_tile(layout, light: int, clip, texel: float, size: int):
     layout.tiles.append((light, clip))
     layout.tile_texels.append(texel)
+    layout.tile_sizes.append(size)
 
 
 def _add_focus(layout, index: int, light, focus, centre, radius, size: int):
@@ -261,7 +292,7 @@ def _add_focus(layout, index: int, light, focus, centre, radius, size: int):
             return
     layout.focus_tile[-1] = len(layout.tiles)
     layout.focus_texel[-1] = texel
-    _add_tile(layout, index, clip, texel)
+    _add_tile(layout, index, clip, texel, size)
 
 
 def focus_clip(to_light, f_centre, f_radius, centre, radius) -> np.ndarray:

@@ -89,9 +89,7 @@ class ShadowPass:
 
     def draw(self, layout: LightLayout, casters, tiles: list[int] | None = None):
         """Draw ``tiles`` (atlas tile indices; None = all, clearing the whole atlas)."""
-        cols, rows = layout.grid
-        s = layout.tile_size
-        self._target.ensure(cols * s, rows * s)
+        self._target.ensure(*layout.atlas_size)
         ctx = self.param.ctx
         prog = self.param.programs.program("shadow.vert", "shadow.frag")
         u = layout.tile_uniforms()

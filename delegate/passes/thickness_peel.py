@@ -31,9 +31,7 @@ class ThicknessPeelPass:
         return self._target.textures[0] if self._target.textures else None
 
     def run(self, layout: LightLayout, casters):
-        cols, rows = layout.grid
-        s = layout.tile_size
-        self._target.ensure(cols * s, rows * s)
+        self._target.ensure(*layout.atlas_size)
         ctx = self.param.ctx
         prog = self.param.programs.program("thickness_peel.vert", "thickness_peel.frag")
         set_uniforms(prog, layout.tile_uniforms())

@@ -264,9 +264,13 @@ void shade_dome_sample(int i, SurfacePoint sp, inout LightTotals t) {
     int slot = u_light_tsm_slot[i];
 #endif
     float visibility = 0.0;
+    float entered = 0.0;      // the capture's own notion: the point is its first surface
     if (c > 0.0) {
         ShadowTexel st = shadow_texel_of(i, LIGHT_DISTANT, shadowed, sp.x, sp.n, s.to_light);
         visibility = shadow_visibility_soft(i, st, sp.x);
+#ifdef TSM_ENABLED
+        if (slot >= 0) entered = tsm_entered(slot, sp.x, c);
+#endif
         vec3 keep = vec3(1.0);
 #ifdef TSM_ENABLED
         if (slot >= 0 && sp.translucent && sp.medium_surface)
@@ -279,8 +283,8 @@ void shade_dome_sample(int i, SurfacePoint sp, inout LightTotals t) {
 #if defined(TSM_ENABLED) && !defined(TSM_VERTEX_GLOW)
     vec3 centre = slot >= 0 ? tsm_walk_centre(slot, sp.x) : vec3(0.0);   // uniform flow
     if (slot >= 0 && sp.translucent)
-        t.trans += translucency_tsm(slot, sp, s.to_light, visibility, centre)
-                   * u_light_weights[i].x;
+        t.trans += translucency_tsm_shared(slot, sp, s.to_light, tsm_dome_share(c, entered),
+                                           centre) * u_light_weights[i].x;
 #endif
 }
 #endif

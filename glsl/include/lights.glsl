@@ -34,8 +34,8 @@ uniform float u_light_focus_texel[MAX_LIGHTS]; // its texel size (as u_light_tex
 uniform float u_light_texel_world[MAX_LIGHTS]; // shadow texel size: world units (distant),
                                                // world units per unit distance (local)
 uniform mat4 u_shadow_clip_from_world[MAX_SHADOW_TILES];
-uniform ivec2 u_shadow_grid;                  // tiles per row, rows
-uniform int u_shadow_tile_size;               // texels per tile side
+uniform ivec3 u_shadow_tile_rect[MAX_SHADOW_TILES];  // each tile's (x, y, size) in texels
+uniform ivec2 u_shadow_atlas_size;            // the atlas's width, height (texels)
 layout(binding = UNIT_SHADOW_ATLAS) uniform sampler2D u_shadow_atlas;   // R32F metric
 uniform float u_shadow_bias_texels;
 uniform int u_shadow_pcf;                     // kernel radius in texels
@@ -93,6 +93,7 @@ struct ShadowTexel {
     bool shadowed;
     ivec2 origin;      // the tile's first texel in the atlas
     ivec2 centre;      // x's texel in the tile (unclamped)
+    int size;          // the tile's texels per side
     float metric;      // x's distance metric (world units)
     float bias;        // world units
     float texel;       // world units per shadow texel at x
@@ -106,6 +107,7 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     st.shadowed = shadowed;
     st.origin = ivec2(0);
     st.centre = ivec2(0);
+    st.size = 1;
     st.metric = 0.0;
     st.bias = 0.0;
     st.texel = 0.0;
@@ -122,7 +124,7 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     if (focus >= 0) {
         vec4 fc = u_shadow_clip_from_world[focus] * vec4(x, 1.0);
         vec3 ndc = fc.xyz / fc.w;
-        float inside = 1.0 - FOCUS_EDGE_TEXELS * 2.0 / float(u_shadow_tile_size);
+        float inside = 1.0 - FOCUS_EDGE_TEXELS * 2.0 / float(u_shadow_tile_rect[focus].z);
         if (fc.w > 0.0 && all(lessThan(abs(ndc), vec3(inside, inside, 1.0)))) {
             tile = focus;
             clip = fc;
@@ -131,8 +133,10 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     }
     texel *= scale;
     vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
-    st.origin = ivec2(tile % u_shadow_grid.x, tile / u_shadow_grid.x) * u_shadow_tile_size;
-    st.centre = ivec2(floor(uv * float(u_shadow_tile_size)));
+    ivec3 rect = u_shadow_tile_rect[tile];
+    st.origin = rect.xy;
+    st.size = rect.z;
+    st.centre = ivec2(floor(uv * float(rect.z)));
     st.metric = shadow_metric_of_type(i, type, x);
     float cos_t = clamp(abs(dot(n, to_light)), 1e-3, 1.0);
     float slope = min(sqrt(1.0 - cos_t * cos_t) / cos_t, MAX_BIAS_SLOPE);
@@ -148,7 +152,7 @@ ShadowTexel shadow_texel(int i, vec3 x, vec3 n, vec3 to_light) {
 }
 
 float shadow_stored(ShadowTexel st, ivec2 offset) {
-    ivec2 p = clamp(st.centre + offset, ivec2(0), ivec2(u_shadow_tile_size - 1));
+    ivec2 p = clamp(st.centre + offset, ivec2(0), ivec2(st.size - 1));
     return texelFetch(u_shadow_atlas, st.origin + p, 0).r;
 }
 
@@ -184,13 +188,12 @@ float soft_angle(vec3 x) {                 // a per-point rotation in [0, 2π)
     return 6.2831853 * fract(52.9829189 * fract(dot(x, vec3(0.06711056, 0.00583715, 0.1731))));
 }
 
-float shadow_visibility_soft(int i, ShadowTexel st, vec3 x) {
+float shadow_visibility_soft_at(int i, ShadowTexel st, vec3 x, float a) {
     if (!st.shadowed) return 1.0;
     vec3 soft = u_light_soft[i];
     float tan_a = soft.x + soft.y / max(st.metric, 1e-6);
     float reach = soft.z > 0.0 ? soft.z : st.metric;
     float search = clamp(tan_a * reach / st.texel, 1.0, SOFT_MAX_TEXELS);
-    float a = soft_angle(x);
     mat2 rot = mat2(cos(a), sin(a), -sin(a), cos(a));
     float blockers = 0.0, count = 0.0;
     for (int k = 0; k < SOFT_TAPS; ++k) {
@@ -211,6 +214,11 @@ float shadow_visibility_soft(int i, ShadowTexel st, vec3 x) {
         lit += (st.metric - stored <= st.bias + length(o) * st.texel * st.slope) ? 1.0 : 0.0;
     }
     return lit / float(SOFT_TAPS);
+}
+
+// The disk turned per point (fragments: noise their supersamples average).
+float shadow_visibility_soft(int i, ShadowTexel st, vec3 x) {
+    return shadow_visibility_soft_at(i, st, x, soft_angle(x));
 }
 
 // Thickness d (world units) from the light's entry point to x: one tap.

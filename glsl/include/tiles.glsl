@@ -11,6 +11,13 @@ vec4 clip_to_tile(vec4 clip, ivec2 tile, ivec2 grid) {
     return vec4(clip.xy * scale + centre * clip.w, clip.z, clip.w);
 }
 
+// The same into a tile at (x, y) of side s texels in an atlas of ``atlas`` texels.
+vec4 clip_to_rect(vec4 clip, ivec3 rect, ivec2 atlas) {
+    vec2 scale = vec2(rect.z) / vec2(atlas);
+    vec2 centre = -1.0 + (2.0 * vec2(rect.xy) + vec2(rect.z)) / vec2(atlas);
+    return vec4(clip.xy * scale + centre * clip.w, clip.z, clip.w);
+}
+
 void set_tile_clip_distances(vec4 clip) {
     gl_ClipDistance[0] = clip.w - clip.x;
     gl_ClipDistance[1] = clip.w + clip.x;

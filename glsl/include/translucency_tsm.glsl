@@ -246,6 +246,27 @@ float tsm_glow_share(float cos_l, float lit) {
     return 1.0 - lit * smoothstep(0.0, TSM_LIT_COSINE, cos_l);
 }
 
+// Whether x (its cosine to the light ``cos_l``) is an entry of the slot's capture: its
+// texel's first surface lies at x's metric, within TSM_ENTRY_TEXELS texels along the slope.
+const float TSM_ENTRY_TEXELS = 2.0;
+float tsm_entered(int slot, vec3 x, float cos_l) {
+    vec3 seg = tsm_segment(slot, x);
+    if (!(seg.z > 0.5) || !(cos_l > 0.0)) return 0.0;
+    float slope = sqrt(max(1.0 - cos_l * cos_l, 0.0)) / max(cos_l, 0.1);
+    float tol = u_tsm_texel[slot] * TSM_ENTRY_TEXELS * (1.0 + slope);
+    return abs(tsm_origin_metric(u_tsm_origin[slot], x) - seg.x) <= tol ? 1.0 : 0.0;
+}
+
+// A dome sample's glow share: the dome's SH term already holds the light that diffuses
+// within each lit neighbourhood (the dome lights every side, so unlike one light's there is
+// no terminator for the glow to carry light across), so its glow counts where the sample
+// is hidden — behind the surface (fading in over TSM_DOME_FAR_COSINE) or not an entry of
+// its capture (``lit``: tsm_entered).
+const float TSM_DOME_FAR_COSINE = 0.3;
+float tsm_dome_share(float cos_l, float lit) {
+    return cos_l > 0.0 ? 1.0 - lit : smoothstep(0.0, TSM_DOME_FAR_COSINE, -cos_l);
+}
+
 // Single scattering toward the eye (Jensen et al. 2001, L⁽¹⁾, isotropic phase,
 // index-matched): L = E·σ_s/(4π)·∫ e^(−σ_t(d_in(y) + s)) ds along the view ray inside,
 // y = x − v·s, d_in(y) the light's path through matter to y: both from the capture, and
@@ -314,17 +335,22 @@ vec3 tsm_exit_radiance(SurfacePoint sp, vec3 m, vec3 bounce, float share) {
     return (m * share + all_bounces * reflect_v) * INV_PI;
 }
 
-// Outgoing radiance of one distant light's glow (irradiance E along -to_light is in the
-// capture's flux) plus the one-bounce interreflection it feeds; ``lit`` = the direct
-// term's visibility.
-vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 centre) {
-    float share = tsm_glow_share(dot(sp.n, to_light), lit);
+// Outgoing radiance of one light's glow (its irradiance is in the capture's flux) plus the
+// one-bounce interreflection it feeds; ``share`` = the glow's share there.
+vec3 translucency_tsm_shared(int slot, SurfacePoint sp, vec3 to_light, float share,
+                             vec3 centre) {
     vec3 bounce;
     ivec2 q = ivec2(gl_FragCoord.xy) & 1;          // the sample's place in its 2×2 block
     int subset = centre.z > 0.5 ? -1 : q.x + 2 * q.y;
     vec3 m = tsm_gather(slot, centre.xy, sp.x, sp.n, to_light, sp.sigma_s, sp.sigma_a,
                         subset, share > 0.0, bounce);
     return tsm_exit_radiance(sp, m, bounce, share);
+}
+
+// ``lit`` = the direct term's visibility.
+vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 centre) {
+    return translucency_tsm_shared(slot, sp, to_light, tsm_glow_share(dot(sp.n, to_light), lit),
+                                   centre);
 }
 
 #ifdef TSM_VERTEX_GLOW
