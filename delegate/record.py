@@ -13,6 +13,7 @@ this frame's file is complete. Frames too big to hold whole stream band by band.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor

@@ -28,7 +28,8 @@ def resolve_unit(attachment: str) -> int:
 
 
 class Unit(IntEnum):
-    """Texture image units."""
+    """Texture image units (values may repeat only where the passes using them never
+    run together: ``RESOLVE_*``)."""
     SHADOW_ATLAS = 0
     THICKNESS_ATLAS = 1
     MATERIAL_FIRST = 2               # … + MATERIAL_TEXTURE_SLOTS − 1
@@ -46,16 +47,21 @@ class Unit(IntEnum):
     GBUFFER_ALBEDO = 19
     GBUFFER_SPECULAR = 20
     GBUFFER_START = 21
-    RESOLVE_COLOR = 22               # the forward attachments while resolving
-    RESOLVE_DIRECT = 23
-    RESOLVE_TRANSLUCENCY = 24
-    RESOLVE_NORMAL = 25
-    RESOLVE_AUX = 26
-    DOME_TEXTURE = 27
-    SH_ATLAS = 28                    # the cube atlas the SH projection reads
-    RSM_POSITION = 29                # the reflective shadow maps (passes/rsm.py)
-    RSM_NORMAL = 30
-    RSM_POWER = 31
+    RSM_POSITION = 22                # the reflective shadow maps (passes/rsm.py)
+    RSM_NORMAL = 23
+    RSM_POWER = 24
+    SH_ATLAS = 28                    # the cube atlas the SH projection reads (alone)
+    # the resolve pass runs alone, after a tile's forward pass (which binds its own again
+    # at the next tile): the forward attachments and the dome's image reuse low units
+    RESOLVE_COLOR = 0
+    RESOLVE_DIRECT = 1
+    RESOLVE_TRANSLUCENCY = 2
+    RESOLVE_NORMAL = 3
+    RESOLVE_AUX = 4
+    DOME_TEXTURE = 5
+# moderngl keeps its last unit (31 on GL's 32 per stage) for its own texture uploads and
+# mip builds: no binding may use it.
+SCRATCH_UNIT = 31
 
 
 class Ubo(IntEnum):
@@ -104,7 +110,7 @@ def glsl_defines() -> dict[str, object]:
     """``#define``s of every binding and shared constant (injected into every program)."""
     out: dict[str, object] = {}
     for prefix, table in (("UNIT", Unit), ("UBO", Ubo), ("SSBO", Ssbo), ("IMAGE", Image)):
-        out.update({f"{prefix}_{b.name}": int(b) for b in table})
+        out.update({f"{prefix}_{name}": int(b) for name, b in table.__members__.items()})
     out.update(CONSTANTS)
     out.update(glsl_light_ids())
     return out

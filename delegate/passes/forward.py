@@ -29,7 +29,7 @@ from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
 from ..translucency.terms import term_defines, term_for
 from ..translucency.tiers import TIERS
 from ..shading.medium import surface_albedo
-from ..gl.bindings import SH_BLOCK_BYTES, Ubo, Unit
+from ..gl.bindings import SH_BLOCK_BYTES, Ubo
 
 # shading=auto lights a one-light shadowed frame deferred from this many samples per tile
 AUTO_DEFERRED_SAMPLES = 512 * 512

@@ -116,7 +116,7 @@ class TsmVertexGlowPass:
                 self._glow_bounce([d for d in singles if d[2].bounces],
                                   [b for b in batches if b.bounces], state)
             shadows.bind()
-            with self.param.timed_pass("tsm_vertex_glow"):
+            with self.param.timed_pass("tsm_glow_sum"):
                 for g, material, entry in singles:
                     self._combine(self._source(g), entry.buffers, entry.combined, material,
                                   state, layout)

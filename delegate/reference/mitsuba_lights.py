@@ -3,10 +3,11 @@
 One entry per light type in :data:`EMITTERS`. The reference follows the UsdLux schema
 where our reader simplifies it:
 
-* **Size from the world matrix.** UsdLux scales a light's shape by its transform; the
-  reader keeps the authored ``radius``/``width``/``height``. :func:`world_shape` applies
-  the light's world matrix to the authored shape, and under ``normalize`` the radiance is
-  divided by that world-space area (:func:`world_radiance`), as UsdLux specifies.
+* **Sizes are the world's.** UsdLux scales a light's shape by its transform, and the
+  reader (``lighting/kinds.py``) already did: ``radius``/``width``/``height`` are world
+  sizes and, under ``normalize``, the radiance was divided by the world area.
+  :func:`world_shape` places Mitsuba's canonical shape with the light's rotation and those
+  sizes.
 * SphereLight r > 0 → a ``sphere`` shape with an ``area`` emitter of radiance L (r = 0 →
   ``point`` of intensity J = L). RectLight → ``rectangle`` ([−1, 1]² in xy) scaled to
   width × height, DiskLight → ``disk``; Mitsuba's shapes emit along their +Z and UsdLux's
@@ -46,9 +47,9 @@ NON_EMITTING = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0,
 @dataclass(frozen=True)
 class WorldShape:
     """A light's emitting surface in the world: ``to_world`` places Mitsuba's canonical
-    shape (unit sphere, [−1, 1]² rectangle, unit disk; normal +Z) and already holds the
-    light's scale; ``area`` is the world-space emitting area, ``authored_area`` the area of
-    the authored size (what our reader's ``normalize`` divided by)."""
+    shape (unit sphere, [−1, 1]² rectangle, unit disk; normal +Z) at the light's world
+    size; ``area`` is the world-space emitting area, ``authored_area`` the area our
+    reader's ``normalize`` divided by (the same: the reader's sizes are the world's)."""
 
     to_world: np.ndarray
     area: float
@@ -60,23 +61,26 @@ def world_shape(light: LightData) -> WorldShape:
     authored size transformed by the light's world matrix (scale included)."""
     m = np.asarray(light.world_from_light, np.float64)
     if light.light_type is LightType.SPHERE:
-        s = _uniform_scale(light)
-        r = light.radius * s
+        _uniform_scale(light)
+        r = light.radius
         to_world = np.diag([r, r, r, 1.0])
         to_world[:3, 3] = m[:3, 3]
-        return WorldShape(to_world, 4.0 * math.pi * r * r, 4.0 * math.pi * light.radius ** 2)
+        area = 4.0 * math.pi * r * r
+        return WorldShape(to_world, area, area)
     if np.linalg.det(m[:3, :3]) <= 0.0:
         raise ExportError(f"<{light.prim_path}>: a mirrored or degenerate transform")
-    in_plane = float(np.linalg.norm(np.cross(m[:3, 0], m[:3, 1])))   # area scale of xy
+    rotation = np.eye(4)
+    rotation[:3, :3] = m[:3, :3] / np.linalg.norm(m[:3, :3], axis=0)
+    rotation[:3, 3] = m[:3, 3]
     if light.light_type is LightType.RECT:
         size = np.diag([light.width / 2.0, light.height / 2.0, 1.0, 1.0])
-        authored = light.width * light.height
+        area = light.width * light.height
     elif light.light_type is LightType.DISK:
         size = np.diag([light.radius, light.radius, 1.0, 1.0])
-        authored = math.pi * light.radius ** 2
+        area = math.pi * light.radius ** 2
     else:
         raise ExportError(f"<{light.prim_path}>: {light.light_type.value} has no shape")
-    return WorldShape(m @ size @ FLIP_Z, authored * in_plane, authored)
+    return WorldShape(rotation @ size @ FLIP_Z, area, area)
 
 
 def world_radiance(light: LightData, shape: WorldShape) -> np.ndarray:

@@ -47,26 +47,26 @@ def test_sphere_light_becomes_an_emitting_sphere_of_its_radiance():
 
 
 def test_scaled_normalized_sphere_follows_usdlux():
-    """Authored r 0.1 under scale 3: the world sphere has r 0.3 and, normalized, L is the
-    intensity over 4π·0.3² (our reader divided by 4π·0.1²)."""
+    """Authored r 0.1 under scale 3: the reader's (and the world's) sphere has r 0.3 and,
+    normalized, L is the intensity over 4π·0.3²."""
     stage = new_stage()
     L.sphere_light(stage, "/World/ball", POS, 0.1, 10.0, scale=3.0)
     light = read(stage, 8)[0].lights[0]
-    assert light.radius == pytest.approx(0.1) and light.normalize
+    assert light.radius == pytest.approx(0.3) and light.normalize
     em = export_light(light)
     np.testing.assert_allclose(_apply(em["to_world"], [0, 1, 0]), POS + [0, 0.3, 0], atol=1e-6)
     L_spec = 10.0 / (4 * math.pi * 0.3 ** 2)
     np.testing.assert_allclose(em["emitter"]["radiance"]["value"], [L_spec] * 3, rtol=1e-6)
     shape = world_shape(light)
     assert shape.area == pytest.approx(4 * math.pi * 0.09, rel=1e-6)
-    assert shape.authored_area == pytest.approx(4 * math.pi * 0.01, rel=1e-6)  # float radius
+    assert shape.authored_area == pytest.approx(4 * math.pi * 0.09, rel=1e-6)
 
 
 def test_unnormalized_scaled_light_keeps_its_radiance():
     light = _light(LightType.DISK, radiance=(3.0, 3.0, 3.0), radius=0.2,
                    world_from_light=_aimed(2.0))
-    shape = world_shape(light)
-    assert shape.area == pytest.approx(math.pi * 0.16)
+    shape = world_shape(light)      # the reader's sizes are the world's: the scale is in
+    assert shape.area == pytest.approx(math.pi * 0.04)      # them, not applied again
     np.testing.assert_allclose(world_radiance(light, shape), 3.0)
 
 
@@ -84,13 +84,16 @@ def test_rect_light_spans_width_by_height_and_emits_along_its_minus_z():
     em = export_light(light)
     assert em["type"] == "rectangle"
     corners = [_apply(em["to_world"], [x, y, 0]) for x in (-1, 1) for y in (-1, 1)]
-    expected = [(m @ [x * 0.4, y * 0.25, 0, 1])[:3] for x in (-1, 1) for y in (-1, 1)]
+    # the light's sizes are world sizes (the reader applied the transform's scale): the
+    # corners lie at ±w/2, ±h/2 along its unit axes, the scale not applied again
+    unit = m / np.r_[np.linalg.norm(m[:3, :3], axis=0), 1.0]
+    expected = [(unit @ [x * 0.4, y * 0.25, 0, 1])[:3] for x in (-1, 1) for y in (-1, 1)]
     assert sorted(map(tuple, np.round(corners, 9))) == sorted(map(tuple, np.round(expected, 9)))
     normal = _apply(em["to_world"], [0, 0, 1], w=0.0)   # Mitsuba emits along +Z …
     np.testing.assert_allclose(normal / np.linalg.norm(normal),
                                -m[:3, 2] / np.linalg.norm(m[:3, 2]), atol=1e-12)  # … = −Z
-    # normalized: the reader divided by 0.8·0.5, UsdLux by the world area 0.8·0.5·1.5²
-    np.testing.assert_allclose(em["emitter"]["radiance"]["value"], [4.0 / 2.25] * 3)
+    # the reader's radiance, already divided by the world area under normalize
+    np.testing.assert_allclose(em["emitter"]["radiance"]["value"], [4.0] * 3)
 
 
 def test_disk_light_radius_and_orientation():

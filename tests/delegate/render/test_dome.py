@@ -115,7 +115,8 @@ def test_a_lambert_sphere_reads_the_domes_sh_irradiance(ctx, tmp_path):
 
 @pytest.mark.parametrize("sigma_a", [1e-7, 0.5])
 def test_a_translucent_sphere_in_a_uniform_dome_reads_its_slab_shares(ctx, tmp_path, sigma_a):
-    """Uniform dome L = 1 around a 1 mm sphere (mean chord ≈ 4/3 mm, σ per mm): every
+    """The dome as its SH alone (domeSamples 0, the seed model's dome): uniform L = 1 around
+    a 1 mm sphere (mean chord ≈ 4/3 mm, σ per mm): every
     pixel reads A·(R(c̄) + T(c̄)) — the medium's albedo times the shares its slab reflects
     and passes (numpy twins); without absorption that is what interacts (≈ 1: the sphere
     reads the dome). With translucency off the surface is the semi-infinite medium, A."""
@@ -123,7 +124,7 @@ def test_a_translucent_sphere_in_a_uniform_dome_reads_its_slab_shares(ctx, tmp_p
     UsdGeom.SetStageMetersPerUnit(stage, 0.001)
     add_translucent(stage, "/World/sphere", "marble", sigma_s=(5.0, 5.0, 5.0),
                     sigma_a=(sigma_a,) * 3)
-    frame = render(stage, RenderSettings(width=32, pixel_samples=1), ctx=ctx,
+    frame = render(stage, RenderSettings(width=32, pixel_samples=1, dome_samples=0), ctx=ctx,
                    aovs=("color", "primId"))
     inside = frame["primId"][..., 0] >= 0
     tm = trimesh.creation.icosphere(subdivisions=5, radius=1.0)
@@ -136,7 +137,8 @@ def test_a_translucent_sphere_in_a_uniform_dome_reads_its_slab_shares(ctx, tmp_p
     if sigma_a < 1e-6:
         assert albedo * share == pytest.approx(1.0, abs=0.01)
         assert slab_transmission_factor(chord, s, a)[0] > 0.15    # a fifth crossed
-    off = render(stage, RenderSettings(width=32, pixel_samples=1, translucency=False), ctx=ctx)
+    off = render(stage, RenderSettings(width=32, pixel_samples=1, translucency=False,
+                                       dome_samples=0), ctx=ctx)
     assert np.allclose(off["color"][..., :3][inside], albedo, rtol=0.01)
 
 

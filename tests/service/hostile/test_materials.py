@@ -16,6 +16,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 
 from delegate.errors import PrimDataError
 from delegate.settings import RenderSettings
+from delegate.shading.medium import surface_albedo
 from delegate.usd.scene_delegate import UsdSceneDelegate
 from service.shot import MARBLE_SIGMA_A, MARBLE_SIGMA_S, write_shot
 from tests.delegate.usd.usd_helpers import bind, jade_shader, preview_material, quad
@@ -67,7 +68,7 @@ def test_bad_jade_translucent_values_warn_once_and_are_replaced(name, value, fie
     assert np.allclose(got, expected, rtol=1e-6)
     mine = [w for w in snap.warnings if f"inputs:{name}" in w]
     assert mine == [f"</Looks/m/Jade>.inputs:{name}: {says}"]
-    assert all(math.isfinite(x) for x in snap.materials["/Looks/m"].translucent.surface_albedo)
+    assert all(math.isfinite(x) for x in surface_albedo(snap.materials["/Looks/m"].translucent))
     with pytest.raises(PrimDataError) as strict:
         _read(_jade_stage(**{name: value}), strict=True)
     assert strict.value.prim_path == "/Looks/m/Jade"
