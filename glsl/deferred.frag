@@ -23,7 +23,7 @@ struct PrimRecord {
     vec4 sigma_s_ior;      // σs (1/world unit), ior
     vec4 sigma_a_base;     // σa (1/world unit), first SH coefficient
     vec4 flags_id;         // has_specular, translucent, prim id, medium surface
-    vec4 extra;            // self-view F, -, -, -
+    vec4 extra;            // self-view F, receives the opaque surfaces' bounce, -, -
 };
 layout(std140, binding = UBO_PRIM_TABLE) uniform PrimTable {
     PrimRecord prims[MAX_DEFERRED_PRIMS];
@@ -45,7 +45,7 @@ void main() {
                                    prim.flags_id.x > 0.5, prim.flags_id.y > 0.5, prim.flags_id.w > 0.5,
                                    prim.sigma_s_ior.xyz, prim.sigma_a_base.xyz,
                                    prim.sigma_s_ior.w, int(prim.sigma_a_base.w),
-                                   prim.extra.x);
+                                   prim.extra.x, prim.extra.y > 0.5);
     LightTotals t = shade_lights(sp, g4.rgb);
     write_outputs(t, sp.n, g1.a, g4.a, prim.flags_id.z, false);
 }

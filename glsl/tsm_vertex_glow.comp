@@ -8,9 +8,10 @@
 // Inputs:  the mesh's vertex buffers as float arrays (3 per vertex), its transform, σ.
 // Output:  binding SSBO_GLOW_OUT (the slot's buffer), vec4 glow[2·vertex] = (M, 0), (bounce, 0).
 // TSM_GLOW_BOUNCE: a second run adds the glow capture's bounce to the bounce.
-// TSM_GLOW_COMBINE: a last run per slot adds its bounce (× its light's diffuse weight) and,
-// for a dome's sample, its M × the glow's share at the vertex (its soft shadow there) to
-// the prim's summed pair (binding SSBO_GLOW_COMBINED: bounce of all, dome glow).
+// TSM_GLOW_COMBINE: a last run per slot adds its bounce (× its light's diffuse weight),
+// for a dome's sample its M × the glow's share at the vertex, and the light's bounce off
+// the opaque surfaces (its reflective shadow map, include/rsm.glsl) to the prim's sums
+// (binding SSBO_GLOW_COMBINED, three vec4: bounce of all, dome glow, opaque bounce).
 #define TSM_NO_FRAGMENT
 #include "include/common.glsl"
 #include "include/translucency_tsm.glsl"
@@ -19,6 +20,10 @@
 #endif
 #ifdef TSM_GLOW_COMBINE
 #include "include/lights.glsl"
+#ifdef RSM_ENABLED
+#include "include/rsm.glsl"
+#endif
+uniform int u_rsm_slot;                    // the slot light's reflective shadow map (-1: none)
 layout(std430, binding = SSBO_GLOW_COMBINED) buffer Combined { vec4 combined[]; };
 uniform bool u_first;                      // the first slot: write, not add
 uniform float u_weight;                    // the slot light's inputs:diffuse
@@ -73,12 +78,19 @@ void main() {
         lit = tsm_entered(u_slot, x, c);
         dome_add = glow[2 * i].rgb * tsm_dome_share(c, lit) * u_weight;
     }
+    vec3 rsm_add = vec3(0.0);
+#ifdef RSM_ENABLED
+    if (u_rsm_slot >= 0)          // the light's bounce off the opaque surfaces (irradiance)
+        rsm_add = rsm_irradiance(u_rsm_slot, x, nw) * u_weight;
+#endif
     if (u_first) {
-        combined[2 * i] = vec4(bounce_add, 0.0);
-        combined[2 * i + 1] = vec4(dome_add, 0.0);
+        combined[3 * i] = vec4(bounce_add, 0.0);
+        combined[3 * i + 1] = vec4(dome_add, 0.0);
+        combined[3 * i + 2] = vec4(rsm_add, 0.0);
     } else {
-        combined[2 * i].rgb += bounce_add;
-        combined[2 * i + 1].rgb += dome_add;
+        combined[3 * i].rgb += bounce_add;
+        combined[3 * i + 1].rgb += dome_add;
+        combined[3 * i + 2].rgb += rsm_add;
     }
     return;
 #endif

@@ -135,10 +135,10 @@ class DeferredShading:
 
 def _record(u: dict, sh_base: int) -> list[float]:
     """A PrimRecord (deferred.frag): σs, ior; σa, SH base; has_specular, translucent, id,
-    medium surface; self-view F."""
+    medium surface; self-view F, receives the opaque surfaces' bounce."""
     sigma_s = u.get("u_sigma_s", (0.0, 0.0, 0.0))
     sigma_a = u.get("u_sigma_a", (0.0, 0.0, 0.0))
     return [*sigma_s, float(u["u_ior"]), *sigma_a, float(sh_base),
             float(u["u_has_specular"]), float(u["u_translucent"]), u["u_prim_id"],
-            float(u.get("u_medium_surface", False)), float(u.get("u_self_view", 0.0)), 0.0, 0.0,
-            0.0]
+            float(u.get("u_medium_surface", False)), float(u.get("u_self_view", 0.0)),
+            float(u.get("u_receives_bounce", False)), 0.0, 0.0]

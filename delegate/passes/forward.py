@@ -151,8 +151,10 @@ class ForwardPass:
             (shadowed and w * h >= AUTO_DEFERRED_SAMPLES)
 
     def material_uniforms(self, mesh, material, sh_buffer, inputs) -> dict:
-        return material_uniforms(mesh, material, sh_buffer, self.param.settings.translucency,
-                                 inputs.self_view(mesh.prim_path))
+        u = material_uniforms(mesh, material, sh_buffer, self.param.settings.translucency,
+                              inputs.self_view(mesh.prim_path))
+        u["u_receives_bounce"] = inputs.rsm is not None and mesh.prim_path in inputs.rsm.receivers
+        return u
 
     def _defines(self, inputs) -> dict:
         st = self.param.settings

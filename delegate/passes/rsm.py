@@ -24,7 +24,7 @@ from ..lighting.kinds import glsl_id, kind_of
 from ..lighting.layout import MAX_LIGHTS, distant_clip, perspective_clip
 from ..snapshot import LightType
 
-RSM_REACH = 3.0           # the bounce region: the focus's sphere this many times wider
+RSM_REACH = 8.0           # the bounce region: the focus's sphere this many times wider
 RSM_SKIP_LEVELS = 1       # the finest levels the gather skips (its own patch: cos ≈ 0)
 
 
@@ -38,15 +38,14 @@ class RsmCapture:
     size: int
     levels: int
     axes: list = None           # per tile: world steps of one level-0 texel along u, v
+    receivers: frozenset = frozenset()   # the prims another map's surface can light
+    version: int = 0            # counts the maps drawn (what depends on them keys on it)
 
     def uniforms(self) -> dict:
         pad = MAX_LIGHTS - len(self.clip_from_world)
         mats = self.clip_from_world + [np.eye(4)] * pad
-        zero = (0.0, 0.0, 0.0)
         return {"u_rsm_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes(),
                 "u_rsm_texel": [float(t) for t in self.texels] + [0.0] * pad,
-                "u_rsm_axis_u": [tuple(float(x) for x in a[0]) for a in self.axes] + [zero] * pad,
-                "u_rsm_axis_v": [tuple(float(x) for x in a[1]) for a in self.axes] + [zero] * pad,
                 "u_rsm_levels": self.levels, "u_rsm_size": self.size}
 
     def defines(self, light_count: int) -> dict:
@@ -71,10 +70,14 @@ class RsmPass:
         self._mips = BoxMips(param.ctx, param.programs)
         self._key = None
         self.state: RsmCapture | None = None
+        self._version = 0
+        self._planar: dict = {}          # prim → (geometry version, planar)
 
-    def run(self, layout, prims, shadows, focus, material_versions) -> RsmCapture | None:
-        """``prims``: (GpuMesh, MaterialData|None) of the opaque prims drawn; ``focus``
-        (centre, radius) or None."""
+    def run(self, layout, prims, shadows, focus, material_versions,
+            receivers=()) -> RsmCapture | None:
+        """``prims``: (GpuMesh, MaterialData|None) of the opaque prims drawn (the maps'
+        emitters); ``receivers``: the prims drawn (GpuMesh); ``focus`` (centre, radius) or
+        None."""
         st = self.param.settings
         lights = bounce_lights(layout)
         if not st.bounce or not lights or not prims:
@@ -86,7 +89,7 @@ class RsmPass:
                tuple(np.round(centre, 6)), round(radius, 6),
                tuple((g.prim_path, g.geometry_version, g.transform_version,
                       material_versions.get(m.prim_path) if m is not None else None)
-                     for g, m in prims))
+                     for g, m in prims), tuple(g.prim_path for g in receivers))
         if key == self._key and self.state is not None:
             self._bind()
             return self.state
@@ -111,9 +114,11 @@ class RsmPass:
             for tex in self._target.textures:
                 tex.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
         levels = level_count((size, size)) - RSM_SKIP_LEVELS
+        self._version += 1
         self.state = RsmCapture({i: slot for slot, i in enumerate(lights)},
                                 [views[i][0] for i in lights], [views[i][2] for i in lights],
-                                size, levels, [_axes(views[i], centre, size) for i in lights])
+                                size, levels, [_axes(views[i], centre, size) for i in lights],
+                                self._receivers(receivers, prims), self._version)
         self._key = key
         self._bind()
         return self.state
@@ -139,6 +144,29 @@ class RsmPass:
                 "u_albedo": tuple(float(x) for x in surf.diffuse_color) if surf is not None
                 else (0.5, 0.5, 0.5), "u_double_sided": g.data.double_sided})
             g.draw(prog)
+
+    def _receivers(self, receivers, prims) -> frozenset:
+        """The prims a map's surface can light: every one but a lone planar emitter (a
+        plane cannot light itself)."""
+        emitters = {g.prim_path for g, _ in prims}
+        out = set()
+        for g in receivers:
+            others = emitters - {g.prim_path}
+            if others or (g.prim_path in emitters and not self._is_planar(g)):
+                out.add(g.prim_path)
+        return frozenset(out)
+
+    def _is_planar(self, g) -> bool:
+        hit = self._planar.get(g.prim_path)
+        if hit is None or hit[0] != g.geometry_version:
+            n = np.asarray(g.data.normals, float)
+            planar = len(n) == 0 or bool(np.all(np.abs(n - n[0]).max(axis=1) < 1e-4))
+            hit = self._planar[g.prim_path] = (g.geometry_version, planar)
+        return hit[1]
+
+    def textures(self):
+        """(position, normal, power) of the map atlas (tests read them)."""
+        return tuple(self._target.textures)
 
     def _bind(self):
         for tex, unit in zip(self._target.textures,

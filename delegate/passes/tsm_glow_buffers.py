@@ -14,6 +14,8 @@ from ..geometry.measure import vertex_areas
 from ..prims.batches import merged_data
 
 GLOW_BYTES_PER_SLOT = 32      # per vertex and slot, two vec4: M, bounce
+SUM_BYTES = 48                # per vertex, three vec4: every slot's bounce, a dome's glow, the
+                              # lights' bounce off the opaque surfaces
 IDENTITY = np.eye(4, dtype="f4").tobytes()
 
 
@@ -27,7 +29,8 @@ class GlowEntry:
     splat: dict = None           # slot → the splat program's vertex array
     pending: tuple = None        # the key it is being gathered for this frame
     bounces: bool = False        # its glow bounces this frame (its plan's)
-    combined: object = None      # per vertex, two vec4: every slot's bounce, a dome's glow
+    combined: object = None      # per vertex (SUM_BYTES): the slots' bounce, a dome's glow, the
+                                 # opaque surfaces' bounce
 
     def release(self):
         self.mesh.drop_vaos()
@@ -65,7 +68,7 @@ class GlowBatch:
                    buf(vertex_areas(merged.points, merged.indices)),
                    [ctx.buffer(reserve=count * GLOW_BYTES_PER_SLOT) for _ in range(slots)],
                    list(zip(firsts.tolist(), counts)), count, splat={},
-                   combined=ctx.buffer(reserve=count * GLOW_BYTES_PER_SLOT))
+                   combined=ctx.buffer(reserve=count * SUM_BYTES))
 
     def source(self):
         return self.positions, self.normals, self.count, IDENTITY, IDENTITY
@@ -84,8 +87,7 @@ class GlowBatch:
             for slot in range(slots):
                 ctx.copy_buffer(entry.buffers[slot], self.glow[slot],
                                 count * GLOW_BYTES_PER_SLOT, first * GLOW_BYTES_PER_SLOT, 0)
-            ctx.copy_buffer(entry.combined, self.combined, count * GLOW_BYTES_PER_SLOT,
-                            first * GLOW_BYTES_PER_SLOT, 0)
+            ctx.copy_buffer(entry.combined, self.combined, count * SUM_BYTES, first * SUM_BYTES, 0)
 
     def release(self):
         for obj in (*(self.splat or {}).values(), self.positions, self.normals, self.areas,

@@ -28,7 +28,7 @@ from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..prims.batches import BATCH_VERTICES
 from ..lighting.layout import distant_clip
-from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, GlowBatch, GlowEntry
+from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, SUM_BYTES, GlowBatch, GlowEntry
 from ..gl.bindings import TSM_GLOW_GROUP, Ssbo, Unit
 from ..lighting.kinds import soft
 from ..snapshot import LightType
@@ -71,22 +71,25 @@ class TsmVertexGlowPass:
         self._mips = BoxMips(param.ctx, param.programs)
 
     def run(self, prims, state, layout, shadows, material_versions,
-            bouncing: set | None = None) -> VertexGlow:
+            bouncing: set | None = None, rsm=None) -> VertexGlow:
         """``prims``: (GpuMesh, MaterialData) of the frame's vertex-tier prims; ``state``:
         the frame's TsmCapture of ``layout``'s lights; ``shadows``: their ShadowAtlas (a
         dome sample's share at the vertices reads it); ``bouncing``: the prims whose glow
-        bounces (their plans'; None: all)."""
+        bounces (their plans'; None: all); ``rsm``: the lights' reflective shadow maps
+        (their bounce off the opaque surfaces is gathered here too), or None."""
         st = self.param.settings
         if state is None or st.tsm_vertex_glow == "off":
             self._drop(set())
             self._drop_batches(set())
             return VertexGlow({})
+        self._rsm = rsm
         drawn, fresh = [], []
         for g, material in prims:
             if not self.rule.qualifies(g, material):
                 continue
             bounces = st.tsm_glow_bounce and (bouncing is None or g.prim_path in bouncing)
-            key = (state.version, g.geometry_version, g.transform_version,
+            key = (state.version, rsm.version if rsm is not None else 0,
+                   g.geometry_version, g.transform_version,
                    material_versions.get(material.prim_path), bounces)
             entry = self._entry(g, state, key)
             drawn.append((g, material, entry))
@@ -134,14 +137,19 @@ class TsmVertexGlowPass:
         """Every slot's bounce (× its light's diffuse weight) and a dome's samples' glow
         (× their share at each vertex) summed into ``combined``, one run per slot."""
         slot_light = {slot: i for i, slot in state.slots.items()}
+        rsm = self._rsm
         for slot in range(len(state.clip_from_world)):
             i = slot_light[slot]
             light = layout.lights[i]
+            rsm_slot = rsm.slots.get(i, -1) if rsm is not None else -1
             self._dispatch(*source, buffers[slot], material, state, slot, {
-                **layout.uniforms(), "u_first": slot == 0, "u_weight": float(light.diffuse),
+                **layout.uniforms(), **(rsm.uniforms() if rsm is not None else {}),
+                "u_first": slot == 0, "u_weight": float(light.diffuse),
                 "u_light": i, "u_dome": light.light_type == LightType.DOME_SAMPLE,
-                "u_shadowed": layout.first_tile[i] >= 0, "u_soft": bool(soft(light))},
-                {"TSM_GLOW_COMBINE": 1}, combined=combined)
+                "u_shadowed": layout.first_tile[i] >= 0, "u_soft": bool(soft(light)),
+                "u_rsm_slot": rsm_slot},
+                {"TSM_GLOW_COMBINE": 1, **({"RSM_ENABLED": 1} if rsm is not None else {})},
+                combined=combined)
 
     def _entry(self, g, state, key) -> "GlowEntry":
         size = len(g.data.points) * GLOW_BYTES_PER_SLOT
@@ -152,7 +160,7 @@ class TsmVertexGlowPass:
                 entry.release()
             entry = self._entries[g.prim_path] = GlowEntry(
                 None, [self.param.ctx.buffer(reserve=size) for _ in range(slots)], g,
-                combined=self.param.ctx.buffer(reserve=len(g.data.points) * GLOW_BYTES_PER_SLOT))
+                combined=self.param.ctx.buffer(reserve=len(g.data.points) * SUM_BYTES))
         return entry
 
     def _source(self, g):

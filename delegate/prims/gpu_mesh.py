@@ -139,8 +139,13 @@ class GpuMesh:
                         (uv, "2f", "in_uv"))
                        if name in program and buf is not None]  # attributes the program kept
             if combined is not None:
-                content += [(b, "4f 4x4", f"in_tsm_glow{k}") for k, b in enumerate(slots)]
-                content.append((combined, "4f 4f", "in_tsm_bounce_all", "in_tsm_dome"))
+                content += [(b, "4f 4x4", f"in_tsm_glow{k}") for k, b in enumerate(slots)
+                            if f"in_tsm_glow{k}" in program]
+                sums = [n for n in ("in_tsm_bounce_all", "in_tsm_dome", "in_tsm_rsm")]
+                kept = [n for n in sums if n in program]      # the others compiled out
+                if kept:
+                    content.append((combined, " ".join("4f" if n in kept else "4x4"
+                                                       for n in sums), *kept))
             vao = program.ctx.vertex_array(program, content, index_buffer=idx,
                                            index_element_size=4)
             self._vaos[key] = vao

@@ -79,7 +79,7 @@ class View:
     def focus(self, meshes):
         """(centre, radius) of what the camera sees closely: the bounding sphere of the
         prims at most FOCUS_VIEWS times as wide as the view at their distance (a figure
-        filling the frame is; a floor or a wall is not), or None when every prim is."""
+        filling the frame is; a floor or a wall is not), or None when none is."""
         cam = self.camera
         eye = cam.world_from_camera[:3, 3]
         half = cam.horizontal_aperture / 2.0
@@ -92,7 +92,7 @@ class View:
                 half / cam.focal_length * depth
             if radius <= FOCUS_VIEWS * width:
                 boxes.append((lo, hi))
-        if not boxes or len(boxes) == len(meshes):
+        if not boxes:
             return None
         lo = np.min([b[0] for b in boxes], axis=0)
         hi = np.max([b[1] for b in boxes], axis=0)
@@ -206,9 +206,10 @@ class Renderer:
         shadows = self.shadow.run(layout, drawn)
         opaque = [(g, m) for g in drawn for m in [snapshot.material_of(g.data)]
                   if m is None or m.translucent is None]
-        rsm = self.rsm.run(layout, opaque, shadows, focus, self.index.material_versions)
-        inputs = dataclasses.replace(self._translucency(snapshot, layout, in_view, shadows, view),
-                                     rsm=rsm)
+        rsm = self.rsm.run(layout, opaque, shadows, focus, self.index.material_versions,
+                           in_view)
+        inputs = dataclasses.replace(
+            self._translucency(snapshot, layout, in_view, shadows, view, rsm), rsm=rsm)
         draws = [(g, snapshot.material_of(g.data), inputs.sh.get(g.prim_path)) for g in in_view]
         self._note_untranslucent(layout, draws, inputs)
         self._warn_approximations()
@@ -216,7 +217,7 @@ class Renderer:
                        self.param.stats, snapshot.time_code, t0, tiles=len(tiles))
         return job, _Scene(view, inputs, draws, tiles)
 
-    def _translucency(self, snapshot, layout, in_view, shadows, view) -> ForwardInputs:
+    def _translucency(self, snapshot, layout, in_view, shadows, view, rsm) -> ForwardInputs:
         """What the forward pass reads of the translucency: each translucent prim's plan
         (delegate/translucency), then what its tier asks — the capture and the SH bands for
         the glow tiers, the vertex gather for the vertex tier. Prims of a tier without glow
@@ -236,7 +237,8 @@ class Renderer:
             if st.translucency else ShBuffers({})
         vertex = [(g, m) for g, m in glow if tier[g.prim_path].vertex]
         gathered = self.tsm_vertex_glow.run(vertex, capture, layout, shadows, versions,
-                                            {p for p, plan in plans.items() if plan.bounce})
+                                            {p for p, plan in plans.items() if plan.bounce},
+                                            rsm)
         own_term = {p for p, t in tier.items() if t.term is not None}
         if own_term and any(t >= 0 for t in layout.first_tile):
             sh = ShBuffers({**sh.buffers, **{p: self.sh_bands.zero() for p in own_term}})

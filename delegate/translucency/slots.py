@@ -6,8 +6,8 @@ from ..lighting.kinds import kind_of
 from ..lighting.layout import MAX_LIGHTS
 
 MAX_TSM_SLOTS = MAX_LIGHTS    # capture slots (one atlas tile each): every shaded light
-VERTEX_GLOW_SLOTS = 10        # slots whose glow the forward pass reads per vertex (with
-                              # position, normal, colour, uv and the summed pair: 16
+VERTEX_GLOW_SLOTS = 9         # slots whose glow the forward pass reads per vertex (with
+                              # position, normal, colour, uv and the three sums: 16
                               # vertex attributes, the most GL guarantees)
 
 
@@ -22,8 +22,9 @@ def tsm_lights(layout) -> list[int]:
 
 def glow_attributes_glsl() -> str:
     """``generated/glow_attributes.glsl`` (forward.vert): the per-vertex glow of the first
-    TSM_VERTEX_GLOW slots (≤ VERTEX_GLOW_SLOTS) and the summed pair (every slot's bounce,
-    a dome's samples' glow), and ``copy_glow_attributes`` passing them on."""
+    TSM_VERTEX_GLOW slots (≤ VERTEX_GLOW_SLOTS) and the three sums (every slot's bounce,
+    a dome's samples' glow, the opaque surfaces' bounce), and ``copy_glow_attributes``
+    passing them on."""
     first = 4                                        # after position, normal, colour, uv
     lines = []
     for k in range(VERTEX_GLOW_SLOTS):
@@ -32,13 +33,15 @@ def glow_attributes_glsl() -> str:
     last = first + VERTEX_GLOW_SLOTS
     lines += [f"layout(location = {last}) in vec4 in_tsm_bounce_all;",
               f"layout(location = {last + 1}) in vec4 in_tsm_dome;",
+              f"layout(location = {last + 2}) in vec4 in_tsm_rsm;",
               "out vec3 v_tsm_glow[TSM_VERTEX_GLOW > 0 ? TSM_VERTEX_GLOW : 1];",
-              "out vec3 v_tsm_bounce_all;", "out vec3 v_tsm_dome;",
+              "out vec3 v_tsm_bounce_all;", "out vec3 v_tsm_dome;", "out vec3 v_tsm_rsm;",
               "void copy_glow_attributes() {"]
     for k in range(VERTEX_GLOW_SLOTS):
         lines += [f"#if TSM_VERTEX_GLOW > {k}", f"    v_tsm_glow[{k}] = in_tsm_glow{k}.rgb;",
                   "#endif"]
     lines += ["#if TSM_VERTEX_GLOW == 0", "    v_tsm_glow[0] = vec3(0.0);", "#endif",
               "    v_tsm_bounce_all = in_tsm_bounce_all.rgb;", "    v_tsm_dome = in_tsm_dome.rgb;",
+              "    v_tsm_rsm = in_tsm_rsm.rgb;",
               "}"]
     return "\n".join(lines) + "\n"

@@ -189,8 +189,10 @@ struct LightTotals {
 void shade_light(int i, int type, bool shadowed, int tsm_slot, bool soft, int rsm_slot,
                  SurfacePoint sp, inout LightTotals t) {
     LightSample s = light_sample_of_type(i, type, sp.x);
-#ifdef RSM_ENABLED
-    if (rsm_slot >= 0)        // the light's bounce off the opaque surfaces (include/rsm.glsl)
+#if defined(RSM_ENABLED) && !defined(TSM_VERTEX_GLOW)
+    // the light's bounce off the opaque surfaces (include/rsm.glsl), where any can reach
+    // this prim (at the vertices on the vertex route: shade_lights adds it)
+    if (rsm_slot >= 0 && sp.receives_bounce)
         t.direct += sp.diffuse_albedo * rsm_irradiance(rsm_slot, sp.x, sp.n)
                     * (INV_PI * u_light_weights[i].x);
 #endif
@@ -361,6 +363,9 @@ LightTotals shade_lights(SurfacePoint sp, vec3 direct_start) {
 #ifdef TSM_VERTEX_GLOW
     if (sp.translucent)
         t.trans += translucency_tsm_vertex_once(sp);
+#ifdef RSM_ENABLED
+    t.direct += sp.diffuse_albedo * v_tsm_rsm * INV_PI;
+#endif
 #endif
 #if DOME_SAMPLE_COUNT > 0
     for (int k = 0; k < u_dome_count; ++k)

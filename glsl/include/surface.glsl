@@ -19,6 +19,7 @@ struct SurfacePoint {
     float ior;            // relative index of refraction
     int sh_base;          // first SH coefficient of this prim (light-major, 9 per light)
     float self_view;      // the prim's mean self-view F (0: convex; the plan's measure)
+    bool receives_bounce; // another opaque surface can light it (passes/rsm.py)
 };
 
 #endif

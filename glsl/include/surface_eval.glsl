@@ -70,7 +70,7 @@ SurfacePoint evaluate_surface(out float alpha, out vec3 direct_start) {
 #endif
     return SurfacePoint(v_world, n, v, diffuse_albedo, f0, roughness, u_has_specular,
                         u_translucent, u_medium_surface, u_sigma_s, u_sigma_a, u_ior, 0,
-                        u_self_view);
+                        u_self_view, u_receives_bounce);
 }
 
 #endif

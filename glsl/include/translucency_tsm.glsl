@@ -360,6 +360,7 @@ vec3 translucency_tsm(int slot, SurfacePoint sp, vec3 to_light, float lit, vec3 
 in vec3 v_tsm_glow[TSM_VERTEX_GLOW > 0 ? TSM_VERTEX_GLOW : 1];   // forward.vert
 in vec3 v_tsm_bounce_all;
 in vec3 v_tsm_dome;
+in vec3 v_tsm_rsm;                          // the opaque surfaces' bounce (irradiance)
 vec3 translucency_tsm_vertex(int slot, SurfacePoint sp, vec3 to_light, float lit) {
     return tsm_exit_radiance(sp, v_tsm_glow[slot], vec3(0.0),
                              tsm_glow_share(dot(sp.n, to_light), lit));

@@ -8,6 +8,7 @@ uniform float u_ior;                // relative index of refraction (also UsdPre
 uniform vec3 u_sigma_s;             // 1/world unit
 uniform vec3 u_sigma_a;             // 1/world unit
 uniform float u_self_view;          // the prim's mean self-view F (0: convex)
+uniform bool u_receives_bounce;     // another opaque surface can light it (passes/rsm.py)
 uniform int u_attenuation_mode;
 uniform int u_refraction_mode;
 uniform float u_translucency_scale;
