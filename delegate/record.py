@@ -20,9 +20,9 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from .errors import CameraError, EmptyRenderError, HdJadeError, SettingsError
+from .frame import AOV_CHANNELS
 from .frames import frame_list, output_path, parse_frames  # noqa: F401  (the record API)
 from .limits import MAX_FRAMES
-from .frame import AOV_CHANNELS
 from .settings import RenderSettings, env_overrides
 
 log = logging.getLogger(__name__)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 
 from .errors import SettingsError
+from .frame import AOVS
 from .limits import MAX_FRAMES, image_side_range
 from .record import RecordOptions
 from .settings import parse_set_args
@@ -58,8 +59,7 @@ def _render_args(g) -> None:
     g.add_argument("--complexity", "-c", default="low", choices=COMPLEXITIES)
     g.add_argument("--disableCameraLight", action="store_true",
                    help="no headlight for stages without lights")
-    g.add_argument("--aovs", default="color", help="comma list of AOVs: color, direct, "
-                   "translucency, thickness, depth, normal, primId")
+    g.add_argument("--aovs", default="color", help=f"comma list of AOVs: {', '.join(AOVS)}")
     g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="render setting override, e.g. cubeFaceSize=32 (repeatable)")
     g.add_argument("--strict", action="store_true", help="fail (exit 1, no file written) on "

@@ -15,9 +15,9 @@ import re
 from dataclasses import dataclass, field, fields
 
 from .errors import SettingsError
+from .limits import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
 from .shading.attenuation import ATTENUATION_MODES
 from .shading.optics import REFRACTION_MODES
-from .limits import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
 from .translucency.tiers import tier_names
 
 CUBE_TEXEL_MODES = ("irradiance", "radiance")
@@ -131,7 +131,7 @@ class RenderSettings:
             return self.error_budget
         return QUALITY_PRESETS[self.quality]
 
-    def validate(self) -> "RenderSettings":
+    def validate(self) -> RenderSettings:
         def need(cond: bool, key: str, msg: str):
             if not cond:
                 raise SettingsError(f"render setting {camel_case(key)}: {msg}")
@@ -180,11 +180,11 @@ class RenderSettings:
              f"{self.cube_texel!r} not one of {', '.join(CUBE_TEXEL_MODES)}")
         return self
 
-    def replace(self, **changes) -> "RenderSettings":
+    def replace(self, **changes) -> RenderSettings:
         explicit = self.explicit | {k for k in changes if k != "explicit"}
         return dataclasses.replace(self, **changes, explicit=frozenset(explicit)).validate()
 
-    def with_overrides(self, pairs: dict[str, str]) -> "RenderSettings":
+    def with_overrides(self, pairs: dict[str, str]) -> RenderSettings:
         """Apply ``{camelCaseKey: text}`` overrides (from ``--set``) with type coercion."""
         return self.replace(**self.coerce(pairs))
 

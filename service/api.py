@@ -28,7 +28,8 @@ import os
 from pathlib import Path
 from typing import Literal
 
-from fastapi import APIRouter, Depends, FastAPI, Header, Path as PathParam, Query, Request
+from fastapi import APIRouter, Depends, FastAPI, Header, Query, Request
+from fastapi import Path as PathParam
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, StreamingResponse
@@ -49,8 +50,18 @@ from .http import Guard
 from .jobs import Jobs
 from .paths import inside
 from .queue import ChunkQueue
-from .schemas import (EventInfo, FrameInfo, Health, JobCreated, JobDetail, JobSubmit,
-                      JobSummary, PriorityChange, StateChange, WorkerInfo)
+from .schemas import (
+    EventInfo,
+    FrameInfo,
+    Health,
+    JobCreated,
+    JobDetail,
+    JobSubmit,
+    JobSummary,
+    PriorityChange,
+    StateChange,
+    WorkerInfo,
+)
 from .thumbnails import thumbnail
 from .validation import printable
 

@@ -85,10 +85,10 @@ class ServiceConfig:
         roots = self.input_roots if kind == "input" else self.output_roots
         return tuple(os.path.realpath(os.path.expanduser(r)) for r in (roots or (os.getcwd(),)))
 
-    def replace(self, **changes) -> "ServiceConfig":
+    def replace(self, **changes) -> ServiceConfig:
         return dataclasses.replace(self, **changes).validate()
 
-    def validate(self) -> "ServiceConfig":
+    def validate(self) -> ServiceConfig:
         def need(cond: bool, msg: str):
             if not cond:
                 raise ConfigError(f"service config: {msg}")
@@ -124,7 +124,7 @@ class ServiceConfig:
         return self
 
     @classmethod
-    def from_env(cls, environ=None, **overrides) -> "ServiceConfig":
+    def from_env(cls, environ=None, **overrides) -> ServiceConfig:
         """Defaults → environment → ``overrides`` (None values are ignored)."""
         env = os.environ if environ is None else environ
         values = {

@@ -15,8 +15,20 @@ import contextlib
 import time
 from pathlib import Path
 
-from sqlalchemy import (Boolean, Float, ForeignKey, Index, Integer, String, Text,
-                        create_engine, event, inspect, select, text)
+from sqlalchemy import (
+    Boolean,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    create_engine,
+    event,
+    inspect,
+    select,
+    text,
+)
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 
@@ -172,7 +184,7 @@ class Database:
         self._readers = sessionmaker(self.engine.execution_options(hdjade_read_only=True),
                                      expire_on_commit=False)
 
-    def create_all(self) -> "Database":
+    def create_all(self) -> Database:
         Base.metadata.create_all(self.engine)
         _add_missing_columns(self.engine)
         return self

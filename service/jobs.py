@@ -29,8 +29,16 @@ from delegate.limits import MAX_FRAMES
 from . import claims, recording
 from .config import ServiceConfig
 from .db import FINAL_JOB_STATES, Chunk, Database, Frame, Job
-from .errors import (IdempotencyMismatch, InvalidTransition, JobNotFound, JobSpecError,
-                     OutputConflict, StateUnavailable, StorageFull, storage_code)
+from .errors import (
+    IdempotencyMismatch,
+    InvalidTransition,
+    JobNotFound,
+    JobSpecError,
+    OutputConflict,
+    StateUnavailable,
+    StorageFull,
+    storage_code,
+)
 from .paths import confine_input, confine_output_pattern
 from .queue import ChunkQueue
 from .scheduling import HINT_WINDOW, REHINT_S, hint_window

@@ -54,7 +54,7 @@ class OutputFolder:
         self.fd, self.path = fd, path
 
     @classmethod
-    def open(cls, folder: str, roots, create: bool = True) -> "OutputFolder":
+    def open(cls, folder: str, roots, create: bool = True) -> OutputFolder:
         """Walk from the root holding ``folder`` (a real path) down to it; ``create``
         makes missing folders. None of its components may be a symbolic link."""
         root = _root_of(folder, roots)
@@ -131,7 +131,7 @@ class OutputFolder:
     def is_complete(self, name: str, size: tuple[int, int], aovs) -> bool:
         """The renderer's rule (the EXR parses with the expected size and channels), read
         through this handle (service outputs are EXR: validation.py)."""
-        from delegate.io.exr import exr_is_complete, expected_channels
+        from delegate.io.exr import expected_channels, exr_is_complete
         try:
             fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=self.fd)
         except OSError:

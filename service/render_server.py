@@ -40,8 +40,14 @@ import sys
 import time
 from multiprocessing.connection import Connection
 
-from .errors import (ChunkStopped, RenderError, RenderFailed, RenderServerCrashed,
-                     RenderTimeout, StorageError)
+from .errors import (
+    ChunkStopped,
+    RenderError,
+    RenderFailed,
+    RenderServerCrashed,
+    RenderTimeout,
+    StorageError,
+)
 from .recording import options_key
 
 log = logging.getLogger(__name__)

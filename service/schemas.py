@@ -10,8 +10,18 @@ from delegate.limits import MAX_FRAMES, image_side_range
 from delegate.record import RecordOptions
 from delegate.settings import RenderSettings
 
-from .validation import (MAX_LIST, MAX_PRIORITY, MAX_SETTINGS, KeyText, NameText, PathText,
-                         PrimText, ShortText, SpecText, ValueText)
+from .validation import (
+    MAX_LIST,
+    MAX_PRIORITY,
+    MAX_SETTINGS,
+    KeyText,
+    NameText,
+    PathText,
+    PrimText,
+    ShortText,
+    SpecText,
+    ValueText,
+)
 
 # The renderer's defaults, shown in the schema (unset fields are left to RecordOptions).
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(RecordOptions)

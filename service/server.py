@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import logging
 import os
+import resource
 import signal
 import subprocess
 import sys
-import resource
 import threading
 import time
 import uuid
@@ -58,7 +58,7 @@ class LocalWorkers:
                                         daemon=True)
         self.log_dir = config.data_path / "logs"
 
-    def start(self) -> "LocalWorkers":
+    def start(self) -> LocalWorkers:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         for i in range(self.count):
             self._spawn(i)
@@ -150,7 +150,7 @@ class Reaper:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="hdjade-reaper", daemon=True)
 
-    def start(self) -> "Reaper":
+    def start(self) -> Reaper:
         self._thread.start()
         return self
 

@@ -63,8 +63,8 @@ def check_options(opts, data_dir: str | None = None) -> None:
     """The renderer's rules on a RecordOptions, without a stage; JobSpecError names the
     field. (Settings from the file — a render settings prim — are checked when read.)"""
     from delegate.errors import HdJadeError
-    from delegate.record import resolve_settings
     from delegate.frame import AOV_CHANNELS
+    from delegate.record import resolve_settings
 
     _check_list("aovs", opts.aovs, AOV_CHANNELS, required=True)
     _check_list("purposes", opts.purposes, USD_PURPOSES)

@@ -21,9 +21,16 @@ import uuid
 from sqlalchemy import update
 
 from .config import ServiceConfig
-from .db import Database, Worker as WorkerRow
-from .errors import (ChunkStopped, OutputConflict, Outcome, RenderServerCrashed,
-                     as_storage_error, outcome_of)
+from .db import Database
+from .db import Worker as WorkerRow
+from .errors import (
+    ChunkStopped,
+    Outcome,
+    OutputConflict,
+    RenderServerCrashed,
+    as_storage_error,
+    outcome_of,
+)
 from .leases import ChunkPlan, FramePlan, Lease, Leases
 from .outputs import OutputFolder, open_existing
 from .queue import ChunkQueue, JobHint

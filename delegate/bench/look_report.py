@@ -12,8 +12,14 @@ from pathlib import Path
 import numpy as np
 
 from .figure_report import srgb
-from .look_score import (DIRECT_FRACTION_BAR, RATIO_BAR, RATIO_BAR_DOME, REGIONS, RELMSE_BAR,
-                         RELMSE_BAR_DOME)
+from .look_score import (
+    DIRECT_FRACTION_BAR,
+    RATIO_BAR,
+    RATIO_BAR_DOME,
+    REGIONS,
+    RELMSE_BAR,
+    RELMSE_BAR_DOME,
+)
 from .report import jsonable
 
 STRIP_COLUMNS = ("default", "reference", "direct")

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from ..reference import metrics as M
-from ..settings import RenderSettings
 from ..reference.metrics import BIN_PX, binned
+from ..settings import RenderSettings
 from .accuracy import FIGURE_PIXEL_SAMPLES, method_overrides, plan_tiers
 
 LOOK_METHODS = {"default": {}, "direct": {"translucency": False}}

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import scenes as S
-from ..snapshot import MaterialData, PreviewSurfaceData
 from ..reference.mitsuba_export import export_scene
 from ..reference.render import render_reference
+from ..snapshot import MaterialData, PreviewSurfaceData
+from . import scenes as S
 
 LAMBERT_ALBEDO = 0.5
 LAMBERT_TO_LIGHT = np.array([0.3, 0.4, 1.0]) / np.linalg.norm([0.3, 0.4, 1.0])

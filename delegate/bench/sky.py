@@ -55,8 +55,8 @@ def sky_latlong(width: int = SKY_WIDTH, height: int = SKY_HEIGHT) -> np.ndarray:
 
 def write_sky(path: Path = SKY_FILE) -> Path:
     """Write :func:`sky_latlong` as a half-float EXR (RGB + A = 1) at ``path``."""
-    from ..io.exr import write_exr
     from ..frame import Frame
+    from ..io.exr import write_exr
     rgb = sky_latlong()
     h, w = rgb.shape[:2]
     color = np.concatenate([rgb, np.ones((h, w, 1), np.float32)], axis=-1)

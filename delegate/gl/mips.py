@@ -19,8 +19,8 @@ import moderngl
 import numpy as np
 
 from ..errors import GLContextError
-from .context import LIBRARY_SONAMES
 from .bindings import BOX_MIP_GROUP, Image
+from .context import LIBRARY_SONAMES
 
 SHADER = "box_mip.comp"
 GL_TEXTURE_2D = 0x0DE1

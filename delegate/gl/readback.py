@@ -36,7 +36,7 @@ class Plane:
 
 @dataclass
 class Ticket:
-    readback: "Readback"
+    readback: Readback
     buffer: moderngl.Buffer
     planes: tuple[Plane, ...]
     size: tuple[int, int]

@@ -9,10 +9,10 @@ the table of ids → file names to translate compile logs.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import os
 import re
 from dataclasses import dataclass, field
-import importlib.util
 from pathlib import Path
 
 import moderngl
@@ -168,7 +168,7 @@ def _parse_text(text: str) -> tuple:
     return tuple(items)
 
 
-_UNIFORM = re.compile(r"^\s*(?:layout\s*\([^)]*\)\s*)?uniform\s+\w+\s+(\w+)", re.M)
+_UNIFORM = re.compile(r"^\s*(?:layout\s*\([^)]*\)\s*)?uniform\s+\w+\s+(\w+)", re.MULTILINE)
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ class RenderTarget:
         self.components = tuple(components)
         self.dtypes = tuple(dtypes or ("f4",) * len(components))
 
-    def ensure(self, width: int, height: int) -> "RenderTarget":
+    def ensure(self, width: int, height: int) -> RenderTarget:
         layout = (width, height, self.components, self.dtypes, self.depth)
         if self._allocated == layout:
             return self

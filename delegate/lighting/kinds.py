@@ -11,18 +11,23 @@ An entry's parts:
   faces around the light's position, 0 none (ambient);
 * ``pack`` — (axis, power) for ``u_light_axis`` / ``u_light_power``;
 * ``glsl`` — ``LIGHT_<GLSL>`` id and ``LightSample light_sample_<glsl>(int i, vec3 x)``;
-* ``sample`` — that function's numpy twin: (to_light, irradiance at normal incidence).
+* ``sample`` — that function's numpy twin: (to_light, irradiance at normal incidence);
+* ``mitsuba`` — its reference emitter (``mitsuba.py``; ``export.py`` checks and calls it).
+
+``light_type`` is a :class:`LightType` member or, for a type added later, a plain string
+(the registry is keyed by the value): a new type needs no edit of the snapshot.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
 from ..snapshot import LightData, LightType
+from . import mitsuba as mi
 
 
 @dataclass(frozen=True)
@@ -33,7 +38,7 @@ class LightScale:
     z: float = 1.0
 
     @classmethod
-    def of(cls, world_from_light) -> "LightScale":
+    def of(cls, world_from_light) -> LightScale:
         m = np.asarray(world_from_light, float)[:3, :3]
         return cls(*(float(v) for v in np.linalg.norm(m, axis=0)))
 
@@ -48,7 +53,7 @@ class LightScale:
 
 @dataclass(frozen=True)
 class LightKind:
-    light_type: LightType
+    light_type: LightType | str
     glsl: str                          # LIGHT_<GLSL> and include/light_<glsl>.glsl
     shadow_faces: int                  # 1 orthographic, 6 cube faces, 0 none
     pack: Callable                     # LightData → (axis, power)
@@ -60,6 +65,7 @@ class LightKind:
     ambient: bool = False              # lights every surface through the SH ambient term
     size: Callable = lambda light: (0.0, 0.0)   # (tan α of a directional source, a local
                                        # source's radius): how soft its shadows are
+    mitsuba: Callable | None = None    # (LightData, sun_angle, images) → Mitsuba dict
 
     @property
     def include(self) -> str:
@@ -176,23 +182,73 @@ def _lobe_sample(light: LightData, x):
     return _point_sample(light, x, lobe=True)
 
 
-LIGHT_KINDS: dict[LightType, LightKind] = {k.light_type: k for k in (
+# --- CylinderLight: a line of points -------------------------------------------------
+CYLINDER_POINTS = 8        # the GLSL's too (include/light_cylinder.glsl)
+
+
+def _cylinder_fields(values, L, normalize, scale) -> dict:
+    """Length along X (scaled by X), radius by the geometric mean of Y and Z; it emits from
+    its side (no caps): area 2πr·length, J = L·2r·length seen across the axis."""
+    length = float(values["inputs:length"]) * scale.x
+    r = float(values["inputs:radius"]) * (scale.y * scale.z) ** 0.5
+    return _area(L, normalize, 2.0 * math.pi * r * length, 2.0 * r * length,
+                 radius=r, width=length)
+
+
+def _cylinder_pack(light: LightData):
+    """(X axis × half the length, J across the axis)."""
+    x = np.asarray(light.world_from_light, float)[:3, 0]
+    return x / max(float(np.linalg.norm(x)), 1e-30) * (light.width / 2.0), light.intensity
+
+
+def _cylinder_size(light: LightData):
+    return 0.0, float(max(light.radius, light.width / 2.0))
+
+
+def _cylinder_sample(light: LightData, x):
+    """Σ over the points of J/N·sin θ/r² along each direction d: to_light = Σw·d/|Σw·d|
+    and the irradiance |Σw·d|·J/N, so n·to_light·E is the points' unclamped sum exactly."""
+    x = np.atleast_2d(np.asarray(x, float))
+    half, power = _cylinder_pack(light)
+    axis = half / max(float(np.linalg.norm(half)), 1e-30)
+    total = np.zeros_like(x)
+    for j in range(CYLINDER_POINTS):
+        t = (j + 0.5) / CYLINDER_POINTS * 2.0 - 1.0
+        v = np.asarray(light.position, float) + half * t - x
+        r2 = np.maximum((v * v).sum(axis=1), 1e-20)
+        d = v / np.sqrt(r2)[:, None]
+        sin_t = np.linalg.norm(np.cross(d, axis), axis=1)
+        total += d * (sin_t / r2)[:, None]
+    norm = np.linalg.norm(total, axis=1)
+    to = np.where(norm[:, None] > 0.0, total / np.maximum(norm, 1e-30)[:, None], 0.0)
+    return to, np.asarray(power, float)[None] * (norm / CYLINDER_POINTS)[:, None]
+
+
+def type_name(light_type: LightType | str) -> str:
+    """The registry key of a light type: an enum member's value, or the string itself."""
+    return getattr(light_type, "value", light_type)
+
+
+LIGHT_KINDS: dict[str, LightKind] = {type_name(k.light_type): k for k in (
     LightKind(LightType.DISTANT, "distant", 1, _directional_pack, _directional_sample,
               "DistantLight", {"inputs:angle": 0.53}, _distant_fields,
               "irradiance E along the light's −Z; one orthographic shadow tile",
-              size=_distant_size),
+              size=_distant_size, mitsuba=mi.distant_emitter),
     LightKind(LightType.CAMERA, "distant", 1, _directional_pack, _directional_sample,
-              help="the headlight of a stage without lights (a distant light, unshadowed)"),
+              help="the headlight of a stage without lights (a distant light, unshadowed)",
+              mitsuba=mi.distant_emitter),
     LightKind(LightType.SPHERE, "sphere", 6, _local_pack, _point_sample, "SphereLight",
               {"inputs:radius": 0.5, "treatAsPoint": False}, _sphere_fields,
               "radiant intensity J = L·πr² from its centre; six shadow faces",
-              size=_sphere_size),
+              size=_sphere_size, mitsuba=mi.sphere_emitter),
     LightKind(LightType.RECT, "rect", 6, _local_pack, _lobe_sample, "RectLight",
               {"inputs:width": 1.0, "inputs:height": 1.0}, _rect_fields,
-              "J = L·w·h along its −Z, cosine lobe; six shadow faces", size=_rect_size),
+              "J = L·w·h along its −Z, cosine lobe; six shadow faces", size=_rect_size,
+              mitsuba=mi.rect_emitter),
     LightKind(LightType.DISK, "disk", 6, _local_pack, _lobe_sample, "DiskLight",
               {"inputs:radius": 0.5}, _disk_fields,
-              "J = L·πr² along its −Z, cosine lobe; six shadow faces", size=_sphere_size),
+              "J = L·πr² along its −Z, cosine lobe; six shadow faces", size=_sphere_size,
+              mitsuba=mi.disk_emitter),
     LightKind(LightType.DOME_SAMPLE, "distant", 1, _directional_pack, _directional_sample,
               help="one cell of a dome's median cut: a shadowed directional light whose "
                    "shadow occludes the dome's SH term and whose capture gives its glow",
@@ -200,13 +256,18 @@ LIGHT_KINDS: dict[LightType, LightKind] = {k.light_type: k for k in (
     LightKind(LightType.DOME, "", 0, _directional_pack, _directional_sample, "DomeLight",
               {"inputs:texture:file": None}, None,
               "radiance from every direction (colour or lat-long image) as 9 SH "
-              "coefficients", ambient=True),
+              "coefficients", ambient=True, mitsuba=mi.dome_emitter),
+    LightKind("cylinder", "cylinder", 6, _cylinder_pack, _cylinder_sample, "CylinderLight",
+              {"inputs:length": 1.0, "inputs:radius": 0.5}, _cylinder_fields,
+              f"a line of {CYLINDER_POINTS} points along its X axis, J = L·2r·length across "
+              "it (∝ sin θ from the axis); six shadow faces", size=_cylinder_size,
+              mitsuba=mi.cylinder_emitter),
 )}
 USD_LIGHT_TYPES = {k.usd_type: k for k in LIGHT_KINDS.values() if k.usd_type}
 
 
 def kind_of(light: LightData) -> LightKind:
-    return LIGHT_KINDS[light.light_type]
+    return LIGHT_KINDS[type_name(light.light_type)]
 
 
 def glsl_kinds() -> dict[str, int]:

@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..geometry.camera_math import frustum_matrix, look_at, ortho_matrix
 from ..shading.dome import uniform_sh
 from ..shading.sh import SH_COEFFICIENT_COUNT, face_view_matrix
 from ..snapshot import LightData, LightType
 from .dome_samples import cone_tan, merge
 from .kinds import cone_cosines, glsl_id, kind_of, soft
-from ..geometry.camera_math import frustum_matrix, look_at, ortho_matrix
 
 log = logging.getLogger(__name__)
 

@@ -15,11 +15,12 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
+from ..geometry.camera_math import frustum_matrix
+from ..gl.bindings import Unit
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
-from ..geometry.camera_math import frustum_matrix
+from ..lighting.kinds import kind_of
 from ..shading.sh import face_view_matrix
-from ..gl.bindings import Unit
 
 # Near plane of the face cameras as a fraction of the prim's bounding radius.
 FACE_NEAR_FRACTION = 1e-4
@@ -37,9 +38,9 @@ def world_triangles(mesh_data) -> np.ndarray:
 
 def surface_centroid(tris: np.ndarray, lights=None) -> np.ndarray | None:
     """Area-weighted centroid of world triangles ``tris``; with ``lights``, each triangle
-    is also weighted by Σ_l E_l·max(n·L_l, 0) (distant: mean irradiance; sphere/point: mean
-    intensity / r²; other lights ignored; unshadowed). None when the weights vanish."""
-    from ..snapshot import LightType
+    is also weighted by Σ_l E_l·max(n·L_l, 0) (each light's own sample at the triangle's
+    centre, its mean over RGB; ambient lights ignored; unshadowed). None when the weights
+    vanish."""
     if len(tris) == 0:
         return None
     a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
@@ -49,17 +50,20 @@ def surface_centroid(tris: np.ndarray, lights=None) -> np.ndarray | None:
     if lights is not None:
         normal = cross / np.maximum(2.0 * weight, 1e-30)[:, None]
         lit = np.zeros(len(tris))
-        for light in lights:
-            if light.light_type in (LightType.DISTANT, LightType.CAMERA):
-                lit += float(np.mean(light.irradiance)) * np.maximum(normal @ light.to_light, 0)
-            elif light.light_type == LightType.SPHERE:
-                to = light.position - centres
-                r2 = np.maximum((to * to).sum(axis=1), 1e-30)
-                cos = (normal * to).sum(axis=1) / np.sqrt(r2)
-                lit += float(np.mean(light.intensity)) * np.maximum(cos, 0.0) / r2
+        for light, to, e in _samples(lights, centres):
+            lit += e.mean(axis=1) * np.maximum((normal * to).sum(axis=1), 0.0)
         weight = weight * lit
     den = float(weight.sum())
     return (weight[:, None] * centres).sum(axis=0) / den if den > 0.0 else None
+
+
+def _samples(lights, x):
+    """(light, to_light, irradiance) at points ``x`` of every non-ambient light (the light
+    registry's numpy twins of the GLSL samples)."""
+    for light in lights:
+        kind = kind_of(light)
+        if not kind.ambient:
+            yield (light, *kind.sample(light, x))
 
 
 def ray_hits(tris: np.ndarray, origin, direction) -> np.ndarray:
@@ -80,17 +84,11 @@ def ray_hits(tris: np.ndarray, origin, direction) -> np.ndarray:
 
 
 def light_direction(lights, point) -> np.ndarray | None:
-    """Irradiance-weighted mean direction from ``point`` towards the lights (distant and
-    sphere/point lights), or None."""
-    from ..snapshot import LightType
+    """Irradiance-weighted mean direction from ``point`` towards the non-ambient
+    lights (each its own sample), or None."""
     total = np.zeros(3)
-    for light in lights:
-        if light.light_type in (LightType.DISTANT, LightType.CAMERA):
-            total += float(np.mean(light.irradiance)) * light.to_light
-        elif light.light_type == LightType.SPHERE:
-            to = light.position - point
-            r2 = max(float(to @ to), 1e-30)
-            total += float(np.mean(light.intensity)) * to / (r2 * np.sqrt(r2))
+    for light, to, e in _samples(lights, np.asarray(point, float)[None]):
+        total += float(e[0].mean()) * to[0]
     norm = float(np.linalg.norm(total))
     return total / norm if norm > 0.0 else None
 

@@ -18,10 +18,10 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
+from ..gl.bindings import GBUFFER_ATTACHMENTS, GBUFFER_UNITS, Ubo, Unit
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms
 from ..shading.sh import SH_COEFFICIENT_COUNT
-from ..gl.bindings import GBUFFER_ATTACHMENTS, GBUFFER_UNITS, Ubo, Unit
 
 GBUFFER_BYTES_PER_SAMPLE = GBUFFER_ATTACHMENTS * 16
 MAX_DEFERRED_PRIMS = 1024                # 64-byte records: the whole 64 KiB block

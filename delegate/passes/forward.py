@@ -18,18 +18,18 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
+from ..frame import attachments_for, glsl_defines
+from ..gl.bindings import SH_BLOCK_BYTES, Ubo
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..frame import attachments_for, glsl_defines
-from .textures import TextureCache, fit_arrays
 from ..shading.attenuation import mode_id as attenuation_mode_id
+from ..shading.materials import material_uniforms as pack_material
 from ..shading.optics import mode_id as refraction_mode_id
 from ..snapshot import Projection
-from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
 from ..translucency.terms import term_defines, term_for
 from ..translucency.tiers import TIERS
-from ..shading.medium import surface_albedo
-from ..gl.bindings import SH_BLOCK_BYTES, Ubo
+from .deferred import GBUFFER_BYTES_PER_SAMPLE, DeferredShading
+from .textures import TextureCache, fit_arrays
 
 # shading=auto lights a one-light shadowed frame deferred from this many samples per tile
 AUTO_DEFERRED_SAMPLES = 512 * 512
@@ -248,33 +248,12 @@ def material_uniforms(mesh, material, sh_buffer, translucency: bool = True,
     """The drawn prim's surface and JadeTranslucent uniforms (``include/surface_eval.glsl``,
     ``translucent_material.glsl``); the deferred prim table is built from the same values.
     ``translucency`` off: no light crosses the prim (the domes' far-side share too)."""
-    data = mesh.data
-    surf = material.surface if material is not None else None
     trans = material.translucent if material is not None else None
-    u = {"u_prim_id": float(mesh.prim_id), "u_double_sided": data.double_sided}
-    if surf is None:
-        u.update({"u_use_vertex_color": True, "u_diffuse": (1.0, 1.0, 1.0),
-                  "u_emissive": (0.0, 0.0, 0.0), "u_opacity": 1.0, "u_has_specular": False,
-                  "u_metallic": 0.0, "u_specular_workflow": False, "u_ior": 1.5,
-                  "u_roughness": 1.0, "u_specular": (0.0, 0.0, 0.0)})
-    else:
-        u.update({"u_use_vertex_color": surf.diffuse_from_display_color,
-                  "u_diffuse": tuple(surf.diffuse_color), "u_emissive": tuple(surf.emissive_color),
-                  "u_specular": tuple(surf.specular_color),
-                  "u_specular_workflow": surf.use_specular_workflow,
-                  "u_metallic": surf.metallic, "u_roughness": surf.roughness,
-                  "u_opacity": surf.opacity, "u_ior": surf.ior, "u_has_specular": trans is None})
+    u = {"u_prim_id": float(mesh.prim_id), "u_double_sided": mesh.data.double_sided,
+         **pack_material(material)}
     u["u_translucent"] = trans is not None and sh_buffer is not None
-    u["u_medium_surface"] = trans is not None and trans.medium_surface
     u["u_mean_chord"] = mesh.mean_chord() if u["u_medium_surface"] and translucency else 0.0
     u["u_self_view"] = float(self_view) if trans is not None else 0.0
-    if trans is not None:
-        authored = tuple(trans.diffuse_color) if surf is None else u["u_diffuse"]
-        u.update({"u_diffuse": tuple(float(x) for x in surface_albedo(trans))
-                  if trans.medium_surface else authored,
-                  "u_use_vertex_color": False, "u_ior": trans.ior,
-                  "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
-                  "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
     return u
 
 

@@ -12,14 +12,13 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
+from ..frame import AOVS, glsl_defines, resolved_components, resolved_dtype
+from ..gl.bindings import Unit, resolve_unit
 from ..gl.readback import Plane
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..io.texture_image import TextureReadError
-from ..frame import AOVS, glsl_defines, resolved_components, resolved_dtype
 from .textures import upload_image
-from ..gl.bindings import Unit, resolve_unit
-
 
 
 class ResolvePass:

@@ -22,6 +22,7 @@ from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
 from ..lighting.kinds import glsl_id, kind_of
 from ..lighting.layout import MAX_LIGHTS, distant_clip, perspective_clip
+from ..shading.materials import material_uniforms
 from ..snapshot import LightType
 
 RSM_REACH = 8.0           # the bounce region: the focus's sphere this many times wider
@@ -138,11 +139,10 @@ class RsmPass:
                             "u_shadow_bias_texels": st.shadow_bias_texels,
                             "u_shadow_pcf": st.shadow_pcf})
         for g, material in prims:
-            surf = material.surface if material is not None else None
-            set_uniforms(prog, {
-                "u_use_vertex_color": surf is None or surf.diffuse_from_display_color,
-                "u_albedo": tuple(float(x) for x in surf.diffuse_color) if surf is not None
-                else (0.5, 0.5, 0.5), "u_double_sided": g.data.double_sided})
+            u = material_uniforms(material)
+            set_uniforms(prog, {"u_use_vertex_color": u["u_use_vertex_color"],
+                                "u_albedo": u["u_diffuse"] if material is not None
+                                else (0.5, 0.5, 0.5), "u_double_sided": g.data.double_sided})
             g.draw(prog)
 
     def _receivers(self, receivers, prims) -> frozenset:

@@ -11,8 +11,8 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from ..shading.sh import SH_COEFFICIENT_COUNT
 from ..gl.bindings import Ssbo, Unit
+from ..shading.sh import SH_COEFFICIENT_COUNT
 
 SHADER = "sh_project.comp"
 GROUP_SIZE = 256            # invocations per work group (a power of two)

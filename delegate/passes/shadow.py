@@ -17,14 +17,13 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from ..gl.bindings import SHADOW_FAR_METRIC, Unit
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import set_uniforms, tile_clipping
+from ..lighting.kinds import kind_of
+from ..lighting.layout import MAX_SHADOW_TILES, LightLayout
 from ..prims.batches import MergedMeshes
-from ..lighting.layout import LightLayout
-from ..snapshot import LightType
-from ..gl.bindings import SHADOW_FAR_METRIC, Unit
 from .thickness_peel import ThicknessPeelPass
-from ..lighting.layout import MAX_SHADOW_TILES
 
 SHADOW_PROXY_MAX_TEXELS = 0.5   # proxy error allowed, in shadow texels at the caster
 
@@ -133,7 +132,7 @@ class ShadowPass:
         for t in tiles:
             index = layout.tiles[t][0]
             light, texel = layout.lights[index], layout.tile_texels[t]
-            if light.light_type != LightType.DISTANT:     # world units per unit distance
+            if not kind_of(light).directional:          # world units per unit distance
                 texel *= max(float(np.linalg.norm(light.position - centre)) - radius,
                              radius * 1e-3)
             if error <= SHADOW_PROXY_MAX_TEXELS * texel:

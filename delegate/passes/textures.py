@@ -17,9 +17,9 @@ import logging
 import moderngl
 import numpy as np
 
+from ..gl.bindings import Unit
 from ..io.texture_image import TextureReadError, read_texture_image
 from ..snapshot import TextureData
-from ..gl.bindings import Unit
 
 log = logging.getLogger(__name__)
 

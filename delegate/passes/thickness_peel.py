@@ -17,7 +17,6 @@ from ..gl.uniforms import set_uniforms, tile_clipping
 from ..lighting.layout import LightLayout
 
 
-
 class ThicknessPeelPass:
     """Owns the peeled-thickness atlas; the Renderer calls ``run`` after the shadow pass
     and binds ``atlas`` to ``Unit.THICKNESS_ATLAS`` for the forward pass; ``release`` frees it."""

@@ -16,16 +16,17 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from ..geometry.camera_math import look_at
+from ..gl.bindings import NO_BACK_FACE, Unit
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..prims.batches import MergedMeshes
-from ..geometry.camera_math import look_at
 from ..lighting.kinds import glsl_id, kind_of
 from ..lighting.layout import MAX_LIGHTS, distant_clip, perspective_clip
-from ..translucency.slots import MAX_TSM_SLOTS, tsm_lights
+from ..prims.batches import MergedMeshes
+from ..shading.materials import medium_uniforms
 from ..snapshot import LightType
-from ..gl.bindings import NO_BACK_FACE, Unit
+from ..translucency.slots import MAX_TSM_SLOTS, tsm_lights
 
 KERNEL_EXTENT = 7.0           # gather reach in diffusion lengths 1/σ_tr (e^-7 ≈ 1e-3)
 MARGIN = 1.02                 # capture square around the prims' bounding sphere
@@ -253,8 +254,7 @@ class TsmCapturePass:
                 self._front.fbo.use()
                 self._front.fbo.viewport = viewport
                 for g, trans in drawn:
-                    set_uniforms(front, {"u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
-                                         "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene)})
+                    set_uniforms(front, medium_uniforms(trans))
                     self._draw(front, g, "back")
             ctx.disable(moderngl.CULL_FACE)
             ctx.front_face = "ccw"

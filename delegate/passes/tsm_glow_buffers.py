@@ -58,7 +58,7 @@ class GlowBatch:
     combined: object = None
 
     @classmethod
-    def build(cls, ctx, key, items, slots: int) -> "GlowBatch":
+    def build(cls, ctx, key, items, slots: int) -> GlowBatch:
         merged = merged_data("<glow batch>", [g.data for g, _, _ in items])   # world space
         counts = [len(g.data.points) for g, _, _ in items]
         firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)

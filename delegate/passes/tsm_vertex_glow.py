@@ -21,18 +21,18 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
-from ..shading.medium import surface_albedo
 from ..geometry.measure import vertex_areas
+from ..gl.bindings import TSM_GLOW_GROUP, Ssbo, Unit
 from ..gl.mips import BoxMips
 from ..gl.targets import RenderTarget
 from ..gl.uniforms import mat4_bytes, set_uniforms
-from ..prims.batches import BATCH_VERTICES
-from ..lighting.layout import distant_clip
-from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, SUM_BYTES, GlowBatch, GlowEntry
-from ..gl.bindings import TSM_GLOW_GROUP, Ssbo, Unit
 from ..lighting.kinds import soft
+from ..lighting.layout import distant_clip
+from ..prims.batches import BATCH_VERTICES
+from ..shading.materials import material_uniforms, medium_uniforms
 from ..snapshot import LightType
 from ..translucency.slots import VERTEX_GLOW_SLOTS
+from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, SUM_BYTES, GlowBatch, GlowEntry
 
 SHADER = "tsm_vertex_glow.comp"
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000
@@ -151,7 +151,7 @@ class TsmVertexGlowPass:
                 {"TSM_GLOW_COMBINE": 1, **({"RSM_ENABLED": 1} if rsm is not None else {})},
                 combined=combined)
 
-    def _entry(self, g, state, key) -> "GlowEntry":
+    def _entry(self, g, state, key) -> GlowEntry:
         size = len(g.data.points) * GLOW_BYTES_PER_SLOT
         slots = len(state.clip_from_world)
         entry = self._entries.get(g.prim_path)
@@ -214,9 +214,7 @@ class TsmVertexGlowPass:
         trans = material.translucent
         set_uniforms(prog, {**state.uniforms(), "u_world_from_object": world,
                             "u_normal_from_object": normal, "u_vertex_count": count,
-                            "u_slot": slot,
-                            "u_sigma_s": tuple(float(x) for x in trans.sigma_s_scene),
-                            "u_sigma_a": tuple(float(x) for x in trans.sigma_a_scene), **extra})
+                            "u_slot": slot, **medium_uniforms(trans), **extra})
         position.bind_to_storage_buffer(Ssbo.GLOW_POSITIONS)
         normals.bind_to_storage_buffer(Ssbo.GLOW_NORMALS)
         out.bind_to_storage_buffer(Ssbo.GLOW_OUT)
@@ -255,14 +253,12 @@ class TsmVertexGlowPass:
                                     "u_to_light": tuple(float(x) for x in to_light)})
                 for g, material, entry in drawn:
                     world, normal = g.first_instance_matrices()
-                    set_uniforms(prog, {"u_albedo": tuple(float(x) for x in
-                                                          surface_albedo(material.translucent)),
+                    set_uniforms(prog, {"u_albedo": material_uniforms(material)["u_diffuse"],
                                         "u_world_from_object": world,
                                         "u_normal_from_object": normal})
                     self._splat_vao(g, entry, prog, slot).render(moderngl.POINTS)
                 for batch in batches:
-                    set_uniforms(prog, {"u_albedo": tuple(float(x) for x in surface_albedo(
-                                                          batch.material.translucent)),
+                    set_uniforms(prog, {"u_albedo": material_uniforms(batch.material)["u_diffuse"],
                                         "u_world_from_object": IDENTITY,
                                         "u_normal_from_object": IDENTITY})
                     batch.splat_vao(ctx, prog, slot).render(moderngl.POINTS)

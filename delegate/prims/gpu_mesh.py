@@ -14,10 +14,10 @@ import numpy as np
 
 from ..dirty import Dirty
 from ..geometry.measure import mean_chord
-from ..snapshot import MeshData
-from ..gl.param import RenderParam
-from .proxy import MeshProxy
 from ..gl.bindings import Ssbo
+from ..gl.param import RenderParam
+from ..snapshot import MeshData
+from .proxy import MeshProxy
 
 log = logging.getLogger(__name__)
 

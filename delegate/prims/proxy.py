@@ -34,7 +34,7 @@ class MeshProxy:
         self.topology = -1
         self.version = -1
 
-    def ensure(self, mesh, param) -> "MeshProxy":
+    def ensure(self, mesh, param) -> MeshProxy:
         if self.buffers is None or self.topology != mesh.topology_version:
             self._build(mesh, param)
         elif self.version != mesh.geometry_version:

@@ -3,7 +3,7 @@
 A :class:`MitsubaScene` is the JSON-able ``mi.load_dict`` tree (meshes as PLY
 placeholders and environment images as ``"<image:NAME>"`` that ``render.py`` resolves)
 plus the world-space mesh arrays and images; its :meth:`~MitsubaScene.digest` is the
-reference cache key, so equal scenes share a reference. Lights: ``mitsuba_lights.py``. The
+reference cache key, so equal scenes share a reference. Lights: ``lighting/mitsuba.py``. The
 matching rules (camera, lights, materials, boundaries): docs/accuracy.md."""
 
 from __future__ import annotations
@@ -17,19 +17,26 @@ import numpy as np
 
 from ..errors import ExportError
 from ..geometry.camera_math import conformed_window, image_size
+from ..lighting.export import export_light
+from ..lighting.mitsuba import IMAGE_PLACEHOLDER, SUN_PLACEHOLDER
+from ..shading.materials import BOUNDARIES, export_material
 from ..snapshot import CameraData, Projection, SceneSnapshot
-from .mitsuba_lights import IMAGE_PLACEHOLDER, SUN_PLACEHOLDER, export_light
 
-__all__ = ["BOUNDARIES", "ExportError", "ExportOptions", "IMAGE_PLACEHOLDER",
-           "MESH_PLACEHOLDER", "MitsubaScene", "SUN_PLACEHOLDER", "export_scene", "sun_envmap",
-           "write_ply"]
+__all__ = [
+    "BOUNDARIES",
+    "IMAGE_PLACEHOLDER",
+    "MESH_PLACEHOLDER",
+    "SUN_PLACEHOLDER",
+    "ExportError",
+    "ExportOptions",
+    "MitsubaScene",
+    "export_scene",
+    "sun_envmap",
+    "write_ply",
+]
 
-BOUNDARIES = ("null", "dielectric", "roughdielectric")
 MESH_PLACEHOLDER = "<mesh:{}>"
 SUN_MAP_HEIGHT = 1024            # envmap rows (0.18° texels: a 5° disk spans ~28)
-# Roughness (GGX α) of the ``roughdielectric`` boundary: rough enough that a distant light
-# reaches the medium by next-event estimation, smooth enough to look like a polish.
-ROUGH_BOUNDARY_ALPHA = 0.1
 
 
 @dataclass(frozen=True)
@@ -99,7 +106,7 @@ def export_scene(snapshot: SceneSnapshot, camera: CameraData, width: int,
             scene.meshes[name] = _world_mesh(mesh, world_from_object)
             desc[f"shape_{name}"] = {"type": "ply", "filename": MESH_PLACEHOLDER.format(name),
                                      "face_normals": False,
-                                     **export_material(material, options, mesh.prim_path)}
+                                     **export_material(material, options.boundary, mesh.prim_path)}
     return scene
 
 
@@ -119,43 +126,6 @@ def export_camera(camera: CameraData, width: int, height: int) -> dict:
                                      "up": _vec(m[:3, 1])}},
             "film": {"type": "hdrfilm", "width": int(width), "height": int(height),
                      "rfilter": {"type": "box"}, "pixel_format": "rgb"}}
-
-
-def export_material(material, options: ExportOptions, prim_path: str) -> dict:
-    """``bsdf`` (+ ``interior`` medium for translucent prims) entries of a shape."""
-    if material is None:
-        return {"bsdf": {"type": "diffuse", "reflectance": _rgb((0.5, 0.5, 0.5))}}
-    trans = material.translucent
-    if trans is None:
-        if material.surface.texture("diffuseColor") is not None:
-            raise ExportError(f"<{prim_path}>: {material.prim_path} has a diffuseColor "
-                              "texture; textured surfaces are not exported")
-        return {"bsdf": {"type": "diffuse",
-                         "reflectance": _rgb(material.surface.diffuse_color)}}
-    return {"bsdf": _boundary(options.boundary, trans.ior), "interior": export_medium(trans)}
-
-
-def export_medium(trans) -> dict:
-    """Homogeneous medium; RGB values must lie in [0, 1], so σ_t is passed normalised by
-    its largest channel with the magnitude in ``scale`` (per scene unit)."""
-    sigma_s = trans.sigma_s_scene
-    sigma_t = sigma_s + trans.sigma_a_scene
-    scale = float(sigma_t.max())
-    if scale <= 0.0:
-        return {"type": "homogeneous", "sigma_t": _rgb((0, 0, 0)), "albedo": _rgb((0, 0, 0)),
-                "scale": 1.0}
-    albedo = np.where(sigma_t > 0, sigma_s / np.where(sigma_t > 0, sigma_t, 1.0), 0.0)
-    return {"type": "homogeneous", "sigma_t": _rgb(sigma_t / scale), "albedo": _rgb(albedo),
-            "scale": scale, "phase": {"type": "isotropic"}}
-
-
-def _boundary(kind: str, ior: float) -> dict:
-    if kind == "null":
-        return {"type": "null"}
-    if kind == "dielectric":
-        return {"type": "dielectric", "int_ior": float(ior), "ext_ior": 1.0}
-    return {"type": "roughdielectric", "int_ior": float(ior), "ext_ior": 1.0,
-            "distribution": "ggx", "alpha": ROUGH_BOUNDARY_ALPHA}
 
 
 def sun_envmap(to_light, angle_deg: float, irradiance, height: int = SUN_MAP_HEIGHT) -> np.ndarray:

@@ -19,10 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HdJadeError
-from ..io.exr import read_exr, write_exr
 from ..frame import Frame
-from .mitsuba_export import (IMAGE_PLACEHOLDER, MESH_PLACEHOLDER, MitsubaScene, sun_envmap,
-                             write_ply)
+from ..io.exr import read_exr, write_exr
+from .mitsuba_export import IMAGE_PLACEHOLDER, MESH_PLACEHOLDER, MitsubaScene, sun_envmap, write_ply
 
 CACHE_VERSION = 1
 VARIANTS = ("llvm_ad_rgb", "scalar_rgb")

@@ -14,8 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..frame import AOVS, resolved_dtype
-from ..frame import Frame
+from ..frame import AOVS, Frame, resolved_dtype
 from .tiling import Tile
 
 _NUMPY = {"f2": np.float16, "f4": np.float32}

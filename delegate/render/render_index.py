@@ -7,9 +7,9 @@ drawable prims (``GpuMesh``). Prims absent from the snapshot are finalized.
 from __future__ import annotations
 
 from ..dirty import Dirty
-from ..snapshot import SceneSnapshot
-from ..prims.gpu_mesh import GpuMesh
 from ..gl.param import RenderParam
+from ..prims.gpu_mesh import GpuMesh
+from ..snapshot import SceneSnapshot
 
 
 class RenderIndex:

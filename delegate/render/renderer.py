@@ -18,16 +18,19 @@ created it).
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from dataclasses import dataclass
-
-import logging
 
 import numpy as np
 
 from .. import __version__
+from ..frame import AOV_CHANNELS, DEFAULT_AOVS, Frame
+from ..geometry.camera_math import camera_from_world, clip_from_camera, image_size
 from ..gl.context import create_context, make_current, park_framebuffer
+from ..gl.param import RenderParam
 from ..gl.readback import Readback
+from ..lighting.layout import layout_lights, shadowless_local_lights
 from ..passes.forward import ForwardInputs, ForwardPass
 from ..passes.resolve import ResolvePass
 from ..passes.rsm import RsmPass
@@ -37,18 +40,13 @@ from ..passes.tsm_capture import TsmCapturePass
 from ..passes.tsm_vertex_glow import TsmVertexGlowPass
 from ..settings import RenderSettings
 from ..snapshot import CameraData, LightData, LightType, Projection, SceneSnapshot
-from ..geometry.camera_math import camera_from_world, clip_from_camera, image_size
-from ..frame import DEFAULT_AOVS, AOV_CHANNELS, Frame
-from .frame_assembly import (Band, BandedFrame, FrameJob, PendingFrame, frame_arrays,
-                             store_tile)
 from ..translucency.planner import TranslucencyPlanner
 from ..translucency.tiers import CHEAPEST, TIERS
 from ..translucency.vertex_rule import VertexRule
-from ..lighting.layout import layout_lights, shadowless_local_lights
-from ..gl.param import RenderParam
+from . import memory
+from .frame_assembly import Band, BandedFrame, FrameJob, PendingFrame, frame_arrays, store_tile
 from .render_index import RenderIndex
 from .tiling import Tile, plan_tiles, tile_from_frame_ndc, tile_rows
-from . import memory
 
 log = logging.getLogger(__name__)
 
@@ -67,11 +65,11 @@ class View:
     clip_from_world: np.ndarray
 
     @classmethod
-    def of(cls, camera: CameraData, width: int, height: int) -> "View":
+    def of(cls, camera: CameraData, width: int, height: int) -> View:
         cfw = camera_from_world(camera)
         return cls(camera, width, height, cfw, clip_from_camera(camera, width / height) @ cfw)
 
-    def tile(self, tile: Tile) -> "View":
+    def tile(self, tile: Tile) -> View:
         """The camera sub-frustum of ``tile`` (its pixels keep their full-frame samples)."""
         clip = tile_from_frame_ndc(self.width, self.height, tile) @ self.clip_from_world
         return View(self.camera, tile.width, tile.height, self.camera_from_world, clip)

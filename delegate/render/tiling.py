@@ -47,7 +47,7 @@ def tile_side(samples: int, bytes_per_sample: int, max_target_side: int,
               budget_bytes: int = TARGET_BUDGET_BYTES) -> int:
     """Largest tile side (image pixels) whose S×S-supersampled targets fit the budget and
     the driver's largest render target."""
-    by_budget = int(math.isqrt(max(budget_bytes // max(bytes_per_sample, 1), 1)))
+    by_budget = math.isqrt(max(budget_bytes // max(bytes_per_sample, 1), 1))
     return max(1, min(by_budget, max_target_side) // max(samples, 1))
 
 

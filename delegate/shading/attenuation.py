@@ -31,7 +31,6 @@ from enum import IntEnum
 
 import numpy as np
 
-
 # the largest float32 (dimensionless optical depth): keeps d·σ1 finite so that
 # (d·σ1)·exp(−d·σ2) is never inf·0
 MAX_OPTICAL_DEPTH = float(np.finfo(np.float32).max)

@@ -27,7 +27,6 @@ from enum import IntEnum
 import numpy as np
 
 
-
 class RefractionMode(IntEnum):
     """Values of the GLSL ``REFRACT_*`` defines; their names are the setting's values."""
 

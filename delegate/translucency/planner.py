@@ -28,12 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.measure import inward_chords
-from .slots import tsm_lights
 from ..lighting.kinds import kind_of
-from .plan import (PrimInputs, PrimPlan, choose, closure_view, estimate_errors,
-                   slab_factors)
-from .tiers import TIERS, tier_names
 from ..shading.medium import surface_albedo
+from .plan import PrimInputs, PrimPlan, choose, closure_view, estimate_errors, slab_factors
+from .slots import tsm_lights
+from .tiers import TIERS, tier_names
 
 PIXEL_STEP = 2 ** 0.125        # pixels per unit re-decide after moving by this factor
 DIRECTION_STEP = np.radians(0.5)  # light directions re-decide after this turn
@@ -64,7 +63,7 @@ class _FrameInputs:
     bins: list
 
     @classmethod
-    def of(cls, view, placements, lights) -> "_FrameInputs":
+    def of(cls, view, placements, lights) -> _FrameInputs:
         c = np.array([p[0] for p in placements], float).reshape(-1, 3)
         radius = np.array([p[1] for p in placements], float)
         cam = view.camera

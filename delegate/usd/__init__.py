@@ -10,5 +10,10 @@ from .scene_delegate import UsdSceneDelegate
 from .schema import register_jade_translucent
 from .stage import open_stage
 
-__all__ = ["open_stage", "UsdSceneDelegate", "find_camera", "framing_camera",
-           "register_jade_translucent"]
+__all__ = [
+           "UsdSceneDelegate",
+           "find_camera",
+           "framing_camera",
+           "open_stage",
+           "register_jade_translucent",
+]

@@ -17,18 +17,25 @@ connected network (a texture on specularColor, an unknown node) gives its author
 from __future__ import annotations
 
 import dataclasses
+import importlib
+from dataclasses import dataclass, field
 
 import numpy as np
 from pxr import Usd, UsdShade
 
+from ..shading.materials import MaterialModel, model_for_id
+from ..shading.medium import surface_albedo
 from ..snapshot import MaterialData, PreviewSurfaceData, TranslucentData
 from .diagnostics import Diagnostics
 from .material_values import JADE_BOUNDS, PREVIEW_BOUNDS, checked
-from .schema import COLOR_SOURCES, JADE_RENDER_CONTEXT, JADE_TRANSLUCENT_ID, PREVIEW_INPUTS, jade_defaults
+from .schema import (
+    COLOR_SOURCES,
+    JADE_RENDER_CONTEXT,
+    PREVIEW_INPUTS,
+    jade_defaults,
+)
 from .texture_network import read_texture, source_of
-from ..shading.medium import surface_albedo
 
-PREVIEW_SURFACE_ID = "UsdPreviewSurface"
 UV_TEXTURE_ID = "UsdUVTexture"
 PRIMVAR_READER_PREFIX = "UsdPrimvarReader"
 MM_PER_METER = 1000.0
@@ -36,6 +43,32 @@ MATERIALX_NODE_PREFIX = "ND_"          # MaterialX node definitions (ND_standard
 MTLX_RENDER_CONTEXT = "mtlx"
 # inputs a UsdUVTexture may drive in the forward pass (normal: tangent-space normal map)
 TEXTURED_INPUTS = ("diffuseColor", "emissiveColor", "roughness", "metallic", "opacity", "normal")
+
+
+@dataclass
+class ReadContext:
+    """What every model's reader (``shading/materials.py``: ``reader(shader, ctx)``) is
+    given: the time, the stage's millimetres per unit, the material's path for messages,
+    the diagnostics, the inputs left unread (``textured``) and whether a universal preview
+    surface stands behind a MaterialX one (``has_fallback``)."""
+
+    time: object
+    mm_per_unit: float
+    path: str = ""
+    diag: Diagnostics | None = None
+    textured: list = field(default_factory=list)
+    has_fallback: bool = False
+
+
+def _model(shader, gives: str) -> MaterialModel | None:
+    sdr_id = _shader_id(shader) if isinstance(shader, UsdShade.Shader) else shader.node_id
+    model = model_for_id(sdr_id)
+    return model if model is not None and model.gives == gives else None
+
+
+def _read(model: MaterialModel, shader, ctx: ReadContext):
+    module, name = model.reader.split(":")
+    return getattr(importlib.import_module(module), name)(shader, ctx)
 
 
 def bound_material_path(prim, inputs=None) -> str | None:
@@ -80,7 +113,7 @@ def read_material_path(stage, path: str, time, meters_per_unit: float,
     node = surface_node(ref) if ref is not None else None
     if node is None:
         return None
-    look = _mtlx_look(node, meters_per_unit * MM_PER_METER, path, False, diag)
+    look = _mtlx_look(node, ReadContext(time, meters_per_unit * MM_PER_METER, path, diag))
     if look is None:
         return MaterialData(path, PreviewSurfaceData(diffuse_from_display_color=True))
     return MaterialData(path, *look)
@@ -93,52 +126,62 @@ def read_material(material_prim, time, meters_per_unit: float, diag: Diagnostics
     jade node's diffuseColor, else displayColor (one warning)."""
     material = UsdShade.Material(material_prim)
     path = str(material_prim.GetPath())
-    mm_per_unit = meters_per_unit * MM_PER_METER
     jade = material.ComputeSurfaceSource(JADE_RENDER_CONTEXT)[0]
     mtlx = _own_surface(material, MTLX_RENDER_CONTEXT)
     universal = material.ComputeSurfaceSource(UsdShade.Tokens.universalRenderContext)[0]
     if not _shader_id(mtlx) and (_shader_id(universal) or "").startswith(MATERIALX_NODE_PREFIX):
         mtlx = universal                      # an ND_ surface on the universal output
-    has_preview = _shader_id(universal) == PREVIEW_SURFACE_ID
+    preview = _model(universal, "surface")
+    ctx = ReadContext(time, meters_per_unit * MM_PER_METER, path, diag,
+                      has_fallback=preview is not None)
     look = None
     if _shader_id(mtlx):
         from .mtlx_graph import UsdNode
-        look = _mtlx_look(UsdNode(mtlx, time), mm_per_unit, path, has_preview, diag)
-    textured: list[str] = []
+        look = _mtlx_look(UsdNode(mtlx, time), ctx)
     translucent = None
-    if _shader_id(jade) == JADE_TRANSLUCENT_ID:
-        translucent = _translucent(jade, time, mm_per_unit, textured, path, diag)
-    elif look is not None and look[1] is not None:
-        translucent = look[1]
-    elif _shader_id(universal) == JADE_TRANSLUCENT_ID:
-        translucent = _translucent(universal, time, mm_per_unit, textured, path, diag)
+    for shader in (jade, universal):          # the jade context's own node first
+        model = _model(shader, "translucent")
+        if model is not None:
+            translucent = _read(model, shader, ctx)
+            break
+        if shader is jade and look is not None and look[1] is not None:
+            translucent = look[1]
+            break
     if look is not None:
         surface = look[0]
-    elif has_preview:
-        surface = _preview_surface(universal, time, textured, path, diag)
+    elif preview is not None:
+        surface = _read(preview, universal, ctx)
     elif translucent is not None:
         surface = PreviewSurfaceData(diffuse_color=translucent.diffuse_color)
     else:
         surface = PreviewSurfaceData(diffuse_from_display_color=True)
         if not _shader_id(mtlx):
             _warn_unreadable_surface(material, universal or jade, path, diag)
-    if textured:
-        diag.warn(f"<{path}>: unsupported shading networks on inputs {', '.join(textured)}; "
+    if ctx.textured:
+        diag.warn(f"<{path}>: unsupported shading networks on inputs {', '.join(ctx.textured)}; "
                   "texture fallback or displayColor used")
     return MaterialData(path, surface, translucent)
 
 
-def _mtlx_look(node, mm_per_unit: float, path: str, has_fallback: bool, diag: Diagnostics):
+def _mtlx_look(node, ctx: ReadContext):
     """(surface, translucent or None) of a MaterialX surface node, or None when the
     preview fallback is drawn instead: an unknown surface, or (with a universal preview
     surface to fall back to) a network with an unsupported node — one warning each."""
-    from .mtlx_surface import SUPPORTED_SURFACES, read_mtlx_surface
-    fallback = "the UsdPreviewSurface fallback" if has_fallback else "displayColor"
-    if node.node_id not in SUPPORTED_SURFACES:
-        diag.warn(f"<{path}>: MaterialX surface <{node.path}> ({node.node_id}) is not "
-                  f"supported; {fallback} drawn")
+    model = _model(node, "look")
+    fallback = "the UsdPreviewSurface fallback" if ctx.has_fallback else "displayColor"
+    if model is None:
+        ctx.diag.warn(f"<{ctx.path}>: MaterialX surface <{node.path}> ({node.node_id}) is not "
+                      f"supported; {fallback} drawn")
         return None
-    surface, translucent, unsupported = read_mtlx_surface(node, mm_per_unit)
+    return _read(model, node, ctx)
+
+
+def read_mtlx_look(node, ctx: ReadContext):
+    """The ``materialx`` model's reader: a supported MaterialX surface node."""
+    from .mtlx_surface import read_mtlx_surface
+    path, diag, has_fallback = ctx.path, ctx.diag, ctx.has_fallback
+    fallback = "the UsdPreviewSurface fallback" if has_fallback else "displayColor"
+    surface, translucent, unsupported = read_mtlx_surface(node, ctx.mm_per_unit)
     if node.notes:
         diag.warn(f"<{path}>: {'; '.join(node.notes)}; the image default used")
     if unsupported:
@@ -205,10 +248,10 @@ def _texture_fallback(source, time):
     return fallback.Get(time) if fallback and fallback.GetAttr().HasAuthoredValue() else None
 
 
-def _preview_surface(shader, time, textured: list[str], path: str,
-                     diag: Diagnostics) -> PreviewSurfaceData:
-    """Constant inputs, and UsdUVTexture networks on TEXTURED_INPUTS (an unresolved
-    file: its fallback, one warning from read_texture)."""
+def read_preview_surface(shader, ctx: ReadContext) -> PreviewSurfaceData:
+    """The ``preview`` model's reader: constant inputs, and UsdUVTexture networks on
+    TEXTURED_INPUTS (an unresolved file: its fallback, one warning from read_texture)."""
+    time, textured, path, diag = ctx.time, ctx.textured, ctx.path, ctx.diag
     values, textures = {}, []
     for name in (*PREVIEW_INPUTS, "normal"):
         field, kind = PREVIEW_INPUTS.get(name, (None, None))
@@ -251,8 +294,11 @@ def _convert(value, kind):
     return float(value)
 
 
-def _translucent(shader, time, mm_per_unit: float, textured: list[str], path: str = "",
-                 diag: Diagnostics | None = None) -> TranslucentData:
+def read_jade_translucent(shader, ctx: ReadContext) -> TranslucentData:
+    """The ``jade`` model's reader: the JadeTranslucent inputs (Sdr defaults where not
+    authored), checked against their bounds."""
+    time, mm_per_unit, textured, path, diag = (ctx.time, ctx.mm_per_unit, ctx.textured,
+                                               ctx.path, ctx.diag)
     defaults = jade_defaults()
     values, authored = {}, set()
     for name in defaults:

@@ -19,12 +19,25 @@ from dataclasses import dataclass
 import numpy as np
 from pxr import UsdGeom
 
-from ..geometry.normals import (corner_faces, degenerate_faces, newell_normals, normalize,
-                                smooth_vertex_normals)
+from ..geometry.normals import (
+    corner_faces,
+    degenerate_faces,
+    newell_normals,
+    normalize,
+    smooth_vertex_normals,
+)
 from ..geometry.triangulate import triangulate
 from .diagnostics import Diagnostics
-from .primvars import (PER_CORNER, Primvar, VertexMap, check_count, expand, read_primvar,
-                       value_kind, vec3_values)
+from .primvars import (
+    PER_CORNER,
+    Primvar,
+    VertexMap,
+    check_count,
+    expand,
+    read_primvar,
+    value_kind,
+    vec3_values,
+)
 from .velocities import PointsTypeError, points_at_time
 
 FALLBACK_DISPLAY_COLOR = (0.5, 0.5, 0.5)   # UsdImaging's gprim fallback, linear RGB
@@ -32,7 +45,7 @@ FALLBACK_DISPLAY_OPACITY = 1.0
 
 
 def read_mesh_geometry(prim, time, diag: Diagnostics, deformer=None,
-                       cache: "TopologyCache | None" = None) -> dict | None:
+                       cache: TopologyCache | None = None) -> dict | None:
     """Geometry fields (points, normals, indices, colors, opacity, face_ids, uvs,
     double_sided) at ``time``, or None for an empty mesh. Raises SkipPrim/PrimDataError.
     Points honour ``velocities`` (velocities.py); ``deformer`` (skel.MeshDeformer) skins
@@ -116,7 +129,7 @@ class TopologyCache:
 class _Plan:
     sizes: tuple[int, int, int]            # points, faces, face-vertex corners as authored
     indices: np.ndarray                    # authored faceVertexIndices
-    topo: "_Topology"
+    topo: _Topology
     vmap: VertexMap
     sign: float
     flat: bool
@@ -154,7 +167,7 @@ class _Topology:
         self.newell = newell_normals(points, self.counts, self.indices)
         self.n_points = len(points)
 
-    def moved(self, points) -> "_Topology":
+    def moved(self, points) -> _Topology:
         """The same faces with the Newell normals of new point positions."""
         other = copy.copy(self)
         other.newell = newell_normals(points, self.counts, self.indices)

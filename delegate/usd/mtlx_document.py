@@ -38,7 +38,7 @@ MTLX_SUFFIX = ".mtlx"
 MATERIALS_SCOPE = "/MaterialX/Materials"     # where usdMtlx puts a document's materials
 MAX_INCLUDE_DEPTH = 16
 # what MaterialX's reader takes for an include: an element named xi:include with an href
-_XINCLUDE = re.compile(r"<\s*xi:include\b[^>]*?\bhref\s*=\s*(?:\"([^\"]*)\"|'([^']*)')", re.S)
+_XINCLUDE = re.compile(r"<\s*xi:include\b[^>]*?\bhref\s*=\s*(?:\"([^\"]*)\"|'([^']*)')", re.DOTALL)
 _TILE_TOKENS = ("<UDIM>", "<UVTILE>")
 
 

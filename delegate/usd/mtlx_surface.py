@@ -53,9 +53,6 @@ OPEN_PBR_NAMES = {
     "normal": "geometry_normal"}
 # ND_UsdPreviewSurface input → (PreviewSurfaceData field, kind); a normal map has no field
 PREVIEW_FIELDS = {**PREVIEW_INPUTS, "normal": (None, "normal")}
-SUPPORTED_SURFACES = (STANDARD_SURFACE, OPEN_PBR_SURFACE, PREVIEW_SURFACE)
-
-
 class _Inputs:
     """Evaluated inputs of one surface node under standard_surface names; an input whose
     network cannot be evaluated is recorded in ``unsupported`` and reads as None."""
@@ -89,7 +86,7 @@ class _Inputs:
 
 def read_mtlx_surface(node, mm_per_unit: float):
     """(PreviewSurfaceData, TranslucentData or None, [UnsupportedNode]) of a surface node
-    whose ``node_id`` is in SUPPORTED_SURFACES."""
+    whose ``node_id`` is one of the ``materialx`` model's (shading/materials.py)."""
     if node.node_id == PREVIEW_SURFACE:
         return _preview(_Inputs(node))
     inputs = _Inputs(node, OPEN_PBR_NAMES if node.node_id == OPEN_PBR_SURFACE else None)

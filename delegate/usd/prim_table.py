@@ -17,8 +17,18 @@ from dataclasses import dataclass, field
 from pxr import Sdf, Usd, UsdGeom
 
 from ..dirty import Dirty
-from .changes import (CAMERA, INITIAL, LIGHT, MATERIAL, MESH, RESYNCED, NoticeQueue,
-                      attribute_bits, is_hierarchical, varying_mask)
+from .changes import (
+    CAMERA,
+    INITIAL,
+    LIGHT,
+    MATERIAL,
+    MESH,
+    RESYNCED,
+    NoticeQueue,
+    attribute_bits,
+    is_hierarchical,
+    varying_mask,
+)
 from .implicit import IMPLICIT_TYPES, read_implicit_geometry
 from .instancing import POINT_INSTANCER, instancer_drawables, instancer_varying, native_varying
 from .light import LIGHT_TYPES

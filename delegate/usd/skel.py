@@ -187,7 +187,7 @@ class _BlendShapes:
         self.point_offsets = query.ComputeSubShapePointOffsets()
 
     @classmethod
-    def of(cls, skinning_query, skel_query, time) -> "_BlendShapes | None":
+    def of(cls, skinning_query, skel_query, time) -> _BlendShapes | None:
         anim = skel_query.GetAnimQuery()
         if not skinning_query.HasBlendShapes() or not anim:
             return None

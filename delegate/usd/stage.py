@@ -51,7 +51,7 @@ def _open_layer(path: str) -> Sdf.Layer:
     return layer
 
 
-_TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file \S+ : '(.*?)'\s*$", re.S)
+_TF_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file \S+ : '(.*?)'\s*$", re.DOTALL)
 _CPP_NAMESPACE = re.compile(r"pxrInternal_v\d+_\d+__pxrReserved__::")
 MAX_MESSAGE = 300        # characters of a USD error kept in the one-line message
 

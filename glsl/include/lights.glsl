@@ -93,6 +93,8 @@ struct ShadowTexel {
     bool shadowed;
     ivec2 origin;      // the tile's first texel in the atlas
     ivec2 centre;      // x's texel in the tile (unclamped)
+    ivec2 corner;      // the lower-left texel of the 2×2 around x (bilinear PCF)
+    vec2 frac;         // x's position past that texel's centre, in texels ([0, 1)²)
     int size;          // the tile's texels per side
     float metric;      // x's distance metric (world units)
     float bias;        // world units
@@ -107,6 +109,8 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     st.shadowed = shadowed;
     st.origin = ivec2(0);
     st.centre = ivec2(0);
+    st.corner = ivec2(0);
+    st.frac = vec2(0.0);
     st.size = 1;
     st.metric = 0.0;
     st.bias = 0.0;
@@ -137,6 +141,9 @@ ShadowTexel shadow_texel_of(int i, int type, bool shadowed, vec3 x, vec3 n, vec3
     st.origin = rect.xy;
     st.size = rect.z;
     st.centre = ivec2(floor(uv * float(rect.z)));
+    vec2 at = uv * float(rect.z) - 0.5;
+    st.corner = ivec2(floor(at));
+    st.frac = at - floor(at);
     st.metric = shadow_metric_of_type(i, type, x);
     float cos_t = clamp(abs(dot(n, to_light)), 1e-3, 1.0);
     float slope = min(sqrt(1.0 - cos_t * cos_t) / cos_t, MAX_BIAS_SLOPE);
@@ -156,17 +163,28 @@ float shadow_stored(ShadowTexel st, ivec2 offset) {
     return texelFetch(u_shadow_atlas, st.origin + p, 0).r;
 }
 
-// Visibility in [0, 1]: the (2·pcf+1)² percentage-closer filter. Only lit faces need it.
+float shadow_lit_at(ShadowTexel st, ivec2 p) {
+    p = clamp(p, ivec2(0), ivec2(st.size - 1));
+    return (st.metric - texelFetch(u_shadow_atlas, st.origin + p, 0).r <= st.bias) ? 1.0 : 0.0;
+}
+
+// Visibility in [0, 1]: a percentage-closer box filter 2·pcf+1 texels wide centred on x
+// itself, not on its texel: the (2·pcf+2)² tests weighted by how much of each texel the box
+// covers (the edge rows and columns by x's fraction), so a shadow's edge moves smoothly with
+// x instead of in texel steps (the stair notches a fine image resolves).
 float shadow_visibility(ShadowTexel st) {
     if (!st.shadowed) return 1.0;
     float lit = 0.0;
-    float taps = 0.0;
-    for (int dy = -PCF_RADIUS; dy <= PCF_RADIUS; ++dy)
-        for (int dx = -PCF_RADIUS; dx <= PCF_RADIUS; ++dx) {
-            lit += (st.metric - shadow_stored(st, ivec2(dx, dy)) <= st.bias) ? 1.0 : 0.0;
-            taps += 1.0;
+    for (int dy = -PCF_RADIUS; dy <= PCF_RADIUS + 1; ++dy) {
+        float wy = dy == -PCF_RADIUS ? 1.0 - st.frac.y : (dy == PCF_RADIUS + 1 ? st.frac.y : 1.0);
+        for (int dx = -PCF_RADIUS; dx <= PCF_RADIUS + 1; ++dx) {
+            float wx = dx == -PCF_RADIUS ? 1.0 - st.frac.x
+                                         : (dx == PCF_RADIUS + 1 ? st.frac.x : 1.0);
+            lit += wx * wy * shadow_lit_at(st, st.corner + ivec2(dx, dy));
         }
-    return lit / taps;
+    }
+    float width = float(2 * PCF_RADIUS + 1);
+    return lit / (width * width);
 }
 
 // Soft shadows of a light with an angular size (percentage-closer soft shadows, Fernando

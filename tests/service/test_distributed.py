@@ -9,8 +9,15 @@ import pytest
 
 from delegate.record import frame_is_done
 
-from .conftest import (FileWatch, ServiceProcess, WorkerProcess, engine_args, submit,
-                       temp_files, wait_for)
+from .conftest import (
+    FileWatch,
+    ServiceProcess,
+    WorkerProcess,
+    engine_args,
+    submit,
+    temp_files,
+    wait_for,
+)
 
 pytestmark = [pytest.mark.service, pytest.mark.slow, pytest.mark.timeout(180)]
 

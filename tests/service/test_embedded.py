@@ -17,8 +17,16 @@ from delegate.io.exr import read_exr
 from delegate.record import frame_is_done
 from service.client import ServiceClientError
 
-from .conftest import (LEASE_S, REAPER_S, FileWatch, record_reference, rendering_worker,
-                       submit, temp_files, wait_for)
+from .conftest import (
+    LEASE_S,
+    REAPER_S,
+    FileWatch,
+    record_reference,
+    rendering_worker,
+    submit,
+    temp_files,
+    wait_for,
+)
 
 pytestmark = [pytest.mark.service, pytest.mark.slow, pytest.mark.timeout(180)]
 # Bigger frames where a test must hit a frame in flight (~0.1 s each on llvmpipe).

@@ -7,14 +7,14 @@ import time
 
 import pytest
 
+from service import views
 from service.config import ServiceConfig
 from service.db import Database
 from service.errors import ChunkStopped, LeaseLost
 from service.jobs import Jobs
-from service.scheduling import HINT_WINDOW, REHINT_S
 from service.leases import Leases
 from service.queue import ChunkQueue
-from service import views
+from service.scheduling import HINT_WINDOW, REHINT_S
 
 
 @pytest.fixture

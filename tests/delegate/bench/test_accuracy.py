@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from delegate.bench.accuracy import fit_scale
+from delegate.bench.reference_cases import case_snapshot
 from delegate.bench.report import pareto_front
 from delegate.reference import metrics as M
-from delegate.bench.reference_cases import case_snapshot
 
 
 @pytest.mark.gl

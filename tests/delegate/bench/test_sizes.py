@@ -6,9 +6,9 @@ mapping with the exit cosine reproduces its level within a small factor."""
 import numpy as np
 import pytest
 
+from delegate.bench.reference_cases import case_snapshot
 from delegate.bench.sizes import backlit_metrics
 from delegate.reference import metrics as M
-from delegate.bench.reference_cases import case_snapshot
 from delegate.settings import RenderSettings
 
 # the translucency model's own passes, not the per-prim plan (tests/delegate/translucency)

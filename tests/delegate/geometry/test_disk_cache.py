@@ -6,10 +6,9 @@ import pytest
 
 from delegate.dirty import Dirty
 from delegate.geometry import disk_cache as proxy_cache
-from delegate.prims.gpu_mesh import GpuMesh
 from delegate.gl.param import RenderParam
+from delegate.prims.gpu_mesh import GpuMesh
 from delegate.settings import RenderSettings
-
 from tests.delegate.render.snapshots import sphere
 
 

@@ -9,8 +9,8 @@ import OpenImageIO as oiio
 import pytest
 
 from delegate.errors import OutputError
-from delegate.io.exr import expected_channels, exr_is_complete, read_exr, write_exr
 from delegate.frame import Frame
+from delegate.io.exr import expected_channels, exr_is_complete, read_exr, write_exr
 
 
 def make_frame(h=6, w=5):

@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from delegate.frame import AOV_CHANNELS
 from delegate.io.exr import read_exr, write_exr
 from delegate.io.exr_stream import write_exr_bands
-from delegate.frame import AOV_CHANNELS
 from tests.delegate.render.snapshots import perspective_camera
 from tests.delegate.render.test_tiling import scene
 

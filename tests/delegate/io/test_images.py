@@ -6,10 +6,10 @@ import OpenImageIO as oiio
 import pytest
 
 from delegate.errors import OutputError
+from delegate.frame import Frame
 from delegate.io.exr import read_exr, write_exr
 from delegate.io.images import check_output, display_pixels, image_format, write_image
 from delegate.io.preview import srgb_encode
-from delegate.frame import Frame
 
 STEP = 1.0 / 255
 

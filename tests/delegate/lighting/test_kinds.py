@@ -38,6 +38,8 @@ LIGHTS = [
               (1, 1, 1), intensity=(2.0, 2.0, 2.0), width=0.5, height=0.3),
     LightData("/k", LightType.DISK, _aimed([1.0, 1.0, -1.0], [-0.5, -1, 0.5]), (1, 1, 1),
               (1, 1, 1), intensity=(1.0, 2.0, 3.0), radius=0.2),
+    LightData("/c", "cylinder", _aimed([0.3, 1.2, -0.4], [0.2, -1, 0.1]), (1, 1, 1),
+              (1, 1, 1), intensity=(2.0, 1.0, 0.5), radius=0.05, width=0.8),
 ]
 
 
@@ -99,18 +101,25 @@ def test_readers_size_every_local_light_by_its_transform(scale):
     rect.CreateHeightAttr(0.3)
     disk = UsdLux.DiskLight.Define(stage, "/k")
     disk.CreateRadiusAttr(0.25)
-    for light in (sphere, rect, disk):
+    tube = UsdLux.CylinderLight.Define(stage, "/c")
+    tube.CreateLengthAttr(0.6)
+    tube.CreateRadiusAttr(0.05)
+    for light in (sphere, rect, disk, tube):
         light.CreateIntensityAttr(5.0)
         light.CreateNormalizeAttr(True)
-    s, r, k = (_read(p.GetPrim(), world) for p in (sphere, rect, disk))
+    s, r, k, c = (_read(p.GetPrim(), world) for p in (sphere, rect, disk, tube))
     assert s.radius == pytest.approx(0.2 * scale)
     assert s.radiance[0] == pytest.approx(5.0 / (4 * math.pi * (0.2 * scale) ** 2))
     assert s.intensity[0] == pytest.approx(s.radiance[0] * math.pi * (0.2 * scale) ** 2)
     assert (r.width, r.height) == pytest.approx((0.4 * scale, 0.3 * scale))
     assert r.intensity[0] == pytest.approx(5.0)          # normalized: J = L·A = intensity
     assert k.radius == pytest.approx(0.25 * scale) and k.intensity[0] == pytest.approx(5.0)
+    assert (c.width, c.radius) == pytest.approx((0.6 * scale, 0.05 * scale))
+    side = 2 * math.pi * (0.05 * scale) * (0.6 * scale)            # no caps
+    assert c.radiance[0] == pytest.approx(5.0 / side)
+    assert c.intensity[0] == pytest.approx(c.radiance[0] * 2 * (0.05 * scale) * (0.6 * scale))
     assert set(USD_LIGHT_TYPES) >= {"SphereLight", "RectLight", "DiskLight", "DistantLight",
-                                    "DomeLight"}
+                                    "DomeLight", "CylinderLight"}
 
 
 def test_shadow_layout_follows_each_kind():
@@ -118,3 +127,34 @@ def test_shadow_layout_follows_each_kind():
     per_light = [sum(1 for light, _ in layout.tiles if light == i)
                  for i in range(len(layout.lights))]
     assert per_light == [kind_of(light).shadow_faces for light in layout.lights]
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("usd_type", sorted(t for t, k in USD_LIGHT_TYPES.items() if not k.ambient))
+def test_every_usd_light_type_renders_its_twin_on_a_lambert_plane(usd_type, tmp_path):
+    """Each registry entry end to end, nothing per type: a prim of its UsdLux type with the
+    schema's defaults (intensity 3, normalized) aimed at a grey Lambert plane, read, laid out, shaded by
+    the forward pass — each pixel ρ/π·E·cos of its numpy twin at the plane point."""
+    from pxr import Gf, UsdGeom
+
+    from delegate.api import render
+    from tests.delegate.reference import light_scenes as S
+    stage = S.plane_stage()
+    prim = stage.DefinePrim("/World/light", usd_type)
+    UsdLux.LightAPI(prim).CreateIntensityAttr(3.0)
+    UsdLux.LightAPI(prim).CreateNormalizeAttr(True)
+    UsdGeom.Xformable(prim).AddTransformOp().Set(
+        Gf.Matrix4d(_aimed([1.0, 1.2, 0.3], [-1.0, -1.2, -0.3]).T.tolist()))
+    path = tmp_path / "light.usda"
+    stage.GetRootLayer().Export(str(path))
+    size = 24
+    frame = render(str(path), camera="/World/cam", width=size, height=size, pixel_samples=1)
+    got = frame["color"][..., :3].astype(float)
+    snap, cam = S.read(stage, size)
+    light = snap.lights[0]
+    p = S.plane_points(cam, size, sub=1)[:, :, 0]
+    to, e = kind_of(light).sample(light, p.reshape(-1, 3))
+    expect = (S.ALBEDO / math.pi * e * np.maximum(to[:, 1:2], 0.0)).reshape(size, size, 3)
+    assert expect.mean() > 1e-3
+    np.testing.assert_allclose(got.mean(axis=(0, 1)), expect.mean(axis=(0, 1)), rtol=0.02)
+    np.testing.assert_allclose(got, expect, rtol=0.05, atol=0.02 * expect.max())

@@ -6,8 +6,13 @@ import numpy as np
 from delegate.render.renderer import Renderer
 from delegate.settings import RenderSettings
 from delegate.snapshot import MaterialData, TranslucentData
-
-from tests.delegate.render.snapshots import distant_light, perspective_camera, point_light, snapshot, sphere
+from tests.delegate.render.snapshots import (
+    distant_light,
+    perspective_camera,
+    point_light,
+    snapshot,
+    sphere,
+)
 
 
 def scene(key_direction):

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from delegate.geometry.measure import mean_edge, vertex_areas
-from delegate.translucency.vertex_rule import dense_enough
 from delegate.shading.medium import medium_albedo
 from delegate.snapshot import MaterialData, PreviewSurfaceData, TranslucentData
+from delegate.translucency.vertex_rule import dense_enough
 from tests.delegate.render.snapshots import (
     distant_light,
     ortho_camera,

@@ -1,4 +1,4 @@
-"""Light export (delegate/reference/mitsuba_lights.py), pure: every UsdLux light our
+"""Light export (delegate/lighting/mitsuba.py), pure: every UsdLux light our
 LightData describes against the Mitsuba dict it becomes — radiance, sizes, and transforms
 applied to test points — and the dome texture's remap, texel by texel."""
 
@@ -10,9 +10,9 @@ from pxr import UsdGeom
 
 from delegate.bench import look_stage as L
 from delegate.errors import ExportError
+from delegate.lighting.export import export_light
+from delegate.lighting.mitsuba import dome_rotation, mitsuba_envmap, world_radiance, world_shape
 from delegate.reference.mitsuba_export import MitsubaScene, export_scene
-from delegate.reference.mitsuba_lights import (dome_rotation, export_light, mitsuba_envmap,
-                                               world_radiance, world_shape)
 from delegate.shading.dome import latlong_direction, latlong_uv
 from delegate.snapshot import LightData, LightType
 

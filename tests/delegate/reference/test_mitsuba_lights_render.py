@@ -28,9 +28,9 @@ def mitsuba_render():
             "Mitsuba 3 is not installed (pip install 'hdjade[reference]')")
     from delegate.reference.render import render_halves
 
-    def render(stage):
+    def render(stage, spp=SPP):
         snap, cam = S.read(stage, SIZE)
-        a, b = render_halves(export_scene(snap, cam, SIZE), SPP)
+        a, b = render_halves(export_scene(snap, cam, SIZE), spp)
         return (a + b) / 2.0, snap, cam
     return render
 
@@ -112,8 +112,8 @@ def test_constant_dome_over_a_lambert_sphere(mitsuba_render):
 def test_textured_dome_hemisphere_with_rotation(mitsuba_render, tmp_path):
     """A texture bright (L = 1) above the dome's horizon, black below, the dome turned 90°
     about X so its pole points at the camera (+Z): a Lambert sphere reads ρ(1 + n_z)/2."""
-    from delegate.io.exr import write_exr
     from delegate.frame import Frame
+    from delegate.io.exr import write_exr
     h, w = 64, 128
     rgba = np.zeros((h, w, 4), np.float32)
     rgba[: h // 2, :, :3] = 1.0
@@ -135,9 +135,9 @@ def test_textured_dome_hemisphere_with_rotation(mitsuba_render, tmp_path):
 def test_dome_texel_reads_the_same_in_mitsuba(mitsuba_render, tmp_path):
     """Mitsuba's own envmap, loaded from the export, returns the bright texel of our
     lat-long image at the direction our reader assigns it, through the dome's rotation."""
+    from delegate.frame import Frame
     from delegate.io.exr import write_exr
     from delegate.reference import render as R
-    from delegate.frame import Frame
     from delegate.shading.dome import latlong_direction
     h, w, i0, j0 = 32, 64, 41, 9
     rgba = np.full((h, w, 4), 0.1, np.float32)
@@ -164,3 +164,57 @@ def test_dome_texel_reads_the_same_in_mitsuba(mitsuba_render, tmp_path):
     np.testing.assert_allclose(radiance(d), (50.0, 40.0, 30.0), rtol=1e-3)
     off = r @ latlong_direction((i0 + 2.5) / w, (j0 + 0.5) / h)     # two texels over
     np.testing.assert_allclose(radiance(off), 0.1, rtol=1e-3)
+
+
+def _cylinder_irradiance(points, centre, axis, length, radius, radiance, n=(0.0, 1.0, 0.0)):
+    """E at ``points`` (…, 3) with normal ``n`` from an open cylinder's side of radiance L:
+    ∫ L cos θ_p cos θ_s / d² dA over 256 × 64 patches."""
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    u = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    t = ((np.arange(256) + 0.5) / 256 - 0.5) * length
+    a = (np.arange(64) + 0.5) / 64 * 2 * np.pi
+    normals = (np.cos(a)[:, None] * u + np.sin(a)[:, None] * v)             # (64, 3)
+    s = (centre + t[:, None, None] * axis + radius * normals[None]).reshape(-1, 3)
+    ns = np.broadcast_to(normals[None], (256, 64, 3)).reshape(-1, 3)
+    dA = 2 * np.pi * radius * length / len(s)
+    flat = points.reshape(-1, 3)
+    E = np.empty(len(flat))
+    for k in range(0, len(flat), 256):
+        w = s[None] - flat[k:k + 256, None]                                  # point → patch
+        d2 = (w * w).sum(axis=-1)
+        d = np.sqrt(d2)
+        cos_p = np.maximum(w @ np.asarray(n), 0.0) / d
+        cos_s = np.maximum(-(w * ns[None]).sum(axis=-1), 0.0) / d
+        E[k:k + 256] = (radiance * cos_p * cos_s / d2).sum(axis=1) * dA
+    return E.reshape(points.shape[:-1])
+
+
+def test_cylinder_light_emits_from_its_side(mitsuba_render):
+    """A CylinderLight (X axis, scaled ×1.5 along it, normalized by its side's area):
+    Mitsuba's open cylinder and our line of points both deliver the side's integral."""
+    from pxr import Gf, UsdLux
+
+    from delegate.lighting.kinds import kind_of
+    stage = S.plane_stage()
+    light = UsdLux.CylinderLight.Define(stage, "/World/tube")
+    light.CreateIntensityAttr(4.0)
+    light.CreateNormalizeAttr(True)
+    light.CreateLengthAttr(0.5)
+    light.CreateRadiusAttr(0.04)
+    xf = UsdGeom.Xformable(light.GetPrim())
+    xf.AddTranslateOp().Set(Gf.Vec3d(*LIGHT_POS))
+    xf.AddRotateYOp().Set(30.0)
+    xf.AddScaleOp().Set(Gf.Vec3f(1.5, 1.0, 1.0))
+    image, snap, cam = mitsuba_render(stage, spp=128)      # a thin emitter: noisier
+    tube = snap.lights[0]
+    assert tube.width == pytest.approx(0.75) and tube.radius == pytest.approx(0.04)
+    radiance = 4.0 / (2 * math.pi * 0.04 * 0.75)
+    axis = tube.world_from_light[:3, 0]
+    p = S.plane_points(cam, SIZE)
+    E = _cylinder_irradiance(p, tube.position, axis, 0.75, 0.04, radiance)
+    _agree(image, _plane_radiance(E).mean(axis=-1))
+    to, e = kind_of(tube).sample(tube, p.reshape(-1, 3))
+    ours = (e.mean(axis=1) * np.maximum(to[:, 1], 0.0)).reshape(E.shape)
+    np.testing.assert_allclose(ours.mean(axis=-1), E.mean(axis=-1), rtol=0.02)

@@ -8,9 +8,8 @@ import itertools
 import numpy as np
 import pytest
 
-from delegate.shading.attenuation import ATTENUATION_MODES
 from delegate.shading import attenuation
-from delegate.shading.attenuation import AttenuationMode
+from delegate.shading.attenuation import ATTENUATION_MODES, AttenuationMode
 
 from .shading_helpers import glsl_defines, pack
 

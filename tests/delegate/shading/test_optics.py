@@ -6,9 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from delegate.shading.optics import REFRACTION_MODES
 from delegate.shading import optics
-from delegate.shading.optics import RefractionMode
+from delegate.shading.optics import REFRACTION_MODES, RefractionMode
 
 from .shading_helpers import glsl_defines, pack, random_unit
 

@@ -7,8 +7,8 @@ import moderngl
 import numpy as np
 import pytest
 
-from delegate.gl.uniforms import set_uniforms
 from delegate.gl.bindings import Unit
+from delegate.gl.uniforms import set_uniforms
 from delegate.lighting.layout import distant_clip
 from delegate.shading import tsm as T
 from delegate.shading.medium import EXTRAPOLATION, SOURCE_DEPTH

@@ -11,9 +11,9 @@ import trimesh
 
 from delegate.bench import scenes as S
 from delegate.geometry.camera_math import look_at
+from delegate.shading.medium import surface_albedo
 from delegate.shading.tsm import interreflection_closure
 from delegate.snapshot import CameraData, Projection, SceneSnapshot
-from delegate.shading.medium import surface_albedo
 
 pytestmark = pytest.mark.gl
 RENDER_DEFAULTS = {"quality": "final"}

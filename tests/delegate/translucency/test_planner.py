@@ -10,8 +10,8 @@ import pytest
 import trimesh
 
 from delegate.bench import scenes as S
-from delegate.reference.metrics import mean_ratio, relmse
 from delegate.geometry.camera_math import look_at
+from delegate.reference.metrics import mean_ratio, relmse
 from delegate.shading.medium import (
     h_hapke,
     single_scattering_albedo,

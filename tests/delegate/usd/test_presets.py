@@ -8,7 +8,6 @@ from delegate.usd.authoring import author_translucent_material
 
 from .usd_helpers import mesh_of, quad, snapshot
 
-
 # Jensen et al. 2001, the table of measured parameters: σ_s′ and σ_a (mm⁻¹, R G B) and the
 # diffuse reflectance R_d the paper lists beside them
 JENSEN_TABLE = {

@@ -12,6 +12,7 @@ from service import views
 from service.config import ServiceConfig
 from service.jobs import Jobs
 from service.worker import Worker
+
 from ..conftest import FAST_OPTIONS, ServiceProcess, WorkerProcess, engine_args, wait_for
 
 SLOW_FRAME = {"width": 96, "height": 96, "settings": {"pixelSamples": "3"}}

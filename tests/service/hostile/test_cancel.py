@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from service import views
+from service.client import ServiceClientError
 from service.config import ServiceConfig
 from service.db import Database
 from service.errors import JobSpecError
@@ -23,7 +24,7 @@ from service.queue import ChunkQueue
 from service.worker import Worker
 
 from ..conftest import FAST_OPTIONS, submit, wait_for
-from .test_confinement import LOOK_USDA, IMAGE_LOOK
+from .test_confinement import IMAGE_LOOK, LOOK_USDA
 from .wedge import WEDGE_SUFFIX, WEDGED
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(300)]
@@ -201,7 +202,11 @@ def test_after_a_fifo_sublayer_job_is_canceled_the_next_job_is_done_in_60_s(one_
     stuck = c.submit(str(scene), str(folder / "out/f.####.exr"), "1:8", chunk=8, **FAST_OPTIONS)
     wait_for(lambda: c.job(stuck, frames=False)["state"] != "queued", 30, "the job taken")
     if c.job(stuck, frames=False)["state"] in ("queued", "running"):
-        c.cancel(stuck)
+        try:
+            c.cancel(stuck)
+        except ServiceClientError as e:      # it failed (the FIFO refused) in between
+            if e.status != 409 or c.job(stuck, frames=False)["state"] != "failed":
+                raise
     canceled = time.monotonic()
     after = submit(c, shot_dir, "shot.usda", f"fifo-after-{one_worker.port}/f.####.exr", "1")
     assert c.wait(after, timeout=60, poll_s=0.05)["state"] == "done", one_worker.log()

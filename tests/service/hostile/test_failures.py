@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from service.scheduling import REHINT_S
 from service.leases import Leases
+from service.scheduling import REHINT_S
 from tests.conftest import require
 
 from ..conftest import ServiceProcess, job_body, rendering_worker, submit, temp_files, wait_for
-from .conftest import Farm, post_json, SLOW_FRAME, MiB
+from .conftest import SLOW_FRAME, Farm, MiB, post_json
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(240)]
 

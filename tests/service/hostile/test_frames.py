@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from delegate.io.exr import exr_file, write_exr
 from delegate.frame import Frame
+from delegate.io.exr import exr_file, write_exr
 from service import views
 from service.config import ServiceConfig
 from service.db import Database
@@ -25,9 +25,16 @@ from service.leases import Leases
 from service.outputs import OutputFolder
 from service.queue import ChunkQueue
 
-from ..conftest import (FileWatch, ServiceProcess, job_body, rendering_worker, submit,
-                        temp_files, wait_for)
-from .conftest import post_json, SLOW_FRAME, LONG_FRAME
+from ..conftest import (
+    FileWatch,
+    ServiceProcess,
+    job_body,
+    rendering_worker,
+    submit,
+    temp_files,
+    wait_for,
+)
+from .conftest import LONG_FRAME, SLOW_FRAME, post_json
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(240)]
 

@@ -20,7 +20,7 @@ from service.errors import ConfigError, Outcome, StorageError, as_storage_error,
 from service.http import MONITOR_CSP
 
 from ..conftest import ServiceProcess, job_body, refused_bind, submit, wait_for
-from .conftest import post_json, MiB
+from .conftest import MiB, post_json
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(240)]
 

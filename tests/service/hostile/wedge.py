@@ -6,7 +6,7 @@ module's ``RecordOptions``."""
 
 from __future__ import annotations
 
-from delegate.record import RecordOptions, Recorder
+from delegate.record import Recorder, RecordOptions
 
 __all__ = ["RecordOptions", "WedgedRecorder"]
 WEDGED = "tests.service.hostile.wedge:WedgedRecorder"

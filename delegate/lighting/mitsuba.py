@@ -1,6 +1,6 @@
 """UsdLux lights (:class:`LightData`) → Mitsuba 3 emitters (pure data; Mitsuba not imported).
 
-One entry per light type in :data:`EMITTERS`. The reference follows the UsdLux schema
+Each light entry (``kinds.py``) names its builder here; ``export.py`` checks and calls it. The reference follows the UsdLux schema
 where our reader simplifies it:
 
 * **Sizes are the world's.** UsdLux scales a light's shape by its transform, and the
@@ -79,7 +79,7 @@ def world_shape(light: LightData) -> WorldShape:
         size = np.diag([light.radius, light.radius, 1.0, 1.0])
         area = math.pi * light.radius ** 2
     else:
-        raise ExportError(f"<{light.prim_path}>: {light.light_type.value} has no shape")
+        raise ExportError(f"<{light.prim_path}>: {light.light_type} has no canonical shape")
     return WorldShape(rotation @ size @ FLIP_Z, area, area)
 
 
@@ -102,25 +102,7 @@ def _uniform_scale(light: LightData) -> float:
     return math.sqrt(s2)
 
 
-def export_light(light: LightData, sun_angle: float = 0.0,
-                 images: dict | None = None) -> dict:
-    """The Mitsuba emitter (or emitting shape) of one light. A textured dome's image is
-    added to ``images`` under the name its ``<image:NAME>`` placeholder gives."""
-    if not light.shadow:
-        raise ExportError(f"<{light.prim_path}>.inputs:shadow:enable: a light that casts no "
-                          "shadow is not exported")
-    if light.diffuse != 1.0:
-        raise ExportError(f"<{light.prim_path}>.inputs:diffuse = {light.diffuse}: only 1 is "
-                          "exported")
-    try:
-        build = EMITTERS[light.light_type]
-    except KeyError:
-        raise ExportError(f"<{light.prim_path}>: {light.light_type.value} lights are not "
-                          "exported") from None
-    return build(light, sun_angle, images)
-
-
-def _distant(light, sun_angle, images):
+def distant_emitter(light, sun_angle, images):
     if sun_angle > 0.0:
         params = ",".join(f"{x:.9g}" for x in (*light.to_light, sun_angle, *light.irradiance))
         return {"type": "envmap", "filename": SUN_PLACEHOLDER.format(params)}
@@ -128,7 +110,7 @@ def _distant(light, sun_angle, images):
             "irradiance": _rgb(light.irradiance)}
 
 
-def _sphere(light, sun_angle, images):
+def sphere_emitter(light, sun_angle, images):
     if light.radius == 0.0:
         return _spot(light) if light.cone_angle < NO_CONE else \
             {"type": "point", "position": _vec(light.position), "intensity": _rgb(light.intensity)}
@@ -159,15 +141,29 @@ def _area_shape(kind: str, light) -> dict:
             "emitter": {"type": "area", "radiance": _rgb(world_radiance(light, shape))}}
 
 
-def _rect(light, sun_angle, images):
+def rect_emitter(light, sun_angle, images):
     return _area_shape("rectangle", light)
 
 
-def _disk(light, sun_angle, images):
+def disk_emitter(light, sun_angle, images):
     return _area_shape("disk", light)
 
 
-def _dome(light, sun_angle, images):
+def cylinder_emitter(light, sun_angle, images):
+    """UsdLux's CylinderLight (along its X axis, no caps) → Mitsuba's open ``cylinder``
+    from p0 to p1 with an ``area`` emitter of the world radiance."""
+    if light.cone_angle < NO_CONE:
+        raise ExportError(f"<{light.prim_path}>.inputs:shaping:cone:angle: shaping on an area "
+                          "light is not exported")
+    x = np.asarray(light.world_from_light, np.float64)[:3, 0]
+    half = x / np.linalg.norm(x) * (light.width / 2.0)
+    return {"type": "cylinder", "p0": _vec(light.position - half),
+            "p1": _vec(light.position + half), "radius": float(light.radius),
+            "bsdf": dict(NON_EMITTING),
+            "emitter": {"type": "area", "radiance": _rgb(light.radiance)}}
+
+
+def dome_emitter(light, sun_angle, images):
     if not light.texture_file:
         return {"type": "constant", "radiance": _rgb(light.radiance)}
     if images is None:
@@ -182,11 +178,6 @@ def _dome(light, sun_angle, images):
     images[name] = mitsuba_envmap(latlong)
     return {"type": "envmap", "filename": IMAGE_PLACEHOLDER.format(name),
             "to_world": matrix(dome_rotation(light.world_from_light))}
-
-
-EMITTERS = {LightType.DISTANT: _distant, LightType.CAMERA: _distant,
-            LightType.SPHERE: _sphere, LightType.RECT: _rect, LightType.DISK: _disk,
-            LightType.DOME: _dome}
 
 
 def mitsuba_envmap(latlong: np.ndarray) -> np.ndarray:
