@@ -66,6 +66,8 @@ class LightKind:
     size: Callable = lambda light: (0.0, 0.0)   # (tan α of a directional source, a local
                                        # source's radius): how soft its shadows are
     mitsuba: Callable | None = None    # (LightData, sun_angle, images) → Mitsuba dict
+    shape: Callable = lambda light: (0.0, 0.0, 0.0, 0.0)   # ``u_light_shape``: an area
+                                       # light's (X axis × half width, half height)
 
     @property
     def include(self) -> str:
@@ -178,8 +180,66 @@ def _point_sample(light: LightData, x, lobe: bool = False):
     return to, np.asarray(light.intensity, float)[None] * (emit / r2)[:, None]
 
 
-def _lobe_sample(light: LightData, x):
-    return _point_sample(light, x, lobe=True)
+def _rect_shape(light: LightData):
+    x = np.asarray(light.world_from_light, float)[:3, 0]
+    return (*(x / max(float(np.linalg.norm(x)), 1e-30) * (light.width / 2.0)),
+            light.height / 2.0)
+
+
+def _disk_shape(light: LightData):
+    x = np.asarray(light.world_from_light, float)[:3, 0]
+    return (*(x / max(float(np.linalg.norm(x)), 1e-30) * light.radius), light.radius)
+
+
+DISK_EDGES = 16            # the GLSL's too (include/light_disk.glsl)
+
+
+def _polygon_edge(a, b):
+    """θ·ĝ of one edge (``polygon_edge`` in lights.glsl)."""
+    g = np.cross(a, b)
+    length = np.linalg.norm(g, axis=1)
+    theta = np.arctan2(length, (a * b).sum(axis=1))
+    return np.where(length[:, None] > 1e-20,
+                    g * (theta / np.maximum(length, 1e-30))[:, None], 0.0)
+
+
+def _polygon_sample(light: LightData, x, corners, area: float):
+    """Lambert's vector irradiance of the emitting polygon (``polygon_sample``)."""
+    x = np.atleast_2d(np.asarray(x, float))
+    centre = np.asarray(light.position, float)
+    c = centre - x
+    units = [(p - x) / np.linalg.norm(p - x, axis=1)[:, None] for p in corners]
+    f = sum(_polygon_edge(units[k], units[(k + 1) % len(units)]) for k in range(len(units)))
+    f = np.where(((f * c).sum(axis=1) < 0.0)[:, None], -f, f)
+    norm = np.linalg.norm(f, axis=1)
+    v = c / np.linalg.norm(c, axis=1)[:, None]
+    to = np.where(norm[:, None] > 0.0, f / np.maximum(norm, 1e-30)[:, None], v)
+    axis = -np.asarray(light.to_light, float)        # the emission axis, −Z
+    front = ((x - centre) @ axis) > 0.0
+    cone = cone_factor(light, -(v @ axis))
+    scale = np.where(front, 0.5 * norm / max(area, 1e-20) * cone, 0.0)
+    return to, np.asarray(light.intensity, float)[None] * scale[:, None]
+
+
+def _rect_sample(light: LightData, x):
+    ex, hy = np.asarray(_rect_shape(light)[:3]), _rect_shape(light)[3]
+    ey = np.cross(np.asarray(light.to_light, float), ex)
+    ey = ey / max(float(np.linalg.norm(ey)), 1e-30) * hy
+    p = np.asarray(light.position, float)
+    corners = [p - ex - ey, p + ex - ey, p + ex + ey, p - ex + ey]
+    return _polygon_sample(light, x, corners, 4.0 * float(np.linalg.norm(ex)) * hy)
+
+
+def _disk_sample(light: LightData, x):
+    shape = _disk_shape(light)
+    ex, r = np.asarray(shape[:3]), shape[3]
+    ey = np.cross(np.asarray(light.to_light, float), ex)
+    ey = ey / max(float(np.linalg.norm(ey)), 1e-30) * r
+    p = np.asarray(light.position, float)
+    a = 2.0 * np.pi * np.arange(DISK_EDGES) / DISK_EDGES
+    corners = [p + ex * np.cos(t) + ey * np.sin(t) for t in a]
+    area = 0.5 * DISK_EDGES * r * r * np.sin(2.0 * np.pi / DISK_EDGES)
+    return _polygon_sample(light, x, corners, area)
 
 
 # --- CylinderLight: a line of points -------------------------------------------------
@@ -241,14 +301,16 @@ LIGHT_KINDS: dict[str, LightKind] = {type_name(k.light_type): k for k in (
               {"inputs:radius": 0.5, "treatAsPoint": False}, _sphere_fields,
               "radiant intensity J = L·πr² from its centre; six shadow faces",
               size=_sphere_size, mitsuba=mi.sphere_emitter),
-    LightKind(LightType.RECT, "rect", 6, _local_pack, _lobe_sample, "RectLight",
+    LightKind(LightType.RECT, "rect", 6, _local_pack, _rect_sample, "RectLight",
               {"inputs:width": 1.0, "inputs:height": 1.0}, _rect_fields,
-              "J = L·w·h along its −Z, cosine lobe; six shadow faces", size=_rect_size,
-              mitsuba=mi.rect_emitter),
-    LightKind(LightType.DISK, "disk", 6, _local_pack, _lobe_sample, "DiskLight",
+              "w × h emitting L along its −Z: the rectangle's exact unoccluded irradiance "
+              "(J = L·w·h far away); six shadow faces", size=_rect_size,
+              mitsuba=mi.rect_emitter, shape=_rect_shape),
+    LightKind(LightType.DISK, "disk", 6, _local_pack, _disk_sample, "DiskLight",
               {"inputs:radius": 0.5}, _disk_fields,
-              "J = L·πr² along its −Z, cosine lobe; six shadow faces", size=_sphere_size,
-              mitsuba=mi.disk_emitter),
+              f"radius r emitting L along its −Z: the unoccluded irradiance of a "
+              f"{DISK_EDGES}-gon (J = L·πr² far away); six shadow faces", size=_sphere_size,
+              mitsuba=mi.disk_emitter, shape=_disk_shape),
     LightKind(LightType.DOME_SAMPLE, "distant", 1, _directional_pack, _directional_sample,
               help="one cell of a dome's median cut: a shadowed directional light whose "
                    "shadow occludes the dome's SH term and whose capture gives its glow",

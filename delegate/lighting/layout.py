@@ -105,6 +105,8 @@ class LightLayout:
             "u_light_axis": vec3s(axes),
             "u_light_power": vec3s(powers),
             "u_light_cone": vec3s(cones),
+            "u_light_shape": [tuple(float(v) for v in kind_of(light).shape(light))
+                              for light in self.lights] + [(0.0, 0.0, 0.0, 0.0)] * pad,
             "u_light_weights": [(l.diffuse, l.specular) for l in self.lights] + [(0.0, 0.0)] * pad,
             "u_light_shadow_tile": self.first_tile + [-1] * pad,
             "u_light_texel_world": self.texel_world + [0.0] * pad,

@@ -1,12 +1,21 @@
-// DiskLight: radiant intensity u_light_power (W/sr) along its −Z (u_light_axis), a
-// Lambertian lobe max(cos, 0), 1/r² from its centre, shaped by ShapingAPI's cone
-// (numpy twin: delegate/lighting/kinds.py).
+// DiskLight: radius r in its XY plane, emitting L = u_light_power / (its polygon's area)
+// along its −Z (u_light_axis) from one side: the unoccluded irradiance of the disk as a
+// DISK_EDGES-gon (polygon_sample), far away J·cos/r²; shaped by ShapingAPI's cone at its
+// centre (numpy twin: delegate/lighting/kinds.py).
+#define DISK_EDGES 16
 LightSample light_sample_disk(int i, vec3 x) {
-    LightSample s;
-    vec3 v = u_light_pos[i] - x;
-    float r2 = max(dot(v, v), 1e-20);
-    s.to_light = v * inversesqrt(r2);
-    float cos_emit = dot(-s.to_light, u_light_axis[i]);
-    s.irradiance = u_light_power[i] * (max(cos_emit, 0.0) * light_cone_factor(i, cos_emit)) / r2;
-    return s;
+    vec3 ex = u_light_shape[i].xyz;
+    float r = u_light_shape[i].w;
+    vec3 ey = normalize(cross(-u_light_axis[i], ex)) * r;
+    vec3 c = u_light_pos[i] - x;
+    vec3 f = vec3(0.0);
+    vec3 prev = normalize(c + ex);
+    for (int k = 1; k <= DISK_EDGES; ++k) {
+        float a = 6.2831853 * float(k) / float(DISK_EDGES);
+        vec3 next = normalize(c + ex * cos(a) + ey * sin(a));
+        f += polygon_edge(prev, next);
+        prev = next;
+    }
+    float area = 0.5 * float(DISK_EDGES) * r * r * sin(6.2831853 / float(DISK_EDGES));
+    return polygon_sample(i, x, dot(f, c) < 0.0 ? -f : f, area);
 }

@@ -27,6 +27,7 @@ uniform vec3 u_light_pos[MAX_LIGHTS];        // world position (local lights)
 uniform vec3 u_light_axis[MAX_LIGHTS];       // distant: unit to-light; local: emission axis
 uniform vec3 u_light_power[MAX_LIGHTS];      // distant: irradiance; local: intensity
 uniform vec3 u_light_cone[MAX_LIGHTS];       // cos(outer), cos(inner), 1 = spot shaping on
+uniform vec4 u_light_shape[MAX_LIGHTS];      // area lights: (X axis × half width, half height)
 uniform vec2 u_light_weights[MAX_LIGHTS];    // inputs:diffuse, inputs:specular
 uniform int u_light_shadow_tile[MAX_LIGHTS]; // first shadow tile, -1 = unshadowed
 uniform int u_light_focus_tile[MAX_LIGHTS];  // a finer tile fitted to the focus, -1 = none
@@ -67,6 +68,30 @@ struct LightSample {
 float light_cone_factor(int i, float cos_emit) {
     return u_light_cone[i].z > 0.5 ? smoothstep(u_light_cone[i].x, u_light_cone[i].y, cos_emit)
                                    : 1.0;
+}
+
+// An area light's polygon seen from x (Lambert 1760): the vector irradiance of a polygon
+// of unit radiance is F = ½ Σ_k θ_k ĝ_k over its edges (θ_k the angle the edge subtends,
+// ĝ_k = unit(v_k × v_k+1), v the unit vectors to the corners), so n·F is the irradiance of
+// any receiver normal n with the polygon above its horizon (F's sign: towards the polygon).
+vec3 polygon_edge(vec3 a, vec3 b) {
+    vec3 g = cross(a, b);
+    float len = length(g);                  // θ = atan2(sin, cos): exact for small edges
+    return len > 1e-20 ? g * (atan(len, dot(a, b)) / len) : vec3(0.0);
+}
+
+// A LightSample from a polygon's F: to_light = F/|F|, irradiance = (J / area)·|F| (its
+// radiance L = J / area times the form factor), shaped by the cone at the centre.
+LightSample polygon_sample(int i, vec3 x, vec3 f, float area) {
+    LightSample s;
+    vec3 v = u_light_pos[i] - x;
+    float norm = length(f);
+    s.to_light = norm > 0.0 ? f / norm : normalize(v);
+    float cos_emit = dot(-normalize(v), u_light_axis[i]);
+    bool front = dot(x - u_light_pos[i], u_light_axis[i]) > 0.0;
+    s.irradiance = front ? u_light_power[i] * (0.5 * norm / max(area, 1e-20)
+                                               * light_cone_factor(i, cos_emit)) : vec3(0.0);
+    return s;
 }
 
 #include "generated/light_types.glsl"

@@ -74,7 +74,8 @@ def test_glsl_sample_functions_equal_their_numpy_twins(ctx, program_cache):
             ctx.memory_barrier()
             got = np.frombuffer(out.read(), "f4").reshape(-1, 2, 4)[:, :, :3]
             to, e = kind_of(light).sample(light, points)
-            np.testing.assert_allclose(got[:, 0], to, atol=2e-5, err_msg=light.prim_path)
+            # (3e-4: an area light's polygon sum cancels in float32)
+            np.testing.assert_allclose(got[:, 0], to, atol=3e-4, err_msg=light.prim_path)
             np.testing.assert_allclose(got[:, 1], e, rtol=2e-4, atol=1e-6,
                                        err_msg=light.prim_path)
             if light.is_spot:                   # the cone: lit inside, dark outside
@@ -158,3 +159,32 @@ def test_every_usd_light_type_renders_its_twin_on_a_lambert_plane(usd_type, tmp_
     assert expect.mean() > 1e-3
     np.testing.assert_allclose(got.mean(axis=(0, 1)), expect.mean(axis=(0, 1)), rtol=0.02)
     np.testing.assert_allclose(got, expect, rtol=0.05, atol=0.02 * expect.max())
+
+
+@pytest.mark.parametrize("kind", [LightType.RECT, LightType.DISK])
+def test_area_lights_give_lamberts_irradiance_in_their_near_field(kind):
+    """A 1 × 0.6 rect (or r 0.4 disk) of radiance 1, 0.3 above a plane and facing it: the
+    twin's n·E equals Lambert's polygon formula, where J·cos/r² from the centre is far off."""
+    from tests.delegate.reference.light_scenes import polygon_irradiance
+    m = _aimed([0.0, 0.3, 0.0], [0.0, -1.0, 0.0])
+    if kind == LightType.RECT:
+        light = LightData("/r", kind, m, (1, 1, 1), (1, 1, 1), intensity=(0.6,) * 3,
+                          width=1.0, height=0.6)
+        corners = [(m @ [x * 0.5, y * 0.3, 0, 1])[:3] for x, y in
+                   ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    else:
+        a = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+        area = 8 * 0.4 ** 2 * np.sin(2 * np.pi / 16)          # the 16-gon's
+        light = LightData("/k", kind, m, (1, 1, 1), (1, 1, 1), intensity=(area,) * 3,
+                          radius=0.4)
+        corners = [(m @ [0.4 * np.cos(t), 0.4 * np.sin(t), 0, 1])[:3] for t in a]
+    g = np.linspace(-0.8, 0.8, 9)
+    points = np.array([[x, 0.0, z] for x in g for z in g])
+    to, e = kind_of(light).sample(light, points)
+    got = e[:, 0] * np.maximum(to[:, 1], 0.0)
+    exact = polygon_irradiance(points, [0, 1, 0], corners, 1.0)
+    np.testing.assert_allclose(got, exact, rtol=1e-6, atol=1e-9)
+    v = light.position - points
+    r2 = (v * v).sum(axis=1)
+    point_model = light.intensity[0] * (v[:, 1] / np.sqrt(r2)) ** 2 / r2
+    assert np.max(np.abs(point_model / exact - 1.0)) > 0.3
