@@ -103,6 +103,16 @@ def figure_coverage(ctx, stage_path: Path, settings: RenderSettings, keep) -> np
         return r.render(aovs=("color",))["color"][..., 3].astype(np.float64)
 
 
+def _repo_path(path) -> str:
+    """``path`` relative to the repository when it lies inside it (committed references)."""
+    from .looks import LOOK_REFERENCES
+    repo = LOOK_REFERENCES.parents[2]
+    try:
+        return str(Path(path).resolve().relative_to(repo))
+    except ValueError:
+        return str(path)
+
+
 def run_looks(out: Path, cases=None, allow_render: bool = False, refresh: bool = False,
               log=lambda message: None) -> list[dict]:
     """Every look case × :data:`LOOK_METHODS` against its reference; writes results.json,
@@ -138,7 +148,7 @@ def run_looks(out: Path, cases=None, allow_render: bool = False, refresh: bool =
                                                       method_overrides(base, overrides))
                 rec = {"case": name, "group": case.group, "what": case.what,
                        "method": method, "overrides": overrides, "dome": case.is_dome,
-                       "reference_spp": ref.spp, "reference": str(ref.path),
+                       "reference_spp": ref.spp, "reference": _repo_path(ref.path),
                        "scores": score_look(img, ref, mask), "ms_first": round(first, 1),
                        "ms_warm": round(warm, 1), "tiers": tiers}
                 log(f"  {method}: " + ", ".join(
