@@ -26,6 +26,7 @@ from ..shading.materials import material_uniforms
 from ..snapshot import LightType
 
 RSM_REACH = 8.0           # the bounce region: the focus's sphere this many times wider
+RSM_LOCAL_REACH = 0.7     # a local light's map: the region within this share of its distance
 RSM_SKIP_LEVELS = 1       # the finest levels the gather skips (its own patch: cos ≈ 0)
 
 
@@ -204,14 +205,16 @@ def _region(prims, focus) -> tuple[np.ndarray, float]:
 
 def _view(light, centre, radius, size: int):
     """(clip, perspective, texel at the centre, tan of the half field, origin) of a light's
-    map of the region, or None (a local light inside it)."""
+    map of the region, or None (a local light at the region's centre)."""
     if kind_of(light).directional:
         to = np.asarray(light.to_light, float)
         return distant_clip(to, centre, radius), False, 2.0 * radius / size, 0.0, (*to, 0.0)
-    made = perspective_clip(light.position, centre, radius)
+    dist = float(np.linalg.norm(np.asarray(light.position, float) - centre))
+    # a local light near the figure lies inside the wide bounce region: its map then holds
+    # the part of the region within RSM_LOCAL_REACH of its distance (a ~90° view)
+    made = perspective_clip(light.position, centre, min(radius, RSM_LOCAL_REACH * dist))
     if made is None:
         return None
     clip, tan_half = made
-    dist = float(np.linalg.norm(np.asarray(light.position, float) - centre))
     return clip, True, 2.0 * tan_half * dist / size, tan_half, \
         (*np.asarray(light.position, float), 1.0)

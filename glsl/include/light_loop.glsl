@@ -226,19 +226,23 @@ void shade_light(int i, int type, bool shadowed, int tsm_slot, bool soft, int rs
 #ifdef TSM_ENABLED
     if (tsm_slot >= 0) {
         if (sp.translucent) {
+            // how much of this light the surface term receives here: its shadow and its
+            // ShapingAPI cone (outside a spot's cone the glow of the lit patch beside it
+            // shows, as under a shadow)
+            float lit = visibility
+                        * light_cone_factor(i, dot(-s.to_light, u_light_axis[i]));
 #ifdef TSM_VERTEX_GLOW
-            vec3 glow = tsm_at_vertices ? translucency_tsm_vertex(tsm_slot, sp, s.to_light,
-                                                                  visibility)
-                                        : translucency_tsm(tsm_slot, sp, s.to_light, visibility,
+            vec3 glow = tsm_at_vertices ? translucency_tsm_vertex(tsm_slot, sp, s.to_light, lit)
+                                        : translucency_tsm(tsm_slot, sp, s.to_light, lit,
                                                            tsm_centre);
 #else
-            vec3 glow = translucency_tsm(tsm_slot, sp, s.to_light, visibility, tsm_centre);
+            vec3 glow = translucency_tsm(tsm_slot, sp, s.to_light, lit, tsm_centre);
 #endif
             // single scattering of the light that reached the view ray through matter
             // (unlit points: on lit ones the surface term holds it)
 #if TSM_SINGLE_SCATTER
             if (dot(sp.n, s.to_light) < TSM_LIT_COSINE)   // the surface term holds the rest
-                glow += tsm_single_scatter(tsm_slot, sp, s.to_light, s.irradiance, visibility);
+                glow += tsm_single_scatter(tsm_slot, sp, s.to_light, s.irradiance, lit);
 #endif
             t.trans += glow * u_light_weights[i].x;
         }
