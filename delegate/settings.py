@@ -15,6 +15,7 @@ import re
 from dataclasses import dataclass, field, fields
 
 from .errors import SettingsError
+from .lighting.layout import MAX_LIGHTS
 from .limits import MAX_IMAGE_SIDE, MIN_IMAGE_SIDE
 from .shading.attenuation import ATTENUATION_MODES
 from .shading.optics import REFRACTION_MODES
@@ -152,9 +153,9 @@ class RenderSettings:
              "tsm_size", "must be a power of two in 32..2048")
         need(32 <= self.rsm_size <= 2048 and self.rsm_size & (self.rsm_size - 1) == 0,
              "rsm_size", "must be a power of two in 32..2048")
-        need(self.dome_samples == 0 or (self.dome_samples <= 32
+        need(self.dome_samples == 0 or (self.dome_samples <= MAX_LIGHTS
                                         and self.dome_samples & (self.dome_samples - 1) == 0),
-             "dome_samples", "must be 0 or a power of two up to 32")
+             "dome_samples", f"must be 0 or a power of two up to {MAX_LIGHTS}")
         need(self.tsm_vertex_glow in ("auto", "off"), "tsm_vertex_glow", "not one of auto, off")
         need(self.quality in QUALITY_PRESETS, "quality",
              f"{self.quality!r} not one of {', '.join(QUALITY_PRESETS)}")

@@ -33,6 +33,30 @@ def write_look_outputs(records, strips, out: Path):
     if strips:
         names.insert(0, write_overview(strips, out))
     (out / "report.md").write_text(look_markdown(records, names))
+    (out / "summary.md").write_text(look_summary(records))
+
+
+def look_summary(records) -> str:
+    """One row per case, grouped by kind of scene: the figure pixels' relMSE of our default
+    and of the direct-only baseline, their ratio, our Σ per channel and which bars fail."""
+    by_case: dict = {}
+    for r in records:
+        by_case.setdefault(r["case"], {})[r["method"]] = r
+    lines = ["| kind | case | figure relMSE: default / direct (ratio) | default Σ R/G/B | bars |",
+             "|---|---|---|---|---|"]
+    names = {"relmse": "relMSE", "vs_direct": "0.6× direct", "ratio": "Σ"}
+    for case, methods in by_case.items():
+        ours, base = methods.get("default"), methods.get("direct")
+        if ours is None or base is None:
+            continue
+        g, d = ours["scores"]["figure"], base["scores"]["figure"]
+        b = ours.get("bars", {}).get("figure", {})
+        failed = [names[k] for k in names if not b.get(k, True)]
+        lines.append(f"| {ours['group']} | {case} | {g['relmse']:.4f} / {d['relmse']:.4f} "
+                     f"({g['relmse'] / max(d['relmse'], 1e-12):.2f}) | "
+                     f"{_ratio(g['mean_ratio'])} | "
+                     + ("✓" if not failed else "✗ " + ", ".join(failed)) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def exposure_gain(reference: np.ndarray) -> float:

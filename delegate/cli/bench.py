@@ -48,6 +48,9 @@ def _accuracy_args(p: argparse.ArgumentParser):
                         "and corner, two objects, ten media, three sizes) against committed "
                         "Mitsuba references, ours vs direct-only, with the acceptance bars "
                         "(needs ../shared/assets)")
+    p.add_argument("--summary", action="store_true",
+                   help="--looks: report one row per case (figure pixels, default against "
+                        "direct-only, the bars) instead of the full table")
     p.add_argument("--spp", type=lambda v: tuple(int(x) for x in v.split(",")), default=(4096,),
                    help="--figures: reference samples per pixel; a comma list takes the first "
                         "cached one per case (e.g. 4096,1024)")
@@ -152,7 +155,7 @@ def _looks_run(args) -> str:
                         refresh=args.refresh_references,
                         log=print)
     print(f"{len(records)} records → {out / 'report.md'}")
-    return (out / "report.md").read_text()
+    return (out / ("summary.md" if args.summary else "report.md")).read_text()
 
 
 register_bench("accuracy", "error against Mitsuba references, speed-vs-accuracy charts",

@@ -219,7 +219,13 @@ def layout_lights(lights, caster_bounds, shadow_map_size: int,
     ``focus`` (centre, radius): what the camera sees closely, given finer tiles."""
     dome = [l for l in lights if kind_of(l).ambient]
     shaded = [l for l in lights if not kind_of(l).ambient]
-    samples = sample_lights(dome[0], dome_samples) if dome and dome_samples else []
+    count = dome_samples
+    while count and len(shaded) + count > MAX_LIGHTS and count > 1:
+        count //= 2                  # the stage's own lights first: fewer, wider cells
+    if count != dome_samples and dome:
+        log.warning("%d lights and a dome: the dome as %d samples, not %d", len(shaded),
+                    count, dome_samples)
+    samples = sample_lights(dome[0], count) if dome and count else []
     room = MAX_LIGHTS - len(samples)
     if len(shaded) > room:
         shaded.sort(key=lambda l: -float(np.sum(l.irradiance) + np.sum(l.intensity)))

@@ -192,6 +192,20 @@ def test_bars_with_numbers():
     assert dome == {"relmse": True, "vs_direct": True, "ratio": False, "all": False}
 
 
+def test_summary_row_per_case_with_its_ratio_and_failed_bars():
+    from delegate.bench.look_report import look_summary
+    from delegate.bench.look_score import bars
+
+    def rec(method, rel, ratio):
+        region = {"relmse": rel, "mean_ratio": ratio}
+        return {"case": "c", "group": "local", "method": method,
+                "scores": {"frame": region, "figure": region}}
+    ours, base = rec("default", 0.05, [1.0, 1.5, 0.9]), rec("direct", 0.2, [0.5] * 3)
+    ours["bars"] = bars(ours, base, dome=False)
+    row = look_summary([ours, base]).splitlines()[2]
+    assert row == "| local | c | 0.0500 / 0.2000 (0.25) | 1.00/1.50/0.90 | ✗ Σ |"
+
+
 def test_score_look_regions_with_numbers():
     from delegate.bench.look_score import score_look
     from delegate.reference.metrics import RELMSE_EPSILON

@@ -65,3 +65,19 @@ def test_sample_lights_carry_the_dome_and_take_the_last_slots():
     sizes = {layout.lights[light].light_type: layout.tile_sizes[t]
              for t, (light, _) in enumerate(layout.tiles)}
     assert sizes[LightType.DISTANT] == 512 and sizes[LightType.DOME_SAMPLE] == 128
+
+
+def test_a_dome_gives_way_to_the_stages_own_lights():
+    """16 samples asked for beside 3 lights: the dome halves its cut until all fit."""
+    from delegate.lighting.layout import MAX_LIGHTS, layout_lights
+    from delegate.lighting.dome_samples import uniform_leaves
+    from delegate.snapshot import LightData, LightType
+    dome = LightData("/dome", LightType.DOME, np.eye(4), (1, 1, 1), (1, 1, 1),
+                     samples=tuple(tuple(r) for r in uniform_leaves(np.ones(3))))
+    suns = [LightData(f"/sun{k}", LightType.DISTANT, np.eye(4), (1, 1, 1), (1, 1, 1),
+                      irradiance=(1.0, 1.0, 1.0)) for k in range(3)]
+    layout = layout_lights([dome, *suns], (np.full(3, -1.0), np.full(3, 1.0)), 64,
+                           dome_samples=MAX_LIGHTS)
+    kinds = [light.light_type for light in layout.lights]
+    assert kinds.count(LightType.DISTANT) == 3
+    assert kinds.count(LightType.DOME_SAMPLE) == MAX_LIGHTS // 2
