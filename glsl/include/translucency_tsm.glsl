@@ -332,7 +332,8 @@ vec3 tsm_exit_radiance(SurfacePoint sp, vec3 m, vec3 bounce, float share) {
     vec3 reflect_v = sp.medium_surface ? medium_directional_albedo(dot(sp.n, sp.v), albedo)
                                        : sp.diffuse_albedo;
     vec3 all_bounces = bounce * tsm_interreflection_closure(sp.diffuse_albedo, sp.self_view);
-    return (m * share + all_bounces * reflect_v) * INV_PI;
+    // (the kernel's negative image can leave a walk a hair below zero: no exitance is)
+    return max((m * share + all_bounces * reflect_v) * INV_PI, vec3(0.0));
 }
 
 // Outgoing radiance of one light's glow (its irradiance is in the capture's flux) plus the
