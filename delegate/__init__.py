@@ -23,4 +23,15 @@ def __getattr__(name):
     return getattr(importlib.import_module(module), name)
 
 
-__all__ = ["__version__", *_EXPORTS]
+# Spelled out (not ``[*_EXPORTS]``) so static tools see the public names.
+__all__ = [
+    "Frame",
+    "RecordOptions",
+    "Recorder",
+    "RenderSettings",
+    "StageRenderer",
+    "__version__",
+    "read_exr",
+    "render",
+    "write_exr",
+]

@@ -132,8 +132,8 @@ def resolve_inputs_glsl() -> str:
     lines = []
     for name in ATTACHMENTS:
         has = f"HAS_{name.upper()}"
-        lines += [f"#ifdef {has}", f"layout(binding = UNIT_RESOLVE_{name.upper()}) "
-                  f"uniform sampler2D u_{name};", "#endif"]
+        lines += [f"#ifdef {has}", (f"layout(binding = UNIT_RESOLVE_{name.upper()}) "
+                                    f"uniform sampler2D u_{name};"), "#endif"]
     for spec in AOVS.values():
         loc = f"LOC_{spec.name.upper()}"
         lines += [f"#ifdef {loc}",

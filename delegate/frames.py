@@ -141,7 +141,7 @@ class OutputNames:
         if self._fracs:
             text = f"{time_code:0{self._ints + self._fracs + 1}.{self._fracs}f}"
         else:
-            text = f"{int(round(time_code)):0{self._ints}d}"
+            text = f"{round(time_code):0{self._ints}d}"
         return self._head + text + self._tail
 
 

@@ -32,7 +32,12 @@ from fastapi import APIRouter, Depends, FastAPI, Header, Query, Request
 from fastapi import Path as PathParam
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, StreamingResponse
+from fastapi.responses import (
+    FileResponse,
+    HTMLResponse,
+    JSONResponse,
+    StreamingResponse,
+)
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import text
 
@@ -105,7 +110,7 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
             alive = sum(w["state"] != "offline" for w in views.list_workers(db, _stale(config)))
             size = queue.size()
             waiting, progress_at = views.queue_progress(db)
-        except Exception as e:  # not ready: the database or the queue is unreachable
+        except Exception as e:  # noqa: BLE001 - not ready: the database or queue is unreachable
             log.warning("health check failed: %s", e)
             return JSONResponse({"ok": False, "status": "down", "detail": str(e)},
                                 status_code=503)

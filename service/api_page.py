@@ -16,10 +16,11 @@ METHODS = ("get", "post", "put", "patch", "delete")
 
 def api_page(schema: dict) -> str:
     info = schema.get("info", {})
-    parts = [f"<h1>{escape(info.get('title', 'API'))} <small>v{escape(str(info.get('version', '')))}"
-             f"</small></h1>", f"<p>{escape(info.get('description', ''))}</p>",
-             '<p>Machine-readable: <a href="/openapi.json">/openapi.json</a>. Send the token '
-             "as <code>Authorization: Bearer &lt;token&gt;</code>.</p>"]
+    parts = [(f"<h1>{escape(info.get('title', 'API'))} "
+              f"<small>v{escape(str(info.get('version', '')))}</small></h1>"),
+             f"<p>{escape(info.get('description', ''))}</p>",
+             ('<p>Machine-readable: <a href="/openapi.json">/openapi.json</a>. Send the token '
+              "as <code>Authorization: Bearer &lt;token&gt;</code>.</p>")]
     for path, item in schema.get("paths", {}).items():
         for method in (m for m in METHODS if m in item):
             parts.append(_operation(schema, method, path, item[method]))
@@ -32,8 +33,8 @@ def api_page(schema: dict) -> str:
 
 def _operation(schema: dict, method: str, path: str, op: dict) -> str:
     anchor = f"{method}-{path}".replace("/", "-").replace("{", "").replace("}", "")
-    out = [f'<section class="op" id="{escape(anchor)}"><h2><span class="method">'
-           f"{method.upper()}</span> <code>{escape(path)}</code></h2>"]
+    out = [(f'<section class="op" id="{escape(anchor)}"><h2><span class="method">'
+            f"{method.upper()}</span> <code>{escape(path)}</code></h2>")]
     text = op.get("description") or op.get("summary") or ""
     if text:
         out.append(f"<p>{escape(text)}</p>")

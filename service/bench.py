@@ -110,23 +110,22 @@ def _run_service(usd: Path, out: Path, name: str, workers: int, frames: int, siz
     cmd = [sys.executable, "-m", "service", "serve", "--port", str(port), "--workers",
            str(workers), "--data-dir", str(out / f"{name}-data"), "--root", str(out),
            "--poll", "0.02"]
-    logf = open(out / f"{name}.log", "wb")
-    proc = subprocess.Popen(cmd, env=_env(), stdout=logf, stderr=subprocess.STDOUT)
-    client = Client(f"http://127.0.0.1:{port}")
-    try:
-        _wait_warm(client, proc, workers)
-        job_id = client.submit(str(usd), str(out / name / "f.####.exr"), f"1:{frames}",
-                               chunk=chunk, width=size, height=size, name="bench")
-        job = client.wait(job_id, timeout=3600, poll_s=0.2)
-        if job["state"] != "done":
-            raise RuntimeError(f"bench job {job['state']}: {job['error']}")
-        finished = sorted(f["finished_at"] for f in client.frames(job_id))
-        return {"first_frame_s": finished[0] - job["created_at"],
-                "last_frame_s": finished[-1] - job["created_at"]}
-    finally:
-        proc.terminate()
-        proc.wait(60)
-        logf.close()
+    with open(out / f"{name}.log", "wb") as logf:
+        proc = subprocess.Popen(cmd, env=_env(), stdout=logf, stderr=subprocess.STDOUT)
+        client = Client(f"http://127.0.0.1:{port}")
+        try:
+            _wait_warm(client, proc, workers)
+            job_id = client.submit(str(usd), str(out / name / "f.####.exr"), f"1:{frames}",
+                                   chunk=chunk, width=size, height=size, name="bench")
+            job = client.wait(job_id, timeout=3600, poll_s=0.2)
+            if job["state"] != "done":
+                raise RuntimeError(f"bench job {job['state']}: {job['error']}")
+            finished = sorted(f["finished_at"] for f in client.frames(job_id))
+            return {"first_frame_s": finished[0] - job["created_at"],
+                    "last_frame_s": finished[-1] - job["created_at"]}
+        finally:
+            proc.terminate()
+            proc.wait(60)
 
 
 def _wait_warm(client, proc, workers: int, timeout: float = 120.0) -> None:

@@ -62,7 +62,7 @@ def submit(args) -> int:
         options = record_options(args)
     except SystemExit as e:  # argparse already printed its one-line usage error
         return int(e.code or 1)
-    except Exception as e:
+    except Exception as e:  # noqa: BLE001 - any bad option is one line on stderr
         return _fail(e)
     client = _client(args)
     try:

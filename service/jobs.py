@@ -257,7 +257,7 @@ class Jobs:
         try:
             for _ in range(count):
                 self.queue.put(job_id, ticket, priority)
-        except Exception as e:  # committed: reconcile hints the job again
+        except Exception as e:  # noqa: BLE001 - committed: reconcile hints the job again
             log.warning("queue unavailable (%s): job %s will be hinted by reconcile", e, job_id)
 
 

@@ -258,7 +258,7 @@ class Leases(LeaseRecovery):
     def _put(self, job_id: str, ticket: int, priority: int, delay: float = 0.0) -> None:
         try:
             self.queue.put(job_id, ticket, priority, delay=delay or None)
-        except Exception as e:  # committed: reconcile hints the job again
+        except Exception as e:  # noqa: BLE001 - committed: reconcile hints the job again
             log.warning("queue unavailable (%s): job %s will be hinted by reconcile", e, job_id)
 
     def _requeue_chunk(self, s, chunk: Chunk, reason: str, delay: float = 0.0) -> None:

@@ -27,7 +27,7 @@ from .errors import JobSpecError, PathNotAllowed
 
 JOB_ATTRIBUTE = "hdjade:job"
 TAG_LENGTH = 8
-_TEMP = r"\.[a-z0-9_]{%d}\.tmp\.exr" % TAG_LENGTH
+_TEMP = rf"\.[a-z0-9_]{{{TAG_LENGTH}}}\.tmp\.exr"
 _DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC
 _CREATE_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
 
@@ -123,7 +123,7 @@ class OutputFolder:
         try:
             with OpenEXR.File(_fd_path(fd), header_only=True) as f:
                 return dict(f.header())
-        except Exception:  # not an EXR (a scene, notes), or a broken one
+        except Exception:  # noqa: BLE001 - not an EXR (a scene, notes), or a broken one
             return None
         finally:
             os.close(fd)
@@ -157,7 +157,8 @@ class OutputFolder:
         stems = {re.escape(Path(n).stem) for n in names}
         if not stems:
             return 0
-        pattern = re.compile(r"\.(?:%s)%s\Z" % ("|".join(sorted(stems)), _TEMP))
+        alternatives = "|".join(sorted(stems))
+        pattern = re.compile(rf"\.(?:{alternatives}){_TEMP}\Z")
         found = [n for n in os.listdir(self.fd) if pattern.match(n)]
         for n in found:
             self.unlink(n)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import ctypes
 import importlib
 import logging
+import math
 import os
 import signal
 import sys
@@ -56,7 +57,7 @@ def serve(conn, factory: str, parent_pid: int) -> None:
             conn.send(("user_error", type(e).__name__, str(e)))
         except StorageError as e:
             conn.send(("storage_error", e.code, str(e)))
-        except Exception as e:
+        except Exception as e:  # noqa: BLE001 - any other error goes back to the worker
             conn.send(("error", type(e).__name__, traceback.format_exc(limit=8)))
     job.close()
 
@@ -113,7 +114,7 @@ class _Job:
                 raise storage from e
             raise
         stats = _plain(frame.stats)
-        finite = time_code == time_code and abs(time_code) < 1e300
+        finite = not math.isnan(time_code) and abs(time_code) < 1e300
         stats.update(temp=target["temp"], time=time_code if finite else None,
                      wall_ms=round((time.perf_counter() - t0) * 1e3, 3),
                      warnings=[str(w) for w in getattr(self.recorder, "warnings", ())])

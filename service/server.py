@@ -88,13 +88,13 @@ class LocalWorkers:
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parent.parent)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
-        out = open(self.log_dir / f"worker-{i}.log", "ab")
-        # A fresh id per process: a restarted worker never inherits its predecessor's leases.
-        self.ids[i] = f"local-{i}-{os.uname().nodename}-{uuid.uuid4().hex[:6]}"
-        self.procs[i] = subprocess.Popen(worker_command(self.config, self.ids[i]), stdout=out,
-                                         stderr=subprocess.STDOUT, env=env,
-                                         start_new_session=True, preexec_fn=_term_with_parent)
-        out.close()
+        with open(self.log_dir / f"worker-{i}.log", "ab") as out:
+            # A fresh id per process: a restarted worker never inherits its predecessor's leases.
+            self.ids[i] = f"local-{i}-{os.uname().nodename}-{uuid.uuid4().hex[:6]}"
+            self.procs[i] = subprocess.Popen(
+                worker_command(self.config, self.ids[i]), stdout=out,
+                stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                preexec_fn=_term_with_parent)  # noqa: PLW1509 - the child sets its death signal
         log.info("local worker %d started, pid %s", i, self.procs[i].pid)
 
     def _supervise(self) -> None:

@@ -105,7 +105,7 @@ class Worker:
         try:
             self._render_chunk(plan)
             self.leases.complete(plan.lease)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - every error maps to one outcome
             self._settle(plan, exc)
         finally:
             self._lease = None
@@ -160,7 +160,7 @@ class Worker:
                 due[0] = now + TILE_PROGRESS_S
                 try:
                     self.leases.frame_progress(lease, frame, done, total)
-                except Exception as e:  # progress is a note; the frame goes on
+                except Exception as e:  # noqa: BLE001 - progress is a note; the frame goes on
                     log.info("tile progress of frame %s not recorded: %s", frame.index, e)
         return note
 
@@ -188,7 +188,7 @@ class Worker:
     def _record_quietly(self, lease: Lease, out: OutputFolder, finished) -> None:
         try:
             self._advance(lease, out, finished)
-        except Exception as e:  # fenced out or database down: a resume will find the file
+        except Exception as e:  # noqa: BLE001 - fenced out or database down: a resume finds it
             log.info("frame %s not recorded: %s", finished[0].index, e)
 
     @staticmethod
@@ -237,7 +237,7 @@ class Worker:
             if out is not None:
                 with out:
                     out.remove_temps([os.path.basename(f.path) for f in plan.frames])
-        except Exception as e:  # the next attempt removes them too
+        except Exception as e:  # noqa: BLE001 - best effort: the next attempt removes them too
             log.info("temp files of chunk %s not removed: %s", plan.lease.chunk_id, e)
 
     # --- housekeeping ----------------------------------------------------------
@@ -263,9 +263,9 @@ class Worker:
     def _publish(self, state: str) -> None:
         now = time.time()
         lease = self._lease
-        values = dict(state=state, chunk_id=lease.chunk_id if lease else None,
-                      render_pid=self._render_pid if state != "offline" else None,
-                      frames_rendered=self._rendered, last_seen=now)
+        values = {"state": state, "chunk_id": lease.chunk_id if lease else None,
+                  "render_pid": self._render_pid if state != "offline" else None,
+                  "frames_rendered": self._rendered, "last_seen": now}
         try:
             with self.db.session() as s:
                 n = s.execute(update(WorkerRow).where(WorkerRow.id == self.id)

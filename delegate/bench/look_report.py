@@ -99,14 +99,14 @@ def bars_legend() -> str:
 
 def look_markdown(records, strip_names) -> str:
     lines = ["# Look-dev suite against Mitsuba\n",
-             "Cases authored as user stages (delegate/bench/looks.py), 256², ours at 2² "
-             "samples/pixel through api.StageRenderer; reference Mitsuba volpathmis, null "
-             "boundary, isotropic phase. relMSE is noise-corrected (minus the reference's "
-             "own estimate); binned: over 8×8-pixel block means; figure: the translucent "
-             "prims' pixels only; Σ: Σours/Σref per channel (R/G/B); ms: first frame / warm "
-             "second frame.\n",
-             "| case | method | frame relMSE | frame binned | frame Σ | figure relMSE | "
-             "figure binned | figure Σ | ms | ref spp | ref noise |", "|---" * 11 + "|"]
+             ("Cases authored as user stages (delegate/bench/looks.py), 256², ours at 2² "
+              "samples/pixel through api.StageRenderer; reference Mitsuba volpathmis, null "
+              "boundary, isotropic phase. relMSE is noise-corrected (minus the reference's "
+              "own estimate); binned: over 8×8-pixel block means; figure: the translucent "
+              "prims' pixels only; Σ: Σours/Σref per channel (R/G/B); ms: first frame / warm "
+              "second frame.\n"),
+             ("| case | method | frame relMSE | frame binned | frame Σ | figure relMSE | "
+              "figure binned | figure Σ | ms | ref spp | ref noise |"), "|---" * 11 + "|"]
     for r in records:
         f, g = r["scores"]["frame"], r["scores"]["figure"]
         lines.append(f"| {r['case']} | {r['method']} | {f['relmse']:.4f} | "
@@ -115,8 +115,8 @@ def look_markdown(records, strip_names) -> str:
                      f"| {r['ms_first']:.0f}/{r['ms_warm']:.0f} | {r['reference_spp']} | "
                      f"{f['noise_relmse']:.1e} |")
     lines += ["", "## Bars\n", bars_legend() + "\n",
-              "| case | what | frame relMSE | ≤ 0.6× direct | frame Σ | figure relMSE | "
-              "≤ 0.6× direct | figure Σ | all |", "|---" * 9 + "|"]
+              ("| case | what | frame relMSE | ≤ 0.6× direct | frame Σ | figure relMSE | "
+               "≤ 0.6× direct | figure Σ | all |"), "|---" * 9 + "|"]
     for r in records:
         if "bars" not in r:
             continue
@@ -126,7 +126,7 @@ def look_markdown(records, strip_names) -> str:
         every = all(b[region]["all"] for region in REGIONS)
         lines.append(f"| {r['case']} | {r['what']} | " + " | ".join(cells)
                      + f" | {_mark(every)} |")
-    lines += ["", "Strips: ours (default) | reference | direct-only, one exposure per case "
-              "(shown on the first column).", ""]
+    lines += ["", ("Strips: ours (default) | reference | direct-only, one exposure per case "
+                   "(shown on the first column)."), ""]
     lines += [f"![{n}]({n})" for n in strip_names]
     return "\n".join(lines) + "\n"

@@ -24,36 +24,36 @@ def conformed_window(camera: CameraData, image_aspect: float) -> tuple[float, fl
     else:
         half_h = half_w / image_aspect
     cx, cy = camera.horizontal_aperture_offset, camera.vertical_aperture_offset
-    l, r, b, t = cx - half_w, cx + half_w, cy - half_h, cy + half_h
+    left, right, bottom, top = cx - half_w, cx + half_w, cy - half_h, cy + half_h
     if camera.projection == Projection.PERSPECTIVE:
         f = camera.focal_length
-        return l / f, r / f, b / f, t / f
-    return l, r, b, t
+        return left / f, right / f, bottom / f, top / f
+    return left, right, bottom, top
 
 
-def frustum_matrix(l, r, b, t, near, far) -> np.ndarray:
-    """glFrustum with (l, r, b, t) given at unit distance."""
-    l, r, b, t = l * near, r * near, b * near, t * near
+def frustum_matrix(left, right, bottom, top, near, far) -> np.ndarray:
+    """glFrustum with (left, right, bottom, top) given at unit distance."""
+    left, right, bottom, top = left * near, right * near, bottom * near, top * near
     return np.array([
-        [2 * near / (r - l), 0, (r + l) / (r - l), 0],
-        [0, 2 * near / (t - b), (t + b) / (t - b), 0],
+        [2 * near / (right - left), 0, (right + left) / (right - left), 0],
+        [0, 2 * near / (top - bottom), (top + bottom) / (top - bottom), 0],
         [0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)],
         [0, 0, -1, 0]], dtype=np.float64)
 
 
-def ortho_matrix(l, r, b, t, near, far) -> np.ndarray:
+def ortho_matrix(left, right, bottom, top, near, far) -> np.ndarray:
     return np.array([
-        [2 / (r - l), 0, 0, -(r + l) / (r - l)],
-        [0, 2 / (t - b), 0, -(t + b) / (t - b)],
+        [2 / (right - left), 0, 0, -(right + left) / (right - left)],
+        [0, 2 / (top - bottom), 0, -(top + bottom) / (top - bottom)],
         [0, 0, -2 / (far - near), -(far + near) / (far - near)],
         [0, 0, 0, 1]], dtype=np.float64)
 
 
 def clip_from_camera(camera: CameraData, image_aspect: float) -> np.ndarray:
-    l, r, b, t = conformed_window(camera, image_aspect)
+    left, right, bottom, top = conformed_window(camera, image_aspect)
     if camera.projection == Projection.PERSPECTIVE:
-        return frustum_matrix(l, r, b, t, camera.near, camera.far)
-    return ortho_matrix(l, r, b, t, camera.near, camera.far)
+        return frustum_matrix(left, right, bottom, top, camera.near, camera.far)
+    return ortho_matrix(left, right, bottom, top, camera.near, camera.far)
 
 
 def camera_from_world(camera: CameraData) -> np.ndarray:
@@ -89,5 +89,5 @@ def project_points(world_points, camera: CameraData, width: int, height: int) ->
 def image_size(camera: CameraData, width: int, height: int | None) -> tuple[int, int]:
     """usdrecord: the height follows the camera's aperture aspect unless given."""
     if height is None:
-        height = max(1, int(round(width / camera.aspect)))
+        height = max(1, round(width / camera.aspect))
     return int(width), int(height)

@@ -34,7 +34,8 @@ def create_context() -> moderngl.Context:
         try:
             ctx = moderngl.create_context(standalone=True, backend="egl",
                                           require=REQUIRED_GL_VERSION, **LIBRARY_SONAMES)
-        except Exception:  # not these sonames here: let glcontext search as before
+        except Exception:  # noqa: BLE001 - moderngl raises plain Exception
+            # not these sonames here: let glcontext search as before
             ctx = moderngl.create_context(standalone=True, backend="egl",
                                           require=REQUIRED_GL_VERSION)
     except Exception as e:  # moderngl raises plain Exception for EGL failures

@@ -34,7 +34,7 @@ def glsl_root() -> Path:
     spec = importlib.util.find_spec("glsl")  # regular install: namespace package data
     if spec is None or not spec.submodule_search_locations:
         raise FileNotFoundError("hdJade's glsl/ shader folder is not installed")
-    return Path(list(spec.submodule_search_locations)[0])
+    return Path(next(iter(spec.submodule_search_locations)))
 
 
 @dataclass

@@ -78,8 +78,8 @@ class LightLayout:
     def _reach(self) -> list[float]:
         """How far a soft shadow's blocker search reaches: a directional light's casters
         lie within their bounding sphere's diameter; a local light's between it and x (0)."""
-        return [2.0 * self.caster_radius if kind_of(l).directional else 0.0
-                for l in self.lights]
+        return [2.0 * self.caster_radius if kind_of(light).directional else 0.0
+                for light in self.lights]
 
     @property
     def dome_sample_count(self) -> int:
@@ -100,17 +100,18 @@ class LightLayout:
         mats = [m for _, m in self.tiles] + [np.eye(4)] * (MAX_SHADOW_TILES - len(self.tiles))
         return {
             "u_light_count": n,
-            "u_light_type": [glsl_id(l) for l in self.lights] + [0] * pad,
-            "u_light_pos": vec3s([l.position for l in self.lights]),
+            "u_light_type": [glsl_id(light) for light in self.lights] + [0] * pad,
+            "u_light_pos": vec3s([light.position for light in self.lights]),
             "u_light_axis": vec3s(axes),
             "u_light_power": vec3s(powers),
             "u_light_cone": vec3s(cones),
-            "u_light_weights": [(l.diffuse, l.specular) for l in self.lights] + [(0.0, 0.0)] * pad,
+            "u_light_weights": [(light.diffuse, light.specular) for light in self.lights]
+            + [(0.0, 0.0)] * pad,
             "u_light_shadow_tile": self.first_tile + [-1] * pad,
             "u_light_texel_world": self.texel_world + [0.0] * pad,
             "u_light_focus_tile": self.focus_tile + [-1] * pad,
             "u_light_focus_texel": self.focus_texel + [0.0] * pad,
-            "u_light_soft": [(*kind_of(l).size(l), reach) for l, reach in
+            "u_light_soft": [(*kind_of(light).size(light), reach) for light, reach in
                              zip(self.lights, self._reach())] + [(0.0, 0.0, 0.0)] * pad,
             "u_shadow_clip_from_world": np.stack([m.T for m in mats]).astype("f4").tobytes(),
             "u_shadow_tile_rect": [tuple(r) for r in self.rects]
@@ -174,16 +175,17 @@ class LightLayout:
 
     def key(self) -> tuple:
         """Changes whenever anything the shadow/accumulation passes depend on changes."""
-        return tuple((l.prim_path, l.light_type, l.world_from_light.tobytes(), l.irradiance,
-                      l.intensity, l.cone_angle, l.cone_softness, l.shadow) for l in self.lights)
+        return tuple((light.prim_path, light.light_type, light.world_from_light.tobytes(),
+                      light.irradiance, light.intensity, light.cone_angle, light.cone_softness,
+                      light.shadow) for light in self.lights)
 
 
 def shadowless_local_lights(layout: LightLayout) -> list[str]:
     """Paths of the shaded sphere/rect/disk lights without a shadow map: they light the
     surface but add no translucency (the seed's term reads its thickness from the light's
     shadow map; the tsm capture serves distant lights only)."""
-    return [l.prim_path for l, tile in zip(layout.lights, layout.first_tile)
-            if tile < 0 and kind_of(l).shadow_faces == 6]
+    return [light.prim_path for light, tile in zip(layout.lights, layout.first_tile)
+            if tile < 0 and kind_of(light).shadow_faces == 6]
 
 
 def sample_lights(dome: LightData, count: int) -> list[LightData]:
@@ -215,16 +217,16 @@ def layout_lights(lights, caster_bounds, shadow_map_size: int,
     """Choose the shaded lights and place their shadow tiles around ``caster_bounds``; the
     first dome with a median cut also becomes ``dome_samples`` directional lights.
     ``focus`` (centre, radius): what the camera sees closely, given finer tiles."""
-    dome = [l for l in lights if kind_of(l).ambient]
-    shaded = [l for l in lights if not kind_of(l).ambient]
+    dome = [light for light in lights if kind_of(light).ambient]
+    shaded = [light for light in lights if not kind_of(light).ambient]
     samples = sample_lights(dome[0], dome_samples) if dome and dome_samples else []
     room = MAX_LIGHTS - len(samples)
     if len(shaded) > room:
-        shaded.sort(key=lambda l: -float(np.sum(l.irradiance) + np.sum(l.intensity)))
+        shaded.sort(key=lambda light: -float(np.sum(light.irradiance) + np.sum(light.intensity)))
         log.warning("%d lights: only the %d brightest are shaded", len(shaded), room)
         shaded = shaded[:room]
     shaded = shaded + samples
-    ambient_sh = np.sum([dome_sh(l) * l.diffuse for l in dome], axis=0) if dome \
+    ambient_sh = np.sum([dome_sh(light) * light.diffuse for light in dome], axis=0) if dome \
         else np.zeros((SH_COEFFICIENT_COUNT, 3))
     lo, hi = caster_bounds
     centre = (np.asarray(lo) + np.asarray(hi)) / 2.0

@@ -198,9 +198,9 @@ class TsmCapturePass:
         radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-9) * MARGIN
         texel = 2.0 * radius / size
         views = {i: _slot_view(layout.lights[i], centre, radius, size) for i in lights}
-        self._notes = [(layout.lights[i].prim_path, "lies inside the translucent prims' "
+        self._notes = [(layout.lights[i].prim_path, ("lies inside the translucent prims' "
                         "bounds: no capture view holds them, so it adds no glow (its direct "
-                        "light stays)") for i in lights if views[i] is None]
+                        "light stays)")) for i in lights if views[i] is None]
         self.param.stats.approximations.extend(self._notes)
         lights = [i for i in lights if views[i] is not None]
         if not lights:

@@ -62,7 +62,10 @@ class GlowBatch:
         merged = merged_data("<glow batch>", [g.data for g, _, _ in items])   # world space
         counts = [len(g.data.points) for g, _, _ in items]
         firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
-        buf = lambda a: ctx.buffer(np.ascontiguousarray(a, np.float32).tobytes())
+
+        def buf(a):
+            return ctx.buffer(np.ascontiguousarray(a, np.float32).tobytes())
+
         count = len(merged.points)
         return cls(key, buf(merged.points), buf(merged.normals),
                    buf(vertex_areas(merged.points, merged.indices)),

@@ -32,7 +32,13 @@ from ..prims.batches import BATCH_VERTICES
 from ..shading.materials import material_uniforms, medium_uniforms
 from ..snapshot import LightType
 from ..translucency.slots import VERTEX_GLOW_SLOTS
-from .tsm_glow_buffers import GLOW_BYTES_PER_SLOT, IDENTITY, SUM_BYTES, GlowBatch, GlowEntry
+from .tsm_glow_buffers import (
+    GLOW_BYTES_PER_SLOT,
+    IDENTITY,
+    SUM_BYTES,
+    GlowBatch,
+    GlowEntry,
+)
 
 SHADER = "tsm_vertex_glow.comp"
 GL_SHADER_STORAGE_BARRIER_BIT = 0x2000

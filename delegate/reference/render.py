@@ -21,7 +21,13 @@ import numpy as np
 from ..errors import HdJadeError
 from ..frame import Frame
 from ..io.exr import read_exr, write_exr
-from .mitsuba_export import IMAGE_PLACEHOLDER, MESH_PLACEHOLDER, MitsubaScene, sun_envmap, write_ply
+from .mitsuba_export import (
+    IMAGE_PLACEHOLDER,
+    MESH_PLACEHOLDER,
+    MitsubaScene,
+    sun_envmap,
+    write_ply,
+)
 
 CACHE_VERSION = 1
 VARIANTS = ("llvm_ad_rgb", "scalar_rgb")

@@ -44,7 +44,14 @@ from ..translucency.planner import TranslucencyPlanner
 from ..translucency.tiers import CHEAPEST, TIERS
 from ..translucency.vertex_rule import VertexRule
 from . import memory
-from .frame_assembly import Band, BandedFrame, FrameJob, PendingFrame, frame_arrays, store_tile
+from .frame_assembly import (
+    Band,
+    BandedFrame,
+    FrameJob,
+    PendingFrame,
+    frame_arrays,
+    store_tile,
+)
 from .render_index import RenderIndex
 from .tiling import Tile, plan_tiles, tile_from_frame_ndc, tile_rows
 
@@ -272,8 +279,8 @@ class Renderer:
         if self.settings.translucency_model != "tsm":
             for path in shadowless_local_lights(layout):
                 self.param.stats.approximations.append(
-                    (path, "shadow:enable is false: the seed's term reads a local light's "
-                           "thickness from its shadow map, so it adds no translucency"))
+                    (path, ("shadow:enable is false: the seed's term reads a local light's "
+                            "thickness from its shadow map, so it adds no translucency")))
 
     def _warn_approximations(self):
         """One warning per frame whose approximations differ from the last frame's."""

@@ -71,7 +71,10 @@ def mip_chain(flux: np.ndarray, weighted_position: np.ndarray, levels: int):
     for _ in range(1, levels):
         f, p = chain[-1]
         h, w = f.shape[0] // 2, f.shape[1] // 2
-        down = lambda x: x[:2 * h, :2 * w].reshape(h, 2, w, 2, -1).mean(axis=(1, 3))  # noqa: E731
+
+        def down(x, h=h, w=w):
+            return x[:2 * h, :2 * w].reshape(h, 2, w, 2, -1).mean(axis=(1, 3))
+
         chain.append((down(f), down(p)))
     return chain
 

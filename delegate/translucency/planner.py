@@ -30,7 +30,14 @@ import numpy as np
 from ..geometry.measure import inward_chords
 from ..lighting.kinds import kind_of
 from ..shading.medium import surface_albedo
-from .plan import PrimInputs, PrimPlan, choose, closure_view, estimate_errors, slab_factors
+from .plan import (
+    PrimInputs,
+    PrimPlan,
+    choose,
+    closure_view,
+    estimate_errors,
+    slab_factors,
+)
 from .slots import tsm_lights
 from .tiers import TIERS, tier_names
 
@@ -284,8 +291,8 @@ class TranslucencyPlanner:
                 if m is None:
                     chords, normals, _, widths, areas, seen = inward_chords(d.points,
                                                                             d.indices)
-                    m = dict(chords=chords, normals=normals, widths=widths, areas=areas,
-                             seen=seen)
+                    m = {"chords": chords, "normals": normals, "widths": widths,
+                         "areas": areas, "seen": seen}
                     proxy_cache.store_measure(digest, **m)
                 self._measures[digest] = m
             shape = self._shapes[g.prim_path] = _Shape(g.topology_version, m["chords"],

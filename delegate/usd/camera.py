@@ -24,7 +24,10 @@ MAX_LISTED_CAMERAS = 10       # cameras named in an unknown-camera error
 def read_camera(prim, time, world_from_camera: np.ndarray) -> CameraData:
     """Camera at ``time`` placed by ``world_from_camera`` (column-vector 4×4)."""
     cam = UsdGeom.Camera(prim)
-    get = lambda attr: attr.Get(time)  # noqa: E731
+
+    def get(attr):
+        return attr.Get(time)
+
     ortho = get(cam.GetProjectionAttr()) == UsdGeom.Tokens.orthographic
     near, far = get(cam.GetClippingRangeAttr())
     return CameraData(

@@ -43,7 +43,7 @@ def attribute_bits(name: str, kind: str) -> Dirty:
         return Dirty.TRANSFORM
     if name in ("visibility", "purpose"):
         return Dirty.VISIBILITY
-    if name.startswith("material:binding") or name.startswith("collection:"):
+    if name.startswith(("material:binding", "collection:")):
         return Dirty.MATERIAL_BINDING
     if kind != MESH:
         return Dirty.PARAMS

@@ -26,7 +26,10 @@ def _get(prim, name, time):
 
 def _shape(prim, time):
     kind = prim.GetTypeName()
-    get = lambda name: _get(prim, name, time)  # noqa: E731 - tiny local accessor
+
+    def get(name):
+        return _get(prim, name, time)
+
     if kind == "Sphere":
         return tessellate.sphere(float(get("radius")))
     if kind == "Cube":

@@ -312,7 +312,10 @@ def read_jade_translucent(shader, ctx: ReadContext) -> TranslucentData:
     for name, (bounds, open_low) in JADE_BOUNDS.items():
         values[name] = checked(values[name], str(shader.GetPath()), name, diag,
                                defaults[name], bounds, open_low)
-    color = lambda v: tuple(float(c) for c in np.asarray(v, np.float64).ravel()[:3])  # noqa: E731
+
+    def color(v):
+        return tuple(float(c) for c in np.asarray(v, np.float64).ravel()[:3])
+
     source = str(values["colorSource"] or "medium")
     if source not in COLOR_SOURCES:
         if diag is not None:
@@ -338,7 +341,10 @@ def _warn_contradicting_color(data: TranslucentData, path: str, diag: Diagnostic
     authored = np.asarray(data.diffuse_color, np.float64)
     if np.max(np.abs(medium - authored)) <= COLOR_CONTRADICTION:
         return
-    fmt = lambda v: "(" + ", ".join(f"{x:.3g}" for x in v) + ")"  # noqa: E731
+
+    def fmt(v):
+        return "(" + ", ".join(f"{x:.3g}" for x in v) + ")"
+
     diag.warn(f"<{path}>: JadeTranslucent diffuseColor {fmt(authored)} contradicts the "
               f"medium's own colour {fmt(medium)} (from sigmaS/sigmaA); the surface follows "
               f"the medium. Author inputs:colorSource = \"diffuseColor\" to use diffuseColor")

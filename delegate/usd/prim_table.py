@@ -30,7 +30,12 @@ from .changes import (
     varying_mask,
 )
 from .implicit import IMPLICIT_TYPES, read_implicit_geometry
-from .instancing import POINT_INSTANCER, instancer_drawables, instancer_varying, native_varying
+from .instancing import (
+    POINT_INSTANCER,
+    instancer_drawables,
+    instancer_varying,
+    native_varying,
+)
 from .light import LIGHT_TYPES
 from .material import material_might_vary
 from .mesh import TopologyCache, read_mesh_geometry
@@ -200,7 +205,7 @@ class PrimTable:
         """Edits of an instance prim's placement or of a PointInstancer's attributes move
         instanced meshes whose entries live elsewhere (prototype or prototype-mesh paths)."""
         inst_bits = Dirty.TRANSFORM | Dirty.INSTANCER | Dirty.VISIBILITY
-        looks = name.startswith("material:binding") or name.startswith("primvars:displayColor")
+        looks = name.startswith(("material:binding", "primvars:displayColor"))
         for path, entry in self.entries.items():
             if entry.instancer == str(prim_path) or (
                     is_hierarchical(name) and (entry.instancer or path.startswith("/__Prototype"))):

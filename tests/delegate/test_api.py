@@ -76,3 +76,9 @@ def test_two_renderers_with_different_settings_through_light_edits_equal_fresh_o
     # The edits changed the image (the comparison above is not of two unlit frames).
     assert np.abs(got[1, 2] - got[1, 0]).max() > 0.01
     assert np.abs(got[1, 0] - got[2, 0]).max() > 1e-4  # and the settings differ
+
+
+def test_all_lists_exactly_the_lazy_exports():
+    assert set(hdjade.__all__) == {"__version__", *hdjade._EXPORTS}
+    for name in hdjade.__all__:
+        assert getattr(hdjade, name) is not None, name

@@ -83,9 +83,9 @@ class ServiceProcess:
         cmd = [sys.executable, "-m", "service", "serve", "--port", str(self.port),
                "--workers", str(workers), "--root", str(root), *engine_args(self.data_dir),
                *extra, *(["--token", token] if token else [])]
-        self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=service_env(), cwd=root)
+        with open(self.log_path, "wb") as log:  # the child keeps its own descriptor
+            self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                         env=service_env(), cwd=root)
         self.client = Client(self.url, token=token, timeout_s=10)
         try:
             self.wait_healthy(workers, idle=idle)
@@ -117,7 +117,6 @@ class ServiceProcess:
 
     def stop(self, timeout: float = 40.0) -> None:
         stop_process(self.proc, timeout)
-        self._log.close()
 
 
 def stop_process(proc: subprocess.Popen, timeout: float) -> None:
@@ -134,14 +133,13 @@ def stop_process(proc: subprocess.Popen, timeout: float) -> None:
 class WorkerProcess:
     def __init__(self, root: Path, args: list[str]):
         self.log_path = root / f"worker-{uuid.uuid4().hex[:6]}.log"
-        self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen([sys.executable, "-m", "service", "worker", *args],
-                                     stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=service_env(), cwd=root)
+        with open(self.log_path, "wb") as log:  # the child keeps its own descriptor
+            self.proc = subprocess.Popen([sys.executable, "-m", "service", "worker", *args],
+                                         stdout=log, stderr=subprocess.STDOUT,
+                                         env=service_env(), cwd=root)
 
     def stop(self, timeout: float = 30.0) -> None:
         stop_process(self.proc, timeout)
-        self._log.close()
 
 
 class FileWatch:
@@ -234,7 +232,7 @@ def refused_bind(data_dir: Path, host: str) -> str:
     last line it printed."""
     run = subprocess.run([sys.executable, "-m", "service", "serve", "--host", host,
                           "--data-dir", str(data_dir)], capture_output=True, text=True,
-                         env=service_env(), timeout=60)
+                         env=service_env(), timeout=60, check=False)
     assert run.returncode == 1, run.stderr
     return run.stderr.strip().splitlines()[-1]
 
@@ -295,7 +293,7 @@ def redis_available() -> bool:
     try:
         import redis
         return bool(redis.Redis(host="127.0.0.1", port=6379, socket_timeout=1).ping())
-    except Exception:
+    except Exception:  # noqa: BLE001 - a probe: any failure means no Redis here
         return False
 
 
@@ -308,7 +306,7 @@ def pg_admin_url() -> str | None:
         try:
             with psycopg.connect(host=PG_HOST, user=user, dbname="test", connect_timeout=2):
                 return f"host={PG_HOST} user={user} dbname=test"
-        except Exception:
+        except Exception:  # noqa: BLE001, S112 - a probe: try the next user
             continue
     return None
 

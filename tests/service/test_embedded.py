@@ -76,7 +76,7 @@ def test_kill_render_server_mid_frame_resumes(embedded, shot_dir):
                     chunk=8, **SLOW_FRAME)
     wait_for(lambda: embedded.client.job(job_id, frames=False)["frames_done"] >= 2, 60,
              "two frames done")
-    worker, frame = wait_for(lambda: rendering_worker(embedded, job_id), 30, "a frame in flight")
+    worker, _ = wait_for(lambda: rendering_worker(embedded, job_id), 30, "a frame in flight")
     os.kill(worker["render_pid"], signal.SIGKILL)
     killed_at = time.time()
 

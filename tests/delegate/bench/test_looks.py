@@ -205,7 +205,10 @@ def test_score_look_regions_with_numbers():
     ours = truth.copy()
     ours[mask] *= 1.5
     s = score_look(ours, ref, mask)
-    rel = lambda a, b: np.mean((a - b) ** 2 / (b ** 2 + RELMSE_EPSILON))  # noqa: E731
+
+    def rel(a, b):
+        return np.mean((a - b) ** 2 / (b ** 2 + RELMSE_EPSILON))
+
     fig_noise = rel((truth + noise)[mask], (truth - noise)[mask]) / 4
     assert s["figure"]["relmse"] == pytest.approx(rel(ours[mask], truth[mask]) - fig_noise)
     assert s["frame"]["relmse"] == pytest.approx(

@@ -59,7 +59,7 @@ def test_sample_lights_carry_the_dome_and_take_the_last_slots():
         np.testing.assert_allclose(s.to_light, row[:3], atol=1e-12)
         assert s.light_type == LightType.DOME_SAMPLE and s.specular == 0.0
     layout = layout_lights([dome, key], (np.full(3, -1.0), np.ones(3)), 512, dome_samples=8)
-    assert [l.prim_path for l in layout.lights][0] == "/key"
+    assert layout.lights[0].prim_path == "/key"
     assert layout.dome_sample_count == 8 and layout.light_defines()["LIGHT_COUNT"] == 1
     assert layout.loop_uniforms() == {"u_dome_first": 1, "u_dome_count": 8}
     sizes = {layout.lights[light].light_type: layout.tile_sizes[t]

@@ -41,7 +41,7 @@ def test_a_focus_tile_only_where_its_texels_are_finer():
                          focus=(np.array([0.0, 0.5, 0.0]), 0.5))
     assert near.focus_tile[0] >= 0
     assert near.focus_texel[0] * FOCUS_GAIN <= near.texel_world[0]
-    x, y, s = near.rects[near.focus_tile[0]]
+    _, _, s = near.rects[near.focus_tile[0]]
     assert s == 512
     whole = layout_lights([_distant([0.3, 1.0, 0.2])], floor, 512,
                           focus=(np.array([0.0, -0.5, 0.0]), 18.0))

@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 
 from delegate.bench import scenes as S
-from delegate.bench.reference_cases import LAMBERT_ALBEDO, LAMBERT_TO_LIGHT, case_snapshot
+from delegate.bench.reference_cases import (
+    LAMBERT_ALBEDO,
+    LAMBERT_TO_LIGHT,
+    case_snapshot,
+)
 from delegate.reference import metrics as M
 from delegate.reference.mitsuba_export import ExportOptions, export_scene
 

@@ -11,7 +11,12 @@ from pxr import UsdGeom
 from delegate.bench import look_stage as L
 from delegate.errors import ExportError
 from delegate.lighting.export import export_light
-from delegate.lighting.mitsuba import dome_rotation, mitsuba_envmap, world_radiance, world_shape
+from delegate.lighting.mitsuba import (
+    dome_rotation,
+    mitsuba_envmap,
+    world_radiance,
+    world_shape,
+)
 from delegate.reference.mitsuba_export import MitsubaScene, export_scene
 from delegate.shading.dome import latlong_direction, latlong_uv
 from delegate.snapshot import LightData, LightType

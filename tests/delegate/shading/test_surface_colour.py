@@ -8,7 +8,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from delegate.bench.reference_cases import SLAB_MATERIALS, UNIT_SPHERE_MPU, case_snapshot
+from delegate.bench.reference_cases import (
+    SLAB_MATERIALS,
+    UNIT_SPHERE_MPU,
+    case_snapshot,
+)
 
 pytestmark = pytest.mark.gl
 SLAB_TOLERANCE = 0.02           # the bar: medium albedo vs the slab reference

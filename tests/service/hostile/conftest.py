@@ -13,7 +13,13 @@ from service.config import ServiceConfig
 from service.jobs import Jobs
 from service.worker import Worker
 
-from ..conftest import FAST_OPTIONS, ServiceProcess, WorkerProcess, engine_args, wait_for
+from ..conftest import (
+    FAST_OPTIONS,
+    ServiceProcess,
+    WorkerProcess,
+    engine_args,
+    wait_for,
+)
 
 SLOW_FRAME = {"width": 96, "height": 96, "settings": {"pixelSamples": "3"}}
 # a frame several cancel polls long (~1.4 s here; the vertex glow made the old 384², 5²

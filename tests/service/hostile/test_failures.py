@@ -17,7 +17,14 @@ from service.leases import Leases
 from service.scheduling import REHINT_S
 from tests.conftest import require
 
-from ..conftest import ServiceProcess, job_body, rendering_worker, submit, temp_files, wait_for
+from ..conftest import (
+    ServiceProcess,
+    job_body,
+    rendering_worker,
+    submit,
+    temp_files,
+    wait_for,
+)
 from .conftest import SLOW_FRAME, Farm, MiB, post_json
 
 pytestmark = [pytest.mark.service, pytest.mark.timeout(240)]
@@ -116,7 +123,7 @@ def small_disk(tmp_path):
     mnt = tmp_path / "small"
     mnt.mkdir()
     made = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)],
-                          capture_output=True)
+                          capture_output=True, check=False)
     require(made.returncode == 0, f"cannot mount a tmpfs here ({made.stderr.decode().strip()});"
                                   " the injected disk-full tests cover the same paths")
     yield mnt

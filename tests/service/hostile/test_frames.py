@@ -176,7 +176,7 @@ def _freeze_and_take_over(svc, shot_dir: Path, name: str) -> bool:
         target = Path(frame["path"])
 
         def taken_over():
-            f = [x for x in c.frames(job) if x["index"] == frame["index"]][0]
+            f = next(x for x in c.frames(job) if x["index"] == frame["index"])
             return f["state"] == "done" and f["worker"] != frozen["id"]
         try:
             wait_for(taken_over, 30, "another worker to render the frozen worker's frame")

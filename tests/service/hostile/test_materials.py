@@ -106,7 +106,7 @@ def negative_sigma(tmp_path_factory):
 def _record(*argv) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "delegate", "record", *map(str, argv),
                            "-w", "32"], capture_output=True, text=True, env=service_env(),
-                          timeout=180)
+                          timeout=180, check=False)
 
 
 def test_record_strict_refuses_a_negative_sigma_naming_it(negative_sigma, tmp_path):

@@ -16,7 +16,13 @@ import pytest
 
 from service.config import ServiceConfig
 from service.db import Job
-from service.errors import ConfigError, Outcome, StorageError, as_storage_error, outcome_of
+from service.errors import (
+    ConfigError,
+    Outcome,
+    StorageError,
+    as_storage_error,
+    outcome_of,
+)
 from service.http import MONITOR_CSP
 
 from ..conftest import ServiceProcess, job_body, refused_bind, submit, wait_for
@@ -156,9 +162,9 @@ def test_12_what_the_renderer_rejects_answers_422_at_submit(api, tmp_path, chang
 
 
 def test_12_disk_full_and_permission_errors_have_one_outcome():
-    with open("/dev/full", "wb", buffering=0) as full:  # a real ENOSPC from the kernel
-        with pytest.raises(OSError) as enospc:
-            full.write(b"x")
+    # a real ENOSPC from the kernel
+    with open("/dev/full", "wb", buffering=0) as full, pytest.raises(OSError) as enospc:
+        full.write(b"x")
     errors = [enospc.value, PermissionError(errno.EACCES, "Permission denied"),
               OSError(errno.EROFS, "Read-only file system"), OSError(errno.EDQUOT, "quota"),
               RuntimeError("Cannot write image file: No space left on device")]

@@ -188,13 +188,13 @@ def test_shared_asset_tests_say_in_one_line_that_they_were_skipped(tmp_path):
                "--rootdir", str(tmp_path), "-p", "no:cacheprovider"]
     env.pop("CI", None)
     local = subprocess.run(command, capture_output=True, text=True, env=env, cwd=REPO,
-                           timeout=120)
+                           timeout=120, check=False)
     lines = [line for line in local.stdout.splitlines() if line.startswith("hdjade: ")]
-    assert local.returncode == 0 and lines == [
+    assert local.returncode == 0 and lines == [(
         f"hdjade: 2 test(s) skipped: the shared assets are missing ({tmp_path / 'nowhere'}"
         "/assets not found; clone them next to the repository, or set HDJADE_SHARED); "
-        "with CI=true they fail instead"], local.stdout
+        "with CI=true they fail instead")], local.stdout
     ci = subprocess.run(command, capture_output=True, text=True, env=dict(env, CI="true"),
-                        cwd=REPO, timeout=120)
+                        cwd=REPO, timeout=120, check=False)
     assert ci.returncode == 1 and "2 failed" in ci.stdout
     assert "required in CI: ../shared/assets/a.usda not present" in ci.stdout
