@@ -22,7 +22,6 @@ NO_PRIM = -1.0
 FAR_DEPTH = 1.0
 AUX = "aux"
 # aux channels: thickness, window depth, prim id, coverage (1 where a surface was drawn)
-AUX_CHANNELS = ("thickness", "depth", "prim_id", "coverage")
 AUX_THICKNESS, AUX_DEPTH, AUX_PRIM, AUX_COVERAGE = range(4)
 AUX_VALUE = "vec4(t.thickness, depth, prim_id, 1.0)"
 

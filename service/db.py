@@ -32,10 +32,8 @@ from sqlalchemy import (
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 
-# Job states (the CLI and API vocabulary) and chunk / frame states.
+# Job states (the CLI and API vocabulary); chunk and frame states are listed at their columns.
 JOB_STATES = ("queued", "running", "paused", "done", "failed", "canceled")
-CHUNK_STATES = ("queued", "leased", "paused", "done", "failed", "canceled")
-FRAME_STATES = ("queued", "rendering", "done", "failed", "canceled")
 FINAL_JOB_STATES = ("done", "failed", "canceled")
 
 
@@ -86,6 +84,7 @@ class Chunk(Base):
     id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
     job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
     index: Mapped[int] = mapped_column(Integer)
+    # queued | leased | paused | done | failed | canceled
     state: Mapped[str] = mapped_column(String(16), index=True)
     priority: Mapped[int] = mapped_column(Integer, default=0)
     ticket: Mapped[int] = mapped_column(Integer, default=0)   # unused: hints name jobs now
@@ -110,7 +109,7 @@ class Frame(Base):
     index: Mapped[int] = mapped_column(Integer)          # position in the job's frame list
     time_code: Mapped[float | None] = mapped_column(Float, nullable=True)  # None: default time
     path: Mapped[str] = mapped_column(Text)
-    state: Mapped[str] = mapped_column(String(16))
+    state: Mapped[str] = mapped_column(String(16))  # queued | rendering | done | failed | canceled
     attempts: Mapped[int] = mapped_column(Integer, default=0)  # renders started
     skipped: Mapped[bool] = mapped_column(Boolean, default=False)  # valid file found on resume
     wall_ms: Mapped[float | None] = mapped_column(Float, nullable=True)

@@ -13,7 +13,6 @@ import numpy as np
 # Segments around a full circle. With 64 the sagitta of a unit circle is 1-cos(π/64)
 # = 0.12 %, and a lat-long quad's centre is within 1-cos²(π/64) = 0.24 % of the sphere.
 SEGMENTS = 96  # around the axis: max normal error of the interpolated sphere ≈ 0.5%
-SPHERE_RINGS = SEGMENTS // 2            # latitude bands from pole to pole
 
 _TO_AXIS = {"Z": [0, 1, 2], "X": [2, 0, 1], "Y": [1, 2, 0]}
 

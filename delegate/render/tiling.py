@@ -77,8 +77,3 @@ def tile_from_frame_ndc(width: int, height: int, tile: Tile) -> np.ndarray:
     m[0, 0], m[0, 3] = width / tw, (width - 2.0 * tile.x0 - tw) / tw
     m[1, 1], m[1, 3] = height / th, (2.0 * tile.y0 + th - height) / th
     return m
-
-
-def frame_bytes(width: int, height: int, channel_bytes: int) -> int:
-    """Bytes of the resolved frame (``channel_bytes`` per pixel over all AOVs)."""
-    return width * height * channel_bytes

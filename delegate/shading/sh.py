@@ -22,7 +22,6 @@ import numpy as np
 
 FACE_COUNT = 6
 SH_COEFFICIENT_COUNT = 9
-ORDER1_COEFFICIENT_COUNT = 4
 
 # DESIGN §2.3 basis constants (dimensionless) and §2.4 irradiance constants
 Y00 = 0.282095

@@ -50,10 +50,6 @@ def nodedef_defaults(nodedef: str) -> dict:
     return {inp.getName(): python_value(inp.getValue()) for inp in definition.getActiveInputs()}
 
 
-def is_defined(nodedef: str) -> bool:
-    return _library().getNodeDef(nodedef) is not None
-
-
 def nodedef_of(node) -> str | None:
     """The nodedef name a MaterialX document node resolves to (category + type + inputs),
     searched in the standard libraries as well as the node's own document."""

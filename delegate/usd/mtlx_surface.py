@@ -34,7 +34,6 @@ from ..snapshot import PreviewSurfaceData, TranslucentData
 from .mtlx_graph import Const, Primvar, Texture, UnsupportedNode, evaluate
 from .schema import PREVIEW_INPUTS
 
-STANDARD_SURFACE = "ND_standard_surface_surfaceshader"
 OPEN_PBR_SURFACE = "ND_open_pbr_surface_surfaceshader"
 PREVIEW_SURFACE = "ND_UsdPreviewSurface_surfaceshader"
 DISPLAY_COLOR = "displayColor"
