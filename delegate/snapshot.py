@@ -145,46 +145,43 @@ class LightType(str, Enum):
 
 @dataclass(frozen=True, eq=False)
 class LightData:
-    """A UsdLux light reduced to what the rasterizer evaluates.
-
-    ``radiance`` = intensity·2^exposure·color (already divided by the area when
-    ``normalize`` is on). The derived quantities the shaders use:
-
-    * distant: ``irradiance`` (RGB, W/m² on a surface facing the light), direction
-      ``to_light`` = the light's +Z axis in world space.
-    * sphere / rect / disk: ``intensity`` (RGB radiant intensity, W/sr) of the point
-      approximation at ``position``; rect and disk emit along -Z with a cosine lobe.
-    * dome: ``radiance`` = the mean radiance over the sphere; ``sh_radiance`` its 9 RGB SH
-      coefficients in world space (``shading/sh.py`` order; empty: uniform ``radiance``) and
-      ``texture_file`` the resolved lat-long image ("" for a colour dome), whose texels
-      times ``texture_scale`` (intensity·2^exposure·color) are the radiance; ``samples``
-      the median cut of that radiance (lighting/dome_samples.py: direction, irradiance).
-    Spot shaping (ShapingAPI): ``cone_angle`` (degrees, half-angle) and ``cone_softness``.
-    ``normalize``: the authored ``inputs:normalize`` (the radiance was divided by the
-    authored area; the reference exporter redoes it with the world-space area).
+    """A UsdLux light reduced to what the rasterizer evaluates (``usd/light.py`` reads it).
+    ``radiance`` = intensity·2^exposure·color, already divided by the area when
+    ``normalize`` is on; the comments say which light types use a field.
+    Units per light type: docs/model.md § delegate/usd/light.py.
     """
 
     prim_path: str
     light_type: LightType
-    world_from_light: np.ndarray
+    world_from_light: np.ndarray  # distant: to_light = its +Z; rect and disk emit along −Z
     color: tuple[float, float, float]
-    radiance: tuple[float, float, float]
+    radiance: tuple[float, float, float]  # dome: the mean radiance over the sphere
+    # distant: RGB W/m² on a surface facing the light
     irradiance: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # sphere / rect / disk: RGB W/sr of the point approximation at ``position`` (rect and
+    # disk with a cosine lobe)
     intensity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     radius: float = 0.0
     width: float = 0.0
     height: float = 0.0
     angle: float = 0.53
-    cone_angle: float = 180.0
-    cone_softness: float = 0.0
+    cone_angle: float = 180.0      # ShapingAPI: degrees, half-angle
+    cone_softness: float = 0.0     # ShapingAPI
     shadow: bool = True
     cone_tan: float = 0.0  # dome sample: tan of its cell's half-angle (its shadow's softness)
     diffuse: float = 1.0
     specular: float = 1.0
+    # dome: its 9 RGB SH coefficients in world space (``shading/sh.py`` order); empty:
+    # a uniform ``radiance``
     sh_radiance: tuple = ()
-    texture_file: str = ""
+    texture_file: str = ""  # dome: the resolved lat-long image ("" for a colour dome)
+    # dome: texels × this (intensity·2^exposure·color) are the radiance
     texture_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    samples: tuple = ()    # dome: its median cut's leaves, (dx, dy, dz, Er, Eg, Eb, Ω) world
+    # dome: the median cut of its radiance (lighting/dome_samples.py), leaves of
+    # (dx, dy, dz, Er, Eg, Eb, Ω) in world space
+    samples: tuple = ()
+    # the authored inputs:normalize (the radiance was divided by the authored area; the
+    # reference exporter redoes it with the world-space area)
     normalize: bool = False
 
     def __post_init__(self):

@@ -1,21 +1,8 @@
 """The HTTP API (FastAPI, OpenAPI at ``/openapi.json``, a reference page at ``/docs``) and
-the monitor.
-
-Who builds it: ``server.py`` for ``hdjade serve`` and tests (``create_app``). It reads
-through ``views.py`` and changes state only through ``jobs.Jobs``. When a token is
-configured every ``/api`` route needs it: ``Authorization: Bearer <token>`` first, else the
-monitor's cookie. ``/?token=…`` is taken once, by the monitor page's first load: it sets an
-``HttpOnly; SameSite=Strict`` cookie and redirects to ``/``, so the token is in no history
-entry, referrer or access log afterwards; ``?token=`` on an ``/api`` route is refused.
-``/healthz`` stays open. ``/docs`` is generated from the schema here (``api_page.py``):
-nothing is loaded from a CDN.
-
-No request can take it down or answer a bare 500: bodies, hosts and connections are
-bounded in ``http.py``; every field is validated (``schemas.py``, ``validation.py``) and
-answers 422 naming it; ids, indexes and event ids are checked before they reach the
-database; what was stored is made encodable before it is sent (``views.py``); a submission
-that fails in the database says whether the job exists (507 / 503), and one sent again
-with the same ``Idempotency-Key`` returns the job it created.
+the monitor. Built by ``server.py`` (``create_app``); it reads through ``views.py`` and
+changes state only through ``jobs.Jobs``. With a token every ``/api`` route needs it; no
+request can take it down or answer a bare 500.
+The token and request handling: docs/service.md § service/api.py.
 """
 
 from __future__ import annotations

@@ -1,26 +1,7 @@
 """HTTP hardening around the API: what reaches the app, and how long a connection may idle.
-
-Who uses it: ``api.create_app`` wraps the FastAPI app in :class:`Guard` (pure ASGI, so
-server-sent events still stream); ``server.serve`` runs uvicorn with
-:func:`guarded_protocol`. Together:
-
-- **Host allow-list** (DNS rebinding): a page on ``evil.example`` whose name resolves to
-  127.0.0.1 sends ``Host: evil.example``; only the configured names (by default the
-  loopback names on a loopback bind) are answered, anything else gets 400.
-- **Security headers** on every response: a strict Content-Security-Policy (scripts,
-  styles, images and connections from this origin only; ``frame-ancestors 'none'``),
-  ``X-Frame-Options: DENY``, ``X-Content-Type-Options: nosniff``, no referrer.
-  ``/docs`` is generated here (``api_page.py``): it lives under the same policy.
-- **Body limit**: a ``Content-Length`` above the limit answers 413 (a body up to
-  ``DRAIN_FACTOR`` times the limit is drained first; larger ones are never read); a body
-  without a length (chunked) answers 411.
-- **Connections**: a connection must send a request's headers within
-  ``http_header_timeout_s`` (idle or slow sockets are closed, never kept: 1,224 idle
-  sockets once exhausted the file descriptors); at ``http_max_connections`` a new one
-  replaces the connection that has idled longest (or is closed when all are busy), so a
-  flood of idle sockets cannot lock others out (and, one request per h11 connection,
-  requests in flight are bounded too); uvicorn's ``timeout_keep_alive`` closes idle
-  keep-alive connections.
+``api.create_app`` wraps the app in :class:`Guard` (pure ASGI, so server-sent events still
+stream); ``server.serve`` runs uvicorn with :func:`guarded_protocol`.
+Host allow-list, headers, body and connection limits: docs/service.md § service/http.py.
 """
 
 from __future__ import annotations

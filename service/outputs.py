@@ -1,18 +1,7 @@
 """Frame files: written only inside the output roots, only by the current lease holder, and
-only where no other job's file or non-frame file is.
-
-Who uses it: the render server writes a frame's temp file (``write_temp``), the worker
-checks what sits at a frame's name (``owner``), renames the temp into place
-(``replace``, called by ``Leases.advance`` under the row lock, right after the lease token
-compare-and-set) and removes a killed attempt's temp files (``remove_temps``); the API
-refuses a submission whose frame names are taken (``existing``).
-
-Every operation is relative to one directory handle, opened at render time by walking
-from the root one component at a time with ``O_NOFOLLOW``: a folder replaced by a symbolic
-link after submit is refused, never followed. Temp names carry the attempt
-(``.<stem>.<tag>.tmp.exr``, ``tag`` = 8 characters of the lease token) and are created
-with ``O_EXCL | O_NOFOLLOW``. Every frame's EXR header names its job (``hdjade:job``), so
-"a frame of this job" can be told from another job's frame or a scene at the same name.
+only where no other job's file or non-frame file is. Every operation is relative to one
+directory handle opened from the root with ``O_NOFOLLOW``; temp names carry the attempt.
+Who calls what, and the names: docs/service.md § service/outputs.py.
 """
 
 from __future__ import annotations

@@ -1,18 +1,7 @@
-"""The chunk queue: a narrow interface over Huey; the URL picks the storage.
-
-``sqlite:///path`` → ``SqliteHuey`` (embedded, no server), ``redis://…`` →
-``PriorityRedisHuey`` (plain RedisHuey has no priorities), ``memory://`` → Huey immediate
-mode (``put`` runs the handler inline: tests step the queue without sleeps).
-
-A message is only a hint — ``render_chunk(job_id, ticket)``: "this job may have a chunk for
-you". The tables in ``db.py`` own the truth: the worker that takes a hint claims the job's
-next chunk (a re-queued one, else the next frames of its spec) only if the job is live and
-the ticket is the job's current one, and then puts one hint back while the job has more
-work. So a job holds a few hints whatever its size (``scheduling.HINT_WINDOW``), a stale or
-duplicated hint costs one claim that finds nothing, and jobs of equal priority take turns
-(each refill goes to the back). Higher ``priority`` is dequeued first on both storages;
-equal priorities are FIFO. Huey loses a message whose consumer is killed mid-task; leases
-and ``Leases.reconcile`` cover that.
+"""The chunk queue: a narrow interface over Huey; the URL picks the storage (``sqlite:///``,
+``redis://``, ``memory://``: Huey's immediate mode). A message is only a hint,
+``render_chunk(job_id, ticket)``; the tables in ``db.py`` own the truth.
+Storages and hints: docs/service.md § service/queue.py.
 """
 
 from __future__ import annotations

@@ -1,31 +1,8 @@
 """The render server: a subprocess that owns the GL context, the opened stage and the warm
-``Recorder``; the worker talks to it over a pipe.
-
-Why a subprocess: a GL segfault, an out-of-memory kill or ``kill -9`` ends only this
-process. The worker sees EOF on the pipe, raises :class:`RenderServerCrashed` (outcome:
-retry) and starts a fresh server for the next chunk. It is a fresh interpreter
-(``python -m service.render_job``, its main loop, fork+exec: no GL state is ever inherited, and unlike
-multiprocessing's spawn it does not re-import the caller's ``__main__``) talking over a
-socketpair wrapped in ``multiprocessing.connection.Connection``. It asks the kernel to kill
-it when its parent dies (``PR_SET_PDEATHSIG``), so an orphan never writes a stale frame.
-
-Per-job isolation: a Recorder belongs to one job (its key is the job id plus its options).
-Preparing another job first closes the warm one; a failed prepare leaves no Recorder and no
-key on either side, so the next job — on this very server — starts clean. The Recorder is
-given the job's input roots (``delegate.usd.inputs.InputPolicy``): every layer the stage
-composes is checked before USD opens it (none outside, no FIFO or device, is even
-opened), every layer and asset the stage uses before the first frame, and every MaterialX
-document, include and texture before the reader opens it.
-
-Frames are written to a per-attempt temp file in a verified folder handle
-(``outputs.OutputFolder``); the worker renames them into place only while it holds the
-lease. Protocol (pickled tuples): ``("prepare", key, options, policy)`` → ``("ok", (w,
-h))``; ``("render", key, time_code, target)`` → ``("ok", stats)`` (``stats["temp"]``: the
-temp file's name), preceded by ``("progress", tiles_done, tiles_total)`` notes while a
-frame drawn in tiles renders; ``("close",)``. Failures answer ``("user_error", kind, message)`` for
-``HdJadeError`` and job-spec errors (outcome: fail the job), ``("storage_error", code,
-message)`` for disk full and permission errors (fail the job, the reason named) and
-``("error", kind, traceback)`` for anything else (outcome: retry).
+``Recorder``; the worker talks to it over a pipe. A crash ends only this process (outcome:
+retry), a Recorder belongs to one job, and frames go to per-attempt temp files the worker
+renames while it holds the lease.
+Why a subprocess, isolation and the protocol: docs/service.md § service/render_server.py.
 """
 
 from __future__ import annotations

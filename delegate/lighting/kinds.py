@@ -1,21 +1,8 @@
 """The light registry (GL-free, pxr-free): one entry per light type drives its reader, its
 shadow layout, its uniform packing, its GLSL sample function and that function's numpy
-twin. Adding a light type is one entry here plus its ``glsl/include/light_<glsl>.glsl``.
-
-An entry's parts:
-
-* ``usd_type`` and ``inputs`` — the UsdLux prim type and the attributes the generic reader
-  (``usd/light.py``) reads for it (name → default); ``derive`` turns them, the radiance
-  L = intensity·2^exposure·color and ``normalize`` into LightData fields (units: UsdLux's);
-* ``shadow_faces`` — shadow-atlas tiles: 1 orthographic (directional), 6 perspective cube
-  faces around the light's position, 0 none (ambient);
-* ``pack`` — (axis, power) for ``u_light_axis`` / ``u_light_power``;
-* ``glsl`` — ``LIGHT_<GLSL>`` id and ``LightSample light_sample_<glsl>(int i, vec3 x)``;
-* ``sample`` — that function's numpy twin: (to_light, irradiance at normal incidence);
-* ``mitsuba`` — its reference emitter (``mitsuba.py``; ``export.py`` checks and calls it).
-
-``light_type`` is a :class:`LightType` member or, for a type added later, a plain string
-(the registry is keyed by the value): a new type needs no edit of the snapshot.
+twin. Adding a light type is one entry here plus its ``glsl/include/light_<glsl>.glsl``;
+a new type may name itself with a plain string, so the snapshot needs no edit.
+An entry's parts: docs/design.md § delegate/lighting/kinds.py.
 """
 
 from __future__ import annotations

@@ -1,29 +1,9 @@
 """UsdLux lights (:class:`LightData`) → Mitsuba 3 emitters (pure data; Mitsuba not imported).
 
-Each light entry (``kinds.py``) names its builder here; ``export.py`` checks and calls it. The reference follows the UsdLux schema
-where our reader simplifies it:
-
-* **Sizes are the world's.** UsdLux scales a light's shape by its transform, and the
-  reader (``lighting/kinds.py``) already did: ``radius``/``width``/``height`` are world
-  sizes and, under ``normalize``, the radiance was divided by the world area.
-  :func:`world_shape` places Mitsuba's canonical shape with the light's rotation and those
-  sizes.
-* SphereLight r > 0 → a ``sphere`` shape with an ``area`` emitter of radiance L (r = 0 →
-  ``point`` of intensity J = L). RectLight → ``rectangle`` ([−1, 1]² in xy) scaled to
-  width × height, DiskLight → ``disk``; Mitsuba's shapes emit along their +Z and UsdLux's
-  along −Z, so both are turned 180° about their x axis (:data:`FLIP_Z`). The emitting
-  shapes reflect nothing (black ``diffuse``); they block light as the solid they are.
-* A point light with a ShapingAPI cone → ``spot`` along the light's −Z,
-  ``cutoff_angle`` = ``beam_width`` = the cone's half-angle: a hard cone, exact at
-  ``cone:softness`` 0. Softness s > 0 would map to ``beam_width = (1 − s)·cutoff``, but
-  UsdLux ramps emission down by a smoothstep in angle over that band and Mitsuba's spot
-  linearly, so it is refused (:class:`ExportError`), as is shaping on an area light. Cones
-  of 90° to 180° are exported as authored (our reader's ``is_spot`` ignores them).
-* DomeLight: a colour → ``constant``; a lat-long texture → ``envmap`` of
-  :func:`mitsuba_envmap` (the image times ``texture_scale``) with the dome's rotation as
-  ``to_world``.
-* ``inputs:shadow:enable`` off and ``inputs:diffuse`` ≠ 1 have no Mitsuba counterpart:
-  refused.
+Each light entry (``kinds.py``) names its builder here; ``export.py`` checks and calls it.
+The reference follows the UsdLux schema where our reader simplifies it, and refuses what
+Mitsuba cannot express (:class:`ExportError`).
+The mapping per light type: docs/model.md § delegate/lighting/mitsuba.py.
 """
 
 from __future__ import annotations

@@ -1,18 +1,12 @@
 """The Renderer orders passes; it owns no scene parsing and no shading. A frame is a
-pipeline of values, each pass taking what it reads and returning what it made:
+pipeline of values, each pass taking what it reads and returning what it made, and caching
+its own output (the order: docs/design.md, "One frame, as values").
 
-    sync → layout (lights) → shadows (ShadowAtlas) → plans (per translucent prim)
-         → capture (TsmCapture) → SH bands (ShBuffers) → vertex glow (VertexGlow)
-         → per tile: forward (ForwardInputs) → resolve (GPU) → readback (asynchronous)
-
-Each pass caches its own output and redoes only what changed (``passes/*``).
-
-``render`` returns a Frame; ``submit`` returns a PendingFrame whose last readback is
-still in flight, so a caller can queue frame N+1 before fetching and writing frame N;
-``render_bands`` streams a frame too big to hold whole, one tile row at a time.
-A Renderer kept alive across frames keeps its context, programs, GPU prims and caches;
-``close()`` finalizes every GPU prim and releases GL objects (the context too when it
-created it).
+``render`` returns a Frame; ``submit`` a PendingFrame still reading back, so a caller can
+queue frame N+1 before writing frame N; ``render_bands`` streams a frame too big to hold,
+one tile row at a time. A Renderer kept alive keeps its context, programs, GPU prims and
+caches; ``close()`` finalizes every GPU prim and releases GL objects (the context too when
+it created it).
 """
 
 from __future__ import annotations

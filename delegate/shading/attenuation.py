@@ -1,28 +1,10 @@
 """Thickness attenuation d·σ1·exp(−d·σ2) (numpy twin of
 ``glsl/include/attenuation.glsl``). No GL here.
 
-Units: d and 1/σ in the same length unit (the caller converts per-mm coefficients with
-the stage's metersPerUnit). Inputs are non-negative; the result is per RGB channel.
-
-Modes (the ``attenuation`` setting's values, ATTENUATION_MODES):
-
-* ``paper``    σ1 = σ_s, σ2 = σ_a — Banterle & Chalmers read literally; no clamp (it
-  peaks at d = 1/σ_a, centimetres deep, and is unbounded when σ_a = 0).
-* ``sigma_t``  σ1 = σ_s, σ2 = σ_t = σ_s + σ_a — exactly single scattering.
-* ``sigma_tr`` σ1 = σ_s, σ2 = σ_tr = √(3 σ_a σ_t) — best fit to path-traced slabs.
-* ``diffusion`` single scattering blended into the diffusion transmittance of a slab:
-  T = (1 − w)·α τ e^(−τ) + w·T_slab, τ = σ_t d, w = 1 − e^(−τ)(1 + τ) (the probability of
-  two or more interactions), T_slab = α·sinh(r(τ0 + τb))·cosh(r τb) / sinh(r(τ + 2τb)),
-  r = σ_tr/σ_t = √(3(1 − α)), source depth τ0 = 1, extrapolation τb = 2A/3 (A = 1: the
-  index-matched boundary; Fresnel is in the cube texel). Thin: → single scattering;
-  thick: → C·e^(−σ_tr d), the diffusion glow (σ2 = σ_tr) that ``sigma_t`` loses.
-
-The physical modes (all but ``paper``) are clamped per channel to ≤ the albedo σ_s/σ_t: every photon
-of the scattered term has interacted at least once, and each interaction keeps only the
-fraction σ_s/σ_t of its energy, so a slab never re-emits more than albedo × what it
-receives. (``sigma_t`` satisfies it by itself — its maximum is albedo/e — but
-``sigma_tr`` with σ_a → 0 grows like d·σ_s without bound.) σ_t = 0 gives albedo 0.
-``diffusion`` is written in optical depth and α only, so it is finite for any σ and d.
+d and 1/σ share one length unit; the result is per RGB channel. The modes are the
+``attenuation`` setting's values (ATTENUATION_MODES); all but ``paper`` are clamped per
+channel to the albedo σ_s/σ_t.
+Modes and the clamp: docs/model.md § delegate/shading/attenuation.py.
 """
 
 from __future__ import annotations

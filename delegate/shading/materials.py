@@ -1,20 +1,7 @@
 """The material registry (GL-free, pxr-free): one entry per shading model drives its
-reader, its data, the uniforms every pass draws it with and its Mitsuba export.
-
-An entry's parts:
-
-* ``sdr_ids`` — the shader ``info:id`` values it reads; ``gives`` which part of a
-  :class:`MaterialData` it fills: ``surface``, ``translucent`` or ``look`` (a MaterialX
-  surface node giving both);
-* ``reader`` — ``"module:function"`` in ``delegate.usd``, called as ``reader(shader, ctx)``
-  (the USD layer resolves it: this layer never imports pxr);
-* ``data`` — the dataclass it reads into;
-* ``pack`` — data → the uniforms of ``glsl/include/surface_eval.glsl`` and
-  ``translucent_material.glsl``, merged by :func:`material_uniforms`: the forward and
-  deferred passes, the capture, the vertex glow and the bounce all read that one dict;
-* ``mitsuba`` — (data, boundary) → the shape's ``bsdf`` (+ ``interior``) entries.
-
-Adding a model is one entry here plus its readers in ``delegate/usd`` and its GLSL.
+reader, its data, the uniforms every pass draws it with (:func:`material_uniforms`) and its
+Mitsuba export. Adding a model is one entry here plus its readers in ``delegate/usd`` and
+its GLSL; an entry's parts: docs/design.md, "Add a material model".
 """
 
 from __future__ import annotations

@@ -1,25 +1,11 @@
 """The surface colour of a translucent medium, from its coefficients (numpy twin of
 ``glsl/include/medium.glsl``).
 
-A JadeTranslucent prim's surface term is the reflectance of the semi-infinite medium its
-``sigmaS``/``sigmaA`` describe, with the boundary the default mode assumes: index-matched
-(no Fresnel; Mitsuba's ``null`` boundary, tier A), isotropic scattering. For that medium
-the reflected radiance of all scattering orders is known exactly (Chandrasekhar,
-*Radiative Transfer*, 1950, §§ 26–29):
-
-    f(μ_i, μ_o) = ϖ/(4π) · H(μ_i) H(μ_o) / (μ_i + μ_o),       ϖ = σ_s/(σ_s + σ_a)
-
-with Chandrasekhar's H-function of the single-scattering albedo ϖ, the solution of
-``1/H(μ) = √(1−ϖ) + (ϖ/2) ∫₀¹ μ′ H(μ′) / (μ + μ′) dμ′``. Its directional albedo is
-``1 − H(μ)·√(1−ϖ)``. The presets' σ_s are reduced coefficients σ_s′ (Jensen et al. 2001),
-so ϖ is the reduced albedo α′ and the isotropic result is the similarity-theory answer.
-
-``h_function`` solves the equation (the reference); ``h_hapke`` is Hapke's closed form
-(Hapke 2002, "Bidirectional Reflectance Spectroscopy 5", Icarus 157, eq. 13; < 1% from
-the exact H) which the shader evaluates. ``slab_reflectance_factor`` is how much of the
-semi-infinite multiple scattering a finite thickness keeps (1-D diffusion between
-extrapolated boundaries); the rest leaves through the far side and is the translucency
-term's to carry.
+The reflectance of the semi-infinite, index-matched, isotropic medium a JadeTranslucent
+prim's ``sigmaS``/``sigmaA`` describe, from Chandrasekhar's H-function: ``h_function``
+solves it (the reference), ``h_hapke`` is the closed form the shader evaluates and
+``slab_reflectance_factor`` the share a finite thickness keeps.
+Derivation: docs/model.md § delegate/shading/medium.py.
 """
 
 from __future__ import annotations

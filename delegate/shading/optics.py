@@ -1,23 +1,9 @@
 """Refraction of the light direction and dielectric Fresnel terms (numpy twins of
 ``glsl/include/optics.glsl``), vectorised over arrays. No GL here.
 
-Conventions (DESIGN §2.5):
-
-* ``to_light`` L: unit vector from the shaded point towards the light.
-* ``n``: outward unit surface normal (either side is accepted: it is face-forwarded).
-* The incident ray is I = −L and n_f = n flipped so that dot(n_f, I) < 0.
-* The result R is the unit direction along which the SH irradiance is looked up:
-  R = −T, T the refracted ray, so R points back towards where the light comes from.
-* ``refract_*`` take GLSL ``refract``'s η = n_incident / n_transmitted; the Fresnel
-  functions take pbrt's η = n_transmitted / n_incident (``ior`` for light entering the
-  medium from air, ``1/ior`` leaving it), the reciprocal.
-
-Modes: ``off`` R = L; ``enter`` the light crosses into the medium, η = 1/ior ≤ 1, never
-total internal reflection (R jumps by 180° − 2·asin(1/ior) where n·L changes sign, as
-n_f flips side); ``paper`` the literal reading η = ior > 1. Past the critical
-angle asin(1/ior) GLSL's ``refract`` returns the zero vector, which the SH would turn
-into a constant and a seam; we use the k = 0 limit instead (the grazing tangent
-normalize(η·I − η·dot(n_f, I)·n_f)), so R is continuous across the critical angle.
+``refract_*`` take GLSL ``refract``'s η = n_incident / n_transmitted, the Fresnel functions
+pbrt's reciprocal. Past the critical angle the k = 0 limit replaces GLSL's zero vector, so
+R is continuous. Conventions and modes: docs/model.md § delegate/shading/optics.py.
 """
 
 from __future__ import annotations

@@ -1,19 +1,9 @@
 """Cube-map atlas geometry and order-2 real spherical harmonics (numpy twins of
 ``glsl/include/cube_faces.glsl`` and ``glsl/include/sh.glsl``). No GL here.
 
-Conventions (DESIGN §2.3–2.4):
-
-* Cube faces in GL order +X, −X, +Y, −Y, +Z, −Z (``face`` = 0..5). A face point
-  (s, t) ∈ [−1, 1]² has the unnormalised direction ``cube_face_direction(face, s, t)``.
-* **Atlas**: a 2D texture of width 6N and height N·L (L lights, one row band per light).
-  Face f of light l covers columns [f·N, (f+1)·N) and rows [l·N, (l+1)·N). A texel
-  (i, j) inside the face — j counted from the texture's first row, GL's bottom row —
-  has s = (i+0.5)/N·2−1, y = (j+0.5)/N·2−1 and t = −y. Rendering a face with
-  ``face_view_matrix(face)`` and a 90° projection puts direction D(s, t) at NDC (s, −t)
-  = (s, y), so a plain viewport render fills the band in this layout.
-* SH index k: 0 Y00; 1 Y1−1 (y); 2 Y10 (z); 3 Y11 (x); 4 Y2−2 (xy); 5 Y2−1 (yz);
-  6 Y20; 7 Y21 (xz); 8 Y22. Coefficients are L_k = Σ radiance·Y_k(d)·Δω.
-* Irradiance is Ramamoorthi & Hanrahan 2001 eq. 13, clamped ≥ 0.
+Cube faces in GL order +X, −X, +Y, −Y, +Z, −Z; one row band of six N×N faces per light;
+nine SH coefficients per channel; irradiance after Ramamoorthi & Hanrahan 2001.
+The atlas layout and the SH index order: docs/model.md § delegate/shading/sh.py.
 """
 
 from __future__ import annotations

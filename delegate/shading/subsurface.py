@@ -1,25 +1,9 @@
 """Artist subsurface parameters (MaterialX standard_surface / OpenPBR) → the medium the
 translucency model takes: reduced scattering σs′ and absorption σa (per scene unit).
 
-What the inputs mean (standard_surface 1.0.1 spec, OpenPBR 1.1 §Subsurface, Arnold's
-``randomwalk``): ``subsurface_color`` is the *multiple-scattering albedo* A — the colour
-the surface should show once light has diffused through it — and ``subsurface_radius ×
-subsurface_scale`` (OpenPBR: ``subsurface_radius × subsurface_radius_scale``) is the mean
-free path ℓ per channel, in scene units. So
-
-    σ_t′ = 1 / ℓ,   α′ = 1 − (4.09712 + 4.20863·A − √(9.59217 + 41.6808·A + 17.7126·A²))²,
-    σs′ = α′·σ_t′,  σa = (1 − α′)·σ_t′.
-
-α′(A) inverts van de Hulst's total diffuse reflectance of a semi-infinite, index-matched,
-isotropically scattering medium; the closed form is the fit in Christensen & Burley,
-"Approximate Reflectance Profiles for Efficient Subsurface Scattering" (Pixar tech memo
-15-04, 2015), the inversion OpenPBR recommends and Arnold, RenderMan and Cycles' random
-walk use in one form or another. Radius conventions differ between renderers (DESIGN.md
-§8: Blender Cycles' random walk scales its Principled radius internally — "radius = mean
-free path" there makes a medium ~4π denser); we take the specs' reading, ℓ = 1/σ_t′, and
-measure it (``hdjade bench subsurface``: a Mitsuba semi-infinite medium built from these
-σ reflects A). Scatter anisotropy g enters by similarity: the inversion gives the reduced
-albedo, σ_t = 1/ℓ stays, σ_s = α·σ_t with α = α′ / (1 − g + g·α′), σs′ = σ_s·(1 − g).
+``subsurface_color`` is the multiple-scattering albedo A, radius × scale the mean free path
+ℓ; α′(A) inverts van de Hulst's total diffuse reflectance in Christensen & Burley's closed
+form. Derivation and conventions: docs/model.md § delegate/shading/subsurface.py.
 """
 
 from __future__ import annotations

@@ -1,44 +1,8 @@
 """What one translucent prim needs (GL-free): the cheapest tier whose estimated error stays
-within the error budget, from what the scene says.
-
-Inputs (:class:`PrimInputs`, gathered by ``planner.py``):
-
-* the medium: σ_s′, σ_a per world unit → the diffusion length ℓ = 1/σ_tr of the clearest
-  channel, and the 1-D slab shares of the surface model (``shading/medium.py``);
-* the prim's thickness distribution: per face (normal, area) the chord along the inward
-  normal and the part's width there (``geometry/measure.inward_chords``);
-* its size: bounding radius (world), the lateral half-size of the part at each sample
-  (``widths``), and pixels per world unit at its distance;
-* the lights that can give it translucency (direction, irradiance at the prim);
-* the view direction, and whether its vertices can carry the glow (dense, closed).
-
-Error estimates (relMSE against the most accurate tier, per visible face weighted by its
-projected area, summed over the lights; each term is ΔL² / (L² + ε), the metric's own):
-
-* a part of thickness d seen on its unlit side shows the light it passes, T(d) of a lit
-  face's (``slab_transmission_factor``): opaque misses T², transmission gets it but not its
-  lateral spread over min(d, ℓ), a share min(d, ℓ)/w of the part's half-width w;
-* a lit part of thickness d reflects K(d) of a thick one (``slab_reflectance_factor``):
-  opaque and transmission keep the thick value, error (1 − K)²;
-* light diffuses across the terminator into the shadow, BAND_SHARE · E/π · A falling off
-  as e^(−x/λ), x ≈ |cosθ|·w its distance from the terminator and λ = √(ℓ/σ_t′); the lit
-  side next to it loses light the same way: every tier below ``walk`` misses both (λ and
-  BAND_SHARE fitted to 22 measured sphere cases, README: the per-prim plan);
-* the lateral terms fade out as ℓ falls below PIXEL_FRACTION of a pixel (nothing to see).
-
-``walk`` and ``vertex`` gather the same glow (the vertex gather interpolates it); ``vertex``
-adds the far-side bounce and costs nothing while only the camera moves, so it is taken
-wherever the prim's vertices carry the glow (``passes/tsm_vertex_glow``'s rule).
-
-A tier must also keep the light it shows: its estimated gain or loss of the prim's
-radiance (``<tier>_energy``, the share of Σ L over the visible samples, worst channel) stays
-within √(2·budget) — relMSE alone would let a dim glow vanish (a back-lit prim whose glow
-is below the metric's ε), and with it the image's mean ratio to the reference.
-
-Hysteresis: a prim moves down a tier only when that tier's estimate is below
-HYSTERESIS × budget; it moves up as soon as its tier's estimate exceeds the budget. Inputs
-are what the scene says, so a slow dolly or light sweep moves the estimates smoothly and
-the tier switches once, where its estimate crosses the band.
+within the error budget, from what the scene says (:class:`PrimInputs`, gathered by
+``planner.py``). Each estimate is a relMSE against the most accurate tier in the metric's
+own terms; a tier must also keep the light it shows, and hysteresis makes a slow sweep
+switch once. The error model: docs/model.md § delegate/translucency/plan.py.
 """
 
 from __future__ import annotations

@@ -1,23 +1,7 @@
 """The per-prim translucency plans of a Renderer (the Hydra analogue: decided at sync from
 what the scene says, cached with the prim's versions, re-decided only when an input moved).
-
-Per translucent prim in view the planner gathers :class:`plan.PrimInputs`:
-
-* the thickness distribution (``geometry/measure.inward_chords``) once per topology, in
-  object units (a deforming mesh keeps its rest measure; equal meshes share it; kept on
-  disk beside the proxies), placed in the world once per placement;
-* σ from the material (per world unit), the bounding radius, pixels per world unit at its
-  distance (perspective or orthographic), the view direction;
-* the lights that can cross it: shadowed distant lights (the capture) and shadowed local
-  lights (the SH accumulation), each with its irradiance at the prim;
-* whether its vertices can carry the glow (``passes/tsm_vertex_glow``'s rule).
-
-Prims of one shape, material, size and view bin share the estimate and, with the same
-previous tier, the decision: a crowd of equal prims is decided once per bin.
-
-Explicit settings win: ``tsmVertexGlow=off`` takes the vertex tier away, an explicit
-``cubeFaceSize`` or ``proxyTriangles`` replaces the plan's, ``translucencyModel=banterle``
-has no capture (its walk tier is the SH accumulation for every light).
+Equal prims in one view bin are decided once; explicit settings win.
+What it gathers per prim: docs/model.md § delegate/translucency/planner.py.
 """
 
 from __future__ import annotations

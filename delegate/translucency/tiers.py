@@ -1,19 +1,7 @@
 """The translucency tiers, cheapest first (GL-free). A tier is one entry here plus, where it
-shades with a term of its own, that term's shader include (``terms.py``). What each entry
-drives:
-
-* ``glow``    — its prims enter the translucent-shadow-map capture and the SH accumulation
-  (the passes that cost per light change);
-* ``vertex``  — the glow is gathered at the vertices, with its bounce (tsm_vertex_glow);
-  the plan gives it only to prims whose vertices carry the glow (``vertex_rule.py``);
-* ``route``   — how the forward pass draws its prims: ``light_loop`` (the default program,
-  deferred where that pays), ``vertex`` (the program that reads the gathered glow) or
-  ``term`` (the tier's ``term`` for every light, no capture);
-* ``missed``  — for the tiers the plan estimates, the share of the through-glow the tier
-  does not show: (glow, spread) → missed glow (``plan.estimate_errors``); None for the glow
-  tiers, the reference the others are estimated against;
-* ``available`` — (settings, whether a capture serves any light) → can the plan choose it;
-* ``cost`` and ``help`` — what a frame pays for it (docs, ``--help``).
+shades with a term of its own, that term's shader include (``terms.py``); the planner, the
+estimates and the forward pass's routing read the entry.
+What an entry drives: docs/design.md § delegate/translucency/tiers.py.
 """
 
 from __future__ import annotations

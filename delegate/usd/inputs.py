@@ -1,19 +1,8 @@
 """What a render may open: regular files only, and, when roots are given, only files
-inside them — checked *before* anything opens the file.
-
-Who uses it: the ``Recorder`` (``record.py``) for the stage's layers and assets, the
-MaterialX reader (``mtlx_document.py``) for ``.mtlx`` documents, their ``xi:include``s and
-every filename input in them, and the service (its render server gives each job's input
-roots; ``service/paths.py`` checks submitted paths with ``io.file_kind.special_file``).
-
-:meth:`InputPolicy.open_layers` walks the layers a stage will compose before USD does —
-the root and session layers, then breadth first every sublayer, reference and payload,
-expression-variable asset paths (```"${DIR}/a.usda"```) evaluated with the variables of
-the layer stack they belong to — checking each resolved path before ``Sdf.Layer`` opens
-it; the layers it returns are held while the stage opens (USD finds them in the layer
-registry). :meth:`InputPolicy.check_stage` then checks every layer the stage uses and
-every asset its layers name (textures, clips: ``UsdUtils.ComputeAllDependencies``) before
-the first frame reads one.
+inside them — checked *before* anything opens the file. :meth:`InputPolicy.open_layers`
+walks the layers a stage will compose before USD does; :meth:`InputPolicy.check_stage`
+checks every layer and asset the stage uses before the first frame.
+Who uses it, and the walk: docs/design.md § delegate/usd/inputs.py.
 """
 
 from __future__ import annotations

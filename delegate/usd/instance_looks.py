@@ -1,19 +1,7 @@
 """Per-instance looks of natively instanced meshes: the material each instance binds and
-the displayColor it inherits.
-
-A layout binds materials and authors ``primvars:displayColor`` on the *instance* prims
-(outside the prototype): every instance of one prototype mesh may look different.
-Reading (:func:`instance_looks`): for each instance — in the order of
-``instancing.native_world_matrices`` — the instance proxy of the mesh, its bound material
-(``ComputeBoundMaterial`` walks up through the instance) and, when the mesh authors no
-displayColor of its own, the constant displayColor it inherits
-(``FindPrimvarWithInheritance``, UsdImaging's inherited-primvar rule).
-
-Drawing (:func:`split_instance_looks`, a pure MeshData → MeshData rewrite, as Storm
-splits instancers by material): one MeshData per material, holding that material's
-instances and their colours; the group that uses the mesh's own binding keeps the mesh's
-path, the others get ``<mesh path>[<material path>]``. Per-instance colours reach the
-forward pass through the instance buffer (gpu_mesh.instance_block, glsl/include/common.glsl).
+the displayColor it inherits (:func:`instance_looks`), and :func:`split_instance_looks`, a
+pure MeshData → MeshData rewrite into one MeshData per material, as Storm splits
+instancers by material. How both work: docs/design.md § delegate/usd/instance_looks.py.
 """
 
 from __future__ import annotations
@@ -71,7 +59,8 @@ def same_looks(a: MeshData, fields: dict) -> bool:
 
 def split_instance_looks(mesh: MeshData) -> tuple[MeshData, ...]:
     """``mesh`` itself when its instances share its material, else one MeshData per
-    material (see the module docstring)."""
+    material: the group with the mesh's own binding keeps its path, the others are
+    ``<mesh path>[<material path>]``."""
     if mesh.instance_materials is None or mesh.instance_transforms is None:
         return (mesh,)
     materials = np.array([m or "" for m in mesh.instance_materials], dtype=object)

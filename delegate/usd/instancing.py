@@ -3,17 +3,7 @@
 Convention: an instanced :class:`~delegate.snapshot.MeshData` has ``world_from_object =
 identity`` and ``instance_transforms[i]`` = the full object→world matrix of instance i
 (column-vector 4×4). One MeshData per *prototype mesh*, drawn instanced from one buffer.
-
-* Native instancing (``instanceable = true``): the scene delegate reads the meshes of
-  each prototype (``/__Prototype_N/...``) once; their instances are
-  ``world(instance prim) @ local_in_prototype(mesh)`` for every instance of the
-  prototype, recursively for instances nested inside other prototypes. Invisible
-  instance prims are left out.
-* PointInstancer: children are prototypes only (UsdImaging culls them, so do we). A
-  mesh under prototype ``p`` gets ``world(instancer) @ T_i @ rel(mesh)`` for every
-  instance i with ``protoIndices[i] == p`` that ``invisibleIds`` leaves visible, where
-  ``T_i`` is ``ComputeInstanceTransformsAtTime`` (prototype root xform included) and
-  ``rel`` the mesh relative to its prototype root. Nested instancers multiply through.
+The matrices of each instancer kind: docs/design.md § delegate/usd/instancing.py.
 """
 
 from __future__ import annotations

@@ -1,24 +1,8 @@
-"""UsdLux lights → :class:`LightData`. Units follow the UsdLux schema:
-
-* ``L = intensity · 2^exposure · color`` (· blackbody RGB when enableColorTemperature),
-  a radiance in the stage's light units; ``normalize`` divides it by the emitter's area.
-* DistantLight, ``angle`` θ = angular *diameter* (degrees):
-  ``E = L · π · sin²(θ/2)``; with ``normalize``, ``E = intensity · 2^exposure · color``
-  and the stored radiance is ``E / (π sin²(θ/2))``. θ = 0 is a delta light: E = L.
-* SphereLight: radius r = 0 or ``treatAsPoint`` → a point of radiant intensity ``J = L``.
-  r > 0: ``J = L · π r²`` (the disc it presents), L ÷ 4πr² under ``normalize``.
-* RectLight: ``J = L · width · height`` along its -Z, cosine lobe (L ÷ w·h when
-  normalized). DiskLight: ``J = L · π r²`` (L ÷ π r² when normalized).
-* DomeLight: ``radiance = L`` times an ``inputs:texture:file`` lat-long image (OpenEXR's
-  mapping, pole along the dome's +Y: ``shading/dome.py``) when OpenImageIO can read it,
-  else the colour alone with one warning; ``sh_radiance`` is its SH projection in world
-  space (the dome's rotation applied), ``radiance`` its mean over the sphere.
-* ShapingAPI ``inputs:shaping:cone:angle`` (half-angle, degrees) and ``cone:softness``;
-  ShadowAPI ``inputs:shadow:enable``; ``inputs:diffuse`` / ``inputs:specular`` multipliers.
-Light sizes follow the light's transform (UsdLux: its scale scales the emitter): a
-RectLight's width × height by its X and Y axes, a DiskLight's radius by their geometric
-mean, a SphereLight's by that of all three. Each type's inputs and how they become
-LightData fields are its registry entry's (``delegate/lighting/kinds.py``).
+"""UsdLux lights → :class:`LightData`, in the UsdLux schema's units: the radiance
+L = intensity · 2^exposure · color, divided by the emitter's area under ``normalize``;
+light sizes follow the light's transform. Each type's inputs and how they become LightData
+fields are its registry entry's (``delegate/lighting/kinds.py``).
+Units per light type: docs/model.md § delegate/usd/light.py.
 """
 
 from __future__ import annotations

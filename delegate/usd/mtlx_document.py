@@ -1,22 +1,9 @@
 """Materials that live in MaterialX documents referenced from USD.
 
-USD references a ``.mtlx`` file as a layer (``references = @look.mtlx@</MaterialX/Materials>``);
-only OpenUSD builds with the usdMtlx file-format plugin can open it — usd-core cannot,
-so the reference fails to compose and a binding to ``…/mtlx/bubblegum`` targets a prim
-that does not exist (the usd-wg StandardShaderBall's ``example_material`` variants). We
-read those documents ourselves: :func:`find_mtlx_material` walks up the missing material
-path to the prim that carries the ``.mtlx`` references (its prim stack), and maps the rest
-of the path the way usdMtlx does (``/MaterialX/Materials/<surfacematerial name>``);
-:func:`read_mtlx_material` parses the document with the ``materialx`` package and reads
-the surfacematerial's surface shader through the same network evaluator as UsdShade
-networks (:class:`MtlxNode` is the node interface of mtlx_graph.py).
-
-Every file this reading opens is checked first by the render's :class:`InputPolicy`
-(special files refused; with roots, nothing outside them): the document, each
-``xi:include`` (followed by this reader, not by MaterialX, so each is checked before it is
-read) and every filename input of the assembled document (``fileprefix`` applied, UDIM
-tiles expanded) — a texture outside the roots refuses the document before any texture is
-read. :func:`texture_path` is the one resolution both the check and the reader use.
+usd-core cannot compose a ``.mtlx`` reference (no usdMtlx plugin), so we read those
+documents ourselves (:func:`find_mtlx_material`, :func:`read_mtlx_material`); every file
+the reading opens is checked first by the render's :class:`InputPolicy`, through the one
+resolution :func:`texture_path`. How: docs/design.md § delegate/usd/mtlx_document.py.
 """
 
 from __future__ import annotations

@@ -1,18 +1,9 @@
 """Evaluating MaterialX node networks into what the forward pass draws.
 
-A surface input's upstream network reduces to one of three values: :class:`Const` (a
-constant, after convert/extract/multiply/dot/constant nodes), :class:`Texture` (an
-``ND_image_*``/``ND_tiledimage_*`` lookup, with a channel, scale and bias) or
-:class:`Primvar` (``ND_geompropvalue_*`` / ``ND_texcoord_*``: a value the mesh carries).
-Any other node — or a supported node where its result cannot be expressed (a texture
-times a texture) — raises :class:`UnsupportedNode` naming it; the surface reader then
-records it and the material falls back (material.py).
-
-Networks come from two places through one small node interface (``node_id``, ``path``,
-``input(name)`` → (value, upstream (node, output) or None), ``file(name)``,
-``color_space(name)``, ``notes``: a list shared by a network's nodes for warnings): UsdShade prims (:class:`UsdNode`, here) and MaterialX documents
-(``mtlx_document.MtlxNode``). Unauthored inputs take their nodedef defaults
-(mtlx_library.py).
+A surface input's upstream network reduces to a :class:`Const`, a :class:`Texture` or a
+:class:`Primvar`; any other node raises :class:`UnsupportedNode` naming it, and the
+material falls back (material.py). UsdShade prims (:class:`UsdNode`) and MaterialX
+documents share one node interface: docs/design.md § delegate/usd/mtlx_graph.py.
 """
 
 from __future__ import annotations

@@ -1,26 +1,10 @@
 """MaterialX surface shaders → :class:`PreviewSurfaceData` (+ :class:`TranslucentData`).
 
 Supported: ``ND_standard_surface_surfaceshader``, ``ND_open_pbr_surface_surfaceshader``
-(its inputs renamed to standard_surface's, as MaterialX's own
-``open_pbr_to_standard_surface`` translation graph does; OpenPBR defaults kept) and
-``ND_UsdPreviewSurface_surfaceshader`` (field for field).
-
-standard_surface → preview follows MaterialX's ``NG_standard_surface_to_UsdPreviewSurface``
-(libraries/bxdf/translation/standard_surface_to_usd.mtlx):
-
-* diffuse = mix(base·base_color, subsurface_color, subsurface) · mix(1, coat_color, coat)
-  (a texture on base_color keeps it: scale and bias carry the rest);
-* metallic = metalness, roughness = specular_roughness, ior = specular_IOR,
-  opacity = mean(opacity), emissive = emission·emission_color·(coat attenuation);
-* two additions the translation leaves out: a dielectric whose specular·specular_color is
-  not white uses the specular workflow with F0 = specular·specular_color·((ior−1)/(ior+1))²,
-  and transmission fades the opacity to ``TRANSMISSION_OPACITY`` (a rasterizer cannot
-  refract; the usd-wg shader ball's own preview glass uses that displayOpacity).
-* subsurface > 0 with a constant colour and radius makes the material translucent: σs′,
-  σa per mm from ``shading.subsurface.medium_from_albedo`` (subsurface_color as the
-  multiple-scattering albedo, radius·scale as the mean free path in scene units), ior =
-  specular_IOR, the direct term's albedo = the diffuse colour above. The subsurface
-  *weight* only mixes the colour; the translucency term has no weight input.
+(renamed to standard_surface's inputs) and ``ND_UsdPreviewSurface_surfaceshader``.
+standard_surface → preview follows MaterialX's own translation graph, plus the specular
+workflow and a transmission opacity (``TRANSMISSION_OPACITY``: a rasterizer cannot
+refract). The mapping: docs/model.md § MaterialX and OpenPBR looks (and its module notes).
 """
 
 from __future__ import annotations

@@ -1,29 +1,9 @@
-"""UsdSkel for the scene delegate: skinned points, normals and transforms at a time code.
+"""UsdSkel for the scene delegate: skinned points, normals and transforms at a time code,
+as UsdSkelImaging does (skinned points in skeleton space, blendshapes first).
 
-Contract (the choice UsdSkelImaging makes):
-
-* Points of a prim skinned by joints (linear blend, or dual quaternion where
-  ``primvars:skel:skinningMethod = "dualQuaternion"``) are in *skeleton space*; the prim's
-  ``world_from_object`` is the Skeleton prim's local-to-world. The prim's own transform is
-  ignored, as UsdSkel specifies (``geomBindTransform`` replaces it).
-* Blendshapes are applied first (``UsdSkel.BlendShapeQuery``, inbetweens included), in the
-  prim's own space; a prim with blendshapes but no joint influences keeps its transform.
-* Authored normals (vertex/varying or faceVarying) get the blendshapes' ``normalOffsets``
-  (then normalized), then are skinned with the inverse-transpose joint matrices
-  (``UsdSkel.SkinNormals``), exactly as ``UsdSkel.BakeSkinning`` does. Unauthored normals
-  are left to the mesh reader, which computes smooth normals from the skinned points.
-* Rigidly bound non-mesh prims (implicit Sphere/Cube/…) are not deformed; their
-  ``world_from_object`` becomes ``SkinningQuery.ComputeSkinnedTransform`` in world space.
-
-Who calls it: the scene delegate owns one :class:`SkelDeformers` per stage, asks it for
-each prim's world transform and (for meshes) a :class:`MeshDeformer` handed to
-``read_mesh_geometry``; ``invalidate`` after a resync. :func:`skinning_varying_mask` feeds
-``changes.varying_mask``. Nothing here holds GL resources.
-
-``pxr.UsdSkel`` is imported only once a stage has a SkelRoot (every skinning binding
-lives under one): a stage without skeletons, the common case, never pays its import
-and schema set-up (~12 ms of a one-frame ``record``). Prims are recognised by schema
-name (``prim.IsA("SkelRoot")``), which needs no Python module.
+The scene delegate owns one :class:`SkelDeformers` per stage (``invalidate`` after a
+resync); nothing here holds GL resources, and ``pxr.UsdSkel`` is imported only once a
+stage has a SkelRoot. The contract: docs/design.md § delegate/usd/skel.py.
 """
 
 from __future__ import annotations
