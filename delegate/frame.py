@@ -22,7 +22,6 @@ NO_PRIM = -1.0
 FAR_DEPTH = 1.0
 AUX = "aux"
 # aux channels: thickness, window depth, prim id, coverage (1 where a surface was drawn)
-AUX_CHANNELS = ("thickness", "depth", "prim_id", "coverage")
 AUX_THICKNESS, AUX_DEPTH, AUX_PRIM, AUX_COVERAGE = range(4)
 AUX_VALUE = "vec4(t.thickness, depth, prim_id, 1.0)"
 
@@ -132,8 +131,8 @@ def resolve_inputs_glsl() -> str:
     lines = []
     for name in ATTACHMENTS:
         has = f"HAS_{name.upper()}"
-        lines += [f"#ifdef {has}", f"layout(binding = UNIT_RESOLVE_{name.upper()}) "
-                  f"uniform sampler2D u_{name};", "#endif"]
+        lines += [f"#ifdef {has}", (f"layout(binding = UNIT_RESOLVE_{name.upper()}) "
+                                    f"uniform sampler2D u_{name};"), "#endif"]
     for spec in AOVS.values():
         loc = f"LOC_{spec.name.upper()}"
         lines += [f"#ifdef {loc}",

@@ -1,21 +1,8 @@
 """The HTTP API (FastAPI, OpenAPI at ``/openapi.json``, a reference page at ``/docs``) and
-the monitor.
-
-Who builds it: ``server.py`` for ``hdjade serve`` and tests (``create_app``). It reads
-through ``views.py`` and changes state only through ``jobs.Jobs``. When a token is
-configured every ``/api`` route needs it: ``Authorization: Bearer <token>`` first, else the
-monitor's cookie. ``/?token=…`` is taken once, by the monitor page's first load: it sets an
-``HttpOnly; SameSite=Strict`` cookie and redirects to ``/``, so the token is in no history
-entry, referrer or access log afterwards; ``?token=`` on an ``/api`` route is refused.
-``/healthz`` stays open. ``/docs`` is generated from the schema here (``api_page.py``):
-nothing is loaded from a CDN.
-
-No request can take it down or answer a bare 500: bodies, hosts and connections are
-bounded in ``http.py``; every field is validated (``schemas.py``, ``validation.py``) and
-answers 422 naming it; ids, indexes and event ids are checked before they reach the
-database; what was stored is made encodable before it is sent (``views.py``); a submission
-that fails in the database says whether the job exists (507 / 503), and one sent again
-with the same ``Idempotency-Key`` returns the job it created.
+the monitor. Built by ``server.py`` (``create_app``); it reads through ``views.py`` and
+changes state only through ``jobs.Jobs``. With a token every ``/api`` route needs it; no
+request can take it down or answer a bare 500.
+The token and request handling: docs/service.md § service/api.py.
 """
 
 from __future__ import annotations
@@ -32,7 +19,12 @@ from fastapi import APIRouter, Depends, FastAPI, Header, Query, Request
 from fastapi import Path as PathParam
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, StreamingResponse
+from fastapi.responses import (
+    FileResponse,
+    HTMLResponse,
+    JSONResponse,
+    StreamingResponse,
+)
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import text
 
@@ -105,7 +97,7 @@ def create_app(config: ServiceConfig, db: Database, queue: ChunkQueue) -> FastAP
             alive = sum(w["state"] != "offline" for w in views.list_workers(db, _stale(config)))
             size = queue.size()
             waiting, progress_at = views.queue_progress(db)
-        except Exception as e:  # not ready: the database or the queue is unreachable
+        except Exception as e:  # noqa: BLE001 - not ready: the database or queue is unreachable
             log.warning("health check failed: %s", e)
             return JSONResponse({"ok": False, "status": "down", "detail": str(e)},
                                 status_code=503)

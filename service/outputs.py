@@ -1,18 +1,7 @@
 """Frame files: written only inside the output roots, only by the current lease holder, and
-only where no other job's file or non-frame file is.
-
-Who uses it: the render server writes a frame's temp file (``write_temp``), the worker
-checks what sits at a frame's name (``owner``), renames the temp into place
-(``replace``, called by ``Leases.advance`` under the row lock, right after the lease token
-compare-and-set) and removes a killed attempt's temp files (``remove_temps``); the API
-refuses a submission whose frame names are taken (``existing``).
-
-Every operation is relative to one directory handle, opened at render time by walking
-from the root one component at a time with ``O_NOFOLLOW``: a folder replaced by a symbolic
-link after submit is refused, never followed. Temp names carry the attempt
-(``.<stem>.<tag>.tmp.exr``, ``tag`` = 8 characters of the lease token) and are created
-with ``O_EXCL | O_NOFOLLOW``. Every frame's EXR header names its job (``hdjade:job``), so
-"a frame of this job" can be told from another job's frame or a scene at the same name.
+only where no other job's file or non-frame file is. Every operation is relative to one
+directory handle opened from the root with ``O_NOFOLLOW``; temp names carry the attempt.
+Who calls what, and the names: docs/service.md § service/outputs.py.
 """
 
 from __future__ import annotations
@@ -27,7 +16,7 @@ from .errors import JobSpecError, PathNotAllowed
 
 JOB_ATTRIBUTE = "hdjade:job"
 TAG_LENGTH = 8
-_TEMP = r"\.[a-z0-9_]{%d}\.tmp\.exr" % TAG_LENGTH
+_TEMP = rf"\.[a-z0-9_]{{{TAG_LENGTH}}}\.tmp\.exr"
 _DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC
 _CREATE_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
 
@@ -123,7 +112,7 @@ class OutputFolder:
         try:
             with OpenEXR.File(_fd_path(fd), header_only=True) as f:
                 return dict(f.header())
-        except Exception:  # not an EXR (a scene, notes), or a broken one
+        except Exception:  # noqa: BLE001 - not an EXR (a scene, notes), or a broken one
             return None
         finally:
             os.close(fd)
@@ -157,7 +146,8 @@ class OutputFolder:
         stems = {re.escape(Path(n).stem) for n in names}
         if not stems:
             return 0
-        pattern = re.compile(r"\.(?:%s)%s\Z" % ("|".join(sorted(stems)), _TEMP))
+        alternatives = "|".join(sorted(stems))
+        pattern = re.compile(rf"\.(?:{alternatives}){_TEMP}\Z")
         found = [n for n in os.listdir(self.fd) if pattern.match(n)]
         for n in found:
             self.unlink(n)
