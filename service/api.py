@@ -33,7 +33,6 @@ from delegate.limits import MAX_FRAMES
 from . import views
 from .api_page import api_page
 from .auth import first_load, require_token
-from .commands import CONTROL_VERBS
 from .config import ServiceConfig
 from .db import JOB_STATES, Database
 from .errors import JobNotFound, RequestRejected, ServiceError
@@ -56,6 +55,7 @@ from .schemas import (
 )
 from .thumbnails import thumbnail
 from .validation import printable
+from .verbs import CONTROL_VERBS
 
 log = logging.getLogger(__name__)
 MONITOR_DIR = Path(__file__).with_name("monitor")

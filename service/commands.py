@@ -13,18 +13,9 @@ from __future__ import annotations
 import argparse
 import os
 
+from .verbs import CONTROL_VERBS
+
 DEFAULT_SERVER = "http://127.0.0.1:8642"
-# What each control does, stated once: each command's --help, the API's descriptions
-# (api.py) and the README's service section say these very words (a test compares them).
-CONTROL_VERBS = {
-    "cancel": "cancel a job: the frame in flight is abandoned at once (its render server is "
-              "killed, so that frame is never written), no further frame starts, and the "
-              "frames already done are kept",
-    "pause": "pause a job: the frame in flight finishes and is kept, then no frame starts "
-             "until it is resumed",
-    "resume": "resume a paused job",
-    "retry": "re-run the failed or canceled frames of a job (done frames are kept)",
-}
 
 
 def register(subparsers) -> None:

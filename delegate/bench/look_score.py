@@ -115,14 +115,13 @@ def _repo_path(path) -> str:
 
 
 def run_looks(out: Path, cases=None, allow_render: bool = False, refresh: bool = False,
-              log=lambda message: None) -> list[dict]:
-    """Every look case × :data:`LOOK_METHODS` against its reference; writes results.json,
-    report.md and the PNG strips under ``out`` (``look_report.py``). Cases without a
-    reference are skipped (logged) unless ``allow_render``."""
+              log=lambda message: None) -> tuple[list[dict], dict]:
+    """Every look case × :data:`LOOK_METHODS` against its reference: (records, images by
+    case for the strips; ``look_report.write_look_outputs`` writes both under ``out``).
+    Cases without a reference are skipped (logged) unless ``allow_render``."""
     from ..gl.context import create_context
     from ..reference.render import MissingReference
     from .figures import IMAGE_SIZE
-    from .look_report import write_look_outputs
     from .looks import LOOK_CASES, look_case, look_reference, translucent_prims
     out.mkdir(parents=True, exist_ok=True)
     base = RenderSettings(width=IMAGE_SIZE, height=IMAGE_SIZE,
@@ -164,5 +163,4 @@ def run_looks(out: Path, cases=None, allow_render: bool = False, refresh: bool =
             strips[name] = images
     finally:
         ctx.release()
-    write_look_outputs(records, strips, out)
-    return records
+    return records, strips

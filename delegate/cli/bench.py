@@ -140,6 +140,7 @@ def _figures_report(args) -> str:
 
 def _looks_run(args) -> str:
     from ..bench.figures import available_figures
+    from ..bench.look_report import write_look_outputs
     from ..bench.look_score import run_looks
     from ..bench.looks import BASE_FIGURE, LOOK_CASES
     from ..errors import HdJadeError
@@ -151,9 +152,9 @@ def _looks_run(args) -> str:
     if BASE_FIGURE not in available_figures():
         raise HdJadeError(f"--looks: the {BASE_FIGURE} asset is not under ../shared/assets")
     out = Path(args.out or "bench_out/looks")
-    records = run_looks(out, cases, allow_render=not args.no_render,
-                        refresh=args.refresh_references,
-                        log=print)
+    records, strips = run_looks(out, cases, allow_render=not args.no_render,
+                                refresh=args.refresh_references, log=print)
+    write_look_outputs(records, strips, out)
     print(f"{len(records)} records → {out / 'report.md'}")
     return (out / ("summary.md" if args.summary else "report.md")).read_text()
 

@@ -21,8 +21,8 @@ from sqlalchemy import select
 
 from delegate.cli.main import build_parser
 from delegate.limits import MAX_FRAMES, MAX_IMAGE_SIDE, image_side_range, limits_table
-from service.commands import CONTROL_VERBS
 from service.db import Frame
+from service.verbs import CONTROL_VERBS
 
 from ..conftest import REPO, ServiceProcess, job_body, service_env
 from .conftest import post_json
